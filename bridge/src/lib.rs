@@ -1,0 +1,1 @@
+//! The ROS 2 / iceoryx2 bridge (see issue "Bridge").

@@ -1,0 +1,94 @@
+//! Contact tables with per-contact history: ball–ball pairs (the neighbour list, whose entries
+//! carry the history of the contacts among them) and the three wall slots of every ball.
+
+use crate::collisions::CollisionAccumulator;
+use crate::math::Vec3;
+
+/// What the ledger pass needs of a contact after the kick: its geometry and the dissipative
+/// forces and torques it applied this step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Scratch {
+    /// Normal from partner to ball i.
+    pub normal: Vec3,
+    /// Lever arms R_i, R_j [m].
+    pub lever_i: f64,
+    pub lever_j: f64,
+    /// Normal damping force along n [N].
+    pub f_damp_n: f64,
+    /// Tangential damping force [N].
+    pub f_damp_t: Vec3,
+    /// Rolling torques on i and j [N m].
+    pub torque_i: Vec3,
+    pub torque_j: Vec3,
+}
+
+/// Key of a ball–ball pair, i < j: (i << 16) | j.
+#[inline(always)]
+pub fn pair_key(i: usize, j: usize) -> u32 {
+    ((i as u32) << 16) | j as u32
+}
+#[inline(always)]
+pub fn key_i(k: u32) -> usize {
+    (k >> 16) as usize
+}
+#[inline(always)]
+pub fn key_j(k: u32) -> usize {
+    (k & 0xFFFF) as usize
+}
+
+/// Candidate ball–ball pairs within the neighbour cutoff, sorted by key; an entry is an open
+/// contact when `active`.
+#[derive(Clone, Copy, Debug)]
+pub struct PairTable<H: Copy, const C: usize> {
+    pub len: usize,
+    pub key: [u32; C],
+    pub active: [bool; C],
+    pub history: [H; C],
+    pub collision: [CollisionAccumulator; C],
+    pub scratch: [Scratch; C],
+}
+
+impl<H: Copy + Default, const C: usize> PairTable<H, C> {
+    pub fn new() -> Self {
+        PairTable {
+            len: 0,
+            key: [0; C],
+            active: [false; C],
+            history: [H::default(); C],
+            collision: [CollisionAccumulator::default(); C],
+            scratch: [Scratch::default(); C],
+        }
+    }
+}
+
+impl<H: Copy + Default, const C: usize> Default for PairTable<H, C> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The wall contacts of every ball: slot k of ball i is its contact with `Wall::ALL[k]`.
+#[derive(Clone, Copy, Debug)]
+pub struct WallTable<H: Copy, const N: usize> {
+    pub active: [[bool; 3]; N],
+    pub history: [[H; 3]; N],
+    pub collision: [[CollisionAccumulator; 3]; N],
+    pub scratch: [[Scratch; 3]; N],
+}
+
+impl<H: Copy + Default, const N: usize> WallTable<H, N> {
+    pub fn new() -> Self {
+        WallTable {
+            active: [[false; 3]; N],
+            history: [[H::default(); 3]; N],
+            collision: [[CollisionAccumulator::default(); 3]; N],
+            scratch: [[Scratch::default(); 3]; N],
+        }
+    }
+}
+
+impl<H: Copy + Default, const N: usize> Default for WallTable<H, N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}

@@ -1,0 +1,15 @@
+//! Cohesion slot: attraction at contact.
+
+use super::{CohesionLaw, CohesionOutput, Kinematics, NormalOutput};
+
+/// No attraction (the paper's model).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NoCohesion;
+
+impl CohesionLaw for NoCohesion {
+    type History = ();
+    #[inline(always)]
+    fn force(&self, _h: &mut (), _k: &Kinematics, _n: &NormalOutput) -> CohesionOutput {
+        CohesionOutput::default()
+    }
+}

@@ -1,0 +1,51 @@
+//! Rolling resistance: the constant-directional torque of Eq. (16).
+
+use super::{Kinematics, RollingLaw, RollingOutput};
+use crate::material::InteractionProps;
+use crate::math::sqrt;
+
+/// Constant-directional rolling torque, Eq. (16):
+///
+/// τ_r,i = −μ_r F_load R_ij ω_rel / |ω_rel|, ω_rel = ω_i − ω_j,
+///
+/// with R_ij the distance from the centre of ball i to the contact point (its radius), as the
+/// paper writes it. NOTE: LIGGGHTS' `rolling_friction cdt` uses R* instead, which for two equal
+/// balls is R/2: our ball–ball rolling torque is twice LIGGGHTS' for the same μ_r (ball–wall is the
+/// same, R* = R). Ball j receives +μ_r F_load R_ji ω̂_rel.
+///
+/// Units: F in N, R in m, τ in N m. Channel: rolling friction, booked by the ledger as
+/// −(τ_i·ω̄_i + τ_j·ω̄_j) dt.
+///
+/// NOTE: a constant torque cannot bring ω_rel to rest in a discrete step; it would flip ω_rel
+/// every step. The magnitude is capped at I* |ω_rel| / dt (I* the effective inertia), the torque
+/// that stops the relative rotation within the step; this only acts in the last step of a
+/// deceleration and on balls at rest.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConstantTorque {
+    /// μ_r [-].
+    pub mu_r: f64,
+}
+
+impl ConstantTorque {
+    pub fn from_props(p: &InteractionProps) -> Self {
+        ConstantTorque { mu_r: p.coefficients.rolling_friction }
+    }
+}
+
+impl RollingLaw for ConstantTorque {
+    type History = ();
+
+    #[inline(always)]
+    fn torque(&self, _h: &mut (), k: &Kinematics, load: f64) -> RollingOutput {
+        let w2 = k.omega_rel.norm2();
+        if w2 == 0.0 || self.mu_r == 0.0 {
+            return RollingOutput::default();
+        }
+        let w = sqrt(w2);
+        let cap = k.inertia_eff * w / k.dt;
+        let mag = self.mu_r * load;
+        let scale_i = (mag * k.lever_i).min(cap) / w;
+        let scale_j = (mag * k.lever_j).min(cap) / w;
+        RollingOutput { torque_i: k.omega_rel * (-scale_i), torque_j: k.omega_rel * scale_j }
+    }
+}

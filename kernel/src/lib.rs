@@ -1,0 +1,26 @@
+#![no_std]
+#![doc = include_str!("../README.md")]
+#![forbid(unsafe_code)]
+
+pub mod collisions;
+pub mod contacts;
+pub mod detect;
+pub mod error;
+pub mod fill;
+pub mod grid;
+pub mod jar;
+pub mod law;
+pub mod ledger;
+pub mod material;
+pub mod math;
+pub mod rng;
+pub mod state;
+pub mod timestep;
+pub mod world;
+
+pub use error::{CommandError, ConfigError, StepError};
+pub use jar::{rad_s_to_rpm, rpm_to_rad_s, JarMotion, Stadium, Wall};
+pub use law::{ContactLaw, HertzMindlin, Laws};
+pub use material::{Coefficients, InteractionProps, Material};
+pub use math::Vec3;
+pub use world::{BallInit, DriveStats, JarProbe, World, WorldConfig};

@@ -1,0 +1,110 @@
+//! Ball state, struct-of-arrays: one array per quantity and per axis, capacity `N`.
+
+use crate::math::Vec3;
+
+/// Three per-axis arrays of one vector quantity (`x[i]`, `y[i]`, `z[i]` for ball i).
+///
+/// Layout: each axis is a contiguous `[f64; N]`, so per-ball loops over one axis vectorise.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Axes<const N: usize> {
+    pub x: [f64; N],
+    pub y: [f64; N],
+    pub z: [f64; N],
+}
+
+impl<const N: usize> Axes<N> {
+    pub const ZERO: Self = Axes { x: [0.0; N], y: [0.0; N], z: [0.0; N] };
+
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> Vec3 {
+        Vec3::new(self.x[i], self.y[i], self.z[i])
+    }
+    #[inline(always)]
+    pub fn set(&mut self, i: usize, v: Vec3) {
+        self.x[i] = v.x;
+        self.y[i] = v.y;
+        self.z[i] = v.z;
+    }
+    #[inline(always)]
+    pub fn add(&mut self, i: usize, v: Vec3) {
+        self.x[i] += v.x;
+        self.y[i] += v.y;
+        self.z[i] += v.z;
+    }
+    #[inline(always)]
+    pub fn sub(&mut self, i: usize, v: Vec3) {
+        self.x[i] -= v.x;
+        self.y[i] -= v.y;
+        self.z[i] -= v.z;
+    }
+    /// Zeroes the first n entries.
+    #[inline]
+    pub fn clear(&mut self, n: usize) {
+        self.x[..n].fill(0.0);
+        self.y[..n].fill(0.0);
+        self.z[..n].fill(0.0);
+    }
+}
+
+/// The balls. Positions and velocities are in the inertial (lab) frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Balls<const N: usize> {
+    /// Number of balls in use (≤ N).
+    pub len: usize,
+    /// Centre positions [m].
+    pub position: Axes<N>,
+    /// Velocities [m/s].
+    pub velocity: Axes<N>,
+    /// Angular velocities [rad/s].
+    pub angular_velocity: Axes<N>,
+    /// Contact + body forces of the current step [N].
+    pub force: Axes<N>,
+    /// Contact torques of the current step [N m].
+    pub torque: Axes<N>,
+    /// Radius R [m].
+    pub radius: [f64; N],
+    /// Mass m = ρ 4/3 π R³ [kg].
+    pub mass: [f64; N],
+    /// 1/m [1/kg].
+    pub inv_mass: [f64; N],
+    /// Moment of inertia I = 2/5 m R² [kg m²].
+    pub inertia: [f64; N],
+    /// 1/I [1/(kg m²)].
+    pub inv_inertia: [f64; N],
+}
+
+impl<const N: usize> Balls<N> {
+    pub const EMPTY: Self = Balls {
+        len: 0,
+        position: Axes::ZERO,
+        velocity: Axes::ZERO,
+        angular_velocity: Axes::ZERO,
+        force: Axes::ZERO,
+        torque: Axes::ZERO,
+        radius: [0.0; N],
+        mass: [0.0; N],
+        inv_mass: [0.0; N],
+        inertia: [0.0; N],
+        inv_inertia: [0.0; N],
+    };
+
+    /// Kinetic energy, translation + rotation: Σ ½ m |v|² + ½ I |ω|² [J].
+    pub fn kinetic_energy(&self) -> (f64, f64) {
+        let mut t = 0.0;
+        let mut r = 0.0;
+        for i in 0..self.len {
+            t += 0.5 * self.mass[i] * self.velocity.get(i).norm2();
+            r += 0.5 * self.inertia[i] * self.angular_velocity.get(i).norm2();
+        }
+        (t, r)
+    }
+
+    /// Gravitational potential energy −Σ m g·x [J].
+    pub fn potential_energy(&self, gravity: Vec3) -> f64 {
+        let mut e = 0.0;
+        for i in 0..self.len {
+            e -= self.mass[i] * gravity.dot(self.position.get(i));
+        }
+        e
+    }
+}
