@@ -14,6 +14,7 @@ pub mod ledger;
 pub mod material;
 pub mod math;
 pub mod rng;
+pub mod snapshot;
 pub mod state;
 pub mod timestep;
 pub mod world;

@@ -144,19 +144,19 @@ pub struct Separation {
 
 /// Slot 1: normal force.
 pub trait NormalLaw {
-    type History: Copy + Default;
+    type History: Copy + Default + crate::snapshot::Visit;
     fn force(&self, h: &mut Self::History, k: &Kinematics) -> NormalOutput;
 }
 
 /// Slot 2: cohesion.
 pub trait CohesionLaw {
-    type History: Copy + Default;
+    type History: Copy + Default + crate::snapshot::Visit;
     fn force(&self, h: &mut Self::History, k: &Kinematics, n: &NormalOutput) -> CohesionOutput;
 }
 
 /// Slot 3: tangential force with Coulomb limit.
 pub trait TangentialLaw {
-    type History: Copy + Default;
+    type History: Copy + Default + crate::snapshot::Visit;
     fn force(&self, h: &mut Self::History, k: &Kinematics, n: &NormalOutput, load: f64) -> TangentialOutput;
     /// Called once when the contact ends, before the history is reset.
     fn separate(&self, _h: &Self::History) -> Separation {
@@ -166,13 +166,13 @@ pub trait TangentialLaw {
 
 /// Slot 4: rolling resistance.
 pub trait RollingLaw {
-    type History: Copy + Default;
+    type History: Copy + Default + crate::snapshot::Visit;
     fn torque(&self, h: &mut Self::History, k: &Kinematics, load: f64) -> RollingOutput;
 }
 
 /// A complete contact law: what the world calls for every contact.
 pub trait ContactLaw {
-    type History: Copy + Default;
+    type History: Copy + Default + crate::snapshot::Visit;
     fn evaluate(&self, h: &mut Self::History, k: &Kinematics) -> ContactOutput;
     fn separate(&self, h: &Self::History) -> Separation;
 }
