@@ -8,10 +8,20 @@ use crate::rng::SplitMix64;
 
 /// Number of balls of diameter d that fill a fraction f_r of the jar's volume V:
 /// n = round(f_r V / (π d³ / 6)) — the rule of Table 4 (see test `table4_counts`).
+///
+/// NOTE: Table 4 lists the jar as "125 ml", but its 18 counts follow this rule only for
+/// V ∈ [125.01, 125.09) ml (test `table4_volume_interval`): at 125 ml, or with our stadium's
+/// 124.99 ml, 40 % of 10 mm balls gives 95.49 → 95, not the table's 96. The paper's CAD jar
+/// was evidently slightly larger than nominal; to count balls as the paper did, use
+/// [`TABLE4_JAR_VOLUME_M3`].
 pub fn ball_count_for_fill(fill_ratio: f64, jar_volume_m3: f64, diameter_m: f64) -> usize {
     let v_ball = PI * diameter_m * diameter_m * diameter_m / 6.0;
     round(fill_ratio * jar_volume_m3 / v_ball) as usize
 }
+
+/// The jar volume the paper's Table 4 counts were computed for: the middle of the interval
+/// [125.01, 125.09) ml that reproduces all of them [m³].
+pub const TABLE4_JAR_VOLUME_M3: f64 = 125.05e-6;
 
 /// Relative gap between lattice neighbours: centres 2R(1 + GAP) apart.
 pub const LATTICE_GAP: f64 = 0.02;

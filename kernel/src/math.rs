@@ -1,7 +1,7 @@
 //! Small 3-vector algebra and the few transcendental functions the kernel needs.
 //!
 //! Everything goes through [`libm`] so the kernel stays `no_std` and gives the same bits on
-//! every target (no `mul_add`, no platform intrinsics other than IEEE `sqrt`).
+//! every target (no fused multiply-add, no platform intrinsics other than IEEE `sqrt`).
 
 use core::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
 

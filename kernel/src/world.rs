@@ -879,6 +879,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             };
             if !t.active[s] {
                 t.active[s] = true;
+                t.history[s] = L::History::default();
                 t.collision[s] = CollisionAccumulator { start_step: step_no, ..CollisionAccumulator::default() };
             }
             let out = law.evaluate(&mut t.history[s], &kin);
@@ -956,6 +957,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 };
                 if !w.active[i][slot] {
                     w.active[i][slot] = true;
+                    w.history[i][slot] = L::History::default();
                     w.collision[i][slot] = CollisionAccumulator { start_step: step_no, ..CollisionAccumulator::default() };
                 }
                 let out = law.evaluate(&mut w.history[i][slot], &kin);

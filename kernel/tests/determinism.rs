@@ -1,0 +1,107 @@
+//! Determinism: the same configuration and seed give the same bits — across runs (a golden hash
+//! of the raw state after a fixed scene), twice in one process, and across a snapshot.
+
+use millstone_kernel::fill::ball_count_for_fill;
+use millstone_kernel::snapshot::StateVisitor;
+use millstone_kernel::{Coefficients, HertzMindlin, World, WorldConfig};
+
+type Mill = World<64, 1024, HertzMindlin>;
+
+/// 24 × 10 mm, calibrated, seed 11: 20 000 steps settling, then 600 rpm for 30 000 steps.
+fn scene() -> Box<Mill> {
+    let cfg = WorldConfig::default();
+    let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
+    w.fill(ball_count_for_fill(0.1, cfg.jar.volume(), 0.01), 0.01, 11).unwrap();
+    w.run(20_000).unwrap();
+    w.set_rpm(600.0).unwrap();
+    w
+}
+
+/// The hash of the fixed scene. A change of this value means the physics or its floating-point
+/// order changed: if that was intended, say why in the commit and update the value.
+const GOLDEN: u64 = 0x4442_5ef9_759c_7936;
+
+#[test]
+fn golden_state_hash() {
+    let mut w = scene();
+    w.run(30_000).unwrap();
+    let h = w.state_hash();
+    println!("state hash after the fixed scene: {h:#018x}");
+    assert_eq!(h, GOLDEN, "golden hash changed: {h:#018x}");
+}
+
+#[test]
+fn same_run_twice_in_one_process() {
+    let mut a = scene();
+    let mut b = scene();
+    a.run(30_000).unwrap();
+    b.run(30_000).unwrap();
+    assert_eq!(a.state_hash(), b.state_hash());
+    assert_eq!(a.ledger().total, b.ledger().total);
+}
+
+#[derive(Default)]
+struct Tape {
+    values: Vec<u64>,
+    read: Option<usize>,
+}
+impl StateVisitor for Tape {
+    fn f64(&mut self, x: &mut f64) {
+        let mut b = x.to_bits();
+        self.u64(&mut b);
+        *x = f64::from_bits(b);
+    }
+    fn u64(&mut self, x: &mut u64) {
+        match &mut self.read {
+            None => self.values.push(*x),
+            Some(k) => {
+                *x = self.values[*k];
+                *k += 1;
+            }
+        }
+    }
+}
+
+#[test]
+fn snapshot_resume_is_bit_identical() {
+    let mut straight = scene();
+    straight.run(30_000).unwrap();
+
+    let mut first = scene();
+    first.run(15_000).unwrap();
+    let mut tape = Tape::default();
+    first.visit_state(&mut tape).unwrap();
+    first.run(15_000).unwrap(); // saving does not perturb the run either
+
+    let cfg = WorldConfig::default();
+    let mut resumed = Box::new(Mill::new(cfg, cfg.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
+    tape.read = Some(0);
+    resumed.visit_state(&mut tape).unwrap();
+    assert_eq!(tape.read, Some(tape.values.len()));
+    resumed.run(15_000).unwrap();
+
+    assert_eq!(first.state_hash(), straight.state_hash());
+    assert_eq!(resumed.state_hash(), straight.state_hash());
+    assert_eq!(resumed.ledger().total, straight.ledger().total);
+    assert_eq!(resumed.collisions(), straight.collisions());
+}
+
+/// Fused multiply-add rounds differently where the hardware has it: the solver must not use it.
+#[test]
+fn no_platform_divergent_float_operations() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/src");
+    let mut stack = vec![std::path::PathBuf::from(dir)];
+    while let Some(p) = stack.pop() {
+        for e in std::fs::read_dir(&p).unwrap() {
+            let path = e.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else {
+                let text = std::fs::read_to_string(&path).unwrap();
+                for bad in ["mul_add", "fma(", "fast_math", "fadd_fast", "fmul_fast"] {
+                    assert!(!text.contains(bad), "{} uses {bad}", path.display());
+                }
+            }
+        }
+    }
+}
