@@ -46,6 +46,10 @@ pub struct PairTable<H: Copy, const C: usize> {
     pub history: [H; C],
     pub collision: [CollisionAccumulator; C],
     pub scratch: [Scratch; C],
+    /// Pair constants, computed when the list is built: R*, m* and I* (1/I* = 1/I_i + 1/I_j).
+    pub r_eff: [f64; C],
+    pub m_eff: [f64; C],
+    pub i_eff: [f64; C],
 }
 
 impl<H: Copy + Default, const C: usize> PairTable<H, C> {
@@ -53,6 +57,9 @@ impl<H: Copy + Default, const C: usize> PairTable<H, C> {
         PairTable {
             len: 0,
             key: [0; C],
+            r_eff: [0.0; C],
+            m_eff: [0.0; C],
+            i_eff: [0.0; C],
             active: [false; C],
             history: [H::default(); C],
             collision: [CollisionAccumulator::default(); C],

@@ -5,7 +5,8 @@
 //! The list holds every pair closer than R_i + R_j + skin when it was built; it is rebuilt as
 //! soon as any ball has moved more than skin/2 since, so no contact can be missed.
 
-use crate::contacts::{pair_key, PairTable};
+use crate::contacts::{key_i, key_j, pair_key, PairTable};
+use crate::material::effective;
 use crate::state::Balls;
 
 /// Sorts `order[..n]` by the balls' x coordinate. Insertion sort: the order of the last build
@@ -68,6 +69,12 @@ pub fn build_pairs<H: Copy + Default, const N: usize, const C: usize>(
     }
     out.len = len;
     out.key[..len].sort_unstable();
+    for s in 0..len {
+        let (i, j) = (key_i(out.key[s]), key_j(out.key[s]));
+        out.r_eff[s] = effective(balls.radius[i], balls.radius[j]);
+        out.m_eff[s] = effective(balls.mass[i], balls.mass[j]);
+        out.i_eff[s] = effective(balls.inertia[i], balls.inertia[j]);
+    }
     Ok(())
 }
 

@@ -94,6 +94,42 @@ impl Stadium {
         }
     }
 
+    /// Like [`Stadium::distance`] but only for a ball of radius r that may touch the wall:
+    /// `None` when the distance is surely larger than r (no square root then).
+    #[inline(always)]
+    pub fn touching(&self, wall: Wall, p: Vec3, r: f64) -> Option<(f64, Vec3)> {
+        let half_depth = 0.5 * self.depth_m;
+        match wall {
+            Wall::FaceBack => {
+                let d = p.z + half_depth;
+                if d < r { Some((d, Vec3::new(0.0, 0.0, 1.0))) } else { None }
+            }
+            Wall::FaceFront => {
+                let d = half_depth - p.z;
+                if d < r { Some((d, Vec3::new(0.0, 0.0, -1.0))) } else { None }
+            }
+            Wall::Side => {
+                let half = 0.5 * self.straight_length_m;
+                let re = self.end_radius_m;
+                let ax = if p.x < 0.0 { -p.x } else { p.x };
+                if ax <= half {
+                    let ay = if p.y < 0.0 { -p.y } else { p.y };
+                    if re - ay >= r {
+                        return None;
+                    }
+                } else {
+                    let qx = ax - half;
+                    let inner = re - r;
+                    if inner > 0.0 && qx * qx + p.y * p.y <= inner * inner {
+                        return None;
+                    }
+                }
+                let (d, n, _) = self.side_distance(p);
+                if d < r { Some((d, n)) } else { None }
+            }
+        }
+    }
+
     /// Distance from p to a wall, measured inward, and the wall's inward normal.
     #[inline(always)]
     pub fn distance(&self, wall: Wall, p: Vec3) -> (f64, Vec3) {

@@ -9,7 +9,7 @@ use crate::grid::CellGrid;
 use crate::jar::{JarMotion, Stadium, Wall};
 use crate::law::{ContactLaw, ContactOutput, HertzMindlin, Kinematics, Laws};
 use crate::ledger::{Channels, EnergyLedger, Flows, Stored};
-use crate::material::{effective, effective_youngs, Coefficients, InteractionProps, Material};
+use crate::material::{effective_youngs, Coefficients, InteractionProps, Material};
 use crate::math::{sqrt, Vec3, PI};
 use crate::state::{Axes, Balls};
 use crate::snapshot::{SnapshotError, StateVisitor, Visit};
@@ -262,6 +262,9 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     current: usize,
     active_pairs: [u32; C],
     n_active_pairs: usize,
+    /// Balls with at least one open wall contact this step.
+    active_wall_balls: [u32; N],
+    n_active_wall_balls: usize,
     walls: WallTable<L::History, N>,
     /// Σ wall spring forces on the balls at the last step (for the jar's trapezoidal work).
     wall_spring_prev: Vec3,
@@ -310,6 +313,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             current: 0,
             active_pairs: [0; C],
             n_active_pairs: 0,
+            active_wall_balls: [0; N],
+            n_active_wall_balls: 0,
             walls: WallTable::new(),
             wall_spring_prev: Vec3::ZERO,
             elastic: 0.0,
@@ -555,6 +560,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         for s in 0..t.len {
             if t.active[s] {
                 t.key[open] = t.key[s];
+                t.r_eff[open] = t.r_eff[s];
+                t.m_eff[open] = t.m_eff[s];
+                t.i_eff[open] = t.i_eff[s];
                 t.history[open] = t.history[s];
                 t.collision[open] = t.collision[s];
                 t.active[open] = true;
@@ -862,19 +870,17 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let wj = b.angular_velocity.get(j);
             let v_rel = b.velocity.get(i) - b.velocity.get(j) - (wi * ri + wj * rj).cross(nrm);
             let v_n = v_rel.dot(nrm);
-            let (mi, mj) = (b.mass[i], b.mass[j]);
-            let (ii, ij) = (b.inertia[i], b.inertia[j]);
             let kin = Kinematics {
                 delta_n: delta,
                 normal: nrm,
                 v_n,
                 v_t: v_rel - nrm * v_n,
                 omega_rel: wi - wj,
-                r_eff: effective(ri, rj),
-                m_eff: effective(mi, mj),
+                r_eff: t.r_eff[s],
+                m_eff: t.m_eff[s],
                 lever_i: ri,
                 lever_j: rj,
-                inertia_eff: effective(ii, ij),
+                inertia_eff: t.i_eff[s],
                 dt,
             };
             if !t.active[s] {
@@ -920,14 +926,15 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let b = &mut self.balls;
         let w = &mut self.walls;
         let mut open = 0u64;
+        let mut n_active = 0usize;
         for i in 0..b.len {
+            let open_before = open;
             let x = b.position.get(i);
             let p = x - x_jar;
             let ri = b.radius[i];
             for (slot, &wall) in Wall::ALL.iter().enumerate() {
-                let (dist, nrm) = jar.distance(wall, p);
-                let delta = ri - dist;
-                if delta <= 0.0 {
+                let touching = jar.touching(wall, p, ri);
+                let Some((dist, nrm)) = touching else {
                     if w.active[i][slot] {
                         w.active[i][slot] = false;
                         ch.spring_term += law.separate(&w.history[i][slot]).spring_term;
@@ -935,7 +942,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                         w.history[i][slot] = L::History::default();
                     }
                     continue;
-                }
+                };
+                let delta = ri - dist;
                 if !(delta < ri) {
                     return Err(StepError::Escaped { ball: i, step: step_no });
                 }
@@ -978,7 +986,12 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 w.scratch[i][slot] = scratch_of(&out, nrm, ri, 0.0);
                 open += 1;
             }
+            if open > open_before {
+                self.active_wall_balls[n_active] = i as u32;
+                n_active += 1;
+            }
         }
+        self.n_active_wall_balls = n_active;
         self.counters.open_ball_wall = open;
         Ok(())
     }
@@ -1001,7 +1014,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             book(&mut flows.ball_ball, &mut t.collision[s], e);
         }
         let w = &mut self.walls;
-        for i in 0..b.len {
+        for a in 0..self.n_active_wall_balls {
+            let i = self.active_wall_balls[a] as usize;
             for slot in 0..3 {
                 if !w.active[i][slot] {
                     continue;

@@ -19,7 +19,7 @@ fn scene() -> Box<Mill> {
 
 /// The hash of the fixed scene. A change of this value means the physics or its floating-point
 /// order changed: if that was intended, say why in the commit and update the value.
-const GOLDEN: u64 = 0x4442_5ef9_759c_7936;
+const GOLDEN: u64 = 0x53fb_2c70_c137_e321;
 
 #[test]
 fn golden_state_hash() {

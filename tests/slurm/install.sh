@@ -31,12 +31,18 @@ fi
 
 export DEBIAN_FRONTEND=noninteractive
 echo "install.sh: installing ${PKGS[*]} ..."
-apt-get update -qq
+LOG="$(mktemp /tmp/slurm-install.XXXXXX.log)"
 # The package postinst scripts try to start the system services through
 # invoke-rc.d; without an init system that is refused (harmless). We never use
 # the system services: start.sh runs private daemons instead.
-apt-get install -y -qq -o Dpkg::Options::=--force-confdef -o Dpkg::Options::=--force-confold \
-    "${PKGS[@]}" >/dev/null
+if ! { apt-get update -qq &&
+       apt-get install -y -qq -o Dpkg::Options::=--force-confdef -o Dpkg::Options::=--force-confold \
+           "${PKGS[@]}"; } >"$LOG" 2>&1; then
+    echo "install.sh: error: apt-get failed; last lines of $LOG:" >&2
+    tail -n 30 "$LOG" >&2
+    exit 1
+fi
+rm -f "$LOG"
 
 if ! have_all; then
     echo "install.sh: error: packages installed but some binaries are missing:" >&2

@@ -127,6 +127,8 @@ MpiDefault=none
 SwitchType=switch/none
 # Scheduling: one task per CPU.
 SchedulerType=sched/backfill
+# Default batch_sched_delay=3 adds ~3 s between waves of array tasks.
+SchedulerParameters=batch_sched_delay=0
 SelectType=select/cons_tres
 SelectTypeParameters=CR_CPU
 SlurmdParameters=config_overrides

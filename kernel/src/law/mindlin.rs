@@ -77,9 +77,19 @@ impl TangentialLaw for MindlinHistory {
         let mut d_old = h.delta_t;
         let len2 = d_old.norm2();
         if len2 > 0.0 {
-            let proj = d_old - nrm * d_old.dot(nrm);
-            let p2 = proj.norm2();
-            d_old = if p2 > 0.0 { proj * sqrt(len2 / p2) } else { Vec3::ZERO };
+            let dn = d_old.dot(nrm);
+            let proj = d_old - nrm * dn;
+            // Rescale by √(|δ|² / |δ_proj|²) = (1 − x)^{-1/2}, x = (δ·n)²/|δ|². The normal turns
+            // by ~1e-4 rad per step, so x ~ 1e-8: the series 1 + x/2 + 3x²/8 is then exact to
+            // round-off and saves a division and a square root on every contact.
+            let x = dn * dn / len2;
+            d_old = if x < 1e-4 {
+                proj * (1.0 + x * (0.5 + 0.375 * x))
+            } else if x < 1.0 {
+                proj * sqrt(1.0 / (1.0 - x))
+            } else {
+                Vec3::ZERO
+            };
         }
         let k_old = h.k_t;
         let k_t = self.k_t_factor * n.contact_radius;

@@ -1,0 +1,34 @@
+//! Scenes shared by the kernel benches.
+
+use millstone_kernel::fill::{ball_count_for_fill, TABLE4_JAR_VOLUME_M3};
+use millstone_kernel::{Coefficients, HertzMindlin, World, WorldConfig};
+
+pub type Mill = World<1024, 16384, HertzMindlin>;
+
+/// A bench case: the paper's reference conditions for the speed targets.
+pub struct Case {
+    pub name: &'static str,
+    pub fill_ratio: f64,
+    pub diameter: f64,
+    pub rpm: f64,
+}
+
+pub const CASES: [Case; 3] = [
+    Case { name: "a_24x10mm_600rpm", fill_ratio: 0.10, diameter: 0.010, rpm: 600.0 },
+    Case { name: "b_191x5mm_1698rpm", fill_ratio: 0.10, diameter: 0.005, rpm: 1698.0 },
+    Case { name: "c_764x5mm_1200rpm", fill_ratio: 0.40, diameter: 0.005, rpm: 1200.0 },
+];
+
+/// Filled, settled 0.2 s, then driven until the ramp is over and 0.2 s more: driven steady state.
+pub fn driven(case: &Case) -> Box<Mill> {
+    let cfg = WorldConfig { grid_every: 100, ..WorldConfig::default() };
+    let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
+    let n = ball_count_for_fill(case.fill_ratio, TABLE4_JAR_VOLUME_M3, case.diameter);
+    w.fill(n, case.diameter, 1).unwrap();
+    w.run((0.2 / cfg.dt) as u64).unwrap();
+    w.set_rpm(case.rpm).unwrap();
+    let ramp = millstone_kernel::rpm_to_rad_s(case.rpm) / cfg.max_angular_acceleration_rad_s2;
+    w.run(((ramp + 0.2) / cfg.dt) as u64).unwrap();
+    w.reset_statistics();
+    w
+}
