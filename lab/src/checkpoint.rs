@@ -1,0 +1,159 @@
+//! Checkpoints: the complete simulation state, written atomically, restored bit for bit.
+//!
+//! File layout (little endian): magic `MSTNCKPT`, format version (u32), the crate version
+//! (length-prefixed UTF-8), the scenario fingerprint (u64), the scenario as TOML
+//! (length-prefixed), the lab's own state (series file length, next series step), the kernel
+//! state as the sequence of values `World::visit_state` visits (u64 each; f64 by their bits),
+//! and an FNV-1a checksum of everything before it.
+
+use crate::error::{io, LabError};
+use crate::fsutil::write_atomic;
+use crate::scenario::{fnv1a, Scenario};
+use crate::sim::Run;
+use millstone_kernel::snapshot::StateVisitor;
+use std::path::Path;
+
+const MAGIC: &[u8; 8] = b"MSTNCKPT";
+/// Bump when the layout or the set of visited values changes.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// What the lab keeps besides the kernel state.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LabState {
+    /// Bytes of the series CSV written up to this checkpoint.
+    pub series_len: u64,
+    /// Step of the next series row.
+    pub next_series_step: u64,
+}
+
+struct Writer(Vec<u8>);
+impl StateVisitor for Writer {
+    fn f64(&mut self, x: &mut f64) {
+        self.0.extend_from_slice(&x.to_bits().to_le_bytes());
+    }
+    fn u64(&mut self, x: &mut u64) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    at: usize,
+    short: bool,
+}
+impl Reader<'_> {
+    fn take(&mut self, n: usize) -> &[u8] {
+        if self.at + n > self.bytes.len() {
+            self.short = true;
+            return &[0u8; 8][..n.min(8)];
+        }
+        let s = &self.bytes[self.at..self.at + n];
+        self.at += n;
+        s
+    }
+    fn u64v(&mut self) -> u64 {
+        let b = self.take(8);
+        if b.len() < 8 {
+            return 0;
+        }
+        u64::from_le_bytes(b.try_into().unwrap())
+    }
+    fn u32v(&mut self) -> u32 {
+        let b = self.take(4);
+        u32::from_le_bytes(b[..4].try_into().unwrap_or([0; 4]))
+    }
+    fn text(&mut self) -> Option<String> {
+        let n = self.u64v() as usize;
+        if n > self.bytes.len() {
+            self.short = true;
+            return None;
+        }
+        let b = self.take(n).to_vec();
+        String::from_utf8(b).ok()
+    }
+}
+impl StateVisitor for Reader<'_> {
+    fn f64(&mut self, x: &mut f64) {
+        *x = f64::from_bits(self.u64v());
+    }
+    fn u64(&mut self, x: &mut u64) {
+        *x = self.u64v();
+    }
+}
+
+fn push_text(out: &mut Vec<u8>, s: &str) {
+    out.extend_from_slice(&(s.len() as u64).to_le_bytes());
+    out.extend_from_slice(s.as_bytes());
+}
+
+/// Writes a checkpoint of `run` to `path` (atomically).
+pub fn save(path: &Path, run: &mut Run, lab: LabState) -> Result<(), LabError> {
+    let mut w = Writer(Vec::with_capacity(1 << 20));
+    w.0.extend_from_slice(MAGIC);
+    w.0.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    push_text(&mut w.0, env!("CARGO_PKG_VERSION"));
+    w.0.extend_from_slice(&run.scenario.fingerprint().to_le_bytes());
+    push_text(&mut w.0, &run.scenario.to_toml());
+    w.0.extend_from_slice(&lab.series_len.to_le_bytes());
+    w.0.extend_from_slice(&lab.next_series_step.to_le_bytes());
+    run.world
+        .visit_state(&mut w)
+        .map_err(|e| LabError::Checkpoint { file: path.to_path_buf(), message: e.to_string() })?;
+    let sum = fnv1a(&w.0);
+    w.0.extend_from_slice(&sum.to_le_bytes());
+    write_atomic(path, &w.0)
+}
+
+/// Reads a checkpoint. If `expected` is given, the checkpoint must be of that scenario.
+pub fn load(path: &Path, expected: Option<&Scenario>) -> Result<(Run, LabState), LabError> {
+    let bytes = std::fs::read(path).map_err(io(path))?;
+    let bad = |message: String| LabError::Checkpoint { file: path.to_path_buf(), message };
+    if bytes.len() < 8 + 4 + 8 || &bytes[..8] != MAGIC {
+        return Err(bad("not a millstone checkpoint (magic `MSTNCKPT` missing)".into()));
+    }
+    let (body, tail) = bytes.split_at(bytes.len() - 8);
+    let sum = u64::from_le_bytes(tail.try_into().unwrap());
+    if fnv1a(body) != sum {
+        return Err(bad("checksum mismatch: the file is truncated or corrupt".into()));
+    }
+    let mut r = Reader { bytes: body, at: 8, short: false };
+    let version = r.u32v();
+    if version != FORMAT_VERSION {
+        return Err(bad(format!("key `format_version` = {version}: expected {FORMAT_VERSION} (written by another version of millstone)")));
+    }
+    let crate_version = r.text().unwrap_or_default();
+    if crate_version != env!("CARGO_PKG_VERSION") {
+        return Err(bad(format!(
+            "key `millstone_version` = {crate_version}: expected {} (checkpoints are bit-exact only within a version)",
+            env!("CARGO_PKG_VERSION")
+        )));
+    }
+    let fingerprint = r.u64v();
+    let text = r.text().ok_or_else(|| bad("scenario text unreadable".into()))?;
+    let scenario = Scenario::parse(&text, path)?;
+    if scenario.fingerprint() != fingerprint {
+        return Err(bad("key `scenario_fingerprint` does not match the embedded scenario".into()));
+    }
+    if let Some(want) = expected {
+        if want.fingerprint() != fingerprint {
+            return Err(bad(format!(
+                "key `scenario_fingerprint` = {fingerprint:#x}: expected {:#x}, the scenario `{}` given (the checkpoint is of `{}`)",
+                want.fingerprint(),
+                want.name,
+                scenario.name
+            )));
+        }
+    }
+    let lab = LabState { series_len: r.u64v(), next_series_step: r.u64v() };
+    // A longer drive may be asked for on resume: take durations from the given scenario.
+    let scenario = match expected {
+        Some(want) => want.clone(),
+        None => scenario,
+    };
+    let mut run = Run::empty(scenario, path)?;
+    run.world.visit_state(&mut r).map_err(|e| bad(e.to_string()))?;
+    if r.short || r.at != body.len() {
+        return Err(bad(format!("state has {} bytes, expected {}", body.len(), r.at)));
+    }
+    Ok((run, lab))
+}

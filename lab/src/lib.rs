@@ -1,0 +1,15 @@
+//! The `millstone` command's library: scenarios, running them, results, checkpoints.
+
+pub mod checkpoint;
+pub mod error;
+pub mod fsutil;
+pub mod plots;
+pub mod results;
+pub mod run;
+pub mod scenario;
+pub mod series;
+pub mod sim;
+pub mod vtk;
+
+pub use error::LabError;
+pub use scenario::Scenario;

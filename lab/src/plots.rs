@@ -1,0 +1,309 @@
+//! Plots as PNG and SVG: energy distributions (Fig. 5), maps of occupancy and granular
+//! temperature (Figs. 9–10), time series, and x–y curves for the master curves.
+
+use crate::error::LabError;
+use crate::results::Results;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// Fonts tried, in order, for plot text (Debian's fonts-dejavu-core; `.ci/run` installs it).
+const FONT_PATHS: [&str; 3] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+];
+
+fn ensure_font() -> Result<(), LabError> {
+    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+    FONT.get_or_init(|| {
+        let path = std::env::var("MILLSTONE_FONT").ok().map(PathBuf::from).into_iter().chain(FONT_PATHS.iter().map(PathBuf::from));
+        for p in path {
+            if let Ok(bytes) = std::fs::read(&p) {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                return plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+                    .map_err(|_| format!("{}: not a usable TrueType font", p.display()));
+            }
+        }
+        Err(format!(
+            "no font for plot text: install Debian's fonts-dejavu-core or set MILLSTONE_FONT to a .ttf file (tried {})",
+            FONT_PATHS.join(", ")
+        ))
+    })
+    .clone()
+    .map_err(LabError::Other)
+}
+
+fn plot_err(path: &Path) -> impl Fn(String) -> LabError + '_ {
+    move |m| LabError::Other(format!("{}: plotting failed: {m}", path.display()))
+}
+
+/// A short tick label: plain for moderate magnitudes, else scientific with 2 digits.
+fn tick(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if (1e-2..1e4).contains(&a) {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
+/// One curve of an x–y plot.
+pub struct Curve {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    /// Symmetric error bars (same length as points), if any.
+    pub errors: Option<Vec<f64>>,
+}
+
+/// An x–y plot, written as `<base>.png` and `<base>.svg`.
+pub struct XyPlot<'a> {
+    pub title: &'a str,
+    pub x_label: &'a str,
+    pub y_label: &'a str,
+    pub log_x: bool,
+    pub log_y: bool,
+    pub curves: Vec<Curve>,
+}
+
+impl XyPlot<'_> {
+    pub fn write(&self, base: &Path) -> Result<(), LabError> {
+        ensure_font()?;
+        if let Some(dir) = base.parent() {
+            std::fs::create_dir_all(dir).map_err(crate::error::io(dir))?;
+        }
+        let png = base.with_extension("png");
+        let svg = base.with_extension("svg");
+        self.draw(BitMapBackend::new(&png, (900, 600)).into_drawing_area()).map_err(plot_err(&png))?;
+        self.draw(SVGBackend::new(&svg, (900, 600)).into_drawing_area()).map_err(plot_err(&svg))?;
+        Ok(())
+    }
+
+    fn range(&self) -> ((f64, f64), (f64, f64)) {
+        let mut xs = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut ys = (f64::INFINITY, f64::NEG_INFINITY);
+        for c in &self.curves {
+            for (k, &(x, y)) in c.points.iter().enumerate() {
+                if !(x.is_finite() && y.is_finite()) || (self.log_x && x <= 0.0) || (self.log_y && y <= 0.0) {
+                    continue;
+                }
+                let e = c.errors.as_ref().map(|e| e[k]).unwrap_or(0.0);
+                xs = (xs.0.min(x), xs.1.max(x));
+                let lo = if self.log_y { y } else { y - e };
+                ys = (ys.0.min(lo), ys.1.max(y + e));
+            }
+        }
+        if !xs.0.is_finite() {
+            xs = (1.0, 10.0);
+            ys = (1.0, 10.0);
+        }
+        let pad = |(a, b): (f64, f64), log: bool| {
+            if log {
+                (a / 1.5, b * 1.5)
+            } else if a == b {
+                (a - 1.0, b + 1.0)
+            } else {
+                let d = 0.05 * (b - a);
+                (a - d, b + d)
+            }
+        };
+        (pad(xs, self.log_x), pad(ys, self.log_y))
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let ((x0, x1), (y0, y1)) = self.range();
+        let mut b = ChartBuilder::on(&root);
+        b.caption(self.title, ("sans-serif", 22)).margin(15).x_label_area_size(45).y_label_area_size(80);
+        // Four coordinate combinations; one macro body.
+        macro_rules! body {
+            ($chart:expr) => {{
+                let mut chart = $chart;
+                chart
+                    .configure_mesh()
+                    .x_desc(self.x_label)
+                    .y_desc(self.y_label)
+                    .x_label_formatter(&|v| tick(*v))
+                    .y_label_formatter(&|v| tick(*v))
+                    .label_style(("sans-serif", 14))
+                    .draw()
+                    .map_err(e)?;
+                for (k, c) in self.curves.iter().enumerate() {
+                    let color = Palette99::pick(k).to_rgba();
+                    let pts: Vec<(f64, f64)> =
+                        c.points.iter().copied().filter(|&(x, y)| x.is_finite() && y.is_finite() && (!self.log_x || x > 0.0) && (!self.log_y || y > 0.0)).collect();
+                    chart
+                        .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                        .map_err(e)?
+                        .label(c.name.clone())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                    chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled()))).map_err(e)?;
+                    if let Some(errs) = &c.errors {
+                        for (&(x, y), &s) in c.points.iter().zip(errs) {
+                            if s > 0.0 && x.is_finite() && y.is_finite() {
+                                let lo = if self.log_y { (y - s).max(y * 1e-3) } else { y - s };
+                                chart.draw_series(std::iter::once(PathElement::new(vec![(x, lo), (x, y + s)], color.stroke_width(1)))).map_err(e)?;
+                            }
+                        }
+                    }
+                }
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 14))
+                    .draw()
+                    .map_err(e)?;
+            }};
+        }
+        match (self.log_x, self.log_y) {
+            (false, false) => body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(e)?),
+            (true, false) => body!(b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).map_err(e)?),
+            (false, true) => body!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(e)?),
+            (true, true) => body!(b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).map_err(e)?),
+        }
+        root.present().map_err(e)?;
+        Ok(())
+    }
+}
+
+/// A map of cell values over the jar cross-section, `<base>.png` and `<base>.svg`.
+pub struct MapPlot<'a> {
+    pub title: &'a str,
+    pub half_x: f64,
+    pub half_y: f64,
+    /// Row-major from y = −half_y; `None` cells are left grey.
+    pub cells: &'a [Vec<Option<f64>>],
+    pub unit: &'a str,
+}
+
+impl MapPlot<'_> {
+    pub fn write(&self, base: &Path) -> Result<(), LabError> {
+        ensure_font()?;
+        let png = base.with_extension("png");
+        let svg = base.with_extension("svg");
+        self.draw(BitMapBackend::new(&png, (900, 560)).into_drawing_area()).map_err(plot_err(&png))?;
+        self.draw(SVGBackend::new(&svg, (900, 560)).into_drawing_area()).map_err(plot_err(&svg))?;
+        Ok(())
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let max = self.cells.iter().flatten().flatten().fold(0.0f64, |a, &b| a.max(b));
+        let (hx, hy) = (self.half_x * 1e3, self.half_y * 1e3);
+        let title = format!("{} (max {:.3e} {})", self.title, max, self.unit);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-hx..hx, -hy..hy)
+            .map_err(e)?;
+        chart.configure_mesh().x_desc("x [mm]").y_desc("y [mm]").disable_mesh().draw().map_err(e)?;
+        let ny = self.cells.len();
+        let nx = self.cells.first().map(|r| r.len()).unwrap_or(0);
+        let (dx, dy) = (2.0 * hx / nx.max(1) as f64, 2.0 * hy / ny.max(1) as f64);
+        chart
+            .draw_series(self.cells.iter().enumerate().flat_map(|(r, row)| {
+                row.iter().enumerate().map(move |(c, v)| {
+                    let x = -hx + c as f64 * dx;
+                    let y = -hy + r as f64 * dy;
+                    let color = match v {
+                        Some(v) if max > 0.0 => ViridisRGB.get_color_normalized(*v, 0.0, max).to_rgba(),
+                        Some(_) => ViridisRGB.get_color(0.0).to_rgba(),
+                        None => RGBColor(220, 220, 220).to_rgba(),
+                    };
+                    Rectangle::new([(x, y), (x + dx, y + dy)], color.filled())
+                })
+            }))
+            .map_err(e)?;
+        root.present().map_err(e)?;
+        Ok(())
+    }
+}
+
+/// The plots of one run, into `<out>/plots/`.
+pub fn run_plots(out: &Path, r: &Results) -> Result<(), LabError> {
+    let dir = out.join("plots");
+    std::fs::create_dir_all(&dir).map_err(crate::error::io(&dir))?;
+    // Fig. 5: per-collision energy distributions (probability density per log bin).
+    let d = &r.distributions;
+    let centres: Vec<f64> = d.edges_j.windows(2).map(|w| (w[0] * w[1]).sqrt()).collect();
+    let density = |counts: &[u64]| -> Vec<(f64, f64)> {
+        let total: u64 = counts.iter().sum();
+        centres.iter().zip(counts).filter(|(_, c)| **c > 0).map(|(&x, &c)| (x, c as f64 / total.max(1) as f64)).collect()
+    };
+    XyPlot {
+        title: "Energy dissipated per collision (Fig. 5)",
+        x_label: "energy per collision [J]",
+        y_label: "fraction of collisions per bin (10 per decade)",
+        log_x: true,
+        log_y: false,
+        curves: vec![
+            Curve { name: "normal, ball-ball".into(), points: density(&d.ball_ball_normal), errors: None },
+            Curve { name: "tangential, ball-ball".into(), points: density(&d.ball_ball_tangential), errors: None },
+            Curve { name: "normal, ball-wall".into(), points: density(&d.ball_wall_normal), errors: None },
+            Curve { name: "tangential, ball-wall".into(), points: density(&d.ball_wall_tangential), errors: None },
+        ],
+    }
+    .write(&dir.join("energy_distributions"))?;
+    let m = &r.maps;
+    let occ: Vec<Vec<Option<f64>>> = m.occupancy.iter().map(|row| row.iter().map(|&v| Some(v)).collect()).collect();
+    MapPlot { title: "Occupancy (Fig. 9-10)", half_x: m.half_x_m, half_y: m.half_y_m, cells: &occ, unit: "of samples" }
+        .write(&dir.join("occupancy"))?;
+    MapPlot {
+        title: "Granular temperature (Eq. 26)",
+        half_x: m.half_x_m,
+        half_y: m.half_y_m,
+        cells: &m.granular_temperature,
+        unit: "m²/s²",
+    }
+    .write(&dir.join("granular_temperature"))?;
+    // Time series from the CSV.
+    let series = out.join("series.csv");
+    if let Ok(text) = std::fs::read_to_string(&series) {
+        let mut t = Vec::new();
+        let mut cols: Vec<Vec<f64>> = vec![Vec::new(); 6];
+        for line in text.lines().skip(1) {
+            let f: Vec<&str> = line.split(',').collect();
+            if f.len() < 17 {
+                continue;
+            }
+            let num = |k: usize| f[k].parse::<f64>().unwrap_or(f64::NAN);
+            t.push(num(0));
+            for (c, k) in [6usize, 7, 8, 9, 10, 15].iter().enumerate() {
+                cols[c].push(num(*k));
+            }
+        }
+        let names = ["jar work", "normal damping", "tangential damping", "sliding", "rolling"];
+        XyPlot {
+            title: "Energy ledger, cumulative since driving started",
+            x_label: "t [s]",
+            y_label: "energy [J]",
+            log_x: false,
+            log_y: false,
+            curves: names
+                .iter()
+                .enumerate()
+                .map(|(c, n)| Curve { name: n.to_string(), points: t.iter().copied().zip(cols[c].iter().copied()).collect(), errors: None })
+                .collect(),
+        }
+        .write(&dir.join("ledger_series"))?;
+        XyPlot {
+            title: "Drive power F·v_jar (interval means)",
+            x_label: "t [s]",
+            y_label: "power [W]",
+            log_x: false,
+            log_y: false,
+            curves: vec![Curve { name: "drive power".into(), points: t.iter().copied().zip(cols[5].iter().copied()).collect(), errors: None }],
+        }
+        .write(&dir.join("drive_power"))?;
+    }
+    Ok(())
+}

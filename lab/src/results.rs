@@ -1,0 +1,376 @@
+//! What a run measured: the statistics of the paper (Eqs. 20–32, Table 5), the ledger, drive
+//! power and torque, distributions and maps — as `results.json` and as a printed summary.
+
+use crate::scenario::Scenario;
+use crate::sim::{LabWorld, Run};
+use millstone_kernel::collisions::{KindStats, LogHistogram, HIST_BINS};
+use millstone_kernel::grid::{GRID_X, GRID_Y};
+use millstone_kernel::ledger::Channels;
+use serde::{Deserialize, Serialize};
+
+/// Per-collision statistics of one kind of contact.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct KindSummary {
+    pub count: u64,
+    /// Ē_n (Eq. 20): mean normal damping energy per collision [J].
+    pub mean_normal_j: f64,
+    /// Ē_t (Eq. 21): mean tangential damping energy per collision [J].
+    pub mean_tangential_j: f64,
+    /// Standard deviations [J] and coefficients of variation of the per-collision energies.
+    pub std_normal_j: f64,
+    pub std_tangential_j: f64,
+    pub cv_normal: f64,
+    pub cv_tangential: f64,
+    /// Mean Coulomb sliding and rolling-friction work per collision [J] (not in Eqs. 17–18).
+    pub mean_sliding_j: f64,
+    pub mean_rolling_j: f64,
+    /// Mean duration of a collision [s].
+    pub mean_duration_s: f64,
+}
+
+impl KindSummary {
+    pub fn of(k: &KindStats, dt: f64) -> KindSummary {
+        let n = k.count as f64;
+        if k.count == 0 {
+            return KindSummary::default();
+        }
+        let mean = |s: f64| s / n;
+        let std = |s: f64, s2: f64| {
+            let m = s / n;
+            (s2 / n - m * m).max(0.0).sqrt()
+        };
+        let (mn, mt) = (mean(k.sum_normal), mean(k.sum_tangential));
+        let (sn, st) = (std(k.sum_normal, k.sum_normal_sq), std(k.sum_tangential, k.sum_tangential_sq));
+        KindSummary {
+            count: k.count,
+            mean_normal_j: mn,
+            mean_tangential_j: mt,
+            std_normal_j: sn,
+            std_tangential_j: st,
+            cv_normal: if mn > 0.0 { sn / mn } else { 0.0 },
+            cv_tangential: if mt > 0.0 { st / mt } else { 0.0 },
+            mean_sliding_j: mean(k.sum_sliding),
+            mean_rolling_j: mean(k.sum_rolling),
+            mean_duration_s: k.sum_duration_steps as f64 * dt / n,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CollisionSummary {
+    pub ball_ball: KindSummary,
+    pub ball_wall: KindSummary,
+    pub all: KindSummary,
+    /// f_coll: collisions per second of driven time [1/s].
+    pub frequency_hz: f64,
+    /// f_coll / n_ball [1/s].
+    pub frequency_per_ball_hz: f64,
+}
+
+/// Eqs. (22)–(23) and the specific values of Eqs. (28)–(32).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PowerSummary {
+    /// P_n = f_coll Ē_n [W].
+    pub normal_w: f64,
+    /// P_t = f_coll Ē_t [W].
+    pub tangential_w: f64,
+    /// P_t / P_n.
+    pub ratio_t_n: f64,
+    /// Everything the contacts dissipated per second, all channels [W].
+    pub total_dissipated_w: f64,
+    /// Sliding and rolling power [W] (outside Eqs. 17–18).
+    pub sliding_w: f64,
+    pub rolling_w: f64,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MasterValues {
+    /// ω as Eqs. (28)–(29) use it: in Hz (revolutions per second), as the paper says.
+    pub omega_hz: f64,
+    pub note: String,
+    /// P̄_spec,n and P̄_spec,t (Eq. 28) = f Ē / (ρ ω³ A² d³ n_ball).
+    pub p_spec_normal: f64,
+    pub p_spec_tangential: f64,
+    /// f̃_coll (Eq. 29) = f / (ω n_ball).
+    pub f_spec: f64,
+    /// ε = e − 3/2 μ exp(−3 μ) (Eq. 30, Chialvo & Sundaresan).
+    pub effective_restitution: f64,
+    /// Eqs. (31)–(32): the above × (1 − ε)^½.
+    pub universal_p_spec_normal: f64,
+    pub universal_p_spec_tangential: f64,
+    pub universal_f_spec: f64,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DriveSummary {
+    /// ⟨F·v_jar⟩, the power the drive delivers [W].
+    pub mean_power_w: f64,
+    /// ⟨Ω T_z⟩ with T_z the drive torque about the orbit centre, Eq. (25) [W] (= mean power).
+    pub omega_torque_w: f64,
+    /// Mean drive torque about the orbit centre [N m].
+    pub mean_torque_n_m: f64,
+    /// Eq. (24) as written (contact-point levers, ball forces on the jar) [N m], and the power
+    /// −ω T_z it implies [W]: for a translating jar it includes the bearing's moment.
+    pub eq24_torque_n_m: f64,
+    pub eq24_power_w: f64,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LedgerSummary {
+    pub jar_work_j: f64,
+    pub delta_kinetic_j: f64,
+    pub delta_potential_j: f64,
+    pub delta_elastic_j: f64,
+    pub dissipated_j: f64,
+    pub spring_term_j: f64,
+    pub ball_ball: ChannelSummary,
+    pub ball_wall: ChannelSummary,
+    pub drag_j: f64,
+    /// W_jar − (ΔE + ΣE_diss − E_spring) [J], and relative to W_jar.
+    pub residual_j: f64,
+    pub residual_relative: f64,
+}
+
+/// Energy by channel of one kind of contact [J] (the kernel's `Channels`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ChannelSummary {
+    pub normal_damping_j: f64,
+    pub tangential_damping_j: f64,
+    pub sliding_j: f64,
+    pub rolling_j: f64,
+    pub cohesion_j: f64,
+    pub spring_term_j: f64,
+}
+
+impl From<Channels> for ChannelSummary {
+    fn from(c: Channels) -> Self {
+        ChannelSummary {
+            normal_damping_j: c.normal_damping,
+            tangential_damping_j: c.tangential_damping,
+            sliding_j: c.sliding,
+            rolling_j: c.rolling,
+            cohesion_j: c.cohesion,
+            spring_term_j: c.spring_term,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Distributions {
+    /// Lower bin edges [J] (the last is the upper edge of the last bin).
+    pub edges_j: Vec<f64>,
+    pub ball_ball_normal: Vec<u64>,
+    pub ball_ball_tangential: Vec<u64>,
+    pub ball_wall_normal: Vec<u64>,
+    pub ball_wall_tangential: Vec<u64>,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Maps {
+    /// Cells along x (straight walls) and y (across), jar frame, projected through z.
+    pub nx: usize,
+    pub ny: usize,
+    pub half_x_m: f64,
+    pub half_y_m: f64,
+    /// Fraction of ball samples per cell, row-major from y = −half_y.
+    pub occupancy: Vec<Vec<f64>>,
+    /// Granular temperature θ (Eq. 26) per cell [m²/s²]; null without samples.
+    pub granular_temperature: Vec<Vec<Option<f64>>>,
+    pub samples: u64,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Results {
+    pub scenario: String,
+    pub balls: usize,
+    pub diameter_m: f64,
+    pub fill_ratio: f64,
+    pub rpm: f64,
+    pub coefficient_set: String,
+    pub restitution: f64,
+    pub sliding_friction: f64,
+    pub rolling_friction: f64,
+    pub settle_s: f64,
+    pub drive_s: f64,
+    pub steps: u64,
+    pub wall_time_s: f64,
+    pub real_time_factor: f64,
+    pub collisions: CollisionSummary,
+    /// Ē_t with the Coulomb sliding work of each collision added [J].
+    pub mean_tangential_with_sliding_j: f64,
+    pub power: PowerSummary,
+    pub master: MasterValues,
+    pub drive: DriveSummary,
+    pub ledger: LedgerSummary,
+    pub distributions: Distributions,
+    pub maps: Maps,
+}
+
+fn hist(h: &LogHistogram) -> Vec<u64> {
+    h.counts.to_vec()
+}
+
+/// Computes the results of a run (its driven interval).
+pub fn compute(run: &mut Run, wall_time_s: f64) -> Results {
+    let s: &Scenario = &run.scenario;
+    let c = s.coefficient_values(std::path::Path::new("<scenario>")).expect("validated");
+    let w: &mut LabWorld = &mut run.world;
+    let dt = w.dt();
+    let stats = *w.collisions();
+    let drive_time = stats.time;
+    let all = stats.all();
+    let n_ball = w.balls().len;
+    let freq = if drive_time > 0.0 { all.count as f64 / drive_time } else { 0.0 };
+    let all_s = KindSummary::of(&all, dt);
+    let l = *w.ledger();
+    let t = l.total;
+    let per_s = |e: f64| if drive_time > 0.0 { e / drive_time } else { 0.0 };
+    let power = PowerSummary {
+        normal_w: freq * all_s.mean_normal_j,
+        tangential_w: freq * all_s.mean_tangential_j,
+        ratio_t_n: if all_s.mean_normal_j > 0.0 { all_s.mean_tangential_j / all_s.mean_normal_j } else { 0.0 },
+        total_dissipated_w: per_s(t.dissipated()),
+        sliding_w: per_s(t.ball_ball.sliding + t.ball_wall.sliding),
+        rolling_w: per_s(t.ball_ball.rolling + t.ball_wall.rolling),
+    };
+    let omega_hz = s.run.rpm / 60.0;
+    let (rho, a, d) = (s.material.density_kg_m3, s.jar.amplitude_m, s.balls.diameter_m);
+    let scale = rho * omega_hz.powi(3) * a * a * d.powi(3) * n_ball as f64;
+    let eps = c.restitution - 1.5 * c.sliding_friction * (-3.0 * c.sliding_friction).exp();
+    let uni = (1.0 - eps).max(0.0).sqrt();
+    let p_spec_n = if scale > 0.0 { power.normal_w / scale } else { 0.0 };
+    let p_spec_t = if scale > 0.0 { power.tangential_w / scale } else { 0.0 };
+    let f_spec = if omega_hz > 0.0 { freq / (omega_hz * n_ball as f64) } else { 0.0 };
+    let master = MasterValues {
+        omega_hz,
+        note: "omega in Hz (rev/s) in Eqs. (28)-(29), as the paper states".into(),
+        p_spec_normal: p_spec_n,
+        p_spec_tangential: p_spec_t,
+        f_spec,
+        effective_restitution: eps,
+        universal_p_spec_normal: p_spec_n * uni,
+        universal_p_spec_tangential: p_spec_t * uni,
+        universal_f_spec: f_spec * uni,
+    };
+    let dr = *w.drive();
+    let drive = DriveSummary {
+        mean_power_w: dr.mean_power(),
+        omega_torque_w: dr.mean_omega_torque(),
+        mean_torque_n_m: dr.mean_torque(),
+        eq24_torque_n_m: dr.mean_torque_eq24(),
+        eq24_power_w: dr.mean_power_eq24(),
+    };
+    let residual = l.residual();
+    let ledger = LedgerSummary {
+        jar_work_j: t.jar_work,
+        delta_kinetic_j: (l.now.kinetic_translation + l.now.kinetic_rotation) - (l.start.kinetic_translation + l.start.kinetic_rotation),
+        delta_potential_j: l.now.potential - l.start.potential,
+        delta_elastic_j: l.now.elastic - l.start.elastic,
+        dissipated_j: t.dissipated(),
+        spring_term_j: t.spring_term(),
+        ball_ball: t.ball_ball.into(),
+        ball_wall: t.ball_wall.into(),
+        drag_j: t.drag,
+        residual_j: residual,
+        residual_relative: if t.jar_work != 0.0 { residual / t.jar_work } else { 0.0 },
+    };
+    let distributions = Distributions {
+        edges_j: (0..=HIST_BINS).map(LogHistogram::edge).collect(),
+        ball_ball_normal: hist(&stats.ball_ball.hist_normal),
+        ball_ball_tangential: hist(&stats.ball_ball.hist_tangential),
+        ball_wall_normal: hist(&stats.ball_wall.hist_normal),
+        ball_wall_tangential: hist(&stats.ball_wall.hist_tangential),
+    };
+    let g = w.grid();
+    let maps = Maps {
+        nx: GRID_X,
+        ny: GRID_Y,
+        half_x_m: g.half_x,
+        half_y_m: g.half_y,
+        occupancy: (0..GRID_Y).map(|r| (0..GRID_X).map(|c| g.occupancy(c, r)).collect()).collect(),
+        granular_temperature: (0..GRID_Y).map(|r| (0..GRID_X).map(|c| g.temperature(c, r)).collect()).collect(),
+        samples: g.instants,
+    };
+    let with_sliding = if all.count > 0 { (all.sum_tangential + all.sum_sliding) / all.count as f64 } else { 0.0 };
+    let steps = w.step_count();
+    Results {
+        scenario: s.name.clone(),
+        balls: n_ball,
+        diameter_m: d,
+        fill_ratio: s.fill_ratio(),
+        rpm: s.run.rpm,
+        coefficient_set: s.coefficient_label(),
+        restitution: c.restitution,
+        sliding_friction: c.sliding_friction,
+        rolling_friction: c.rolling_friction,
+        settle_s: s.run.settle_s,
+        drive_s: drive_time,
+        steps,
+        wall_time_s,
+        real_time_factor: if wall_time_s > 0.0 { steps as f64 * dt / wall_time_s } else { 0.0 },
+        collisions: CollisionSummary {
+            ball_ball: KindSummary::of(&stats.ball_ball, dt),
+            ball_wall: KindSummary::of(&stats.ball_wall, dt),
+            all: all_s,
+            frequency_hz: freq,
+            frequency_per_ball_hz: if n_ball > 0 { freq / n_ball as f64 } else { 0.0 },
+        },
+        mean_tangential_with_sliding_j: with_sliding,
+        power,
+        master,
+        drive,
+        ledger,
+        distributions,
+        maps,
+    }
+}
+
+/// The printed summary of a run.
+pub fn summary(r: &Results) -> String {
+    let c = &r.collisions;
+    format!(
+        "{name}: {balls} balls of {d} mm, fill {fr:.3}, {rpm} rpm, {set} (e = {e}, μ_s = {mu}, μ_r = {mur})
+  driven {t:.3} s ({steps} steps in {wall:.1} s wall, {rtf:.3}× real time)
+  collisions        ball–ball {bb}, ball–wall {bw}
+  Ē_n per collision {en:.4e} J   (Eq. 20)
+  Ē_t per collision {et:.4e} J   (Eq. 21; with sliding work {ets:.4e} J)
+  f_coll            {f:.1} 1/s, f_coll/n_ball {fb:.2} 1/s
+  P_n, P_t          {pn:.4e} W, {pt:.4e} W   P_t/P_n = {ratio:.3}
+  dissipated        {pd:.4e} W in all channels (sliding {ps:.3e} W, rolling {pr:.3e} W)
+  drive power       {pw:.4e} W (F·v_jar), Ω·T_z = {wt:.4e} W, mean torque {tq:.4e} N m
+  energy balance    W_jar {wj:.4e} J, residual {res:.3e} J ({rel:.2e} of W_jar)
+",
+        name = r.scenario,
+        balls = r.balls,
+        d = r.diameter_m * 1e3,
+        fr = r.fill_ratio,
+        rpm = r.rpm,
+        set = r.coefficient_set,
+        e = r.restitution,
+        mu = r.sliding_friction,
+        mur = r.rolling_friction,
+        t = r.drive_s,
+        steps = r.steps,
+        wall = r.wall_time_s,
+        rtf = r.real_time_factor,
+        bb = c.ball_ball.count,
+        bw = c.ball_wall.count,
+        en = c.all.mean_normal_j,
+        et = c.all.mean_tangential_j,
+        ets = r.mean_tangential_with_sliding_j,
+        f = c.frequency_hz,
+        fb = c.frequency_per_ball_hz,
+        pn = r.power.normal_w,
+        pt = r.power.tangential_w,
+        ratio = r.power.ratio_t_n,
+        pd = r.power.total_dissipated_w,
+        ps = r.power.sliding_w,
+        pr = r.power.rolling_w,
+        pw = r.drive.mean_power_w,
+        wt = r.drive.omega_torque_w,
+        tq = r.drive.mean_torque_n_m,
+        wj = r.ledger.jar_work_j,
+        res = r.ledger.residual_j,
+        rel = r.ledger.residual_relative,
+    )
+}

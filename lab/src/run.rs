@@ -1,0 +1,163 @@
+//! `millstone run`: a scenario from start (or a checkpoint) to results.
+
+use crate::checkpoint::{self, LabState};
+use crate::error::LabError;
+use crate::fsutil::write_atomic;
+use crate::results::{self, Results};
+use crate::scenario::Scenario;
+use crate::series::Series;
+use crate::sim::{Phase, Run};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Write a checkpoint every this much simulated time [s].
+    pub checkpoint_every_s: Option<f64>,
+    /// Continue from this checkpoint.
+    pub resume: Option<PathBuf>,
+    /// Output folder (default: the scenario's).
+    pub out: Option<PathBuf>,
+    /// Write ParaView files into this folder every `vtk_every` steps.
+    pub vtk: Option<PathBuf>,
+    pub vtk_every: u64,
+    /// No progress bar, no summary on stdout.
+    pub quiet: bool,
+    /// Stop (as if killed) after this many steps of this invocation — for tests.
+    pub stop_after_steps: Option<u64>,
+}
+
+/// What a run left behind.
+pub struct Outcome {
+    pub results: Option<Results>,
+    pub out_dir: PathBuf,
+    pub state_hash: u64,
+    pub steps: u64,
+}
+
+/// Runs a scenario (or resumes a checkpoint) to the end and writes its outputs.
+pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, LabError> {
+    let started = Instant::now();
+    let given = match scenario_path {
+        Some(p) => Some(Scenario::load(p)?),
+        None => None,
+    };
+    let (mut run, lab, resumed) = match &opts.resume {
+        Some(ck) => {
+            let (run, lab) = checkpoint::load(ck, given.as_ref())?;
+            (run, lab, true)
+        }
+        None => {
+            let s = given.clone().ok_or_else(|| LabError::Other("a scenario file or --resume is needed".into()))?;
+            let run = Run::new(s, scenario_path.unwrap())?;
+            (run, LabState::default(), false)
+        }
+    };
+    let out_dir = opts.out.clone().unwrap_or_else(|| run.scenario.output_dir());
+    std::fs::create_dir_all(&out_dir).map_err(crate::error::io(&out_dir))?;
+    let series_path = out_dir.join("series.csv");
+    let mut series = Series::open(&series_path, if resumed { Some(lab.series_len) } else { None })?;
+    series.sync(&run.world);
+    let dt = run.scenario.run.dt_s;
+    let series_every = ((run.scenario.output.series_every_s / dt).round() as u64).max(1);
+    let mut next_series = if resumed { lab.next_series_step } else { series_every };
+    let ckpt_every = opts.checkpoint_every_s.map(|t| ((t / dt).round() as u64).max(1));
+    let ckpt_path = out_dir.join("checkpoint.bin");
+    let mut next_ckpt = ckpt_every.map(|k| (run.world.step_count() / k + 1) * k);
+    let vtk_every = opts.vtk_every.max(1);
+    let mut next_vtk = opts.vtk.as_ref().map(|_| (run.world.step_count() / vtk_every + 1) * vtk_every);
+    if let Some(dir) = &opts.vtk {
+        crate::vtk::write_frame(dir, &run, run.world.step_count() / vtk_every)?;
+    }
+
+    let total = run.total_steps();
+    let bar = progress_bar(opts.quiet, total, run.world.step_count());
+    let budget_end = opts.stop_after_steps.map(|n| run.world.step_count() + n);
+    let wall_start = Instant::now();
+    let step_start = run.world.step_count();
+    const CHUNK: u64 = 20_000;
+    while !run.finished() {
+        let now = run.world.step_count();
+        let mut target = (now + CHUNK).min(total).min(next_series);
+        if let Some(c) = next_ckpt {
+            target = target.min(c);
+        }
+        if let Some(v) = next_vtk {
+            target = target.min(v);
+        }
+        if let Some(b) = budget_end {
+            if now >= b {
+                break;
+            }
+            target = target.min(b);
+        }
+        run.advance(target - now)?;
+        let now = run.world.step_count();
+        if now >= next_series {
+            series.row(&mut run.world, if now <= run.settle_steps { Phase::Settle } else { Phase::Drive })?;
+            next_series += series_every;
+        }
+        if let (Some(v), Some(dir)) = (next_vtk, &opts.vtk) {
+            if now >= v {
+                crate::vtk::write_frame(dir, &run, now / vtk_every)?;
+                next_vtk = Some(v + vtk_every);
+            }
+        }
+        if let (Some(c), Some(k)) = (next_ckpt, ckpt_every) {
+            if now >= c {
+                series.flush()?;
+                checkpoint::save(&ckpt_path, &mut run, LabState { series_len: series.len(), next_series_step: next_series })?;
+                next_ckpt = Some(c + k);
+            }
+        }
+        if let Some(b) = &bar {
+            let wall = wall_start.elapsed().as_secs_f64();
+            let rtf = if wall > 0.0 { (now - step_start) as f64 * dt / wall } else { 0.0 };
+            b.set_position(now);
+            b.set_message(format!(
+                "{} t = {:.3} s, {:.3}× real time",
+                if run.phase() == Phase::Settle { "settling" } else { "driving " },
+                run.world.time(),
+                rtf
+            ));
+        }
+    }
+    series.flush()?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let state_hash = run.world.state_hash();
+    let steps = run.world.step_count();
+    if !run.finished() {
+        // Stopped early on purpose (tests): like a kill, no results.
+        return Ok(Outcome { results: None, out_dir, state_hash, steps });
+    }
+    // A final checkpoint lets a later run extend the drive.
+    if ckpt_every.is_some() {
+        checkpoint::save(&ckpt_path, &mut run, LabState { series_len: series.len(), next_series_step: next_series })?;
+    }
+    let res = results::compute(&mut run, started.elapsed().as_secs_f64());
+    let json = serde_json::to_string_pretty(&res).map_err(|e| LabError::Other(e.to_string()))?;
+    write_atomic(&out_dir.join("results.json"), json.as_bytes())?;
+    if run.scenario.output.plots {
+        crate::plots::run_plots(&out_dir, &res)?;
+    }
+    if !opts.quiet {
+        print!("{}", results::summary(&res));
+        println!("  wrote {}", out_dir.join("results.json").display());
+    }
+    Ok(Outcome { results: Some(res), out_dir, state_hash, steps })
+}
+
+fn progress_bar(quiet: bool, total: u64, at: u64) -> Option<indicatif::ProgressBar> {
+    if quiet {
+        return None;
+    }
+    let b = indicatif::ProgressBar::new(total);
+    b.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise}, eta {eta}]")
+            .expect("valid template"),
+    );
+    b.set_position(at);
+    Some(b)
+}

@@ -1,0 +1,361 @@
+//! Scenarios in TOML: every key in SI units and named so, unknown keys refused, every value
+//! checked with an error naming the file, the key and what was expected.
+
+use crate::error::LabError;
+use millstone_kernel::fill::{ball_count_for_fill, TABLE4_JAR_VOLUME_M3};
+use millstone_kernel::timestep::StepLimits;
+use millstone_kernel::{Coefficients, Material, Stadium, Vec3, WorldConfig};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A simulation scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Free-text name; also the default output folder `out/<name>`.
+    pub name: String,
+    #[serde(default)]
+    pub jar: JarSection,
+    pub balls: BallsSection,
+    /// Ball material.
+    #[serde(default)]
+    pub material: MaterialSection,
+    /// Wall material.
+    #[serde(default)]
+    pub wall: WallSection,
+    pub coefficients: CoefficientsSection,
+    pub run: RunSection,
+    #[serde(default)]
+    pub output: OutputSection,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JarSection {
+    pub straight_length_m: f64,
+    pub end_radius_m: f64,
+    pub depth_m: f64,
+    /// Orbit radius A [m].
+    pub amplitude_m: f64,
+    /// Largest |dΩ/dt| of the rpm ramp [rad/s²].
+    pub ramp_rad_s2: f64,
+}
+
+impl Default for JarSection {
+    fn default() -> Self {
+        let s = Stadium::EMAX_125ML;
+        JarSection {
+            straight_length_m: s.straight_length_m,
+            end_radius_m: s.end_radius_m,
+            depth_m: s.depth_m,
+            amplitude_m: 0.017,
+            ramp_rad_s2: 500.0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BallsSection {
+    pub diameter_m: f64,
+    /// Fill ratio f_r: ball volume over jar volume (Table 4). Give this or `count`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fill_ratio: Option<f64>,
+    /// Number of balls. Give this or `fill_ratio`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub count: Option<usize>,
+    /// Jar volume the fill ratio refers to [m³]; default: the volume Table 4's counts imply
+    /// (125.05 ml, see `millstone_kernel::fill`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fill_volume_m3: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSection {
+    pub density_kg_m3: f64,
+    pub youngs_modulus_pa: f64,
+    pub poisson_ratio: f64,
+}
+
+impl Default for MaterialSection {
+    fn default() -> Self {
+        let m = Material::STEEL_SOFT;
+        MaterialSection { density_kg_m3: m.density_kg_m3, youngs_modulus_pa: m.youngs_modulus_pa, poisson_ratio: m.poisson_ratio }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSection {
+    pub youngs_modulus_pa: f64,
+    pub poisson_ratio: f64,
+}
+
+impl Default for WallSection {
+    fn default() -> Self {
+        let m = Material::STEEL_SOFT;
+        WallSection { youngs_modulus_pa: m.youngs_modulus_pa, poisson_ratio: m.poisson_ratio }
+    }
+}
+
+/// A named coefficient set of Table 2 (`standard`, `calibrated`), explicit values, or a set
+/// with some values overridden.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoefficientsSection {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub set: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub restitution: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sliding_friction: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rolling_friction: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    pub rpm: f64,
+    /// Settling time with the jar at rest [s] (paper: 5).
+    pub settle_s: f64,
+    /// Driven time [s] (paper: 15).
+    pub drive_s: f64,
+    #[serde(default = "default_dt")]
+    pub dt_s: f64,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    #[serde(default = "default_gravity")]
+    pub gravity_m_s2: [f64; 3],
+    /// Largest rpm a command may ask for (the Emax's 2000 by default); also sets the impact
+    /// speed the time-step check assumes.
+    #[serde(default = "default_max_rpm")]
+    pub max_rpm: f64,
+}
+
+fn default_dt() -> f64 {
+    9.5e-7
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_gravity() -> [f64; 3] {
+    [0.0, -9.81, 0.0]
+}
+fn default_max_rpm() -> f64 {
+    2000.0
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Output folder; default `out/<name>`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dir: Option<PathBuf>,
+    /// Interval of the CSV time series [s of simulated time].
+    #[serde(default = "default_series")]
+    pub series_every_s: f64,
+    /// Steps between samples of the occupancy / granular-temperature grid.
+    #[serde(default = "default_grid")]
+    pub grid_every_steps: u32,
+    /// Write PNG and SVG plots.
+    #[serde(default = "default_true")]
+    pub plots: bool,
+}
+
+fn default_series() -> f64 {
+    1e-3
+}
+fn default_grid() -> u32 {
+    100
+}
+fn default_true() -> bool {
+    true
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        OutputSection { dir: None, series_every_s: default_series(), grid_every_steps: default_grid(), plots: true }
+    }
+}
+
+fn invalid(file: &Path, key: &str, value: impl std::fmt::Display, expected: &str) -> LabError {
+    LabError::Invalid { file: file.to_path_buf(), key: key.to_string(), value: value.to_string(), expected: expected.to_string() }
+}
+
+fn check(file: &Path, key: &str, v: f64, ok: bool, expected: &str) -> Result<(), LabError> {
+    if v.is_finite() && ok { Ok(()) } else { Err(invalid(file, key, v, expected)) }
+}
+
+impl Scenario {
+    /// Reads and checks a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, LabError> {
+        let text = std::fs::read_to_string(path).map_err(|e| LabError::Io { path: path.to_path_buf(), source: e })?;
+        Scenario::parse(&text, path)
+    }
+
+    /// Parses and checks scenario text; `file` names it in errors.
+    pub fn parse(text: &str, file: &Path) -> Result<Scenario, LabError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| LabError::Toml { file: file.to_path_buf(), message: e.to_string() })?;
+        s.validate(file)?;
+        Ok(s)
+    }
+
+    /// Checks every value; the errors name the file and the key.
+    pub fn validate(&self, file: &Path) -> Result<(), LabError> {
+        let j = &self.jar;
+        check(file, "jar.straight_length_m", j.straight_length_m, j.straight_length_m >= 0.0, "finite and >= 0")?;
+        check(file, "jar.end_radius_m", j.end_radius_m, j.end_radius_m > 0.0, "finite and > 0")?;
+        check(file, "jar.depth_m", j.depth_m, j.depth_m > 0.0, "finite and > 0")?;
+        check(file, "jar.amplitude_m", j.amplitude_m, j.amplitude_m >= 0.0, "finite and >= 0")?;
+        check(file, "jar.ramp_rad_s2", j.ramp_rad_s2, j.ramp_rad_s2 > 0.0, "finite and > 0")?;
+        let b = &self.balls;
+        check(file, "balls.diameter_m", b.diameter_m, b.diameter_m > 0.0, "finite and > 0")?;
+        match (b.fill_ratio, b.count) {
+            (Some(_), Some(_)) => return Err(invalid(file, "balls.count", b.count.unwrap(), "either `fill_ratio` or `count`, not both")),
+            (None, None) => return Err(invalid(file, "balls", "no fill_ratio or count", "`fill_ratio` (0 < f_r ≤ 0.74) or `count`")),
+            (Some(f), None) => check(file, "balls.fill_ratio", f, f > 0.0 && f <= 0.74, "in (0, 0.74]")?,
+            (None, Some(n)) => {
+                if n == 0 || n > crate::sim::MAX_BALLS {
+                    return Err(invalid(file, "balls.count", n, &format!("in 1..={}", crate::sim::MAX_BALLS)));
+                }
+            }
+        }
+        if let Some(v) = b.fill_volume_m3 {
+            check(file, "balls.fill_volume_m3", v, v > 0.0, "finite and > 0")?;
+        }
+        let m = &self.material;
+        check(file, "material.density_kg_m3", m.density_kg_m3, m.density_kg_m3 > 0.0, "finite and > 0")?;
+        check(file, "material.youngs_modulus_pa", m.youngs_modulus_pa, m.youngs_modulus_pa > 0.0, "finite and > 0")?;
+        check(file, "material.poisson_ratio", m.poisson_ratio, (0.0..0.5).contains(&m.poisson_ratio), "in [0, 0.5)")?;
+        let w = &self.wall;
+        check(file, "wall.youngs_modulus_pa", w.youngs_modulus_pa, w.youngs_modulus_pa > 0.0, "finite and > 0")?;
+        check(file, "wall.poisson_ratio", w.poisson_ratio, (0.0..0.5).contains(&w.poisson_ratio), "in [0, 0.5)")?;
+        self.coefficient_values(file)?;
+        let r = &self.run;
+        check(file, "run.max_rpm", r.max_rpm, r.max_rpm > 0.0, "finite and > 0")?;
+        check(file, "run.rpm", r.rpm, r.rpm >= 0.0 && r.rpm <= r.max_rpm, &format!("in [0, run.max_rpm = {}]", r.max_rpm))?;
+        check(file, "run.settle_s", r.settle_s, r.settle_s >= 0.0, "finite and >= 0")?;
+        check(file, "run.drive_s", r.drive_s, r.drive_s > 0.0, "finite and > 0")?;
+        check(file, "run.dt_s", r.dt_s, r.dt_s > 0.0 && r.dt_s < 1e-3, "in (0, 1e-3)")?;
+        for (k, g) in r.gravity_m_s2.iter().enumerate() {
+            check(file, &format!("run.gravity_m_s2[{k}]"), *g, true, "finite")?;
+        }
+        let o = &self.output;
+        check(file, "output.series_every_s", o.series_every_s, o.series_every_s > 0.0, "finite and > 0")?;
+        // The kernel checks the rest (time step against the Rayleigh and Hertz times, fit).
+        let cfg = self.world_config();
+        cfg.check_time_step(0.5 * b.diameter_m).map_err(|e| invalid(file, "run.dt_s", r.dt_s, &e.to_string()))?;
+        Ok(())
+    }
+
+    /// The coefficients: the named set with any explicit value overriding it.
+    pub fn coefficient_values(&self, file: &Path) -> Result<Coefficients, LabError> {
+        let c = &self.coefficients;
+        let base = match c.set.as_deref() {
+            Some("standard") => Some(Coefficients::STANDARD),
+            Some("calibrated") => Some(Coefficients::CALIBRATED),
+            Some(other) => return Err(invalid(file, "coefficients.set", format!("\"{other}\""), "\"standard\" or \"calibrated\"")),
+            None => None,
+        };
+        let pick = |key: &str, v: Option<f64>, from: Option<f64>| -> Result<f64, LabError> {
+            v.or(from).ok_or_else(|| invalid(file, &format!("coefficients.{key}"), "missing", "a value, or `set`"))
+        };
+        let out = Coefficients {
+            restitution: pick("restitution", c.restitution, base.map(|b| b.restitution))?,
+            sliding_friction: pick("sliding_friction", c.sliding_friction, base.map(|b| b.sliding_friction))?,
+            rolling_friction: pick("rolling_friction", c.rolling_friction, base.map(|b| b.rolling_friction))?,
+        };
+        check(file, "coefficients.restitution", out.restitution, out.restitution > 0.0 && out.restitution <= 1.0, "in (0, 1]")?;
+        check(file, "coefficients.sliding_friction", out.sliding_friction, out.sliding_friction >= 0.0, "finite and >= 0")?;
+        check(file, "coefficients.rolling_friction", out.rolling_friction, out.rolling_friction >= 0.0, "finite and >= 0")?;
+        Ok(out)
+    }
+
+    /// A short label of the coefficient set.
+    pub fn coefficient_label(&self) -> String {
+        match (&self.coefficients.set, self.coefficients.restitution, self.coefficients.sliding_friction, self.coefficients.rolling_friction) {
+            (Some(s), None, None, None) => s.clone(),
+            _ => "explicit".into(),
+        }
+    }
+
+    /// Number of balls (from the count or the fill ratio).
+    pub fn ball_count(&self) -> usize {
+        match (self.balls.count, self.balls.fill_ratio) {
+            (Some(n), _) => n,
+            (None, Some(f)) => {
+                ball_count_for_fill(f, self.balls.fill_volume_m3.unwrap_or(TABLE4_JAR_VOLUME_M3), self.balls.diameter_m)
+            }
+            (None, None) => 0,
+        }
+    }
+
+    /// Fill ratio: the given one, or the count's ball volume over the jar volume.
+    pub fn fill_ratio(&self) -> f64 {
+        match self.balls.fill_ratio {
+            Some(f) => f,
+            None => {
+                let d = self.balls.diameter_m;
+                self.ball_count() as f64 * std::f64::consts::PI * d * d * d / 6.0
+                    / self.balls.fill_volume_m3.unwrap_or(TABLE4_JAR_VOLUME_M3)
+            }
+        }
+    }
+
+    pub fn stadium(&self) -> Stadium {
+        Stadium { straight_length_m: self.jar.straight_length_m, end_radius_m: self.jar.end_radius_m, depth_m: self.jar.depth_m }
+    }
+
+    pub fn world_config(&self) -> WorldConfig {
+        let m = &self.material;
+        let w = &self.wall;
+        WorldConfig {
+            dt: self.run.dt_s,
+            gravity: Vec3::from_array(self.run.gravity_m_s2),
+            jar: self.stadium(),
+            amplitude_m: self.jar.amplitude_m,
+            max_angular_acceleration_rad_s2: self.jar.ramp_rad_s2,
+            max_rpm: self.run.max_rpm,
+            ball: Material { youngs_modulus_pa: m.youngs_modulus_pa, poisson_ratio: m.poisson_ratio, density_kg_m3: m.density_kg_m3 },
+            wall: Material { youngs_modulus_pa: w.youngs_modulus_pa, poisson_ratio: w.poisson_ratio, density_kg_m3: m.density_kg_m3 },
+            skin_fraction: 0.2,
+            limits: StepLimits::default(),
+            grid_every: self.output.grid_every_steps,
+        }
+    }
+
+    /// Output folder.
+    pub fn output_dir(&self) -> PathBuf {
+        self.output.dir.clone().unwrap_or_else(|| PathBuf::from("out").join(sanitize(&self.name)))
+    }
+
+    /// A stable fingerprint of everything that determines the simulation (not the outputs).
+    pub fn fingerprint(&self) -> u64 {
+        let mut s = self.clone();
+        s.output = OutputSection::default();
+        s.run.drive_s = 0.0;
+        let text = serde_json::to_string(&s).expect("scenario serialises");
+        fnv1a(text.as_bytes())
+    }
+
+    /// The scenario as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("scenario serialises to TOML")
+    }
+}
+
+/// Keeps letters, digits, '-', '_' and '.'; the rest becomes '_'.
+pub fn sanitize(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect()
+}
+
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01B3);
+    }
+    h
+}

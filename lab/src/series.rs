@@ -1,0 +1,112 @@
+//! CSV time series: one row per interval of simulated time, appended and flushed as the run
+//! goes, so a killed run keeps what it computed.
+
+use crate::error::{io, LabError};
+use crate::sim::{LabWorld, Phase};
+use std::io::{Seek, Write};
+use std::path::{Path, PathBuf};
+
+pub const HEADER: &str = "t_s,phase,omega_rad_s,kinetic_j,potential_j,elastic_j,jar_work_j,\
+normal_damping_j,tangential_damping_j,sliding_j,rolling_j,spring_term_j,residual_j,\
+collisions_ball_ball,collisions_ball_wall,drive_power_w,torque_drive_z_n_m\n";
+
+pub struct Series {
+    path: PathBuf,
+    file: std::fs::File,
+    len: u64,
+    last_energy: f64,
+    last_time: f64,
+}
+
+impl Series {
+    /// Starts a new series file (truncating), or reopens one cut back to `keep` bytes.
+    pub fn open(path: &Path, keep: Option<u64>) -> Result<Series, LabError> {
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(io(dir))?;
+        }
+        let mut s = match keep {
+            None => {
+                let mut f = std::fs::File::create(path).map_err(io(path))?;
+                f.write_all(HEADER.as_bytes()).map_err(io(path))?;
+                Series { path: path.to_path_buf(), file: f, len: HEADER.len() as u64, last_energy: 0.0, last_time: 0.0 }
+            }
+            Some(n) => {
+                let f = std::fs::OpenOptions::new().read(true).write(true).open(path).map_err(io(path))?;
+                let actual = f.metadata().map_err(io(path))?.len();
+                if actual < n {
+                    return Err(LabError::Checkpoint {
+                        file: path.to_path_buf(),
+                        message: format!("series has {actual} bytes, the checkpoint expects at least {n}"),
+                    });
+                }
+                f.set_len(n).map_err(io(path))?;
+                Series { path: path.to_path_buf(), file: f, len: n, last_energy: 0.0, last_time: 0.0 }
+            }
+        };
+        s.file.seek(std::io::SeekFrom::End(0)).map_err(io(path))?;
+        Ok(s)
+    }
+
+    /// Bytes written so far.
+    pub fn len(&self) -> u64 {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Remembers the drive energy at a restart point, for the next interval's mean power.
+    pub fn sync(&mut self, w: &LabWorld) {
+        self.last_energy = w.drive().energy;
+        self.last_time = w.drive().time;
+    }
+
+    /// Appends one row for the world's current state.
+    pub fn row(&mut self, w: &mut LabWorld, phase: Phase) -> Result<(), LabError> {
+        let d = *w.drive();
+        if d.time < self.last_time {
+            // Statistics were reset (driving started): the interval starts there.
+            self.last_energy = 0.0;
+            self.last_time = 0.0;
+        }
+        let dt = d.time - self.last_time;
+        let power = if dt > 0.0 { (d.energy - self.last_energy) / dt } else { 0.0 };
+        self.last_energy = d.energy;
+        self.last_time = d.time;
+        let omega = w.jar().omega;
+        let torque = w.probe().drive_torque_z;
+        let c = *w.collisions();
+        let l = *w.ledger();
+        let t = l.total;
+        let sum = |f: fn(&millstone_kernel::ledger::Channels) -> f64| f(&t.ball_ball) + f(&t.ball_wall);
+        let line = format!(
+            "{:.9},{},{:.6},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3e},{},{},{:.6e},{:.6e}\n",
+            w.time(),
+            if phase == Phase::Settle { "settle" } else { "drive" },
+            omega,
+            l.now.kinetic_translation + l.now.kinetic_rotation,
+            l.now.potential,
+            l.now.elastic,
+            t.jar_work,
+            sum(|c| c.normal_damping),
+            sum(|c| c.tangential_damping),
+            sum(|c| c.sliding),
+            sum(|c| c.rolling),
+            sum(|c| c.spring_term),
+            l.residual(),
+            c.ball_ball.count,
+            c.ball_wall.count,
+            power,
+            torque
+        );
+        self.file.write_all(line.as_bytes()).map_err(io(&self.path))?;
+        self.len += line.len() as u64;
+        Ok(())
+    }
+
+    pub fn flush(&mut self) -> Result<(), LabError> {
+        self.file.flush().map_err(io(&self.path))?;
+        self.file.sync_data().map_err(io(&self.path))
+    }
+}
