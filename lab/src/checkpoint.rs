@@ -18,12 +18,15 @@ const MAGIC: &[u8; 8] = b"MSTNCKPT";
 pub const FORMAT_VERSION: u32 = 1;
 
 /// What the lab keeps besides the kernel state.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LabState {
     /// Bytes of the series CSV written up to this checkpoint.
     pub series_len: u64,
     /// Step of the next series row.
     pub next_series_step: u64,
+    /// Drive energy and time at the last series row (for the next row's interval power).
+    pub series_last_energy: f64,
+    pub series_last_time: f64,
 }
 
 struct Writer(Vec<u8>);
@@ -96,6 +99,8 @@ pub fn save(path: &Path, run: &mut Run, lab: LabState) -> Result<(), LabError> {
     push_text(&mut w.0, &run.scenario.to_toml());
     w.0.extend_from_slice(&lab.series_len.to_le_bytes());
     w.0.extend_from_slice(&lab.next_series_step.to_le_bytes());
+    w.0.extend_from_slice(&lab.series_last_energy.to_bits().to_le_bytes());
+    w.0.extend_from_slice(&lab.series_last_time.to_bits().to_le_bytes());
     run.world
         .visit_state(&mut w)
         .map_err(|e| LabError::Checkpoint { file: path.to_path_buf(), message: e.to_string() })?;
@@ -144,7 +149,12 @@ pub fn load(path: &Path, expected: Option<&Scenario>) -> Result<(Run, LabState),
             )));
         }
     }
-    let lab = LabState { series_len: r.u64v(), next_series_step: r.u64v() };
+    let lab = LabState {
+        series_len: r.u64v(),
+        next_series_step: r.u64v(),
+        series_last_energy: f64::from_bits(r.u64v()),
+        series_last_time: f64::from_bits(r.u64v()),
+    };
     // A longer drive may be asked for on resume: take durations from the given scenario.
     let scenario = match expected {
         Some(want) => want.clone(),

@@ -57,7 +57,9 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
     std::fs::create_dir_all(&out_dir).map_err(crate::error::io(&out_dir))?;
     let series_path = out_dir.join("series.csv");
     let mut series = Series::open(&series_path, if resumed { Some(lab.series_len) } else { None })?;
-    series.sync(&run.world);
+    if resumed {
+        series.restore_last(lab.series_last_energy, lab.series_last_time);
+    }
     let dt = run.scenario.run.dt_s;
     let series_every = ((run.scenario.output.series_every_s / dt).round() as u64).max(1);
     let mut next_series = if resumed { lab.next_series_step } else { series_every };
@@ -106,7 +108,7 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
         if let (Some(c), Some(k)) = (next_ckpt, ckpt_every) {
             if now >= c {
                 series.flush()?;
-                checkpoint::save(&ckpt_path, &mut run, LabState { series_len: series.len(), next_series_step: next_series })?;
+                checkpoint::save(&ckpt_path, &mut run, lab_state(&series, next_series))?;
                 next_ckpt = Some(c + k);
             }
         }
@@ -134,7 +136,7 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
     }
     // A final checkpoint lets a later run extend the drive.
     if ckpt_every.is_some() {
-        checkpoint::save(&ckpt_path, &mut run, LabState { series_len: series.len(), next_series_step: next_series })?;
+        checkpoint::save(&ckpt_path, &mut run, lab_state(&series, next_series))?;
     }
     let res = results::compute(&mut run, started.elapsed().as_secs_f64());
     let json = serde_json::to_string_pretty(&res).map_err(|e| LabError::Other(e.to_string()))?;
@@ -147,6 +149,11 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
         println!("  wrote {}", out_dir.join("results.json").display());
     }
     Ok(Outcome { results: Some(res), out_dir, state_hash, steps })
+}
+
+fn lab_state(series: &Series, next_series: u64) -> LabState {
+    let (e, t) = series.last();
+    LabState { series_len: series.len(), next_series_step: next_series, series_last_energy: e, series_last_time: t }
 }
 
 fn progress_bar(quiet: bool, total: u64, at: u64) -> Option<indicatif::ProgressBar> {

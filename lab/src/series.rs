@@ -56,10 +56,15 @@ impl Series {
         self.len == 0
     }
 
-    /// Remembers the drive energy at a restart point, for the next interval's mean power.
-    pub fn sync(&mut self, w: &LabWorld) {
-        self.last_energy = w.drive().energy;
-        self.last_time = w.drive().time;
+    /// Drive energy and time at the last row.
+    pub fn last(&self) -> (f64, f64) {
+        (self.last_energy, self.last_time)
+    }
+
+    /// Restores the last row's drive energy and time (from a checkpoint).
+    pub fn restore_last(&mut self, energy: f64, time: f64) {
+        self.last_energy = energy;
+        self.last_time = time;
     }
 
     /// Appends one row for the world's current state.

@@ -1,0 +1,106 @@
+//! Checkpoints: N + resume + N steps equal 2N straight, bit for bit; a killed run loses at most
+//! one checkpoint interval; bad checkpoints are refused with the file and the key.
+
+mod common;
+use common::*;
+use millstone_lab::run::{run, RunOptions};
+
+#[test]
+fn resume_is_bit_identical() {
+    big(|| {
+        let dir = tmp("ckpt_resume");
+        let scen = short_scenario(&dir, "ck", 0.01, 0.03);
+        let quiet = RunOptions { quiet: true, ..RunOptions::default() };
+        // 2N straight.
+        let straight = run(Some(&scen), &RunOptions { out: Some(dir.join("straight")), ..quiet.clone() }).unwrap();
+        // N, "killed" right after a checkpoint, then resumed for the rest.
+        let total = straight.steps;
+        let half = total / 2;
+        let dt = 9.5e-7;
+        let every = half as f64 * dt;
+        let a = run(
+            Some(&scen),
+            &RunOptions { out: Some(dir.join("split")), checkpoint_every_s: Some(every), stop_after_steps: Some(half), ..quiet.clone() },
+        )
+        .unwrap();
+        assert!(a.results.is_none() && a.steps == half);
+        let b = run(
+            None,
+            &RunOptions { out: Some(dir.join("split")), resume: Some(dir.join("split/checkpoint.bin")), ..quiet.clone() },
+        )
+        .unwrap();
+        assert_eq!(b.steps, total);
+        assert_eq!(b.state_hash, straight.state_hash, "resumed run differs from the straight run");
+        // The results agree too, and so does the series file.
+        let (ra, rb) = (straight.results.unwrap(), b.results.unwrap());
+        assert_eq!(ra.collisions, rb.collisions);
+        assert_eq!(ra.ledger, rb.ledger);
+        let sa = std::fs::read_to_string(dir.join("straight/series.csv")).unwrap();
+        let sb = std::fs::read_to_string(dir.join("split/series.csv")).unwrap();
+        assert_eq!(sa, sb);
+    });
+}
+
+#[test]
+fn a_killed_run_loses_at_most_one_interval() {
+    big(|| {
+        let dir = tmp("ckpt_kill");
+        let scen = short_scenario(&dir, "kill", 0.005, 0.02);
+        let dt = 9.5e-7;
+        let every_steps = 4000u64;
+        let killed_at = 3 * every_steps + 2500;
+        let a = run(
+            Some(&scen),
+            &RunOptions {
+                quiet: true,
+                out: Some(dir.clone()),
+                checkpoint_every_s: Some(every_steps as f64 * dt),
+                stop_after_steps: Some(killed_at),
+                ..RunOptions::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(a.steps, killed_at);
+        let (r, _) = millstone_lab::checkpoint::load(&dir.join("checkpoint.bin"), None).unwrap();
+        let saved = r.world.step_count();
+        assert!(killed_at - saved <= every_steps, "checkpoint at {saved}, killed at {killed_at}");
+        assert_eq!(saved, 3 * every_steps);
+    });
+}
+
+#[test]
+fn bad_checkpoints_are_refused() {
+    big(|| {
+        let dir = tmp("ckpt_bad");
+        let scen = short_scenario(&dir, "bad", 0.002, 0.004);
+        let other = short_scenario(&dir, "other", 0.002, 0.004);
+        std::fs::write(&other, std::fs::read_to_string(&other).unwrap().replace("rpm = 600.0", "rpm = 900.0")).unwrap();
+        run(Some(&scen), &RunOptions { quiet: true, out: Some(dir.clone()), checkpoint_every_s: Some(0.001), ..RunOptions::default() }).unwrap();
+        let ck = dir.join("checkpoint.bin");
+        // Another scenario.
+        let s = millstone_lab::Scenario::load(&other).unwrap();
+        let e = millstone_lab::checkpoint::load(&ck, Some(&s)).err().unwrap().to_string();
+        assert!(e.contains("checkpoint.bin") && e.contains("scenario_fingerprint") && e.contains("other"), "{e}");
+        // Truncated.
+        let bytes = std::fs::read(&ck).unwrap();
+        let cut = dir.join("cut.bin");
+        std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+        let e = millstone_lab::checkpoint::load(&cut, None).err().unwrap().to_string();
+        assert!(e.contains("cut.bin") && e.contains("checksum"), "{e}");
+        // Another version of the format.
+        let mut v = bytes.clone();
+        v[8] = 99;
+        let n = v.len();
+        let sum = millstone_lab::scenario::fnv1a(&v[..n - 8]);
+        v[n - 8..].copy_from_slice(&sum.to_le_bytes());
+        let ver = dir.join("ver.bin");
+        std::fs::write(&ver, &v).unwrap();
+        let e = millstone_lab::checkpoint::load(&ver, None).err().unwrap().to_string();
+        assert!(e.contains("ver.bin") && e.contains("format_version") && e.contains("expected 1"), "{e}");
+        // Not a checkpoint at all.
+        let e = millstone_lab::checkpoint::load(&scen, None).err().unwrap().to_string();
+        assert!(e.contains("not a millstone checkpoint"), "{e}");
+        // The good one still loads, nothing was overwritten.
+        assert!(millstone_lab::checkpoint::load(&ck, None).is_ok());
+    });
+}

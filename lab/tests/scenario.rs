@@ -1,0 +1,69 @@
+//! Bad scenarios: a wrong key, unit or value → an error naming the file, the key and what was
+//! expected.
+
+use millstone_lab::Scenario;
+use std::path::Path;
+
+const GOOD: &str = r#"name = "t"
+[balls]
+diameter_m = 0.010
+fill_ratio = 0.10
+[coefficients]
+set = "calibrated"
+[run]
+rpm = 600.0
+settle_s = 0.1
+drive_s = 0.1
+"#;
+
+fn err(text: &str) -> String {
+    Scenario::parse(text, Path::new("bad.toml")).err().expect("must be refused").to_string()
+}
+
+#[test]
+fn good_scenario_parses() {
+    let s = Scenario::parse(GOOD, Path::new("good.toml")).unwrap();
+    assert_eq!(s.ball_count(), 24);
+    assert_eq!(s.run.dt_s, 9.5e-7);
+}
+
+#[test]
+fn launch_configs_parse() {
+    for f in ["reference.toml"] {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch_configs").join(f);
+        Scenario::load(&p).unwrap_or_else(|e| panic!("{e}"));
+    }
+}
+
+#[test]
+fn wrong_keys_units_and_values() {
+    // Unknown key (a unit the schema does not have).
+    let e = err(&GOOD.replace("diameter_m", "diameter_mm"));
+    assert!(e.contains("bad.toml") && e.contains("diameter_mm"), "{e}");
+    let e = err(&GOOD.replace("[run]", "[run]\ntemperature_k = 300"));
+    assert!(e.contains("bad.toml") && e.contains("temperature_k"), "{e}");
+    // Values.
+    for (from, to, key) in [
+        ("fill_ratio = 0.10", "fill_ratio = 0.9", "balls.fill_ratio"),
+        ("fill_ratio = 0.10", "fill_ratio = -0.1", "balls.fill_ratio"),
+        ("rpm = 600.0", "rpm = 2500.0", "run.rpm"),
+        ("drive_s = 0.1", "drive_s = 0.0", "run.drive_s"),
+        ("set = \"calibrated\"", "set = \"wet\"", "coefficients.set"),
+        ("set = \"calibrated\"", "restitution = 0.5", "coefficients.sliding_friction"),
+        ("set = \"calibrated\"", "set = \"calibrated\"\nrestitution = 1.5", "coefficients.restitution"),
+        ("diameter_m = 0.010", "diameter_m = 0.0", "balls.diameter_m"),
+        ("[run]", "[run]\ndt_s = 1e-5", "run.dt_s"),
+    ] {
+        let e = err(&GOOD.replace(from, to));
+        assert!(e.contains("bad.toml") && e.contains(key), "expected {key} in: {e}");
+    }
+    // A step too large names both times.
+    let e = err(&GOOD.replace("[run]", "[run]\ndt_s = 5e-6"));
+    assert!(e.contains("Rayleigh") && e.contains("Hertz"), "{e}");
+    // Both fill ratio and count.
+    let e = err(&GOOD.replace("fill_ratio = 0.10", "fill_ratio = 0.10\ncount = 3"));
+    assert!(e.contains("balls.count"), "{e}");
+    // Not TOML at all: line and column.
+    let e = err("name = \n");
+    assert!(e.contains("bad.toml") && e.contains("line 1"), "{e}");
+}
