@@ -38,6 +38,39 @@ impl Wall {
     pub const ALL: [Wall; 3] = [Wall::FaceBack, Wall::FaceFront, Wall::Side];
 }
 
+/// Which walls a world has.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum WallShape {
+    /// The stadium jar of [`Stadium`] (the mill). The default.
+    #[default]
+    Jar,
+    /// One infinite flat plate through the jar frame's origin, normal +z (the drop-test rig of
+    /// the measured-data contract); it uses the [`Wall::FaceBack`] slot.
+    Plate,
+}
+
+impl WallShape {
+    /// Like [`Stadium::touching`], for this shape.
+    #[inline(always)]
+    pub fn touching(self, jar: &Stadium, wall: Wall, p: Vec3, r: f64) -> Option<(f64, Vec3)> {
+        match self {
+            WallShape::Jar => jar.touching(wall, p, r),
+            WallShape::Plate => match wall {
+                Wall::FaceBack if p.z < r => Some((p.z, Vec3::new(0.0, 0.0, 1.0))),
+                _ => None,
+            },
+        }
+    }
+
+    /// Whether a ball of radius r at p (jar frame) is clear of every wall.
+    pub fn contains_ball(self, jar: &Stadium, p: Vec3, r: f64) -> bool {
+        match self {
+            WallShape::Jar => jar.contains_ball(p, r),
+            WallShape::Plate => p.z > r,
+        }
+    }
+}
+
 /// The piece of the side wall a contact is on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SidePiece {

@@ -20,8 +20,8 @@ pub mod timestep;
 pub mod world;
 
 pub use error::{CommandError, ConfigError, StepError};
-pub use jar::{rad_s_to_rpm, rpm_to_rad_s, JarMotion, Stadium, Wall};
+pub use jar::{rad_s_to_rpm, rpm_to_rad_s, JarMotion, Stadium, Wall, WallShape};
 pub use law::{ContactLaw, HertzMindlin, Laws};
 pub use material::{Coefficients, InteractionProps, Material};
 pub use math::Vec3;
-pub use world::{BallInit, DriveStats, JarProbe, World, WorldConfig};
+pub use world::{BallInit, Drag, DriveStats, JarProbe, World, WorldConfig};

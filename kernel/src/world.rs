@@ -6,7 +6,7 @@ use crate::detect;
 use crate::error::{CommandError, ConfigError, StepError};
 use crate::fill;
 use crate::grid::CellGrid;
-use crate::jar::{JarMotion, Stadium, Wall};
+use crate::jar::{JarMotion, Stadium, Wall, WallShape};
 use crate::law::{ContactLaw, ContactOutput, HertzMindlin, Kinematics, Laws};
 use crate::ledger::{Channels, EnergyLedger, Flows, Stored};
 use crate::material::{effective_youngs, Coefficients, InteractionProps, Material};
@@ -24,6 +24,8 @@ pub struct WorldConfig {
     pub gravity: Vec3,
     /// Jar geometry.
     pub jar: Stadium,
+    /// Which walls there are: the jar (default) or a single plate (calibration rig).
+    pub walls: WallShape,
     /// Orbit radius A [m] (default 0.017).
     pub amplitude_m: f64,
     /// Largest |dΩ/dt| of the rpm ramp [rad/s²] (default 500).
@@ -40,6 +42,28 @@ pub struct WorldConfig {
     pub limits: StepLimits,
     /// Sample the occupancy/temperature grid every this many steps (0: never; default 100).
     pub grid_every: u32,
+    /// Air drag on the balls (none by default).
+    pub drag: Drag,
+}
+
+/// Drag of the air on a ball, relative to the air, which moves with the jar:
+/// F = −(6π η R + ½ ρ_air C_d π R² |w|) w, w = v − v_jar (Stokes + quadratic form drag).
+///
+/// Units: η in Pa s, ρ_air in kg/m³, C_d dimensionless; F in N. Channel: air drag, booked as
+/// −F·(v̄ − v_jar) dt; the jar's share F·v_jar dt goes to the jar's work (it moves the air).
+/// Source: e.g. Clift, Grace & Weber, *Bubbles, Drops and Particles* (1978); for a sphere at
+/// 10² < Re < 10⁵, C_d ≈ 0.4–0.5.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Drag {
+    pub air_density_kg_m3: f64,
+    pub drag_coefficient: f64,
+    pub air_viscosity_pa_s: f64,
+}
+
+impl Drag {
+    pub fn is_on(&self) -> bool {
+        self.air_density_kg_m3 * self.drag_coefficient != 0.0 || self.air_viscosity_pa_s != 0.0
+    }
 }
 
 impl Default for WorldConfig {
@@ -48,6 +72,7 @@ impl Default for WorldConfig {
             dt: 9.5e-7,
             gravity: Vec3::new(0.0, -9.81, 0.0),
             jar: Stadium::EMAX_125ML,
+            walls: WallShape::Jar,
             amplitude_m: 0.017,
             max_angular_acceleration_rad_s2: 500.0,
             max_rpm: 2000.0,
@@ -56,6 +81,7 @@ impl Default for WorldConfig {
             skin_fraction: 0.2,
             limits: StepLimits::default(),
             grid_every: 100,
+            drag: Drag::default(),
         }
     }
 }
@@ -64,8 +90,14 @@ impl WorldConfig {
     /// The paper's model (Hertz–Mindlin, constant rolling torque) for these coefficients, the
     /// same set for ball–ball and ball–wall contacts.
     pub fn paper_laws(&self, c: Coefficients) -> Result<Laws<HertzMindlin>, ConfigError> {
+        self.laws_with(c, HertzMindlin::from_props)
+    }
+
+    /// Ball–ball and ball–wall laws built by `make` from this configuration's materials and the
+    /// coefficients.
+    pub fn laws_with<L>(&self, c: Coefficients, make: impl Fn(&InteractionProps) -> L) -> Result<Laws<L>, ConfigError> {
         let (bb, bw) = self.interaction_props(c)?;
-        Ok(Laws { ball_ball: HertzMindlin::from_props(&bb), ball_wall: HertzMindlin::from_props(&bw) })
+        Ok(Laws { ball_ball: make(&bb), ball_wall: make(&bw) })
     }
 
     /// Ball–ball and ball–wall interaction properties for these coefficients (validated).
@@ -143,6 +175,15 @@ impl WorldConfig {
         for (key, g) in [("gravity.x", self.gravity.x), ("gravity.y", self.gravity.y), ("gravity.z", self.gravity.z)] {
             if !g.is_finite() {
                 return Err(ConfigError::Invalid { what: "world", key, value: g, expected: "finite" });
+            }
+        }
+        for (key, v) in [
+            ("drag.air_density_kg_m3", self.drag.air_density_kg_m3),
+            ("drag.drag_coefficient", self.drag.drag_coefficient),
+            ("drag.air_viscosity_pa_s", self.drag.air_viscosity_pa_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ConfigError::Invalid { what: "world", key, value: v, expected: "finite and >= 0" });
             }
         }
         self.jar.validate()?;
@@ -266,6 +307,8 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     active_wall_balls: [u32; N],
     n_active_wall_balls: usize,
     walls: WallTable<L::History, N>,
+    /// Drag force on each ball this step [N] (only when drag is on).
+    drag_force: Axes<N>,
     /// Σ wall spring forces on the balls at the last step (for the jar's trapezoidal work).
     wall_spring_prev: Vec3,
     /// Σ stored elastic energy of open contacts after the last step [J].
@@ -316,6 +359,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             active_wall_balls: [0; N],
             n_active_wall_balls: 0,
             walls: WallTable::new(),
+            drag_force: Axes::ZERO,
             wall_spring_prev: Vec3::ZERO,
             elastic: 0.0,
             ledger: EnergyLedger::default(),
@@ -347,7 +391,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             }
         }
         self.cfg.check_time_step(b.radius)?;
-        if !self.cfg.jar.contains_ball(b.position - self.jar_position, b.radius) {
+        if !self.cfg.walls.contains_ball(&self.cfg.jar, b.position - self.jar_position, b.radius) {
             return Err(ConfigError::BallDoesNotFit { index, overlaps_ball: None });
         }
         for j in 0..index {
@@ -741,6 +785,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         self.ball_ball_contacts(step_no, &mut flows.ball_ball, &mut elastic);
         self.ball_wall_contacts(step_no, &mut flows.ball_wall, &mut elastic, &mut wall_spring, &mut wall_damp, &mut torque_eq24)?;
 
+        // Body forces: air drag, relative to the air that moves with the jar.
+        if self.cfg.drag.is_on() {
+            self.apply_drag(u);
+        }
+
         // 6. kick (gravity included)
         let g = self.cfg.gravity;
         let mut finite = 0.0;
@@ -776,7 +825,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
 
         // 7. counters: dissipation at mid-step velocities, jar work, drive
         self.ledger_pass(&mut flows, u);
-        flows.jar_work = ((self.wall_spring_prev + wall_spring) * 0.5 + wall_damp).dot(jar_step);
+        flows.jar_work += ((self.wall_spring_prev + wall_spring) * 0.5 + wall_damp).dot(jar_step);
         self.wall_spring_prev = wall_spring;
         self.elastic = elastic;
         self.ledger.step = flows;
@@ -920,6 +969,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let dt = self.cfg.dt;
         let law = &self.laws.ball_wall;
         let jar = self.cfg.jar;
+        let shape = self.cfg.walls;
         let x_jar = self.jar_position;
         let u = self.jar_drift_velocity;
         let centre = self.jar.orbit_centre;
@@ -933,7 +983,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let p = x - x_jar;
             let ri = b.radius[i];
             for (slot, &wall) in Wall::ALL.iter().enumerate() {
-                let touching = jar.touching(wall, p, ri);
+                let touching = shape.touching(&jar, wall, p, ri);
                 let Some((dist, nrm)) = touching else {
                     if w.active[i][slot] {
                         w.active[i][slot] = false;
@@ -1002,6 +1052,13 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let b = &self.balls;
         let mid_v = |i: usize| b.velocity.get(i) - b.force.get(i) * (0.5 * b.inv_mass[i] * dt);
         let mid_w = |i: usize| b.angular_velocity.get(i) - b.torque.get(i) * (0.5 * b.inv_inertia[i] * dt);
+        if self.cfg.drag.is_on() {
+            for i in 0..b.len {
+                let f = self.drag_force.get(i);
+                flows.drag -= f.dot(mid_v(i) - u) * dt;
+                flows.jar_work += f.dot(u) * dt;
+            }
+        }
         let t = &mut self.pairs[self.current];
         for a in 0..self.n_active_pairs {
             let s = self.active_pairs[a] as usize;
@@ -1026,6 +1083,19 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let e = dissipation(sc, v_rel, wi, Vec3::ZERO, dt);
                 book(&mut flows.ball_wall, &mut w.collision[i][slot], e);
             }
+        }
+    }
+
+    fn apply_drag(&mut self, u: Vec3) {
+        let d = self.cfg.drag;
+        let b = &mut self.balls;
+        for i in 0..b.len {
+            let r = b.radius[i];
+            let w = b.velocity.get(i) - u;
+            let c = 6.0 * PI * d.air_viscosity_pa_s * r + 0.5 * d.air_density_kg_m3 * d.drag_coefficient * PI * r * r * w.norm();
+            let f = w * (-c);
+            self.drag_force.set(i, f);
+            b.force.add(i, f);
         }
     }
 

@@ -315,6 +315,7 @@ impl Scenario {
             dt: self.run.dt_s,
             gravity: Vec3::from_array(self.run.gravity_m_s2),
             jar: self.stadium(),
+            walls: millstone_kernel::WallShape::Jar,
             amplitude_m: self.jar.amplitude_m,
             max_angular_acceleration_rad_s2: self.jar.ramp_rad_s2,
             max_rpm: self.run.max_rpm,
@@ -323,6 +324,7 @@ impl Scenario {
             skin_fraction: 0.2,
             limits: StepLimits::default(),
             grid_every: self.output.grid_every_steps,
+            drag: millstone_kernel::Drag::default(),
         }
     }
 

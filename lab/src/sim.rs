@@ -2,7 +2,8 @@
 
 use crate::error::LabError;
 use crate::scenario::Scenario;
-use millstone_kernel::{HertzMindlin, World};
+use millstone_kernel::law::DynLaw;
+use millstone_kernel::World;
 use std::path::Path;
 
 /// Most balls a lab world holds.
@@ -12,7 +13,7 @@ pub const MAX_PAIRS: usize = 16384;
 
 /// The lab's world: capacity for every case of Table 4 and more. About 10 MB: it lives in a
 /// `Box`, and is built on a thread with a large stack (see `main`).
-pub type LabWorld = World<MAX_BALLS, MAX_PAIRS, HertzMindlin>;
+pub type LabWorld = World<MAX_BALLS, MAX_PAIRS, DynLaw>;
 
 /// Where a run is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -49,7 +50,7 @@ impl Run {
     pub fn empty(scenario: Scenario, file: &Path) -> Result<Run, LabError> {
         let cfg = scenario.world_config();
         let c = scenario.coefficient_values(file)?;
-        let laws = cfg.paper_laws(c).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?;
+        let laws = cfg.laws_with(c, DynLaw::paper).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?;
         let world = Box::new(LabWorld::new(cfg, laws).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?);
         let dt = scenario.run.dt_s;
         let settle_steps = (scenario.run.settle_s / dt).round() as u64;
@@ -101,7 +102,7 @@ pub fn build_world(s: &Scenario, file: &Path) -> Result<Box<LabWorld>, LabError>
     let cfg = s.world_config();
     let c = s.coefficient_values(file)?;
     let config_err = |e| LabError::Config { file: file.to_path_buf(), source: e };
-    let laws = cfg.paper_laws(c).map_err(config_err)?;
+    let laws = cfg.laws_with(c, DynLaw::paper).map_err(config_err)?;
     let mut w = Box::new(LabWorld::new(cfg, laws).map_err(config_err)?);
     w.fill(s.ball_count(), s.balls.diameter_m, s.run.seed).map_err(config_err)?;
     Ok(w)

@@ -21,11 +21,13 @@
 //! ball j receives the opposite force.
 
 pub mod cohesion;
+pub mod dynamic;
 pub mod hertz;
 pub mod mindlin;
 pub mod rolling;
 
 pub use cohesion::NoCohesion;
+pub use dynamic::DynLaw;
 pub use hertz::{Hertz, NormalClamp};
 pub use mindlin::MindlinHistory;
 pub use rolling::ConstantTorque;

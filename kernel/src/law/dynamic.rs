@@ -1,0 +1,118 @@
+//! Contact laws chosen at run time: one enum per slot, each implementing the slot's trait by
+//! `match` (the lab and `diagnose` pick the model from a file; the kernel's benches use the
+//! static [`HertzMindlin`](super::HertzMindlin)).
+//!
+//! Every variant's per-contact history lives in one small struct per slot, so the enum's
+//! history type is fixed; a stateless variant leaves it untouched.
+
+use super::{
+    CohesionLaw, CohesionOutput, Composite, ConstantTorque, Hertz, Kinematics, MindlinHistory, NoCohesion,
+    NormalLaw, NormalOutput, RollingLaw, RollingOutput, TangentialLaw, TangentialOutput,
+};
+use crate::law::mindlin::TangentialHistory;
+use crate::law::Separation;
+use crate::material::InteractionProps;
+use crate::snapshot::{StateVisitor, Visit};
+
+/// History room for any normal or cohesion variant: two numbers.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SlotHistory {
+    pub a: f64,
+    pub b: f64,
+}
+
+impl Visit for SlotHistory {
+    fn visit(&mut self, v: &mut impl StateVisitor) {
+        v.f64(&mut self.a);
+        v.f64(&mut self.b);
+    }
+}
+
+/// Normal slot, chosen at run time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum NormalModel {
+    Hertz(Hertz),
+}
+
+impl NormalLaw for NormalModel {
+    type History = SlotHistory;
+    #[inline(always)]
+    fn force(&self, _h: &mut SlotHistory, k: &Kinematics) -> NormalOutput {
+        match self {
+            NormalModel::Hertz(l) => l.force(&mut (), k),
+        }
+    }
+}
+
+/// Cohesion slot, chosen at run time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum CohesionModel {
+    None(NoCohesion),
+}
+
+impl CohesionLaw for CohesionModel {
+    type History = SlotHistory;
+    #[inline(always)]
+    fn force(&self, _h: &mut SlotHistory, k: &Kinematics, n: &NormalOutput) -> CohesionOutput {
+        match self {
+            CohesionModel::None(l) => l.force(&mut (), k, n),
+        }
+    }
+}
+
+/// Tangential slot, chosen at run time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum TangentialModel {
+    Mindlin(MindlinHistory),
+}
+
+impl TangentialLaw for TangentialModel {
+    type History = TangentialHistory;
+    #[inline(always)]
+    fn force(&self, h: &mut TangentialHistory, k: &Kinematics, n: &NormalOutput, load: f64) -> TangentialOutput {
+        match self {
+            TangentialModel::Mindlin(l) => l.force(h, k, n, load),
+        }
+    }
+    #[inline]
+    fn separate(&self, h: &TangentialHistory) -> Separation {
+        match self {
+            TangentialModel::Mindlin(l) => l.separate(h),
+        }
+    }
+}
+
+/// Rolling slot, chosen at run time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum RollingModel {
+    Constant(ConstantTorque),
+}
+
+impl RollingLaw for RollingModel {
+    type History = SlotHistory;
+    #[inline(always)]
+    fn torque(&self, _h: &mut SlotHistory, k: &Kinematics, load: f64) -> RollingOutput {
+        match self {
+            RollingModel::Constant(l) => l.torque(&mut (), k, load),
+        }
+    }
+}
+
+/// A contact law assembled at run time.
+pub type DynLaw = Composite<NormalModel, CohesionModel, TangentialModel, RollingModel>;
+
+impl DynLaw {
+    /// The paper's model, as a run-time law.
+    pub fn paper(p: &InteractionProps) -> Self {
+        Composite {
+            normal: NormalModel::Hertz(Hertz::from_props(p)),
+            cohesion: CohesionModel::None(NoCohesion),
+            tangential: TangentialModel::Mindlin(MindlinHistory::from_props(p)),
+            rolling: RollingModel::Constant(ConstantTorque::from_props(p)),
+        }
+    }
+}
