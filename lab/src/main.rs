@@ -37,6 +37,9 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Compare measured calibration-rig data with the model, name what it misses, fit the
+    /// extension and report the gain.
+    Diagnose(millstone_lab::diagnose::DiagnoseArgs),
 }
 
 fn main() -> ExitCode {
@@ -63,5 +66,6 @@ fn execute(cli: Cli) -> Result<(), millstone_lab::LabError> {
             run(scenario.as_deref(), &opts)?;
             Ok(())
         }
+        Command::Diagnose(args) => millstone_lab::diagnose::main(&args),
     }
 }
