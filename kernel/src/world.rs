@@ -309,6 +309,9 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     walls: WallTable<L::History, N>,
     /// Drag force on each ball this step [N] (only when drag is on).
     drag_force: Axes<N>,
+    /// Mid-step velocities ½(v_before + v_after) of the last kick, for the ledger.
+    mid_velocity: Axes<N>,
+    mid_angular_velocity: Axes<N>,
     /// Σ wall spring forces on the balls at the last step (for the jar's trapezoidal work).
     wall_spring_prev: Vec3,
     /// Σ stored elastic energy of open contacts after the last step [J].
@@ -360,6 +363,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             n_active_wall_balls: 0,
             walls: WallTable::new(),
             drag_force: Axes::ZERO,
+            mid_velocity: Axes::ZERO,
+            mid_angular_velocity: Axes::ZERO,
             wall_spring_prev: Vec3::ZERO,
             elastic: 0.0,
             ledger: EnergyLedger::default(),
@@ -795,19 +800,28 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let mut finite = 0.0;
         {
             let b = &mut self.balls;
+            let (mv, mw) = (&mut self.mid_velocity, &mut self.mid_angular_velocity);
             for i in 0..n {
                 let m = b.mass[i];
                 b.force.x[i] += m * g.x;
                 b.force.y[i] += m * g.y;
                 b.force.z[i] += m * g.z;
                 let im = b.inv_mass[i] * dt;
-                b.velocity.x[i] += b.force.x[i] * im;
-                b.velocity.y[i] += b.force.y[i] * im;
-                b.velocity.z[i] += b.force.z[i] * im;
+                let (dvx, dvy, dvz) = (b.force.x[i] * im, b.force.y[i] * im, b.force.z[i] * im);
+                mv.x[i] = b.velocity.x[i] + 0.5 * dvx;
+                mv.y[i] = b.velocity.y[i] + 0.5 * dvy;
+                mv.z[i] = b.velocity.z[i] + 0.5 * dvz;
+                b.velocity.x[i] += dvx;
+                b.velocity.y[i] += dvy;
+                b.velocity.z[i] += dvz;
                 let ii = b.inv_inertia[i] * dt;
-                b.angular_velocity.x[i] += b.torque.x[i] * ii;
-                b.angular_velocity.y[i] += b.torque.y[i] * ii;
-                b.angular_velocity.z[i] += b.torque.z[i] * ii;
+                let (dwx, dwy, dwz) = (b.torque.x[i] * ii, b.torque.y[i] * ii, b.torque.z[i] * ii);
+                mw.x[i] = b.angular_velocity.x[i] + 0.5 * dwx;
+                mw.y[i] = b.angular_velocity.y[i] + 0.5 * dwy;
+                mw.z[i] = b.angular_velocity.z[i] + 0.5 * dwz;
+                b.angular_velocity.x[i] += dwx;
+                b.angular_velocity.y[i] += dwy;
+                b.angular_velocity.z[i] += dwz;
                 finite += b.position.x[i] + b.position.y[i] + b.position.z[i];
                 finite += b.velocity.x[i] + b.velocity.y[i] + b.velocity.z[i];
                 finite += b.angular_velocity.x[i] + b.angular_velocity.y[i] + b.angular_velocity.z[i];
@@ -890,6 +904,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     #[inline(always)]
     fn ball_ball_contacts(&mut self, step_no: u64, ch: &mut Channels, elastic: &mut f64) {
         let dt = self.cfg.dt;
+        let inv_dt = 1.0 / dt;
         let law = &self.laws.ball_ball;
         let b = &mut self.balls;
         let t = &mut self.pairs[self.current];
@@ -931,6 +946,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 lever_j: rj,
                 inertia_eff: t.i_eff[s],
                 dt,
+                inv_dt,
             };
             if !t.active[s] {
                 t.active[s] = true;
@@ -967,6 +983,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         torque_eq24: &mut f64,
     ) -> Result<(), StepError> {
         let dt = self.cfg.dt;
+        let inv_dt = 1.0 / dt;
         let law = &self.laws.ball_wall;
         let jar = self.cfg.jar;
         let shape = self.cfg.walls;
@@ -1012,6 +1029,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     lever_j: 0.0,
                     inertia_eff: b.inertia[i],
                     dt,
+                    inv_dt,
                 };
                 if !w.active[i][slot] {
                     w.active[i][slot] = true;
@@ -1050,8 +1068,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     fn ledger_pass(&mut self, flows: &mut Flows, u: Vec3) {
         let dt = self.cfg.dt;
         let b = &self.balls;
-        let mid_v = |i: usize| b.velocity.get(i) - b.force.get(i) * (0.5 * b.inv_mass[i] * dt);
-        let mid_w = |i: usize| b.angular_velocity.get(i) - b.torque.get(i) * (0.5 * b.inv_inertia[i] * dt);
+        let (mv, mw) = (&self.mid_velocity, &self.mid_angular_velocity);
+        let mid_v = |i: usize| mv.get(i);
+        let mid_w = |i: usize| mw.get(i);
         if self.cfg.drag.is_on() {
             for i in 0..b.len {
                 let f = self.drag_force.get(i);

@@ -19,7 +19,7 @@ fn scene() -> Box<Mill> {
 
 /// The hash of the fixed scene. A change of this value means the physics or its floating-point
 /// order changed: if that was intended, say why in the commit and update the value.
-const GOLDEN: u64 = 0x53fb_2c70_c137_e321;
+const GOLDEN: u64 = 0x0a84_268f_59d5_d4c2;
 
 #[test]
 fn golden_state_hash() {

@@ -36,13 +36,16 @@ pub struct Hertz {
     pub y_eff: f64,
     /// 2 √(5/6) |β| [-].
     pub damping_factor: f64,
+    /// 2 √(5/6) |β| √(2 Y*): γ_n = this × √(a m*) [√Pa].
+    pub gamma_factor: f64,
     pub clamp: NormalClamp,
 }
 
 impl Hertz {
     pub fn from_props(p: &InteractionProps) -> Self {
         let beta = damping_ratio(p.coefficients.restitution);
-        Hertz { y_eff: p.y_eff, damping_factor: 2.0 * sqrt(5.0 / 6.0) * (-beta), clamp: NormalClamp::None }
+        let damping_factor = 2.0 * sqrt(5.0 / 6.0) * (-beta);
+        Hertz { y_eff: p.y_eff, damping_factor, gamma_factor: damping_factor * sqrt(2.0 * p.y_eff), clamp: NormalClamp::None }
     }
 }
 
@@ -53,12 +56,20 @@ impl NormalLaw for Hertz {
     fn force(&self, _h: &mut (), k: &Kinematics) -> NormalOutput {
         let a = sqrt(k.r_eff * k.delta_n);
         let f_elastic = (4.0 / 3.0) * self.y_eff * a * k.delta_n;
-        let s_n = 2.0 * self.y_eff * a;
-        let gamma_n = self.damping_factor * sqrt(s_n * k.m_eff);
+        // γ_n = 2√(5/6)|β| √(S_n m*) with S_n = 2 Y* a.
+        let sqrt_radius_mass = sqrt(a * k.m_eff);
+        let gamma_n = self.gamma_factor * sqrt_radius_mass;
         let mut f_damping = -gamma_n * k.v_n;
         if self.clamp == NormalClamp::NonAttractive && f_elastic + f_damping < 0.0 {
             f_damping = -f_elastic;
         }
-        NormalOutput { f_elastic, f_damping, contact_radius: a, load: f_elastic, stored: 0.4 * f_elastic * k.delta_n }
+        NormalOutput {
+            f_elastic,
+            f_damping,
+            contact_radius: a,
+            sqrt_radius_mass,
+            load: f_elastic,
+            stored: 0.4 * f_elastic * k.delta_n,
+        }
     }
 }

@@ -52,6 +52,8 @@ pub struct MindlinHistory {
     pub k_t_factor: f64,
     /// 2 √(5/6) |β| [-].
     pub damping_factor: f64,
+    /// 2 √(5/6) |β| √(8 G*): γ_t = this × √(a m*) [√Pa].
+    pub gamma_factor: f64,
     /// μ_s [-].
     pub mu_s: f64,
 }
@@ -59,9 +61,11 @@ pub struct MindlinHistory {
 impl MindlinHistory {
     pub fn from_props(p: &InteractionProps) -> Self {
         let beta = damping_ratio(p.coefficients.restitution);
+        let damping_factor = 2.0 * sqrt(5.0 / 6.0) * (-beta);
         MindlinHistory {
             k_t_factor: 8.0 * p.g_eff,
-            damping_factor: 2.0 * sqrt(5.0 / 6.0) * (-beta),
+            damping_factor,
+            gamma_factor: damping_factor * sqrt(8.0 * p.g_eff),
             mu_s: p.coefficients.sliding_friction,
         }
     }
@@ -97,7 +101,8 @@ impl TangentialLaw for MindlinHistory {
         let d_pre = d_old + k.v_t * k.dt;
         let spring_term = 0.5 * (k_t - k_old) * d_old.dot(d_pre);
 
-        let gamma_t = self.damping_factor * sqrt(k_t * k.m_eff);
+        // γ_t = 2√(5/6)|β| √(S_t m*), S_t = K_t = 8 G* a.
+        let gamma_t = self.gamma_factor * n.sqrt_radius_mass;
         let f_spring = d_pre * (-k_t);
         let f_damp = k.v_t * (-gamma_t);
         let limit = self.mu_s * load;

@@ -60,6 +60,8 @@ pub struct Kinematics {
     pub inertia_eff: f64,
     /// Time step [s].
     pub dt: f64,
+    /// 1 / dt [1/s].
+    pub inv_dt: f64,
 }
 
 /// Output of the normal slot.
@@ -71,6 +73,8 @@ pub struct NormalOutput {
     pub f_damping: f64,
     /// Contact radius a = sqrt(R* δ_n) [m], shared with the tangential slot.
     pub contact_radius: f64,
+    /// √(a m*) [√(m kg)], shared so the tangential damping needs no square root of its own.
+    pub sqrt_radius_mass: f64,
     /// The load that friction and rolling resistance scale with [N], ≥ 0.
     pub load: f64,
     /// Elastic energy stored in the normal spring [J].

@@ -42,10 +42,11 @@ impl RollingLaw for ConstantTorque {
             return RollingOutput::default();
         }
         let w = sqrt(w2);
-        let cap = k.inertia_eff * w / k.dt;
+        let inv_w = 1.0 / w;
+        let cap = k.inertia_eff * w * k.inv_dt;
         let mag = self.mu_r * load;
-        let scale_i = (mag * k.lever_i).min(cap) / w;
-        let scale_j = (mag * k.lever_j).min(cap) / w;
+        let scale_i = (mag * k.lever_i).min(cap) * inv_w;
+        let scale_j = (mag * k.lever_j).min(cap) * inv_w;
         RollingOutput { torque_i: k.omega_rel * (-scale_i), torque_j: k.omega_rel * scale_j }
     }
 }
