@@ -10,6 +10,7 @@ pub mod run;
 pub mod scenario;
 pub mod series;
 pub mod sim;
+pub mod sweep;
 pub mod vtk;
 
 pub use error::LabError;

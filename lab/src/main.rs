@@ -37,6 +37,31 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Run a sweep's cases in parallel (skipping finished ones), or emit it for Slurm, or
+    /// estimate its wall time.
+    Sweep {
+        /// Sweep TOML (base scenario + grid).
+        file: PathBuf,
+        /// Sweep folder (default: the sweep file's output.dir, else out/<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Parallel workers (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Write a Slurm job array into DIR instead of running: `--emit slurm DIR`.
+        #[arg(long, num_args = 2, value_names = ["KIND", "DIR"])]
+        emit: Option<Vec<String>>,
+        /// Estimate the wall time of the sweep at its durations instead of running it.
+        #[arg(long)]
+        estimate: bool,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Run case INDEX of a prepared sweep folder (what each Slurm array task runs).
+    #[command(hide = true)]
+    RunCase { dir: PathBuf, index: usize },
+    /// Gather the results of a sweep folder into collected.json and collected.csv.
+    Collect { dir: PathBuf },
     /// Compare measured calibration-rig data with the model, name what it misses, fit the
     /// extension and report the gain.
     Diagnose(millstone_lab::diagnose::DiagnoseArgs),
@@ -62,10 +87,53 @@ fn execute(cli: Cli) -> Result<(), millstone_lab::LabError> {
                     return Err(millstone_lab::LabError::Other(format!("--checkpoint-every {t}: expected a positive number of seconds")));
                 }
             }
-            let opts = RunOptions { checkpoint_every_s: checkpoint_every, resume, out, vtk, vtk_every, quiet, stop_after_steps: None };
+            let opts = RunOptions { checkpoint_every_s: checkpoint_every, resume, out, vtk, vtk_every, quiet, ..RunOptions::default() };
             run(scenario.as_deref(), &opts)?;
             Ok(())
         }
         Command::Diagnose(args) => millstone_lab::diagnose::main(&args),
+        Command::Sweep { file, out, jobs, emit, estimate, quiet } => {
+            use millstone_lab::sweep;
+            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+            if estimate {
+                print!("{}", sweep::estimate(&file, jobs)?);
+                return Ok(());
+            }
+            match emit.as_deref() {
+                Some([kind, dir]) if kind == "slurm" => {
+                    let dir = PathBuf::from(dir);
+                    let m = sweep::prepare(&file, &dir)?;
+                    let job = sweep::emit_slurm(&dir, &m)?;
+                    println!("{} cases; submit with: sbatch {}", m.cases.len(), job.display());
+                    println!("then gather with: millstone collect {}", dir.display());
+                    Ok(())
+                }
+                Some([kind, _]) => Err(millstone_lab::LabError::Other(format!("--emit {kind}: only `slurm` is supported"))),
+                Some(_) => unreachable!("clap takes two values"),
+                None => {
+                    let dir = match out {
+                        Some(d) => d,
+                        None => sweep::SweepFile::load(&file)?.dir(),
+                    };
+                    let m = sweep::prepare(&file, &dir)?;
+                    let ran = sweep::run_local(&dir, &m, jobs, quiet)?;
+                    let c = sweep::collect(&dir)?;
+                    println!("sweep {}: ran {ran} case(s), {} of {} finished; collected in {}", m.name, c.cases.len(), m.cases.len(), dir.join("collected.json").display());
+                    Ok(())
+                }
+            }
+        }
+        Command::RunCase { dir, index } => {
+            let m = millstone_lab::sweep::load_manifest(&dir)?;
+            let r = millstone_lab::sweep::run_case(&dir, &m, index, None)?;
+            println!("case {index} ({}): done, {} collisions", r.scenario, r.collisions.all.count);
+            Ok(())
+        }
+        Command::Collect { dir } => {
+            let c = millstone_lab::sweep::collect(&dir)?;
+            println!("{}: {} case(s) collected, {} missing{}", dir.display(), c.cases.len(), c.missing.len(),
+                if c.missing.is_empty() { String::new() } else { format!(": {}", c.missing.join(", ")) });
+            if c.missing.is_empty() { Ok(()) } else { Err(millstone_lab::LabError::Other(format!("{} case(s) have no results yet", c.missing.len()))) }
+        }
     }
 }

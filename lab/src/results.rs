@@ -182,6 +182,9 @@ pub struct Maps {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Results {
     pub scenario: String,
+    /// Fingerprint of the scenario the results are of (see `Scenario::fingerprint`).
+    #[serde(default)]
+    pub fingerprint: u64,
     pub balls: usize,
     pub diameter_m: f64,
     pub fill_ratio: f64,
@@ -295,6 +298,7 @@ pub fn compute(run: &mut Run, wall_time_s: f64) -> Results {
     let steps = w.step_count();
     Results {
         scenario: s.name.clone(),
+        fingerprint: s.fingerprint(),
         balls: n_ball,
         diameter_m: d,
         fill_ratio: s.fill_ratio(),

@@ -25,6 +25,8 @@ pub struct RunOptions {
     pub quiet: bool,
     /// Stop (as if killed) after this many steps of this invocation — for tests.
     pub stop_after_steps: Option<u64>,
+    /// Updated with the step count as the run goes (for a sweep's progress display).
+    pub progress: Option<std::sync::Arc<std::sync::atomic::AtomicU64>>,
 }
 
 /// What a run left behind.
@@ -111,6 +113,9 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
                 checkpoint::save(&ckpt_path, &mut run, lab_state(&series, next_series))?;
                 next_ckpt = Some(c + k);
             }
+        }
+        if let Some(p) = &opts.progress {
+            p.store(now, std::sync::atomic::Ordering::Relaxed);
         }
         if let Some(b) = &bar {
             let wall = wall_start.elapsed().as_secs_f64();

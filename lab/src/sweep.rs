@@ -1,0 +1,522 @@
+//! Sweeps: a grid of cases around a base scenario, run in parallel on all cores (resumable:
+//! finished cases are skipped, an interrupted case continues from its checkpoint), or emitted
+//! as a Slurm job array whose tasks run one case each with the same binary; `collect` gathers
+//! the results either way.
+//!
+//! Layout of a sweep folder:
+//!
+//! ```text
+//! DIR/sweep.toml              the sweep file as given
+//! DIR/manifest.json           the cases, in array order
+//! DIR/cases/<id>/scenario.toml, results.json, series.csv, checkpoint.bin
+//! DIR/collected.json, DIR/collected.csv   (millstone collect)
+//! DIR/job.sbatch, DIR/logs/   (--emit slurm)
+//! ```
+
+use crate::error::{io, LabError};
+use crate::fsutil::write_atomic;
+use crate::results::Results;
+use crate::run::{run, RunOptions};
+use crate::scenario::{sanitize, Scenario};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// A sweep file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    pub name: String,
+    /// Base scenario, relative to the sweep file.
+    pub base: PathBuf,
+    pub grid: Grid,
+    #[serde(default)]
+    pub run: RunOverrides,
+    #[serde(default)]
+    pub output: SweepOutput,
+}
+
+/// The axes of the grid; every combination is a case. Missing axes keep the base's value.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Grid {
+    pub coefficients: Option<Vec<String>>,
+    pub diameter_m: Option<Vec<f64>>,
+    pub rpm: Option<Vec<f64>>,
+    pub fill_ratio: Option<Vec<f64>>,
+    pub count: Option<Vec<usize>>,
+    pub seed: Option<Vec<u64>>,
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunOverrides {
+    pub settle_s: Option<f64>,
+    pub drive_s: Option<f64>,
+    pub dt_s: Option<f64>,
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepOutput {
+    /// Sweep folder (default out/<name>).
+    pub dir: Option<PathBuf>,
+    /// Checkpoint interval of each case [s of simulated time] (default 1).
+    pub checkpoint_every_s: Option<f64>,
+    /// Plots per case (default false).
+    pub plots: Option<bool>,
+    /// Series interval per case [s] (default 0.01).
+    pub series_every_s: Option<f64>,
+}
+
+/// One case of a sweep.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Case {
+    pub id: String,
+    /// Relative to the sweep folder.
+    pub scenario: PathBuf,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Manifest {
+    pub name: String,
+    pub cases: Vec<Case>,
+    pub checkpoint_every_s: f64,
+}
+
+impl SweepFile {
+    pub fn load(path: &Path) -> Result<SweepFile, LabError> {
+        let text = std::fs::read_to_string(path).map_err(io(path))?;
+        let s: SweepFile = toml::from_str(&text).map_err(|e| LabError::Toml { file: path.to_path_buf(), message: e.to_string() })?;
+        Ok(s)
+    }
+
+    /// The cases' scenarios, in a fixed order (coefficients, diameter, rpm, fill, count, seed).
+    pub fn expand(&self, file: &Path) -> Result<Vec<Scenario>, LabError> {
+        let base_path = file.parent().unwrap_or(Path::new(".")).join(&self.base);
+        let base = Scenario::load(&base_path)?;
+        let g = &self.grid;
+        let one = |v: &Option<Vec<f64>>| v.clone().map(|v| v.into_iter().map(Some).collect()).unwrap_or(vec![None]);
+        let sets: Vec<Option<String>> = g.coefficients.clone().map(|v| v.into_iter().map(Some).collect()).unwrap_or(vec![None]);
+        let counts: Vec<Option<usize>> = g.count.clone().map(|v| v.into_iter().map(Some).collect()).unwrap_or(vec![None]);
+        let seeds: Vec<Option<u64>> = g.seed.clone().map(|v| v.into_iter().map(Some).collect()).unwrap_or(vec![None]);
+        if g.fill_ratio.is_some() && g.count.is_some() {
+            return Err(LabError::Invalid {
+                file: file.to_path_buf(),
+                key: "grid.count".into(),
+                value: "given with grid.fill_ratio".into(),
+                expected: "either fill_ratio or count".into(),
+            });
+        }
+        let mut out = Vec::new();
+        for set in &sets {
+            for d in one(&g.diameter_m) {
+                for rpm in one(&g.rpm) {
+                    for fr in one(&g.fill_ratio) {
+                        for n in &counts {
+                            for seed in &seeds {
+                                let mut s = base.clone();
+                                if let Some(set) = set {
+                                    s.coefficients = crate::scenario::CoefficientsSection {
+                                        set: Some(set.clone()),
+                                        restitution: None,
+                                        sliding_friction: None,
+                                        rolling_friction: None,
+                                    };
+                                }
+                                if let Some(d) = d {
+                                    s.balls.diameter_m = d;
+                                }
+                                if let Some(rpm) = rpm {
+                                    s.run.rpm = rpm;
+                                }
+                                if let Some(fr) = fr {
+                                    s.balls.fill_ratio = Some(fr);
+                                    s.balls.count = None;
+                                }
+                                if let Some(n) = n {
+                                    s.balls.count = Some(*n);
+                                    s.balls.fill_ratio = None;
+                                }
+                                if let Some(seed) = seed {
+                                    s.run.seed = *seed;
+                                }
+                                let r = &self.run;
+                                if let Some(v) = r.settle_s {
+                                    s.run.settle_s = v;
+                                }
+                                if let Some(v) = r.drive_s {
+                                    s.run.drive_s = v;
+                                }
+                                if let Some(v) = r.dt_s {
+                                    s.run.dt_s = v;
+                                }
+                                s.output.plots = self.output.plots.unwrap_or(false);
+                                s.output.series_every_s = self.output.series_every_s.unwrap_or(0.01);
+                                s.name = case_id(&s, seed.is_some());
+                                s.validate(file)?;
+                                out.push(s);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let mut ids: Vec<&str> = out.iter().map(|s| s.name.as_str()).collect();
+        ids.sort();
+        ids.dedup();
+        if ids.len() != out.len() {
+            return Err(LabError::Other(format!("{}: the grid has duplicate cases", file.display())));
+        }
+        Ok(out)
+    }
+
+    pub fn dir(&self) -> PathBuf {
+        self.output.dir.clone().unwrap_or_else(|| PathBuf::from("out").join(sanitize(&self.name)))
+    }
+}
+
+/// `calibrated_d10mm_600rpm_fr0.100` (and `_n24`, `_s3` when given as count or seed).
+pub fn case_id(s: &Scenario, with_seed: bool) -> String {
+    let mut id = format!("{}_d{}mm_{}rpm", s.coefficient_label(), trim(s.balls.diameter_m * 1e3), trim(s.run.rpm));
+    match (s.balls.fill_ratio, s.balls.count) {
+        (Some(f), _) => id += &format!("_fr{f:.3}"),
+        (None, Some(n)) => id += &format!("_n{n}"),
+        _ => {}
+    }
+    if with_seed {
+        id += &format!("_s{}", s.run.seed);
+    }
+    sanitize(&id)
+}
+
+fn trim(v: f64) -> String {
+    let s = format!("{v:.4}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+/// Writes the sweep folder (scenarios and manifest) for a sweep file; returns the manifest.
+pub fn prepare(file: &Path, dir: &Path) -> Result<Manifest, LabError> {
+    let sweep = SweepFile::load(file)?;
+    let scenarios = sweep.expand(file)?;
+    std::fs::create_dir_all(dir.join("cases")).map_err(io(dir))?;
+    let text = std::fs::read_to_string(file).map_err(io(file))?;
+    write_atomic(&dir.join("sweep.toml"), text.as_bytes())?;
+    let mut cases = Vec::new();
+    for s in scenarios {
+        let case_dir = dir.join("cases").join(&s.name);
+        let mut s = s;
+        s.output.dir = Some(case_dir.clone());
+        let rel = PathBuf::from("cases").join(&s.name).join("scenario.toml");
+        let path = dir.join(&rel);
+        // Keep an existing scenario file if it is the same case (a rerun); refuse to overwrite a
+        // different one: it belongs to results already there.
+        if let Ok(old) = Scenario::load(&path) {
+            if old.fingerprint() != s.fingerprint() {
+                return Err(LabError::Invalid {
+                    file: path.clone(),
+                    key: "scenario_fingerprint".into(),
+                    value: format!("{:#x}", old.fingerprint()),
+                    expected: format!("{:#x} for case `{}` of {} (choose another output folder)", s.fingerprint(), s.name, file.display()),
+                });
+            }
+        }
+        write_atomic(&path, s.to_toml().as_bytes())?;
+        cases.push(Case { id: s.name.clone(), scenario: rel });
+    }
+    let manifest = Manifest { name: sweep.name.clone(), cases, checkpoint_every_s: sweep.output.checkpoint_every_s.unwrap_or(1.0) };
+    let json = serde_json::to_string_pretty(&manifest).map_err(|e| LabError::Other(e.to_string()))?;
+    write_atomic(&dir.join("manifest.json"), json.as_bytes())?;
+    Ok(manifest)
+}
+
+pub fn load_manifest(dir: &Path) -> Result<Manifest, LabError> {
+    let p = dir.join("manifest.json");
+    let text = std::fs::read_to_string(&p).map_err(|e| LabError::Other(format!("{}: not a sweep folder ({e})", dir.display())))?;
+    serde_json::from_str(&text).map_err(|e| LabError::Invalid {
+        file: p.clone(),
+        key: "manifest".into(),
+        value: e.to_string(),
+        expected: "a manifest written by `millstone sweep`".into(),
+    })
+}
+
+/// Whether a case has results for exactly its scenario.
+pub fn finished(dir: &Path, case: &Case) -> Result<Option<Results>, LabError> {
+    let scen = Scenario::load(&dir.join(&case.scenario))?;
+    let p = dir.join("cases").join(&case.id).join("results.json");
+    let Ok(text) = std::fs::read_to_string(&p) else { return Ok(None) };
+    let r: Results = serde_json::from_str(&text).map_err(|e| LabError::Invalid {
+        file: p.clone(),
+        key: "results".into(),
+        value: e.to_string(),
+        expected: "results.json written by `millstone run`".into(),
+    })?;
+    let same = r.fingerprint == scen.fingerprint() && (r.drive_s - scen.run.drive_s).abs() <= 2.0 * scen.run.dt_s;
+    Ok(if same { Some(r) } else { None })
+}
+
+/// Runs one case: resumes its checkpoint if there is one, skips it if it is finished.
+pub fn run_case(dir: &Path, manifest: &Manifest, index: usize, progress: Option<Arc<AtomicU64>>) -> Result<Results, LabError> {
+    let case = manifest.cases.get(index).ok_or_else(|| {
+        LabError::Other(format!("{}: case index {index} out of range (0..{})", dir.display(), manifest.cases.len()))
+    })?;
+    if let Some(r) = finished(dir, case)? {
+        return Ok(r);
+    }
+    let scen = dir.join(&case.scenario);
+    let case_dir = dir.join("cases").join(&case.id);
+    let ckpt = case_dir.join("checkpoint.bin");
+    let opts = RunOptions {
+        quiet: true,
+        out: Some(case_dir.clone()),
+        checkpoint_every_s: Some(manifest.checkpoint_every_s),
+        resume: if ckpt.exists() { Some(ckpt) } else { None },
+        progress,
+        ..RunOptions::default()
+    };
+    let out = run(Some(&scen), &opts)?;
+    out.results.ok_or_else(|| LabError::Other(format!("case {} stopped early", case.id)))
+}
+
+/// Runs every unfinished case on `jobs` workers, showing progress; returns the number run.
+pub fn run_local(dir: &Path, manifest: &Manifest, jobs: usize, quiet: bool) -> Result<usize, LabError> {
+    let n = manifest.cases.len();
+    let mut pending = Vec::new();
+    let mut steps_total = Vec::new();
+    for (k, c) in manifest.cases.iter().enumerate() {
+        let s = Scenario::load(&dir.join(&c.scenario))?;
+        let cost = (s.run.settle_s + s.run.drive_s) / s.run.dt_s * (s.ball_count() as f64 + 10.0);
+        steps_total.push(((s.run.settle_s + s.run.drive_s) / s.run.dt_s).round() as u64);
+        if finished(dir, c)?.is_none() {
+            pending.push((k, cost));
+        }
+    }
+    let done_before = n - pending.len();
+    // Longest first: the sweep ends sooner.
+    pending.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let pending: Vec<usize> = pending.into_iter().map(|(k, _)| k).collect();
+    let total_cost: f64 = pending.iter().map(|&k| steps_total[k] as f64 * ball_weight(dir, &manifest.cases[k])).sum();
+    let next = AtomicUsize::new(0);
+    let progress: Vec<Arc<AtomicU64>> = (0..n).map(|_| Arc::new(AtomicU64::new(0))).collect();
+    let running = Mutex::new(Vec::<usize>::new());
+    let finished_count = AtomicUsize::new(0);
+    let errors = Mutex::new(Vec::<String>::new());
+    let start = Instant::now();
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.max(1) {
+            scope.spawn(|| {
+                loop {
+                    let slot = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(&k) = pending.get(slot) else { break };
+                    running.lock().unwrap().push(k);
+                    let dir = dir.to_path_buf();
+                    let m = manifest.clone();
+                    let p = progress[k].clone();
+                    let r = crate::sim::with_big_stack(move || run_case(&dir, &m, k, Some(p)).map(|_| ()));
+                    running.lock().unwrap().retain(|&x| x != k);
+                    if let Err(e) = r {
+                        errors.lock().unwrap().push(format!("case {}: {e}", manifest.cases[k].id));
+                    }
+                    finished_count.fetch_add(1, Ordering::SeqCst);
+                }
+            });
+        }
+        // Progress, on this thread.
+        let mut last = String::new();
+        while finished_count.load(Ordering::SeqCst) < pending.len() {
+            std::thread::sleep(Duration::from_millis(500));
+            if quiet {
+                continue;
+            }
+            let done = finished_count.load(Ordering::SeqCst);
+            let run_now = running.lock().unwrap().clone();
+            let mut spent = 0.0;
+            for &k in pending.iter().take(next.load(Ordering::SeqCst).min(pending.len())) {
+                let frac = (progress[k].load(Ordering::Relaxed) as f64 / steps_total[k].max(1) as f64).min(1.0);
+                let is_done = !run_now.contains(&k);
+                spent += if is_done { 1.0 } else { frac } * steps_total[k] as f64 * ball_weight(dir, &manifest.cases[k]);
+            }
+            let wall = start.elapsed().as_secs_f64();
+            let eta = if spent > 0.0 { wall * (total_cost - spent).max(0.0) / spent } else { f64::NAN };
+            let names: Vec<String> = run_now
+                .iter()
+                .map(|&k| {
+                    let f = progress[k].load(Ordering::Relaxed) as f64 / steps_total[k].max(1) as f64;
+                    format!("{} {:.0}%", manifest.cases[k].id, 100.0 * f)
+                })
+                .collect();
+            let line = format!(
+                "sweep {}: {}/{} cases done, running [{}], about {} left",
+                manifest.name,
+                done_before + done,
+                n,
+                names.join(", "),
+                fmt_duration(eta)
+            );
+            if line != last {
+                eprintln!("{line}");
+                last = line;
+            }
+        }
+    });
+    let errors = errors.into_inner().unwrap();
+    if !errors.is_empty() {
+        return Err(LabError::Other(format!("{} case(s) failed:\n  {}", errors.len(), errors.join("\n  "))));
+    }
+    Ok(pending.len())
+}
+
+fn ball_weight(dir: &Path, c: &Case) -> f64 {
+    Scenario::load(&dir.join(&c.scenario)).map(|s| s.ball_count() as f64 + 10.0).unwrap_or(1.0)
+}
+
+pub fn fmt_duration(s: f64) -> String {
+    if !s.is_finite() {
+        return "?".into();
+    }
+    let s = s.round() as u64;
+    if s >= 3600 {
+        format!("{}h{:02}m", s / 3600, (s % 3600) / 60)
+    } else if s >= 60 {
+        format!("{}m{:02}s", s / 60, s % 60)
+    } else {
+        format!("{s}s")
+    }
+}
+
+/// Writes a Slurm job-array script: each array task runs one case with this same binary.
+pub fn emit_slurm(dir: &Path, manifest: &Manifest) -> Result<PathBuf, LabError> {
+    let exe = std::env::current_exe().map_err(|e| LabError::Other(format!("cannot find the millstone binary: {e}")))?;
+    let dir_abs = std::fs::canonicalize(dir).map_err(io(dir))?;
+    std::fs::create_dir_all(dir_abs.join("logs")).map_err(io(&dir_abs))?;
+    let n = manifest.cases.len();
+    let script = format!(
+        "#!/bin/bash
+# millstone sweep `{name}`: {n} cases, one per array task. Submit with: sbatch {job}
+#SBATCH --job-name=millstone-{name}
+#SBATCH --array=0-{last}
+#SBATCH --ntasks=1
+#SBATCH --cpus-per-task=1
+#SBATCH --output={dir}/logs/%a.out
+#SBATCH --error={dir}/logs/%a.err
+set -euo pipefail
+exec {exe} run-case {dir} \"$SLURM_ARRAY_TASK_ID\"
+",
+        name = sanitize(&manifest.name),
+        job = dir_abs.join("job.sbatch").display(),
+        last = n.saturating_sub(1),
+        dir = dir_abs.display(),
+        exe = exe.display(),
+    );
+    let p = dir_abs.join("job.sbatch");
+    write_atomic(&p, script.as_bytes())?;
+    Ok(p)
+}
+
+/// A row of the collected table.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Collected {
+    pub name: String,
+    pub cases: Vec<Results>,
+    pub missing: Vec<String>,
+}
+
+/// Gathers every case's results into DIR/collected.json and DIR/collected.csv.
+pub fn collect(dir: &Path) -> Result<Collected, LabError> {
+    let manifest = load_manifest(dir)?;
+    let mut cases = Vec::new();
+    let mut missing = Vec::new();
+    for c in &manifest.cases {
+        match finished(dir, c)? {
+            Some(r) => cases.push(r),
+            None => missing.push(c.id.clone()),
+        }
+    }
+    let out = Collected { name: manifest.name.clone(), cases, missing };
+    let json = serde_json::to_string_pretty(&out).map_err(|e| LabError::Other(e.to_string()))?;
+    write_atomic(&dir.join("collected.json"), json.as_bytes())?;
+    let mut csv = String::from(
+        "case,coefficients,diameter_m,fill_ratio,balls,rpm,collisions,f_coll_hz,f_per_ball_hz,mean_en_j,mean_et_j,mean_et_with_sliding_j,p_n_w,p_t_w,p_spec_n,p_spec_t,f_spec,drive_power_w,residual_rel\n",
+    );
+    for r in &out.cases {
+        csv += &format!(
+            "{},{},{},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.3e}\n",
+            r.scenario,
+            r.coefficient_set,
+            r.diameter_m,
+            r.fill_ratio,
+            r.balls,
+            r.rpm,
+            r.collisions.all.count,
+            r.collisions.frequency_hz,
+            r.collisions.frequency_per_ball_hz,
+            r.collisions.all.mean_normal_j,
+            r.collisions.all.mean_tangential_j,
+            r.mean_tangential_with_sliding_j,
+            r.power.normal_w,
+            r.power.tangential_w,
+            r.master.p_spec_normal,
+            r.master.p_spec_tangential,
+            r.master.f_spec,
+            r.drive.mean_power_w,
+            r.ledger.residual_relative
+        );
+    }
+    write_atomic(&dir.join("collected.csv"), csv.as_bytes())?;
+    Ok(out)
+}
+
+/// Estimated wall time of a sweep at its full durations: every case is simulated briefly (jar
+/// ramped to its rpm and driven), its driven µs per step measured, and the cases scheduled
+/// longest first on `jobs` workers.
+pub fn estimate(file: &Path, jobs: usize) -> Result<String, LabError> {
+    let sweep = SweepFile::load(file)?;
+    let scenarios = sweep.expand(file)?;
+    let mut rows = Vec::new();
+    for s in &scenarios {
+        let s2 = s.clone();
+        let f = file.to_path_buf();
+        let per_step = crate::sim::with_big_stack(move || -> Result<f64, LabError> {
+            let mut run = crate::sim::Run::new(s2.clone(), &f)?;
+            let dt = s2.run.dt_s;
+            // Settle briefly, ramp to the rpm, drive 0.05 s, then time 0.05 s of driving.
+            let ramp = millstone_kernel::rpm_to_rad_s(s2.run.rpm) / s2.jar.ramp_rad_s2;
+            let warm = ((s2.run.settle_s.min(0.05) + ramp + 0.05) / dt) as u64;
+            run.world.set_rpm(s2.run.rpm).map_err(|e| LabError::Other(e.to_string()))?;
+            run.world.run(warm)?;
+            let n = (0.05 / dt) as u64;
+            let t = Instant::now();
+            run.world.run(n)?;
+            Ok(t.elapsed().as_secs_f64() / n as f64)
+        })?;
+        let steps = (s.run.settle_s + s.run.drive_s) / s.run.dt_s;
+        rows.push((s.name.clone(), s.ball_count(), per_step, per_step * steps));
+    }
+    // Longest-first list scheduling on `jobs` workers.
+    let mut order: Vec<usize> = (0..rows.len()).collect();
+    order.sort_by(|&a, &b| rows[b].3.total_cmp(&rows[a].3));
+    let mut workers = vec![0.0f64; jobs.max(1)];
+    for k in order {
+        let w = workers.iter_mut().min_by(|a, b| a.total_cmp(b)).unwrap();
+        *w += rows[k].3;
+    }
+    let makespan = workers.iter().cloned().fold(0.0, f64::max);
+    let serial: f64 = rows.iter().map(|r| r.3).sum();
+    let mut out = format!(
+        "estimate for sweep `{}` ({} cases, settle {} s + drive {} s each) on {} worker(s):\n",
+        sweep.name,
+        rows.len(),
+        scenarios.first().map(|s| s.run.settle_s).unwrap_or(0.0),
+        scenarios.first().map(|s| s.run.drive_s).unwrap_or(0.0),
+        jobs
+    );
+    out += "case,balls,us_per_step,case_wall_s\n";
+    for r in &rows {
+        out += &format!("{},{},{:.3},{:.0}\n", r.0, r.1, r.2 * 1e6, r.3);
+    }
+    out += &format!("total {} serial, {} on {} workers\n", fmt_duration(serial), fmt_duration(makespan), jobs);
+    Ok(out)
+}
