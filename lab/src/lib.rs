@@ -3,8 +3,11 @@
 pub mod checkpoint;
 pub mod diagnose;
 pub mod error;
+pub mod fit;
 pub mod fsutil;
+pub mod master;
 pub mod plots;
+pub mod predict;
 pub mod results;
 pub mod run;
 pub mod scenario;

@@ -62,6 +62,45 @@ enum Command {
     RunCase { dir: PathBuf, index: usize },
     /// Gather the results of a sweep folder into collected.json and collected.csv.
     Collect { dir: PathBuf },
+    /// Master curves (Figs. 11, 12, 14) of a sweep folder: tables, faer fits and plots.
+    Master {
+        sweep_dir: PathBuf,
+        /// Output folder (default SWEEP_DIR/master).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Solve for the rpm (or density, amplitude) that keeps the mean energies per collision of a
+    /// reference condition under a change (Section 3.4).
+    Predict {
+        /// The reference scenario.
+        reference: PathBuf,
+        #[arg(long)]
+        diameter_m: Option<f64>,
+        #[arg(long)]
+        density_kg_m3: Option<f64>,
+        #[arg(long)]
+        amplitude_m: Option<f64>,
+        #[arg(long)]
+        fill_ratio: Option<f64>,
+        /// rpm (default), density or amplitude.
+        #[arg(long)]
+        solve: Option<String>,
+        /// Master-curve folder (needed when the fill ratio changes).
+        #[arg(long)]
+        master: Option<PathBuf>,
+        /// Simulate reference and prediction and compare what they achieve.
+        #[arg(long)]
+        verify: bool,
+        /// Driven time of the verification runs [s] (default: the reference's).
+        #[arg(long)]
+        drive_s: Option<f64>,
+        /// Output folder for the verification and the predicted scenario (default out/predict).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Write the prediction as JSON.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
     /// Compare measured calibration-rig data with the model, name what it misses, fit the
     /// extension and report the gain.
     Diagnose(millstone_lab::diagnose::DiagnoseArgs),
@@ -127,6 +166,47 @@ fn execute(cli: Cli) -> Result<(), millstone_lab::LabError> {
             let m = millstone_lab::sweep::load_manifest(&dir)?;
             let r = millstone_lab::sweep::run_case(&dir, &m, index, None)?;
             println!("case {index} ({}): done, {} collisions", r.scenario, r.collisions.all.count);
+            Ok(())
+        }
+        Command::Master { sweep_dir, out } => {
+            let c = match std::fs::read_to_string(sweep_dir.join("collected.json")) {
+                Ok(t) => serde_json::from_str(&t).map_err(|e| millstone_lab::LabError::Invalid {
+                    file: sweep_dir.join("collected.json"),
+                    key: "collected".into(),
+                    value: e.to_string(),
+                    expected: "collected.json written by `millstone collect`".into(),
+                })?,
+                Err(_) => millstone_lab::sweep::collect(&sweep_dir)?,
+            };
+            let m = millstone_lab::master::build(&c);
+            let out = out.unwrap_or_else(|| sweep_dir.join("master"));
+            millstone_lab::master::write(&out, &m)?;
+            println!("{}", m.note);
+            print!("{}", std::fs::read_to_string(out.join("master.md")).unwrap_or_default());
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+        Command::Predict { reference, diameter_m, density_kg_m3, amplitude_m, fill_ratio, solve, master, verify, drive_s, out, json } => {
+            use millstone_lab::predict;
+            let s = millstone_lab::Scenario::load(&reference)?;
+            let m = match &master {
+                Some(d) => Some(millstone_lab::master::load(d)?),
+                None => None,
+            };
+            let change = predict::Change { diameter_m, density_kg_m3, amplitude_m, fill_ratio, solve };
+            let (mut p, scenario) = predict::predict(&s, &change, m.as_ref())?;
+            let out = out.unwrap_or_else(|| PathBuf::from("out/predict"));
+            scenario.validate(&reference)?;
+            millstone_lab::fsutil::write_atomic(&out.join("predicted_scenario.toml"), scenario.to_toml().as_bytes())?;
+            if verify {
+                p.verification = Some(predict::verify(&s, &scenario, &out, drive_s)?);
+            }
+            print!("{}", predict::report(&p));
+            println!("predicted scenario: {}", out.join("predicted_scenario.toml").display());
+            if let Some(j) = json {
+                let text = serde_json::to_string_pretty(&p).map_err(|e| millstone_lab::LabError::Other(e.to_string()))?;
+                millstone_lab::fsutil::write_atomic(&j, text.as_bytes())?;
+            }
             Ok(())
         }
         Command::Collect { dir } => {

@@ -91,6 +91,9 @@ pub struct MasterValues {
     /// P̄_spec,n and P̄_spec,t (Eq. 28) = f Ē / (ρ ω³ A² d³ n_ball).
     pub p_spec_normal: f64,
     pub p_spec_tangential: f64,
+    /// P̄_spec,t with the Coulomb sliding work of each collision added to Ē_t.
+    #[serde(default)]
+    pub p_spec_tangential_with_sliding: f64,
     /// f̃_coll (Eq. 29) = f / (ω n_ball).
     pub f_spec: f64,
     /// ε = e − 3/2 μ exp(−3 μ) (Eq. 30, Chialvo & Sundaresan).
@@ -243,12 +246,15 @@ pub fn compute(run: &mut Run, wall_time_s: f64) -> Results {
     let uni = (1.0 - eps).max(0.0).sqrt();
     let p_spec_n = if scale > 0.0 { power.normal_w / scale } else { 0.0 };
     let p_spec_t = if scale > 0.0 { power.tangential_w / scale } else { 0.0 };
+    let with_sliding = if all.count > 0 { (all.sum_tangential + all.sum_sliding) / all.count as f64 } else { 0.0 };
+    let p_spec_ts = if scale > 0.0 { freq * with_sliding / scale } else { 0.0 };
     let f_spec = if omega_hz > 0.0 { freq / (omega_hz * n_ball as f64) } else { 0.0 };
     let master = MasterValues {
         omega_hz,
         note: "omega in Hz (rev/s) in Eqs. (28)-(29), as the paper states".into(),
         p_spec_normal: p_spec_n,
         p_spec_tangential: p_spec_t,
+        p_spec_tangential_with_sliding: p_spec_ts,
         f_spec,
         effective_restitution: eps,
         universal_p_spec_normal: p_spec_n * uni,
@@ -294,7 +300,6 @@ pub fn compute(run: &mut Run, wall_time_s: f64) -> Results {
         granular_temperature: (0..GRID_Y).map(|r| (0..GRID_X).map(|c| g.temperature(c, r)).collect()).collect(),
         samples: g.instants,
     };
-    let with_sliding = if all.count > 0 { (all.sum_tangential + all.sum_sliding) / all.count as f64 } else { 0.0 };
     let steps = w.step_count();
     Results {
         scenario: s.name.clone(),

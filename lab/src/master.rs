@@ -1,0 +1,235 @@
+//! Master curves (Section 3.3, Figs. 11–12) and universal master curves (Section 3.5, Fig. 14):
+//! specific powers and collision frequency against fill ratio, averaged over the swept
+//! configurations (ball size, rpm) with their standard deviation, fitted with faer so they can
+//! be evaluated between the swept fill ratios.
+//!
+//! ω is in Hz (revolutions per second) in Eqs. (28)–(29), as the paper says.
+
+use crate::error::{io, LabError};
+use crate::fit::PolyFit;
+use crate::fsutil::write_atomic;
+use crate::plots::{Curve, XyPlot};
+use crate::results::Results;
+use crate::sweep::Collected;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Mean and sample standard deviation over configurations.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Stat {
+    pub mean: f64,
+    pub std: f64,
+}
+
+impl Stat {
+    pub fn of(v: &[f64]) -> Stat {
+        let v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+        if v.is_empty() {
+            return Stat { mean: f64::NAN, std: f64::NAN };
+        }
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let std = if v.len() > 1 { (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() } else { 0.0 };
+        Stat { mean, std }
+    }
+}
+
+/// One fill ratio of a master curve.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MasterPoint {
+    pub fill_ratio: f64,
+    /// Configurations (ball size × rpm) averaged.
+    pub configurations: usize,
+    /// P̄_spec,n (Eq. 28 with Ē_n) [-].
+    pub p_spec_normal: Stat,
+    /// P̄_spec,t (Eq. 28 with Ē_t of Eq. 18) [-].
+    pub p_spec_tangential: Stat,
+    /// P̄_spec,t with the sliding work included [-].
+    pub p_spec_tangential_with_sliding: Stat,
+    /// f̃_coll (Eq. 29) [-].
+    pub f_spec: Stat,
+    /// P̄_spec,t / P̄_spec,n per configuration, averaged [-].
+    pub ratio_t_n: Stat,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Fits {
+    pub p_spec_normal: Option<PolyFit>,
+    pub p_spec_tangential: Option<PolyFit>,
+    pub p_spec_tangential_with_sliding: Option<PolyFit>,
+    pub f_spec: Option<PolyFit>,
+    pub ratio_t_n: Option<PolyFit>,
+}
+
+/// The master curves of one coefficient set (or the universal ones).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MasterCurves {
+    pub set: String,
+    /// ε of Eq. (30) for this set (NaN for the pooled universal curves).
+    pub effective_restitution: f64,
+    pub points: Vec<MasterPoint>,
+    pub fits: Fits,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Master {
+    pub note: String,
+    pub sets: Vec<MasterCurves>,
+    /// Eqs. (31)–(32): every set, each value × (1 − ε)^½, pooled.
+    pub universal: MasterCurves,
+}
+
+/// Degree of the fitted polynomials in the fill ratio (of ln y for the positive quantities).
+pub const FIT_DEGREE: usize = 3;
+
+fn curves(set: &str, eps: f64, cases: &[(&Results, f64)]) -> MasterCurves {
+    let mut by_fill: BTreeMap<i64, Vec<(&Results, f64)>> = BTreeMap::new();
+    for &(r, w) in cases {
+        by_fill.entry((r.fill_ratio * 1e6).round() as i64).or_default().push((r, w));
+    }
+    let points: Vec<MasterPoint> = by_fill
+        .values()
+        .map(|rs| {
+            let col = |f: &dyn Fn(&Results) -> f64| -> Vec<f64> { rs.iter().map(|(r, w)| f(r) * w).collect() };
+            MasterPoint {
+                fill_ratio: rs[0].0.fill_ratio,
+                configurations: rs.len(),
+                p_spec_normal: Stat::of(&col(&|r| r.master.p_spec_normal)),
+                p_spec_tangential: Stat::of(&col(&|r| r.master.p_spec_tangential)),
+                p_spec_tangential_with_sliding: Stat::of(&col(&|r| r.master.p_spec_tangential_with_sliding)),
+                f_spec: Stat::of(&col(&|r| r.master.f_spec)),
+                ratio_t_n: Stat::of(
+                    &rs.iter()
+                        .map(|(r, _)| if r.master.p_spec_normal > 0.0 { r.master.p_spec_tangential / r.master.p_spec_normal } else { f64::NAN })
+                        .collect::<Vec<_>>(),
+                ),
+            }
+        })
+        .collect();
+    let fit = |f: &dyn Fn(&MasterPoint) -> f64| {
+        let pts: Vec<(f64, f64)> = points.iter().map(|p| (p.fill_ratio, f(p))).collect();
+        PolyFit::fit(&pts, FIT_DEGREE, true)
+    };
+    MasterCurves {
+        set: set.to_string(),
+        effective_restitution: eps,
+        fits: Fits {
+            p_spec_normal: fit(&|p| p.p_spec_normal.mean),
+            p_spec_tangential: fit(&|p| p.p_spec_tangential.mean),
+            p_spec_tangential_with_sliding: fit(&|p| p.p_spec_tangential_with_sliding.mean),
+            f_spec: fit(&|p| p.f_spec.mean),
+            ratio_t_n: fit(&|p| p.ratio_t_n.mean),
+        },
+        points,
+    }
+}
+
+/// Builds the master curves of a collected sweep.
+pub fn build(c: &Collected) -> Master {
+    let mut sets: BTreeMap<String, Vec<&Results>> = BTreeMap::new();
+    for r in &c.cases {
+        sets.entry(r.coefficient_set.clone()).or_default().push(r);
+    }
+    let mut out = Vec::new();
+    let mut pooled = Vec::new();
+    for (name, rs) in &sets {
+        let eps = rs[0].master.effective_restitution;
+        let cases: Vec<(&Results, f64)> = rs.iter().map(|r| (*r, 1.0)).collect();
+        out.push(curves(name, eps, &cases));
+        for r in rs {
+            pooled.push((*r, (1.0 - r.master.effective_restitution).max(0.0).sqrt()));
+        }
+    }
+    Master {
+        note: "P_spec = f_coll E / (rho omega^3 A^2 d^3 n_ball), f_spec = f_coll / (omega n_ball), omega in Hz (rev/s) as the paper states; universal curves × (1 − ε)^½ with ε = e − 3/2 μ exp(−3μ)".into(),
+        sets: out,
+        universal: curves("universal", f64::NAN, &pooled),
+    }
+}
+
+/// Reads the master curves written by [`write`].
+pub fn load(dir: &Path) -> Result<Master, LabError> {
+    let p = dir.join("master.json");
+    let text = std::fs::read_to_string(&p).map_err(io(&p))?;
+    serde_json::from_str(&text).map_err(|e| LabError::Invalid {
+        file: p.clone(),
+        key: "master".into(),
+        value: e.to_string(),
+        expected: "master.json written by `millstone master`".into(),
+    })
+}
+
+/// master.json, master.md, one CSV per curve set, and the plots of Figs. 11, 12 and 14.
+pub fn write(out: &Path, m: &Master) -> Result<(), LabError> {
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let json = serde_json::to_string_pretty(m).map_err(|e| LabError::Other(e.to_string()))?;
+    write_atomic(&out.join("master.json"), json.as_bytes())?;
+    let mut md = format!("# Master curves\n\n{}\n\n", m.note);
+    for c in m.sets.iter().chain(std::iter::once(&m.universal)) {
+        md += &format!("## {} (ε = {:.4})\n\n", c.set, c.effective_restitution);
+        md += "| f_r | configs | P_spec,n | ± | P_spec,t (Eq. 18) | ± | P_spec,t + sliding | ± | f_spec | ± | P_t/P_n | ± |\n";
+        md += "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        let mut csv = String::from("fill_ratio,configurations,p_spec_n,p_spec_n_std,p_spec_t,p_spec_t_std,p_spec_t_sliding,p_spec_t_sliding_std,f_spec,f_spec_std,ratio_t_n,ratio_t_n_std\n");
+        for p in &c.points {
+            let s = [p.p_spec_normal, p.p_spec_tangential, p.p_spec_tangential_with_sliding, p.f_spec, p.ratio_t_n];
+            md += &format!("| {:.2} | {} |", p.fill_ratio, p.configurations);
+            csv += &format!("{},{}", p.fill_ratio, p.configurations);
+            for v in s {
+                md += &format!(" {:.4e} | {:.2e} |", v.mean, v.std);
+                csv += &format!(",{:.6e},{:.6e}", v.mean, v.std);
+            }
+            md += "\n";
+            csv += "\n";
+        }
+        md += "\nFits (ln y = Σ c_k f_r^k):\n\n";
+        for (name, f) in [
+            ("P_spec,n", &c.fits.p_spec_normal),
+            ("P_spec,t", &c.fits.p_spec_tangential),
+            ("P_spec,t + sliding", &c.fits.p_spec_tangential_with_sliding),
+            ("f_spec", &c.fits.f_spec),
+            ("P_t/P_n", &c.fits.ratio_t_n),
+        ] {
+            if let Some(f) = f {
+                md += &format!("- {name}: c = {:?}, R² = {:.4} on f_r ∈ [{}, {}]\n", f.coefficients.iter().map(|c| format!("{c:.4e}")).collect::<Vec<_>>(), f.r_squared, f.x_min, f.x_max);
+            }
+        }
+        md += "\n";
+        write_atomic(&out.join(format!("master_{}.csv", c.set)), csv.as_bytes())?;
+    }
+    write_atomic(&out.join("master.md"), md.as_bytes())?;
+    // Plots: one per quantity, one curve (with error bars) and its fit per set.
+    let quantities: [(&str, &str, fn(&MasterPoint) -> Stat, fn(&Fits) -> &Option<PolyFit>); 5] = [
+        ("p_spec_normal", "P_spec,n (Eq. 28)", |p| p.p_spec_normal, |f| &f.p_spec_normal),
+        ("p_spec_tangential", "P_spec,t (Eq. 28, Eq. 18)", |p| p.p_spec_tangential, |f| &f.p_spec_tangential),
+        ("p_spec_tangential_sliding", "P_spec,t with sliding work", |p| p.p_spec_tangential_with_sliding, |f| &f.p_spec_tangential_with_sliding),
+        ("f_spec", "f_spec (Eq. 29)", |p| p.f_spec, |f| &f.f_spec),
+        ("ratio_t_n", "P_spec,t / P_spec,n", |p| p.ratio_t_n, |f| &f.ratio_t_n),
+    ];
+    for (group, list) in [("sets", m.sets.iter().collect::<Vec<_>>()), ("universal", vec![&m.universal])] {
+        for (file, label, get, fit) in quantities.iter() {
+            let mut curves = Vec::new();
+            for c in &list {
+                curves.push(Curve {
+                    name: c.set.clone(),
+                    points: c.points.iter().map(|p| (p.fill_ratio, get(p).mean)).collect(),
+                    errors: Some(c.points.iter().map(|p| get(p).std).collect()),
+                });
+                if let Some(f) = fit(&c.fits) {
+                    let n = 60;
+                    curves.push(Curve {
+                        name: format!("{} fit", c.set),
+                        points: (0..=n).map(|k| {
+                            let x = f.x_min + (f.x_max - f.x_min) * k as f64 / n as f64;
+                            (x, f.eval(x))
+                        }).collect(),
+                        errors: None,
+                    });
+                }
+            }
+            XyPlot { title: label, x_label: "fill ratio f_r", y_label: label, log_x: false, log_y: true, curves }
+                .write(&out.join("plots").join(format!("{group}_{file}")))?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,253 @@
+//! Predictions (Section 3.4): from a reference condition and a change (ball diameter, density,
+//! amplitude or fill ratio), the free variable (rpm by default) that keeps the characteristic
+//! mean energies per collision.
+//!
+//! From Eqs. (28)–(29), Ē = f_coll Ē / f_coll = (P̄_spec / f̃_coll) ρ ω² A² d³ with the specific
+//! values read off the master curves at the fill ratio. At an unchanged fill ratio the master
+//! values cancel: keeping Ē means keeping ρ ω² A² d³ (the paper's 600 rpm, 10 mm → 5 mm gives
+//! ω' = ω (d/d')^{3/2} = 1697.06 rpm). A changed fill ratio needs the master curves (`--master`).
+//!
+//! The third characteristic value, f_coll/n_ball = f̃_coll ω, is not free: it follows ω, so the
+//! paper's claim that all three are kept cannot hold when ω changes. We say so and measure it
+//! (`--verify`).
+
+use crate::error::LabError;
+use crate::master::Master;
+use crate::run::{run, RunOptions};
+use crate::scenario::Scenario;
+use millstone_kernel::fill::{ball_count_for_fill, TABLE4_JAR_VOLUME_M3};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// What may change, and what is solved for.
+#[derive(Clone, Debug, Default)]
+pub struct Change {
+    pub diameter_m: Option<f64>,
+    pub density_kg_m3: Option<f64>,
+    pub amplitude_m: Option<f64>,
+    pub fill_ratio: Option<f64>,
+    /// "rpm" (default), "density" or "amplitude".
+    pub solve: Option<String>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Condition {
+    pub rpm: f64,
+    pub diameter_m: f64,
+    pub density_kg_m3: f64,
+    pub amplitude_m: f64,
+    pub fill_ratio: f64,
+    pub balls: usize,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Verification {
+    pub reference_mean_normal_j: f64,
+    pub predicted_mean_normal_j: f64,
+    pub reference_mean_tangential_j: f64,
+    pub predicted_mean_tangential_j: f64,
+    pub reference_mean_tangential_with_sliding_j: f64,
+    pub predicted_mean_tangential_with_sliding_j: f64,
+    pub reference_f_per_ball_hz: f64,
+    pub predicted_f_per_ball_hz: f64,
+    /// predicted / reference − 1.
+    pub deviation_normal: f64,
+    pub deviation_tangential: f64,
+    pub deviation_tangential_with_sliding: f64,
+    pub deviation_f_per_ball: f64,
+    pub drive_s: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Prediction {
+    pub reference: Condition,
+    pub predicted: Condition,
+    pub solved_for: String,
+    /// Ratio of the predicted to the reference mean energies (1 by construction when the fill
+    /// ratio is unchanged; with a changed fill ratio, normal and tangential cannot both be 1).
+    pub energy_ratio_normal: f64,
+    pub energy_ratio_tangential: f64,
+    /// f_coll/n_ball predicted / reference: f̃(f_r') ω' / (f̃(f_r) ω).
+    pub frequency_per_ball_ratio: f64,
+    pub notes: Vec<String>,
+    pub verification: Option<Verification>,
+}
+
+fn condition(s: &Scenario) -> Condition {
+    Condition {
+        rpm: s.run.rpm,
+        diameter_m: s.balls.diameter_m,
+        density_kg_m3: s.material.density_kg_m3,
+        amplitude_m: s.jar.amplitude_m,
+        fill_ratio: s.fill_ratio(),
+        balls: s.ball_count(),
+    }
+}
+
+/// Master-curve factors at a fill ratio: (P̄_spec,n/f̃, P̄_spec,t/f̃, f̃).
+fn master_factors(m: &Master, set: &str, fr: f64) -> Result<(f64, f64, f64, bool), LabError> {
+    let c = m
+        .sets
+        .iter()
+        .find(|c| c.set == set)
+        .ok_or_else(|| LabError::Other(format!("the master curves have no coefficient set `{set}`")))?;
+    let (pn, pt, f) = (&c.fits.p_spec_normal, &c.fits.p_spec_tangential_with_sliding, &c.fits.f_spec);
+    match (pn, pt, f) {
+        (Some(pn), Some(pt), Some(f)) => {
+            let fs = f.eval(fr);
+            Ok((pn.eval(fr) / fs, pt.eval(fr) / fs, fs, pn.covers(fr) && f.covers(fr)))
+        }
+        _ => Err(LabError::Other(format!("the master curves of `{set}` have no fits"))),
+    }
+}
+
+/// Solves for the free variable.
+pub fn predict(reference: &Scenario, change: &Change, master: Option<&Master>) -> Result<(Prediction, Scenario), LabError> {
+    let r = condition(reference);
+    let mut notes = Vec::new();
+    let solve = change.solve.clone().unwrap_or_else(|| "rpm".into());
+    let mut p = Condition {
+        rpm: r.rpm,
+        diameter_m: change.diameter_m.unwrap_or(r.diameter_m),
+        density_kg_m3: change.density_kg_m3.unwrap_or(r.density_kg_m3),
+        amplitude_m: change.amplitude_m.unwrap_or(r.amplitude_m),
+        fill_ratio: change.fill_ratio.unwrap_or(r.fill_ratio),
+        balls: 0,
+    };
+    let set = reference.coefficient_label();
+    // Master factors K = P_spec/f_spec for normal and tangential, and f_spec, at both fill ratios.
+    let same_fill = (p.fill_ratio - r.fill_ratio).abs() < 1e-9;
+    let (kn, kt, fs_ratio) = if same_fill {
+        (1.0, 1.0, 1.0)
+    } else {
+        let m = master.ok_or_else(|| LabError::Other("a change of fill ratio needs master curves: --master SWEEP_DIR/master".into()))?;
+        let (kn0, kt0, f0, in0) = master_factors(m, &set, r.fill_ratio)?;
+        let (kn1, kt1, f1, in1) = master_factors(m, &set, p.fill_ratio)?;
+        if !(in0 && in1) {
+            notes.push("a fill ratio lies outside the swept range: the master curves are extrapolated".into());
+        }
+        (kn1 / kn0, kt1 / kt0, f1 / f0)
+    };
+    // Ē' / Ē = K' ρ' ω'² A'² d'³ / (K ρ ω² A² d³); hold the geometric mean of normal and
+    // tangential when they differ (they do not at an unchanged fill ratio).
+    let k = (kn * kt).sqrt();
+    let geometry = |c: &Condition| c.density_kg_m3 * c.amplitude_m.powi(2) * c.diameter_m.powi(3);
+    let base = geometry(&r) * r.rpm * r.rpm;
+    match solve.as_str() {
+        "rpm" => p.rpm = (base / (k * geometry(&p))).sqrt(),
+        "density" => p.density_kg_m3 = base / (k * p.rpm * p.rpm * p.amplitude_m.powi(2) * p.diameter_m.powi(3)),
+        "amplitude" => p.amplitude_m = (base / (k * p.rpm * p.rpm * p.density_kg_m3 * p.diameter_m.powi(3))).sqrt(),
+        other => {
+            return Err(LabError::Invalid {
+                file: PathBuf::from("<command line>"),
+                key: "--solve".into(),
+                value: other.into(),
+                expected: "rpm, density or amplitude".into(),
+            })
+        }
+    }
+    p.balls = ball_count_for_fill(p.fill_ratio, reference.balls.fill_volume_m3.unwrap_or(TABLE4_JAR_VOLUME_M3), p.diameter_m);
+    let ratio = |kx: f64| kx * geometry(&p) * p.rpm * p.rpm / base;
+    let (en, et) = (ratio(kn), ratio(kt));
+    let freq = fs_ratio * p.rpm / r.rpm;
+    if (freq - 1.0).abs() > 1e-6 {
+        notes.push(format!(
+            "f_coll/n_ball = f_spec ω follows ω: it changes by a factor {freq:.3}; only the mean energies per collision are held"
+        ));
+    }
+    if p.rpm > reference.run.max_rpm {
+        notes.push(format!("the predicted {:.1} rpm exceeds the mill's {} rpm", p.rpm, reference.run.max_rpm));
+    }
+    // The predicted scenario.
+    let mut s = reference.clone();
+    s.name = format!("{}-predicted", reference.name);
+    s.balls.diameter_m = p.diameter_m;
+    s.balls.fill_ratio = Some(p.fill_ratio);
+    s.balls.count = None;
+    s.material.density_kg_m3 = p.density_kg_m3;
+    s.jar.amplitude_m = p.amplitude_m;
+    s.run.rpm = p.rpm;
+    s.output.dir = None;
+    Ok((
+        Prediction {
+            reference: r,
+            predicted: p,
+            solved_for: solve,
+            energy_ratio_normal: en,
+            energy_ratio_tangential: et,
+            frequency_per_ball_ratio: freq,
+            notes,
+            verification: None,
+        },
+        s,
+    ))
+}
+
+/// Simulates the reference and the predicted condition (in parallel) and compares them.
+pub fn verify(reference: &Scenario, predicted: &Scenario, out: &Path, drive_s: Option<f64>) -> Result<Verification, LabError> {
+    let mut a = reference.clone();
+    let mut b = predicted.clone();
+    if let Some(t) = drive_s {
+        a.run.drive_s = t;
+        b.run.drive_s = t;
+    }
+    a.output.dir = Some(out.join("reference"));
+    b.output.dir = Some(out.join("predicted"));
+    for (s, name) in [(&a, "reference.toml"), (&b, "predicted.toml")] {
+        std::fs::create_dir_all(out).map_err(crate::error::io(out))?;
+        crate::fsutil::write_atomic(&out.join(name), s.to_toml().as_bytes())?;
+    }
+    let (pa, pb) = (out.join("reference.toml"), out.join("predicted.toml"));
+    let ra = std::thread::spawn(move || crate::sim::with_big_stack(move || run(Some(&pa), &RunOptions { quiet: true, ..RunOptions::default() })));
+    let rb = crate::sim::with_big_stack(move || run(Some(&pb), &RunOptions { quiet: true, ..RunOptions::default() }))?;
+    let ra = ra.join().map_err(|_| LabError::Other("reference run panicked".into()))??;
+    let (x, y) = (ra.results.unwrap(), rb.results.unwrap());
+    let dev = |p: f64, r: f64| if r != 0.0 { p / r - 1.0 } else { f64::NAN };
+    Ok(Verification {
+        reference_mean_normal_j: x.collisions.all.mean_normal_j,
+        predicted_mean_normal_j: y.collisions.all.mean_normal_j,
+        reference_mean_tangential_j: x.collisions.all.mean_tangential_j,
+        predicted_mean_tangential_j: y.collisions.all.mean_tangential_j,
+        reference_mean_tangential_with_sliding_j: x.mean_tangential_with_sliding_j,
+        predicted_mean_tangential_with_sliding_j: y.mean_tangential_with_sliding_j,
+        reference_f_per_ball_hz: x.collisions.frequency_per_ball_hz,
+        predicted_f_per_ball_hz: y.collisions.frequency_per_ball_hz,
+        deviation_normal: dev(y.collisions.all.mean_normal_j, x.collisions.all.mean_normal_j),
+        deviation_tangential: dev(y.collisions.all.mean_tangential_j, x.collisions.all.mean_tangential_j),
+        deviation_tangential_with_sliding: dev(y.mean_tangential_with_sliding_j, x.mean_tangential_with_sliding_j),
+        deviation_f_per_ball: dev(y.collisions.frequency_per_ball_hz, x.collisions.frequency_per_ball_hz),
+        drive_s: x.drive_s,
+    })
+}
+
+pub fn report(p: &Prediction) -> String {
+    let (r, q) = (&p.reference, &p.predicted);
+    let mut s = format!(
+        "reference: {:.1} rpm, d = {} mm, ρ = {} kg/m³, A = {} mm, f_r = {:.3} ({} balls)
+predicted: {:.2} rpm, d = {} mm, ρ = {:.1} kg/m³, A = {:.3} mm, f_r = {:.3} ({} balls)  [solved for {}]
+  Ē_n ratio {:.4}, Ē_t ratio {:.4} (held), f_coll/n_ball ratio {:.4}
+",
+        r.rpm, r.diameter_m * 1e3, r.density_kg_m3, r.amplitude_m * 1e3, r.fill_ratio, r.balls,
+        q.rpm, q.diameter_m * 1e3, q.density_kg_m3, q.amplitude_m * 1e3, q.fill_ratio, q.balls, p.solved_for,
+        p.energy_ratio_normal, p.energy_ratio_tangential, p.frequency_per_ball_ratio
+    );
+    for n in &p.notes {
+        s += &format!("  note: {n}\n");
+    }
+    if let Some(v) = &p.verification {
+        s += &format!(
+            "verified over {:.2} s driven:
+  Ē_n           {:.4e} J → {:.4e} J ({:+.1} %)
+  Ē_t (Eq. 18)  {:.4e} J → {:.4e} J ({:+.1} %)
+  Ē_t + sliding {:.4e} J → {:.4e} J ({:+.1} %)
+  f_coll/n_ball {:.1} 1/s → {:.1} 1/s ({:+.1} %)
+",
+            v.drive_s,
+            v.reference_mean_normal_j, v.predicted_mean_normal_j, 100.0 * v.deviation_normal,
+            v.reference_mean_tangential_j, v.predicted_mean_tangential_j, 100.0 * v.deviation_tangential,
+            v.reference_mean_tangential_with_sliding_j, v.predicted_mean_tangential_with_sliding_j, 100.0 * v.deviation_tangential_with_sliding,
+            v.reference_f_per_ball_hz, v.predicted_f_per_ball_hz, 100.0 * v.deviation_f_per_ball
+        );
+    }
+    s
+}
