@@ -8,6 +8,7 @@ pub mod fsutil;
 pub mod master;
 pub mod plots;
 pub mod predict;
+pub mod reproduce;
 pub mod results;
 pub mod run;
 pub mod scenario;

@@ -101,6 +101,20 @@ enum Command {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+    /// Run a reduced version of the paper's study (the full one with --full) and write a Markdown
+    /// report beside the paper's numbers.
+    Reproduce {
+        /// The paper's whole study: Table 4 × {10, 5 mm} × {600, 1200 rpm} × both sets, 5 s + 15 s.
+        #[arg(long)]
+        full: bool,
+        /// Output folder (default out/reproduce, or out/reproduce-full).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        jobs: Option<usize>,
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Compare measured calibration-rig data with the model, name what it misses, fit the
     /// extension and report the gain.
     Diagnose(millstone_lab::diagnose::DiagnoseArgs),
@@ -207,6 +221,16 @@ fn execute(cli: Cli) -> Result<(), millstone_lab::LabError> {
                 let text = serde_json::to_string_pretty(&p).map_err(|e| millstone_lab::LabError::Other(e.to_string()))?;
                 millstone_lab::fsutil::write_atomic(&j, text.as_bytes())?;
             }
+            Ok(())
+        }
+        Command::Reproduce { full, out, jobs, quiet } => {
+            use millstone_lab::reproduce;
+            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+            let size = if full { reproduce::FULL } else { reproduce::REDUCED };
+            let out = out.unwrap_or_else(|| PathBuf::from(if full { "out/reproduce-full" } else { "out/reproduce" }));
+            let text = reproduce::reproduce(&out, size, jobs, quiet)?;
+            print!("{text}");
+            println!("\nwrote {}", out.join("REPORT.md").display());
             Ok(())
         }
         Command::Collect { dir } => {

@@ -1,0 +1,231 @@
+//! `millstone reproduce`: a reduced version of the paper's study on our jar (the full one with
+//! `--full`), and a Markdown report that puts our numbers beside the paper's.
+
+use crate::error::{io, LabError};
+use crate::fsutil::write_atomic;
+use crate::master::{self, Master};
+use crate::results::Results;
+use crate::sweep::{self, Collected};
+use std::path::{Path, PathBuf};
+
+/// The paper's numbers the report compares with.
+pub mod paper {
+    /// Reference case (Section 3.4): Ē_n, Ē_t [J], f_coll/n_ball [1/s].
+    pub const REFERENCE_EN: f64 = 2.21e-4;
+    pub const REFERENCE_ET: f64 = 5.00e-4;
+    pub const REFERENCE_F_PER_BALL: f64 = 400.0;
+    /// P_t/P_n of the calibrated master curve (Fig. 12d): up to ~4 at low fill, 2.1 at 10 %,
+    /// ~1.5 at high fill.
+    pub const RATIO_LOW: f64 = 4.0;
+    pub const RATIO_10: f64 = 2.1;
+    pub const RATIO_HIGH: f64 = 1.5;
+    /// The predicted rpm for 5 mm balls.
+    pub const PREDICTED_RPM: f64 = 1698.0;
+}
+
+/// How big the study is.
+#[derive(Clone, Copy, Debug)]
+pub struct Size {
+    pub fill_ratios: &'static [f64],
+    pub diameters: &'static [f64],
+    pub rpms: &'static [f64],
+    pub settle_s: f64,
+    pub drive_s: f64,
+}
+
+/// The default reduced study: 10 mm balls, four fill ratios (one per zone and its edges), both
+/// coefficient sets, 600 and 1200 rpm; 0.3 s settling, 1 s driven.
+pub const REDUCED: Size = Size { fill_ratios: &[0.04, 0.10, 0.20, 0.40], diameters: &[0.010], rpms: &[600.0, 1200.0], settle_s: 0.3, drive_s: 1.0 };
+/// The paper's study: Table 4 × {10, 5 mm} × {600, 1200 rpm} × both sets, 5 s + 15 s.
+pub const FULL: Size = Size {
+    fill_ratios: &[0.04, 0.06, 0.08, 0.10, 0.12, 0.16, 0.20, 0.30, 0.40],
+    diameters: &[0.010, 0.005],
+    rpms: &[600.0, 1200.0],
+    settle_s: 5.0,
+    drive_s: 15.0,
+};
+/// A very short study for the tests.
+pub const SMOKE: Size = Size { fill_ratios: &[0.04, 0.10], diameters: &[0.010], rpms: &[600.0, 1200.0], settle_s: 0.03, drive_s: 0.12 };
+
+fn list(v: &[f64]) -> String {
+    v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ")
+}
+
+/// Writes the study's sweep file next to the reference scenario it is based on.
+pub fn sweep_file(out: &Path, size: Size) -> Result<PathBuf, LabError> {
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let base = out.join("reference.toml");
+    write_atomic(&base, REFERENCE_SCENARIO.as_bytes())?;
+    let text = format!(
+        "name = \"reproduce\"\nbase = \"reference.toml\"\n[grid]\ncoefficients = [\"standard\", \"calibrated\"]\ndiameter_m = [{}]\nrpm = [{}]\nfill_ratio = [{}]\n[run]\nsettle_s = {}\ndrive_s = {}\n[output]\ncheckpoint_every_s = 1.0\n",
+        list(size.diameters),
+        list(size.rpms),
+        list(size.fill_ratios),
+        size.settle_s,
+        size.drive_s
+    );
+    let p = out.join("study.toml");
+    write_atomic(&p, text.as_bytes())?;
+    Ok(p)
+}
+
+/// The reference scenario the study varies (the paper's reference case).
+pub const REFERENCE_SCENARIO: &str = include_str!("../../launch_configs/reference.toml");
+
+/// Runs the study (resumable) and writes REPORT.md; returns the report.
+pub fn reproduce(out: &Path, size: Size, jobs: usize, quiet: bool) -> Result<String, LabError> {
+    let file = sweep_file(out, size)?;
+    let dir = out.join("sweep");
+    let m = sweep::prepare(&file, &dir)?;
+    sweep::run_local(&dir, &m, jobs, quiet)?;
+    let c = sweep::collect(&dir)?;
+    if !c.missing.is_empty() {
+        return Err(LabError::Other(format!("cases without results: {}", c.missing.join(", "))));
+    }
+    let mst = master::build(&c);
+    master::write(&out.join("master"), &mst)?;
+    let text = report(&c, &mst, size);
+    write_atomic(&out.join("REPORT.md"), text.as_bytes())?;
+    Ok(text)
+}
+
+fn find<'a>(c: &'a Collected, set: &str, d: f64, rpm: f64, fr: f64) -> Option<&'a Results> {
+    c.cases.iter().find(|r| r.coefficient_set == set && (r.diameter_m - d).abs() < 1e-9 && (r.rpm - rpm).abs() < 1e-9 && (r.fill_ratio - fr).abs() < 1e-9)
+}
+
+fn pct(ours: f64, theirs: f64) -> String {
+    format!("{:+.0} %", 100.0 * (ours / theirs - 1.0))
+}
+
+/// Trend of a sequence: "rises", "falls" or "mixed".
+fn trend(v: &[f64]) -> &'static str {
+    let up = v.windows(2).all(|w| w[1] >= w[0]);
+    let down = v.windows(2).all(|w| w[1] <= w[0]);
+    match (up, down) {
+        (true, _) => "rises",
+        (_, true) => "falls",
+        _ => "mixed",
+    }
+}
+
+/// The Markdown report.
+pub fn report(c: &Collected, m: &Master, size: Size) -> String {
+    let mut s = String::from("# millstone beside the paper\n\n");
+    s += &format!(
+        "Study: fill ratios {{{}}} × d {{{}}} mm × {{{}}} rpm × {{standard, calibrated}}, settled {} s and driven {} s per case \
+         (the paper: Table 4 × {{10, 5}} mm × {{600, 1200}} rpm, 5 s + 15 s; `millstone reproduce --full` runs that). \
+         Our jar is the analytic stadium of 124.99 ml, not the paper's CAD jar; everything else is the paper's model (Eqs. 1–16, Tables 2–3).\n\n",
+        list(size.fill_ratios),
+        size.diameters.iter().map(|d| format!("{}", d * 1e3)).collect::<Vec<_>>().join(", "),
+        list(size.rpms),
+        size.settle_s,
+        size.drive_s
+    );
+    s += "**Read first: what Eq. (18) leaves out.** Our tangential channel is split into the tangential damping of Eq. (18) and the \
+          Coulomb sliding work (when a contact slides the spring is capped at μ F_n and carries the force; the dashpot is then off, as in \
+          LIGGGHTS/Cundall–Strack). Most tangential dissipation in the mill is sliding, so Ē_t of Eq. (18) alone is one to two orders of \
+          magnitude below the paper's, while Ē_t + sliding is of the paper's size. We believe the paper's Ē_t counts the dissipation of \
+          sliding contacts too; both are reported.\n\n";
+
+    // Reference case.
+    s += "## The reference case (600 rpm, 10 %, 10 mm, calibrated)\n\n| quantity | paper | ours | difference |\n|---|---|---|---|\n";
+    if let Some(r) = find(c, "calibrated", 0.010, 600.0, 0.10) {
+        let en = r.collisions.all.mean_normal_j;
+        let et = r.collisions.all.mean_tangential_j;
+        let ets = r.mean_tangential_with_sliding_j;
+        let f = r.collisions.frequency_per_ball_hz;
+        s += &format!("| Ē_n [J] | {:.3e} | {:.3e} | {} |\n", paper::REFERENCE_EN, en, pct(en, paper::REFERENCE_EN));
+        s += &format!("| Ē_t [J], Eq. (18) | {:.3e} | {:.3e} | {} |\n", paper::REFERENCE_ET, et, pct(et, paper::REFERENCE_ET));
+        s += &format!("| Ē_t + sliding [J] | {:.3e} | {:.3e} | {} |\n", paper::REFERENCE_ET, ets, pct(ets, paper::REFERENCE_ET));
+        s += &format!("| f_coll/n_ball [1/s] | {} | {:.1} | {} |\n\n", paper::REFERENCE_F_PER_BALL, f, pct(f, paper::REFERENCE_F_PER_BALL));
+        s += &format!(
+            "Energy balance of this case: the jar delivered {:.4e} J; the ledger books {:.4e} J dissipated and {:.4e} J stored, residual {:.2e} of W_jar.\n\n",
+            r.ledger.jar_work_j,
+            r.ledger.dissipated_j,
+            r.ledger.delta_kinetic_j + r.ledger.delta_potential_j + r.ledger.delta_elastic_j,
+            r.ledger.residual_relative
+        );
+        s += "Causes we believe in for the differences: the collision count depends on how a contact is split into collisions \
+              (a ball scraping the wall is one long collision for us; a triangle mesh cuts it into many, which raises f_coll and \
+              lowers the energy per collision); our jar's flat faces and exact cylinder differ from the CAD mesh; and the \
+              durations are shorter here than the paper's 15 s.\n\n";
+    } else {
+        s += "| (the study has no reference case) | | | |\n\n";
+    }
+
+    // Ratio and zones.
+    s += "## Tangential-to-normal ratio and the three zones (calibrated master curve, Fig. 12d)\n\n| f_r | paper P_t/P_n | ours, Eq. (18) | ours, with sliding |\n|---|---|---|---|\n";
+    if let Some(cal) = m.sets.iter().find(|x| x.set == "calibrated") {
+        for p in &cal.points {
+            let paper_ratio = if p.fill_ratio <= 0.05 {
+                format!("up to ~{}", paper::RATIO_LOW)
+            } else if (p.fill_ratio - 0.10).abs() < 1e-9 {
+                format!("{}", paper::RATIO_10)
+            } else if p.fill_ratio >= 0.2 {
+                format!("~{}", paper::RATIO_HIGH)
+            } else {
+                "-".into()
+            };
+            let with = p.p_spec_tangential_with_sliding.mean / p.p_spec_normal.mean;
+            s += &format!("| {:.2} | {} | {:.3} | {:.3} |\n", p.fill_ratio, paper_ratio, p.ratio_t_n.mean, with);
+        }
+        let with: Vec<f64> = cal.points.iter().map(|p| p.p_spec_tangential_with_sliding.mean / p.p_spec_normal.mean).collect();
+        s += &format!(
+            "\nThe paper's zones (4–10 %: tangential favoured; 10–20 %: normal gains; 20–40 %: no gain, choking) predict a ratio that falls with \
+             the fill ratio. Ours, with sliding, {} across {{{}}}.\n\n",
+            trend(&with),
+            list(size.fill_ratios)
+        );
+    }
+
+    // Specific collision frequency trend.
+    s += "## Specific collision frequency against fill ratio (Figs. 7d, 8d)\n\n| set | paper | ours (f_spec at each fill ratio) | trend |\n|---|---|---|---|\n";
+    for (set, theirs) in [("standard", "rises with f_r"), ("calibrated", "falls with f_r")] {
+        if let Some(cv) = m.sets.iter().find(|x| x.set == set) {
+            let v: Vec<f64> = cv.points.iter().map(|p| p.f_spec.mean).collect();
+            s += &format!("| {set} | {theirs} | {} | {} |\n", v.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>().join(", "), trend(&v));
+        }
+    }
+    s += "\n";
+
+    // Growth with rpm.
+    s += "## Ē_n and Ē_t with rpm (Fig. 6: both grow, Ē_t faster)\n\n| set | d [mm] | f_r | Ē_n 600 → 1200 rpm | Ē_t + sliding 600 → 1200 rpm |\n|---|---|---|---|---|\n";
+    for set in ["standard", "calibrated"] {
+        for &d in size.diameters {
+            for &fr in size.fill_ratios {
+                if let (Some(a), Some(b)) = (find(c, set, d, 600.0, fr), find(c, set, d, 1200.0, fr)) {
+                    s += &format!(
+                        "| {set} | {} | {fr:.2} | ×{:.2} | ×{:.2} |\n",
+                        d * 1e3,
+                        b.collisions.all.mean_normal_j / a.collisions.all.mean_normal_j,
+                        b.mean_tangential_with_sliding_j / a.mean_tangential_with_sliding_j
+                    );
+                }
+            }
+        }
+    }
+    s += "\n## Where the energy goes (all cases)\n\n| case | W_jar [J] | dissipated [J] | normal damping | tangential damping | sliding | rolling | residual / W_jar |\n|---|---|---|---|---|---|---|---|\n";
+    for r in &c.cases {
+        let l = &r.ledger;
+        let f = |x: f64| if l.dissipated_j > 0.0 { format!("{:.0} %", 100.0 * x / l.dissipated_j) } else { "-".into() };
+        s += &format!(
+            "| {} | {:.3e} | {:.3e} | {} | {} | {} | {} | {:.1e} |\n",
+            r.scenario,
+            l.jar_work_j,
+            l.dissipated_j,
+            f(l.ball_ball.normal_damping_j + l.ball_wall.normal_damping_j),
+            f(l.ball_ball.tangential_damping_j + l.ball_wall.tangential_damping_j),
+            f(l.ball_ball.sliding_j + l.ball_wall.sliding_j),
+            f(l.ball_ball.rolling_j + l.ball_wall.rolling_j),
+            l.residual_relative
+        );
+    }
+    s += &format!(
+        "\n## The prediction of Section 3.4\n\nHolding ω² d³ from 600 rpm with 10 mm balls gives {:.2} rpm for 5 mm balls (paper: {}, rounded). \
+         f_coll/n_ball = f̃ ω then rises by (10/5)^{{3/2}} = 2.83: of the paper's three characteristic values only the two energies can be \
+         held by the rpm. `millstone predict launch_configs/reference.toml --diameter-m 0.005 --verify` measures what is achieved.\n",
+        600.0 * 2f64.powf(1.5),
+        paper::PREDICTED_RPM
+    );
+    s
+}

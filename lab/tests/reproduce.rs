@@ -1,0 +1,42 @@
+//! The short version of `millstone reproduce`, asserting the trends that must hold whatever
+//! the jar: energy per collision grows with rpm, the jar delivers the energy the ledger
+//! dissipates, collision frequency grows with the number of balls.
+
+mod common;
+use millstone_lab::reproduce::{reproduce, SMOKE};
+use millstone_lab::sweep::Collected;
+
+#[test]
+fn short_study_trends() {
+    common::big(|| {
+        let out = common::tmp("reproduce_smoke");
+        let report = reproduce(&out, SMOKE, 2, true).unwrap();
+        assert!(report.contains("beside the paper") && report.contains("2.210e-4"));
+        let c: Collected = serde_json::from_str(&std::fs::read_to_string(out.join("sweep/collected.json")).unwrap()).unwrap();
+        assert_eq!(c.cases.len(), 8);
+        let get = |set: &str, rpm: f64, fr: f64| {
+            c.cases.iter().find(|r| r.coefficient_set == set && r.rpm == rpm && (r.fill_ratio - fr).abs() < 1e-9).unwrap()
+        };
+        for set in ["standard", "calibrated"] {
+            for fr in [0.04, 0.10] {
+                let (a, b) = (get(set, 600.0, fr), get(set, 1200.0, fr));
+                assert!(b.collisions.all.mean_normal_j > a.collisions.all.mean_normal_j, "{set} {fr}: Ē_n must grow with rpm");
+                assert!(b.mean_tangential_with_sliding_j > a.mean_tangential_with_sliding_j, "{set} {fr}: Ē_t must grow with rpm");
+                assert!(b.drive.mean_power_w > a.drive.mean_power_w);
+            }
+            for rpm in [600.0, 1200.0] {
+                let (few, many) = (get(set, rpm, 0.04), get(set, rpm, 0.10));
+                assert!(many.balls > few.balls);
+                assert!(many.collisions.frequency_hz > few.collisions.frequency_hz, "{set} {rpm}: f_coll must grow with the ball count");
+            }
+        }
+        for r in &c.cases {
+            let l = &r.ledger;
+            // The jar's work is what the balls dissipated plus what they still store.
+            let stored = l.delta_kinetic_j + l.delta_potential_j + l.delta_elastic_j;
+            assert!(l.jar_work_j > 0.0 && l.dissipated_j > 0.0);
+            assert!((l.jar_work_j - (stored + l.dissipated_j - l.spring_term_j)).abs() < 0.01 * l.jar_work_j, "{}: {l:?}", r.scenario);
+        }
+        assert!(out.join("master/master.json").exists() && out.join("REPORT.md").exists());
+    });
+}
