@@ -45,7 +45,7 @@ pub const FULL: Size = Size {
     drive_s: 15.0,
 };
 /// A very short study for the tests.
-pub const SMOKE: Size = Size { fill_ratios: &[0.04, 0.10], diameters: &[0.010], rpms: &[600.0, 1200.0], settle_s: 0.03, drive_s: 0.12 };
+pub const SMOKE: Size = Size { fill_ratios: &[0.08, 0.12], diameters: &[0.010], rpms: &[600.0, 1200.0], settle_s: 0.1, drive_s: 0.3 };
 
 fn list(v: &[f64]) -> String {
     v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ")

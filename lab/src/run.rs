@@ -98,7 +98,8 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
         run.advance(target - now)?;
         let now = run.world.step_count();
         if now >= next_series {
-            series.row(&mut run.world, if now <= run.settle_steps { Phase::Settle } else { Phase::Drive })?;
+            let phase = run.phase();
+            series.row(&mut run.world, phase)?;
             next_series += series_every;
         }
         if let (Some(v), Some(dir)) = (next_vtk, &opts.vtk) {
@@ -123,7 +124,11 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
             b.set_position(now);
             b.set_message(format!(
                 "{} t = {:.3} s, {:.3}× real time",
-                if run.phase() == Phase::Settle { "settling" } else { "driving " },
+                match run.phase() {
+                    Phase::Settle => "settling",
+                    Phase::Ramp => "ramping ",
+                    Phase::Drive => "driving ",
+                },
                 run.world.time(),
                 rtf
             ));

@@ -120,7 +120,8 @@ pub struct RunSection {
     pub rpm: f64,
     /// Settling time with the jar at rest [s] (paper: 5).
     pub settle_s: f64,
-    /// Driven time [s] (paper: 15).
+    /// Driven time at the rpm, after the ramp, over which every statistic is taken [s]
+    /// (paper: 15). The ramp to the rpm (Ω / `jar.ramp_rad_s2`) comes on top.
     pub drive_s: f64,
     #[serde(default = "default_dt")]
     pub dt_s: f64,

@@ -88,7 +88,11 @@ impl Series {
         let line = format!(
             "{:.9},{},{:.6},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3e},{},{},{:.6e},{:.6e}\n",
             w.time(),
-            if phase == Phase::Settle { "settle" } else { "drive" },
+            match phase {
+                Phase::Settle => "settle",
+                Phase::Ramp => "ramp",
+                Phase::Drive => "drive",
+            },
             omega,
             l.now.kinetic_translation + l.now.kinetic_rotation,
             l.now.potential,

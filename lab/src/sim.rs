@@ -20,29 +20,37 @@ pub type LabWorld = World<MAX_BALLS, MAX_PAIRS, DynLaw>;
 pub enum Phase {
     /// Jar at rest, balls settling under gravity.
     Settle,
+    /// The jar's speed ramps up to the scenario's rpm (Ω / α_max).
+    Ramp,
     /// Jar driven at the scenario's rpm; statistics since the start of this phase.
     Drive,
 }
 
-/// A scenario and its world.
+/// A scenario and its world. Steps: settle, then the ramp to the rpm, then `drive_s` of
+/// driving at the rpm, over which all statistics are taken.
 pub struct Run {
     pub scenario: Scenario,
     pub world: Box<LabWorld>,
     pub settle_steps: u64,
+    pub ramp_steps: u64,
     pub drive_steps: u64,
+}
+
+fn phase_steps(s: &Scenario) -> (u64, u64, u64) {
+    let dt = s.run.dt_s;
+    let settle = (s.run.settle_s / dt).round() as u64;
+    let ramp = (millstone_kernel::rpm_to_rad_s(s.run.rpm) / s.jar.ramp_rad_s2 / dt).ceil() as u64;
+    let drive = (s.run.drive_s / dt).round() as u64;
+    (settle, ramp, drive)
 }
 
 impl Run {
     /// Builds the world and fills it; `file` names the scenario in errors.
     pub fn new(scenario: Scenario, file: &Path) -> Result<Run, LabError> {
         let world = build_world(&scenario, file)?;
-        let dt = scenario.run.dt_s;
-        let settle_steps = (scenario.run.settle_s / dt).round() as u64;
-        let drive_steps = (scenario.run.drive_s / dt).round() as u64;
-        let mut run = Run { scenario, world, settle_steps, drive_steps };
-        if run.settle_steps == 0 {
-            run.start_drive()?;
-        }
+        let (settle_steps, ramp_steps, drive_steps) = phase_steps(&scenario);
+        let mut run = Run { scenario, world, settle_steps, ramp_steps, drive_steps };
+        run.boundaries()?;
         Ok(run)
     }
 
@@ -52,48 +60,68 @@ impl Run {
         let c = scenario.coefficient_values(file)?;
         let laws = cfg.laws_with(c, DynLaw::paper).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?;
         let world = Box::new(LabWorld::new(cfg, laws).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?);
-        let dt = scenario.run.dt_s;
-        let settle_steps = (scenario.run.settle_s / dt).round() as u64;
-        let drive_steps = (scenario.run.drive_s / dt).round() as u64;
-        Ok(Run { scenario, world, settle_steps, drive_steps })
+        let (settle_steps, ramp_steps, drive_steps) = phase_steps(&scenario);
+        Ok(Run { scenario, world, settle_steps, ramp_steps, drive_steps })
     }
 
     pub fn total_steps(&self) -> u64 {
-        self.settle_steps + self.drive_steps
+        self.settle_steps + self.ramp_steps + self.drive_steps
+    }
+
+    /// First step of the measured drive.
+    pub fn drive_start(&self) -> u64 {
+        self.settle_steps + self.ramp_steps
     }
 
     pub fn phase(&self) -> Phase {
-        if self.world.step_count() < self.settle_steps { Phase::Settle } else { Phase::Drive }
+        let k = self.world.step_count();
+        if k < self.settle_steps {
+            Phase::Settle
+        } else if k < self.drive_start() {
+            Phase::Ramp
+        } else {
+            Phase::Drive
+        }
     }
 
     pub fn finished(&self) -> bool {
         self.world.step_count() >= self.total_steps()
     }
 
-    fn start_drive(&mut self) -> Result<(), LabError> {
-        self.world.reset_statistics();
-        self.world.set_rpm(self.scenario.run.rpm).map_err(|e| LabError::Other(format!("run.rpm: {e}")))?;
-        Ok(())
-    }
-
-    /// Advances by up to `n` steps, switching from settling to driving at the boundary.
-    pub fn advance(&mut self, n: u64) -> Result<(), LabError> {
-        let mut left = n.min(self.total_steps().saturating_sub(self.world.step_count()));
-        while left > 0 {
-            let now = self.world.step_count();
-            let chunk = if now < self.settle_steps { left.min(self.settle_steps - now) } else { left };
-            self.world.run(chunk)?;
-            left -= chunk;
-            if now < self.settle_steps && self.world.step_count() == self.settle_steps {
-                self.start_drive()?;
-            }
+    /// What happens at the phase boundaries: the rpm is set when settling ends, statistics
+    /// start when the ramp ends.
+    fn boundaries(&mut self) -> Result<(), LabError> {
+        let k = self.world.step_count();
+        if k == self.settle_steps {
+            self.world.set_rpm(self.scenario.run.rpm).map_err(|e| LabError::Other(format!("run.rpm: {e}")))?;
+        }
+        if k == self.drive_start() {
+            self.world.reset_statistics();
         }
         Ok(())
     }
 
-    /// Simulated time since driving started [s].
+    /// Advances by up to `n` steps, stopping at each phase boundary to act on it.
+    pub fn advance(&mut self, n: u64) -> Result<(), LabError> {
+        let mut left = n.min(self.total_steps().saturating_sub(self.world.step_count()));
+        while left > 0 {
+            let now = self.world.step_count();
+            let mut chunk = left;
+            for b in [self.settle_steps, self.drive_start()] {
+                if now < b {
+                    chunk = chunk.min(b - now);
+                }
+            }
+            self.world.run(chunk)?;
+            left -= chunk;
+            self.boundaries()?;
+        }
+        Ok(())
+    }
+
+    /// Simulated time of measured driving [s].
     pub fn drive_time(&self) -> f64 {
-        self.world.step_count().saturating_sub(self.settle_steps) as f64 * self.scenario.run.dt_s
+        self.world.step_count().saturating_sub(self.drive_start()) as f64 * self.scenario.run.dt_s
     }
 }
 
