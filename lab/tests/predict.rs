@@ -1,0 +1,54 @@
+//! Predictions: the paper's own case, other free variables, a changed fill ratio through the
+//! master curves, and --verify.
+
+mod common;
+use millstone_lab::predict::{predict, verify, Change};
+use millstone_lab::Scenario;
+use std::path::Path;
+
+fn reference() -> Scenario {
+    Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch_configs/reference.toml")).unwrap()
+}
+
+#[test]
+fn paper_case_600_rpm_10_mm_to_5_mm() {
+    let (p, s) = predict(&reference(), &Change { diameter_m: Some(0.005), ..Default::default() }, None).unwrap();
+    assert!((p.predicted.rpm - 1697.056).abs() < 0.01, "{}", p.predicted.rpm);
+    assert_eq!(p.predicted.balls, 191);
+    assert!((p.energy_ratio_normal - 1.0).abs() < 1e-12 && (p.energy_ratio_tangential - 1.0).abs() < 1e-12);
+    assert!((p.frequency_per_ball_ratio - 2f64.powf(1.5)).abs() < 1e-9);
+    assert!(p.notes.iter().any(|n| n.contains("f_coll/n_ball")));
+    assert_eq!(s.run.rpm, p.predicted.rpm);
+    assert_eq!(s.ball_count(), 191);
+}
+
+#[test]
+fn other_free_variables() {
+    let r = reference();
+    // Double the density at the same rpm: hold ρ A² d³ ω² by the amplitude: A' = A / √2.
+    let (p, _) = predict(&r, &Change { density_kg_m3: Some(15400.0), solve: Some("amplitude".into()), ..Default::default() }, None).unwrap();
+    assert!((p.predicted.amplitude_m - 0.017 / 2f64.sqrt()).abs() < 1e-12);
+    // Halve the amplitude, solve density: ρ' = 4 ρ.
+    let (p, _) = predict(&r, &Change { amplitude_m: Some(0.0085), solve: Some("density".into()), ..Default::default() }, None).unwrap();
+    assert!((p.predicted.density_kg_m3 - 4.0 * 7700.0).abs() < 1e-6);
+    let e = predict(&r, &Change { solve: Some("temperature".into()), ..Default::default() }, None).unwrap_err().to_string();
+    assert!(e.contains("--solve") && e.contains("temperature"));
+    // A changed fill ratio needs master curves.
+    let e = predict(&r, &Change { fill_ratio: Some(0.2), ..Default::default() }, None).unwrap_err().to_string();
+    assert!(e.contains("master"), "{e}");
+}
+
+#[test]
+fn verify_measures_what_is_achieved() {
+    common::big(|| {
+        let dir = common::tmp("predict_verify");
+        let mut r = reference();
+        r.run.settle_s = 0.05;
+        let (_, s) = predict(&r, &Change { diameter_m: Some(0.005), ..Default::default() }, None).unwrap();
+        let v = verify(&r, &s, &dir, Some(0.1)).unwrap();
+        assert!(v.reference_mean_normal_j > 0.0 && v.predicted_mean_normal_j > 0.0);
+        assert!(v.deviation_normal.is_finite() && v.deviation_f_per_ball.is_finite());
+        assert!((v.drive_s - 0.1).abs() < 1e-5);
+        assert!(dir.join("predicted/results.json").exists());
+    });
+}
