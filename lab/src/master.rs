@@ -15,10 +15,17 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// JSON has no NaN: it is written as null and read back as NaN.
+fn nan_from_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// Mean and sample standard deviation over configurations.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stat {
+    #[serde(deserialize_with = "nan_from_null")]
     pub mean: f64,
+    #[serde(deserialize_with = "nan_from_null")]
     pub std: f64,
 }
 
@@ -67,6 +74,7 @@ pub struct Fits {
 pub struct MasterCurves {
     pub set: String,
     /// ε of Eq. (30) for this set (NaN for the pooled universal curves).
+    #[serde(deserialize_with = "nan_from_null")]
     pub effective_restitution: f64,
     pub points: Vec<MasterPoint>,
     pub fits: Fits,

@@ -42,5 +42,19 @@ fn short_study_trends() {
             assert!((l.jar_work_j - (stored + l.dissipated_j - l.spring_term_j)).abs() < 0.01 * l.jar_work_j, "{}: {l:?}", r.scenario);
         }
         assert!(out.join("master/master.json").exists() && out.join("REPORT.md").exists());
+        // The master curves evaluate between the swept fill ratios, and drive a prediction with
+        // a changed fill ratio.
+        let m = millstone_lab::master::load(&out.join("master")).unwrap();
+        let cal = m.sets.iter().find(|c| c.set == "calibrated").unwrap();
+        let f = cal.fits.f_spec.as_ref().unwrap();
+        let (lo, hi) = (cal.points[0].f_spec.mean, cal.points[1].f_spec.mean);
+        let mid = f.eval(0.10);
+        assert!(f.covers(0.10) && mid > lo.min(hi) * 0.999 && mid < lo.max(hi) * 1.001, "{mid} not between {lo} and {hi}");
+        let mut r = millstone_lab::Scenario::load(&out.join("reference.toml")).unwrap();
+        r.balls.fill_ratio = Some(0.08);
+        let change = millstone_lab::predict::Change { fill_ratio: Some(0.12), ..Default::default() };
+        let (p, _) = millstone_lab::predict::predict(&r, &change, Some(&m)).unwrap();
+        assert!(p.predicted.rpm.is_finite() && p.predicted.rpm > 0.0);
+        assert!((p.energy_ratio_normal * p.energy_ratio_tangential - 1.0).abs() < 1e-9, "the geometric mean of the two is held");
     });
 }

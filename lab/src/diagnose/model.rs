@@ -1,0 +1,450 @@
+//! The models `diagnose` simulates: the baseline (Hertz–Mindlin, constant rolling torque) and
+//! the baseline with one extension of the cause vocabulary, their fitted parameters, and the
+//! extended model as a scenario fragment (`[coefficients]` and `[model]`).
+
+use millstone_kernel::law::dynamic::{NormalModel, RollingModel};
+use millstone_kernel::law::lubrication::CRITICAL_STOKES_DEFAULT;
+use millstone_kernel::law::{AdhesiveHertz, DynLaw, Laws, LubricatedHertz, ViscoelasticHertz, ViscousRolling};
+use millstone_kernel::{Coefficients, ConfigError, Drag, WorldConfig};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Air at 20 °C and 1 atm: the density and viscosity the `air_drag` candidate keeps fixed
+/// while it fits the drag coefficient.
+pub const AIR_DENSITY_KG_M3: f64 = 1.204;
+pub const AIR_VISCOSITY_PA_S: f64 = 1.81e-5;
+
+/// The contract's cause vocabulary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Cause {
+    None,
+    Misfit,
+    RestitutionVelocity,
+    RollingViscous,
+    Adhesion,
+    Lubrication,
+    AirDrag,
+    Unexplained,
+}
+
+impl Cause {
+    /// The candidates `diagnose` fits, in report order.
+    pub const CANDIDATES: [Cause; 6] =
+        [Cause::Misfit, Cause::RestitutionVelocity, Cause::RollingViscous, Cause::Adhesion, Cause::Lubrication, Cause::AirDrag];
+
+    pub fn word(self) -> &'static str {
+        match self {
+            Cause::None => "none",
+            Cause::Misfit => "misfit",
+            Cause::RestitutionVelocity => "restitution_velocity",
+            Cause::RollingViscous => "rolling_viscous",
+            Cause::Adhesion => "adhesion",
+            Cause::Lubrication => "lubrication",
+            Cause::AirDrag => "air_drag",
+            Cause::Unexplained => "unexplained",
+        }
+    }
+
+    pub fn from_word(w: &str) -> Option<Cause> {
+        [
+            Cause::None,
+            Cause::Misfit,
+            Cause::RestitutionVelocity,
+            Cause::RollingViscous,
+            Cause::Adhesion,
+            Cause::Lubrication,
+            Cause::AirDrag,
+            Cause::Unexplained,
+        ]
+        .into_iter()
+        .find(|c| c.word() == w)
+    }
+}
+
+impl fmt::Display for Cause {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.word())
+    }
+}
+
+/// What the baseline is extended with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Extension {
+    None,
+    /// Viscoelastic Hertz ([`ViscoelasticHertz`]), dissipative constant A [s]; replaces the
+    /// constant-restitution dashpot of the normal force.
+    RestitutionVelocity { dissipative_constant_s: f64 },
+    /// Viscous rolling torque ([`ViscousRolling`]), η_r [s/m], on top of μ_r.
+    RollingViscous { viscosity_s_m: f64 },
+    /// JKR adhesion hysteresis ([`AdhesiveHertz`]), work of adhesion w [J/m²].
+    Adhesion { work_of_adhesion_j_m2: f64 },
+    /// Viscous film ([`LubricatedHertz`]), μ_f [Pa s] at critical Stokes number St_c.
+    Lubrication { film_viscosity_pa_s: f64, critical_stokes: f64 },
+    /// The kernel's air drag ([`Drag`]), drag coefficient C_d with air's density and viscosity.
+    AirDrag { drag_coefficient: f64, air_density_kg_m3: f64, air_viscosity_pa_s: f64 },
+}
+
+/// A model of the rig: the baseline coefficients and at most one extension.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModelSpec {
+    pub coefficients: Coefficients,
+    pub extension: Extension,
+}
+
+impl ModelSpec {
+    pub fn baseline(c: Coefficients) -> ModelSpec {
+        ModelSpec { coefficients: c, extension: Extension::None }
+    }
+
+    /// The candidate of `cause` at its starting point (extension parameter at `value`).
+    pub fn with(c: Coefficients, cause: Cause, value: f64) -> ModelSpec {
+        let extension = match cause {
+            Cause::RestitutionVelocity => Extension::RestitutionVelocity { dissipative_constant_s: value },
+            Cause::RollingViscous => Extension::RollingViscous { viscosity_s_m: value },
+            Cause::Adhesion => Extension::Adhesion { work_of_adhesion_j_m2: value },
+            Cause::Lubrication => Extension::Lubrication { film_viscosity_pa_s: value, critical_stokes: CRITICAL_STOKES_DEFAULT },
+            Cause::AirDrag => Extension::AirDrag {
+                drag_coefficient: value,
+                air_density_kg_m3: AIR_DENSITY_KG_M3,
+                air_viscosity_pa_s: AIR_VISCOSITY_PA_S,
+            },
+            _ => Extension::None,
+        };
+        ModelSpec { coefficients: c, extension }
+    }
+
+    /// Ball–ball and ball–wall laws for a world of this configuration (the mill's `DynLaw`).
+    pub fn laws(&self, cfg: &WorldConfig) -> Result<Laws<DynLaw>, ConfigError> {
+        let ext = self.extension;
+        cfg.laws_with(self.coefficients, |p| {
+            let mut l = DynLaw::paper(p);
+            match ext {
+                Extension::RestitutionVelocity { dissipative_constant_s } => {
+                    l.normal = NormalModel::Viscoelastic(ViscoelasticHertz::from_props(p, dissipative_constant_s))
+                }
+                Extension::RollingViscous { viscosity_s_m } => l.rolling = RollingModel::Viscous(ViscousRolling::from_props(p, viscosity_s_m)),
+                Extension::Adhesion { work_of_adhesion_j_m2 } => {
+                    l.normal = NormalModel::Adhesive(AdhesiveHertz::from_props(p, work_of_adhesion_j_m2))
+                }
+                Extension::Lubrication { film_viscosity_pa_s, critical_stokes } => {
+                    l.normal = NormalModel::Lubricated(LubricatedHertz::from_props(p, film_viscosity_pa_s, critical_stokes))
+                }
+                Extension::AirDrag { .. } | Extension::None => {}
+            }
+            l
+        })
+    }
+
+    /// The air drag of the model (none unless `air_drag`).
+    pub fn drag(&self) -> Drag {
+        match self.extension {
+            Extension::AirDrag { drag_coefficient, air_density_kg_m3, air_viscosity_pa_s } => {
+                Drag { air_density_kg_m3, drag_coefficient, air_viscosity_pa_s }
+            }
+            _ => Drag::default(),
+        }
+    }
+
+    /// The value of a parameter.
+    pub fn get(&self, p: Param) -> f64 {
+        let c = &self.coefficients;
+        match (p, self.extension) {
+            (Param::Restitution, _) => c.restitution,
+            (Param::SlidingFriction, _) => c.sliding_friction,
+            (Param::RollingFriction, _) => c.rolling_friction,
+            (Param::DissipativeConstant, Extension::RestitutionVelocity { dissipative_constant_s }) => dissipative_constant_s,
+            (Param::RollingViscosity, Extension::RollingViscous { viscosity_s_m }) => viscosity_s_m,
+            (Param::WorkOfAdhesion, Extension::Adhesion { work_of_adhesion_j_m2 }) => work_of_adhesion_j_m2,
+            (Param::FilmViscosity, Extension::Lubrication { film_viscosity_pa_s, .. }) => film_viscosity_pa_s,
+            (Param::DragCoefficient, Extension::AirDrag { drag_coefficient, .. }) => drag_coefficient,
+            _ => f64::NAN,
+        }
+    }
+
+    /// Sets a parameter (ignored when the model does not have it).
+    pub fn set(&mut self, p: Param, v: f64) {
+        let c = &mut self.coefficients;
+        match (p, &mut self.extension) {
+            (Param::Restitution, _) => c.restitution = v,
+            (Param::SlidingFriction, _) => c.sliding_friction = v,
+            (Param::RollingFriction, _) => c.rolling_friction = v,
+            (Param::DissipativeConstant, Extension::RestitutionVelocity { dissipative_constant_s }) => *dissipative_constant_s = v,
+            (Param::RollingViscosity, Extension::RollingViscous { viscosity_s_m }) => *viscosity_s_m = v,
+            (Param::WorkOfAdhesion, Extension::Adhesion { work_of_adhesion_j_m2 }) => *work_of_adhesion_j_m2 = v,
+            (Param::FilmViscosity, Extension::Lubrication { film_viscosity_pa_s, .. }) => *film_viscosity_pa_s = v,
+            (Param::DragCoefficient, Extension::AirDrag { drag_coefficient, .. }) => *drag_coefficient = v,
+            _ => {}
+        }
+    }
+
+    /// The scenario fragment `millstone run` needs for this model: `[coefficients]` and, with an
+    /// extension, `[model]` in the schema of [`ModelSection`].
+    pub fn fragment(&self) -> ScenarioFragment {
+        let c = self.coefficients;
+        let mut m = ModelSection::default();
+        match self.extension {
+            Extension::None => {}
+            Extension::RestitutionVelocity { dissipative_constant_s } => {
+                m.normal = Some(NormalSection::Viscoelastic { dissipative_constant_s })
+            }
+            Extension::RollingViscous { viscosity_s_m } => m.rolling = Some(RollingSection::Viscous { viscosity_s_m }),
+            Extension::Adhesion { work_of_adhesion_j_m2 } => m.normal = Some(NormalSection::Adhesive { work_of_adhesion_j_m2 }),
+            Extension::Lubrication { film_viscosity_pa_s, critical_stokes } => {
+                m.normal = Some(NormalSection::Lubricated { film_viscosity_pa_s, critical_stokes })
+            }
+            Extension::AirDrag { drag_coefficient, air_density_kg_m3, air_viscosity_pa_s } => {
+                m.drag = Some(DragSection { air_density_kg_m3, drag_coefficient, air_viscosity_pa_s })
+            }
+        }
+        ScenarioFragment {
+            coefficients: FragmentCoefficients {
+                restitution: c.restitution,
+                sliding_friction: c.sliding_friction,
+                rolling_friction: c.rolling_friction,
+            },
+            model: if m == ModelSection::default() { None } else { Some(m) },
+        }
+    }
+}
+
+/// A fitted parameter of a candidate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Param {
+    Restitution,
+    SlidingFriction,
+    RollingFriction,
+    DissipativeConstant,
+    RollingViscosity,
+    WorkOfAdhesion,
+    FilmViscosity,
+    DragCoefficient,
+}
+
+impl Param {
+    /// The report's key (unit in the name).
+    pub fn key(self) -> &'static str {
+        match self {
+            Param::Restitution => "restitution",
+            Param::SlidingFriction => "sliding_friction",
+            Param::RollingFriction => "rolling_friction",
+            Param::DissipativeConstant => "dissipative_constant_s",
+            Param::RollingViscosity => "rolling_viscosity_s_m",
+            Param::WorkOfAdhesion => "work_of_adhesion_j_m2",
+            Param::FilmViscosity => "film_viscosity_pa_s",
+            Param::DragCoefficient => "drag_coefficient",
+        }
+    }
+
+    /// A natural scale: the fit works in units of it, identifiability is judged against it.
+    pub fn scale(self) -> f64 {
+        match self {
+            Param::Restitution => 0.05,
+            Param::SlidingFriction => 0.05,
+            Param::RollingFriction => 0.005,
+            Param::DissipativeConstant => 1e-5,
+            Param::RollingViscosity => 0.05,
+            Param::WorkOfAdhesion => 50.0,
+            Param::FilmViscosity => 0.05,
+            Param::DragCoefficient => 2.0,
+        }
+    }
+
+    /// Physical bounds.
+    pub fn bounds(self) -> (f64, f64) {
+        match self {
+            Param::Restitution => (0.01, 1.0),
+            Param::SlidingFriction => (0.0, 3.0),
+            Param::RollingFriction => (0.0, 1.0),
+            Param::DissipativeConstant => (0.0, 1e-3),
+            Param::RollingViscosity => (0.0, 20.0),
+            Param::WorkOfAdhesion => (0.0, 1e5),
+            Param::FilmViscosity => (0.0, 100.0),
+            Param::DragCoefficient => (0.0, 5000.0),
+        }
+    }
+
+    /// Values a coarse scan tries before the least-squares fit starts (extension parameters).
+    pub fn scan(self) -> &'static [f64] {
+        match self {
+            Param::DissipativeConstant => &[3e-6, 1e-5, 2.5e-5, 5e-5, 1e-4, 2e-4],
+            Param::RollingViscosity => &[0.02, 0.08, 0.25, 0.8, 2.5],
+            Param::WorkOfAdhesion => &[30.0, 100.0, 250.0, 500.0, 1000.0, 2500.0],
+            Param::FilmViscosity => &[0.02, 0.06, 0.15, 0.3, 0.6, 1.5],
+            Param::DragCoefficient => &[1.0, 4.0, 12.0, 35.0, 100.0, 300.0],
+            _ => &[],
+        }
+    }
+}
+
+/// The extension parameter of a cause (none for `misfit`).
+pub fn extension_param(cause: Cause) -> Option<Param> {
+    match cause {
+        Cause::RestitutionVelocity => Some(Param::DissipativeConstant),
+        Cause::RollingViscous => Some(Param::RollingViscosity),
+        Cause::Adhesion => Some(Param::WorkOfAdhesion),
+        Cause::Lubrication => Some(Param::FilmViscosity),
+        Cause::AirDrag => Some(Param::DragCoefficient),
+        _ => None,
+    }
+}
+
+/// The baseline coefficients a candidate refits along with its extension: all three, except the
+/// restitution when the extension replaces the constant-restitution dashpot.
+pub fn refitted_coefficients(cause: Cause) -> Vec<Param> {
+    match cause {
+        Cause::RestitutionVelocity => vec![Param::SlidingFriction, Param::RollingFriction],
+        _ => vec![Param::Restitution, Param::SlidingFriction, Param::RollingFriction],
+    }
+}
+
+// ----------------------------------------------------------------------------------- fragment
+
+/// The scenario fragment `--model-out` writes: `[coefficients]` (what `millstone run` reads
+/// today) and `[model]` (the extension, in the schema this module proposes for the scenario).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFragment {
+    pub coefficients: FragmentCoefficients,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelSection>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FragmentCoefficients {
+    pub restitution: f64,
+    pub sliding_friction: f64,
+    pub rolling_friction: f64,
+}
+
+/// `[model]`: the contact laws and body forces beyond the paper's, for a scenario. Proposed
+/// addition to `Scenario` (`#[serde(default)] pub model: Option<ModelSection>`); every slot
+/// left out keeps the paper's law.
+///
+/// ```toml
+/// [model.normal]            # law = "hertz" | "viscoelastic" | "lubricated" | "adhesive"
+/// law = "viscoelastic"
+/// dissipative_constant_s = 3.1e-5
+/// [model.rolling]           # law = "constant" | "viscous"
+/// law = "viscous"
+/// viscosity_s_m = 0.4
+/// [model.drag]
+/// air_density_kg_m3 = 1.204
+/// drag_coefficient = 0.47
+/// air_viscosity_pa_s = 1.81e-5
+/// ```
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSection {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normal: Option<NormalSection>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rolling: Option<RollingSection>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drag: Option<DragSection>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "law", rename_all = "snake_case", deny_unknown_fields)]
+pub enum NormalSection {
+    /// The paper's Hertz law (restitution from `[coefficients]`).
+    Hertz,
+    /// [`ViscoelasticHertz`].
+    Viscoelastic { dissipative_constant_s: f64 },
+    /// [`LubricatedHertz`] (dry restitution from `[coefficients]`).
+    Lubricated { film_viscosity_pa_s: f64, critical_stokes: f64 },
+    /// [`AdhesiveHertz`] (restitution from `[coefficients]`).
+    Adhesive { work_of_adhesion_j_m2: f64 },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "law", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RollingSection {
+    /// Eq. (16) (μ_r from `[coefficients]`).
+    Constant,
+    /// [`ViscousRolling`] (μ_r from `[coefficients]`).
+    Viscous { viscosity_s_m: f64 },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DragSection {
+    pub air_density_kg_m3: f64,
+    pub drag_coefficient: f64,
+    pub air_viscosity_pa_s: f64,
+}
+
+impl ModelSection {
+    /// Checks every value; `Err((key, message))`.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let bad = |k: &str, v: f64, ok: bool, e: &str| -> Result<(), (String, String)> {
+            if v.is_finite() && ok { Ok(()) } else { Err((format!("model.{k}"), format!("{v} is not {e}"))) }
+        };
+        match self.normal {
+            Some(NormalSection::Viscoelastic { dissipative_constant_s: a }) => bad("normal.dissipative_constant_s", a, a >= 0.0, "finite and >= 0")?,
+            Some(NormalSection::Lubricated { film_viscosity_pa_s: m, critical_stokes: s }) => {
+                bad("normal.film_viscosity_pa_s", m, m >= 0.0, "finite and >= 0")?;
+                bad("normal.critical_stokes", s, s > 0.0, "finite and > 0")?;
+            }
+            Some(NormalSection::Adhesive { work_of_adhesion_j_m2: w }) => bad("normal.work_of_adhesion_j_m2", w, w >= 0.0, "finite and >= 0")?,
+            Some(NormalSection::Hertz) | None => {}
+        }
+        if let Some(RollingSection::Viscous { viscosity_s_m: v }) = self.rolling {
+            bad("rolling.viscosity_s_m", v, v >= 0.0, "finite and >= 0")?;
+        }
+        if let Some(d) = self.drag {
+            bad("drag.air_density_kg_m3", d.air_density_kg_m3, d.air_density_kg_m3 >= 0.0, "finite and >= 0")?;
+            bad("drag.drag_coefficient", d.drag_coefficient, d.drag_coefficient >= 0.0, "finite and >= 0")?;
+            bad("drag.air_viscosity_pa_s", d.air_viscosity_pa_s, d.air_viscosity_pa_s >= 0.0, "finite and >= 0")?;
+        }
+        Ok(())
+    }
+
+    /// The run-time laws of this model for a world configuration and coefficients.
+    pub fn laws(&self, cfg: &WorldConfig, c: Coefficients) -> Result<Laws<DynLaw>, ConfigError> {
+        let (normal, rolling) = (self.normal, self.rolling);
+        cfg.laws_with(c, |p| {
+            let mut l = DynLaw::paper(p);
+            match normal {
+                Some(NormalSection::Viscoelastic { dissipative_constant_s }) => {
+                    l.normal = NormalModel::Viscoelastic(ViscoelasticHertz::from_props(p, dissipative_constant_s))
+                }
+                Some(NormalSection::Lubricated { film_viscosity_pa_s, critical_stokes }) => {
+                    l.normal = NormalModel::Lubricated(LubricatedHertz::from_props(p, film_viscosity_pa_s, critical_stokes))
+                }
+                Some(NormalSection::Adhesive { work_of_adhesion_j_m2 }) => {
+                    l.normal = NormalModel::Adhesive(AdhesiveHertz::from_props(p, work_of_adhesion_j_m2))
+                }
+                Some(NormalSection::Hertz) | None => {}
+            }
+            if let Some(RollingSection::Viscous { viscosity_s_m }) = rolling {
+                l.rolling = RollingModel::Viscous(ViscousRolling::from_props(p, viscosity_s_m));
+            }
+            l
+        })
+    }
+
+    /// The body force of this model (no drag unless `[model.drag]`).
+    pub fn drag(&self) -> Drag {
+        self.drag
+            .map(|d| Drag { air_density_kg_m3: d.air_density_kg_m3, drag_coefficient: d.drag_coefficient, air_viscosity_pa_s: d.air_viscosity_pa_s })
+            .unwrap_or_default()
+    }
+}
+
+impl ScenarioFragment {
+    /// The fragment as TOML with a comment header.
+    pub fn to_toml(&self, header: &str) -> String {
+        let body = toml::to_string(self).expect("a fragment serialises to TOML");
+        let mut s = String::new();
+        for l in header.lines() {
+            s.push_str("# ");
+            s.push_str(l);
+            s.push('\n');
+        }
+        s.push('\n');
+        s.push_str(&body);
+        s
+    }
+}
