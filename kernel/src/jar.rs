@@ -62,6 +62,31 @@ impl WallShape {
         }
     }
 
+    /// A cheap sufficient test (no square root) that a ball touches no wall; `false` means
+    /// "maybe touching", to be settled by [`WallShape::touching`].
+    #[inline(always)]
+    pub fn surely_clear(self, jar: &Stadium, p: Vec3, r: f64) -> bool {
+        match self {
+            WallShape::Jar => {
+                let hd = 0.5 * jar.depth_m;
+                let az = if p.z < 0.0 { -p.z } else { p.z };
+                let ax = if p.x < 0.0 { -p.x } else { p.x };
+                let ay = if p.y < 0.0 { -p.y } else { p.y };
+                let half = 0.5 * jar.straight_length_m;
+                let re = jar.end_radius_m;
+                let faces = hd - az >= r;
+                let side = if ax <= half {
+                    re - ay >= r
+                } else {
+                    let (qx, inner) = (ax - half, re - r);
+                    inner > 0.0 && qx * qx + ay * ay <= inner * inner
+                };
+                faces & side
+            }
+            WallShape::Plate => p.z >= r,
+        }
+    }
+
     /// Whether a ball of radius r at p (jar frame) is clear of every wall.
     pub fn contains_ball(self, jar: &Stadium, p: Vec3, r: f64) -> bool {
         match self {

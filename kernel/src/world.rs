@@ -909,7 +909,31 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let b = &mut self.balls;
         let t = &mut self.pairs[self.current];
         let mut open = 0u64;
+        // Narrow phase: which candidate pairs overlap (a tight loop), ending the collisions of
+        // those that separated.
+        let mut n_touch = 0usize;
         for s in 0..t.len {
+            let k = t.key[s];
+            let (i, j) = (key_i(k), key_j(k));
+            let dx = b.position.x[i] - b.position.x[j];
+            let dy = b.position.y[i] - b.position.y[j];
+            let dz = b.position.z[i] - b.position.z[j];
+            let r2 = dx * dx + dy * dy + dz * dz;
+            let rsum = b.radius[i] + b.radius[j];
+            if r2 < rsum * rsum {
+                self.active_pairs[n_touch] = s as u32;
+                n_touch += 1;
+            } else if t.active[s] {
+                t.active[s] = false;
+                ch.spring_term += law.separate(&t.history[s]).spring_term;
+                self.collisions.ball_ball.record(&t.collision[s], step_no);
+                t.history[s] = L::History::default();
+            }
+        }
+        self.n_active_pairs = n_touch;
+        // Contact laws over the overlapping pairs, in key order.
+        for a in 0..n_touch {
+            let s = self.active_pairs[a] as usize;
             let k = t.key[s];
             let (i, j) = (key_i(k), key_j(k));
             let dx = b.position.x[i] - b.position.x[j];
@@ -918,15 +942,6 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let r2 = dx * dx + dy * dy + dz * dz;
             let (ri, rj) = (b.radius[i], b.radius[j]);
             let rsum = ri + rj;
-            if r2 >= rsum * rsum {
-                if t.active[s] {
-                    t.active[s] = false;
-                    ch.spring_term += law.separate(&t.history[s]).spring_term;
-                    self.collisions.ball_ball.record(&t.collision[s], step_no);
-                    t.history[s] = L::History::default();
-                }
-                continue;
-            }
             let r = sqrt(r2);
             let nrm = Vec3::new(dx, dy, dz) * (1.0 / r);
             let delta = rsum - r;
@@ -965,8 +980,6 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             ch.spring_term += out.tangential.spring_term;
             t.collision[s].sliding += out.tangential.slip;
             t.scratch[s] = scratch_of(&out, nrm, ri, rj);
-            self.active_pairs[self.n_active_pairs] = s as u32;
-            self.n_active_pairs += 1;
             open += 1;
         }
         self.counters.open_ball_ball = open;
@@ -999,6 +1012,10 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let x = b.position.get(i);
             let p = x - x_jar;
             let ri = b.radius[i];
+            let was_open = w.active[i][0] | w.active[i][1] | w.active[i][2];
+            if !was_open && shape.surely_clear(&jar, p, ri) {
+                continue;
+            }
             for (slot, &wall) in Wall::ALL.iter().enumerate() {
                 let touching = shape.touching(&jar, wall, p, ri);
                 let Some((dist, nrm)) = touching else {
