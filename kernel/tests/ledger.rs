@@ -83,3 +83,30 @@ fn drive_power_is_force_dot_jar_velocity() {
     let jar = w.ledger().total.jar_work;
     assert!((d.energy / jar - 1.0).abs() < 1e-3, "∫P dt = {} vs W_jar = {jar}", d.energy);
 }
+
+/// Every joule a channel books belongs to one collision: the per-collision energies (ended
+/// collisions plus the ones still open) add up to the ledger's channels, kind by kind; and the
+/// log-binned histograms hold every ended collision.
+#[test]
+fn collisions_carry_the_ledger_energy() {
+    let cfg = WorldConfig::default();
+    let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(Coefficients::STANDARD).unwrap()).unwrap());
+    w.fill(ball_count_for_fill(0.10, cfg.jar.volume(), 0.010), 0.010, 5).unwrap();
+    w.set_rpm(900.0).unwrap();
+    w.run((0.3 / cfg.dt) as u64).unwrap();
+    let c = w.collisions_with_open();
+    let ended = *w.collisions();
+    let t = w.ledger().total;
+    for (k, ch) in [(&c.ball_ball, t.ball_ball), (&c.ball_wall, t.ball_wall)] {
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1e-12);
+        assert!(close(k.sum_normal, ch.normal_damping), "{} vs {}", k.sum_normal, ch.normal_damping);
+        assert!(close(k.sum_tangential, ch.tangential_damping));
+        assert!(close(k.sum_sliding, ch.sliding));
+        assert!(close(k.sum_rolling, ch.rolling));
+    }
+    for k in [&ended.ball_ball, &ended.ball_wall] {
+        assert!(k.count > 10);
+        assert_eq!(k.hist_normal.total(), k.count);
+        assert_eq!(k.hist_tangential.total(), k.count);
+    }
+}
