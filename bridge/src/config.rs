@@ -1,0 +1,404 @@
+//! The bridge's configuration file (TOML): the scenario the kernel runs, how the run is paced
+//! and where it writes, and what is published over ROS 2 and iceoryx2.
+//!
+//! Unknown keys are refused; every error names the file, the key and the value. Units are SI
+//! and are part of each key's name; rates are in Hz of wall-clock time.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use millstone_kernel::{Coefficients, WorldConfig};
+use serde::{Deserialize, Serialize};
+
+/// Why a configuration was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{file}: cannot read: {source}")]
+    Read { file: PathBuf, source: std::io::Error },
+    /// TOML syntax, an unknown key, a wrong type (the message names key, line and column).
+    #[error("{file}: {message}")]
+    Parse { file: PathBuf, message: String },
+    /// A value outside its domain.
+    #[error("{file}: {key} = {value}: expected {expected}")]
+    Invalid { file: PathBuf, key: String, value: String, expected: String },
+}
+
+/// The whole file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BridgeConfig {
+    pub scenario: Scenario,
+    #[serde(default)]
+    pub run: Run,
+    #[serde(default)]
+    pub ros: Ros,
+    #[serde(default)]
+    pub dissipation: DissipationConfig,
+    #[serde(default)]
+    pub shm: Shm,
+}
+
+/// Coefficient set of Table 2.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CoefficientSet {
+    /// Clean steel: e = 0.68, μ_s = 0.7, μ_r = 0.01.
+    Standard,
+    /// With the powder layer: e = 0.3, μ_s = 0.3, μ_r = 0.045.
+    Calibrated,
+}
+
+impl CoefficientSet {
+    pub fn coefficients(self) -> Coefficients {
+        match self {
+            CoefficientSet::Standard => Coefficients::STANDARD,
+            CoefficientSet::Calibrated => Coefficients::CALIBRATED,
+        }
+    }
+}
+
+/// What the kernel simulates.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Ball diameter [m].
+    pub ball_diameter_m: f64,
+    /// Fraction of the jar volume the balls fill (Table 4's rule); or give `ball_count`.
+    pub fill_ratio: Option<f64>,
+    /// Number of balls; or give `fill_ratio`.
+    pub ball_count: Option<usize>,
+    pub coefficients: CoefficientSet,
+    /// Initial rpm setpoint (the jar ramps up to it from rest).
+    pub rpm: f64,
+    /// Simulated time after which the statistics start anew [s] (0: never reset).
+    #[serde(default)]
+    pub settle_s: f64,
+    /// Seed of the ball placement.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Time step [s].
+    #[serde(default = "default_dt")]
+    pub dt_s: f64,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+fn default_dt() -> f64 {
+    WorldConfig::default().dt
+}
+
+/// How the run is paced and where it writes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Run {
+    /// Simulated time after which the bridge stops by itself [s] (0: run until stopped).
+    pub duration_s: f64,
+    /// Simulated time follows wall time (else free-running).
+    pub realtime: bool,
+    /// Directory under which each run writes its own `run-…` directory.
+    pub out_dir: PathBuf,
+}
+
+impl Default for Run {
+    fn default() -> Self {
+        Run { duration_s: 0.0, realtime: false, out_dir: PathBuf::from("out/bridge") }
+    }
+}
+
+/// ROS 2 side.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Ros {
+    pub enabled: bool,
+    /// The node's fully qualified name and the namespace of its topics (`/mill/jar_pose`).
+    pub namespace: String,
+    /// DDS domain (ROS_DOMAIN_ID), 0–232.
+    pub domain_id: u16,
+    /// `header.frame_id` of everything published (the lab frame).
+    pub frame_id: String,
+    pub rates_hz: Rates,
+}
+
+impl Default for Ros {
+    fn default() -> Self {
+        Ros {
+            enabled: true,
+            namespace: "/mill".into(),
+            domain_id: 0,
+            frame_id: "mill".into(),
+            rates_hz: Rates::default(),
+        }
+    }
+}
+
+/// Wall-clock publishing rates [Hz]; 0 turns a topic off.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Rates {
+    pub clock: f64,
+    pub jar_pose: f64,
+    pub balls: f64,
+    pub ball_states: f64,
+    pub dissipation: f64,
+}
+
+impl Default for Rates {
+    fn default() -> Self {
+        Rates { clock: 50.0, jar_pose: 30.0, balls: 10.0, ball_states: 5.0, dissipation: 5.0 }
+    }
+}
+
+/// The rolling dissipation window.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DissipationConfig {
+    /// Window length in simulated time [s].
+    pub window_s: f64,
+    /// The window slides by window_s / samples_per_window.
+    pub samples_per_window: u32,
+}
+
+impl Default for DissipationConfig {
+    fn default() -> Self {
+        DissipationConfig { window_s: 0.1, samples_per_window: 10 }
+    }
+}
+
+/// Shared memory (iceoryx2) side.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Shm {
+    pub enabled: bool,
+    /// Prefix of the service names (`<prefix>/ball_frame`, …); default `millstone` + the ROS
+    /// namespace, e.g. `millstone/mill`.
+    pub service_prefix: Option<String>,
+    /// Publish the full ball state every this many steps.
+    pub ball_frame_every_steps: u64,
+}
+
+impl Default for Shm {
+    fn default() -> Self {
+        Shm { enabled: true, service_prefix: None, ball_frame_every_steps: 1000 }
+    }
+}
+
+impl BridgeConfig {
+    /// Reads and checks a configuration file.
+    pub fn load(path: &Path) -> Result<(BridgeConfig, String), ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { file: path.into(), source })?;
+        let cfg = BridgeConfig::parse(&text, path)?;
+        Ok((cfg, text))
+    }
+
+    /// Parses and checks configuration text; `file` is the name errors carry.
+    pub fn parse(text: &str, file: &Path) -> Result<BridgeConfig, ConfigError> {
+        let cfg: BridgeConfig = toml::from_str(text)
+            .map_err(|e| ConfigError::Parse { file: file.into(), message: e.to_string().trim_end().to_string() })?;
+        cfg.validate(file)?;
+        Ok(cfg)
+    }
+
+    fn validate(&self, file: &Path) -> Result<(), ConfigError> {
+        let bad = |key: &str, value: &dyn fmt::Display, expected: &str| ConfigError::Invalid {
+            file: file.into(),
+            key: key.into(),
+            value: value.to_string(),
+            expected: expected.into(),
+        };
+        let s = &self.scenario;
+        let max_rpm = WorldConfig::default().max_rpm;
+        if !(s.ball_diameter_m.is_finite() && s.ball_diameter_m > 0.0 && s.ball_diameter_m < 0.04) {
+            return Err(bad(
+                "scenario.ball_diameter_m",
+                &s.ball_diameter_m,
+                "a diameter in metres, > 0 and < 0.04 (the jar is 40 mm wide)",
+            ));
+        }
+        match (s.fill_ratio, s.ball_count) {
+            (Some(_), Some(_)) => {
+                return Err(bad(
+                    "scenario.fill_ratio",
+                    &"(set, with ball_count)",
+                    "either fill_ratio or ball_count, not both",
+                ));
+            }
+            (None, None) => return Err(bad("scenario.fill_ratio", &"(missing)", "fill_ratio or ball_count")),
+            (Some(f), None) if !(f.is_finite() && f > 0.0 && f < 0.74) => {
+                return Err(bad("scenario.fill_ratio", &f, "a fraction of the jar volume in (0, 0.74)"));
+            }
+            (None, Some(n)) if n == 0 || n > millstone_msgs::shm::BALL_CAPACITY => {
+                return Err(bad("scenario.ball_count", &n, "1 to 1024 balls (the bridge's world capacity)"));
+            }
+            _ => {}
+        }
+        if !(s.rpm.is_finite() && (0.0..=max_rpm).contains(&s.rpm)) {
+            return Err(bad("scenario.rpm", &s.rpm, "a number in [0, 2000]"));
+        }
+        if !(s.settle_s.is_finite() && s.settle_s >= 0.0) {
+            return Err(bad("scenario.settle_s", &s.settle_s, "seconds >= 0"));
+        }
+        if !(s.dt_s.is_finite() && s.dt_s > 0.0 && s.dt_s < 1e-4) {
+            return Err(bad("scenario.dt_s", &s.dt_s, "seconds in (0, 1e-4)"));
+        }
+        let r = &self.run;
+        if !(r.duration_s.is_finite() && r.duration_s >= 0.0) {
+            return Err(bad("run.duration_s", &r.duration_s, "seconds >= 0 (0: until stopped)"));
+        }
+        let ros = &self.ros;
+        if ros_client_name(&ros.namespace).is_none() {
+            return Err(bad(
+                "ros.namespace",
+                &format!("{:?}", ros.namespace),
+                "an absolute ROS name like \"/mill\" (letters, digits, _; no trailing /)",
+            ));
+        }
+        if ros.domain_id > 232 {
+            return Err(bad("ros.domain_id", &ros.domain_id, "a DDS domain id in 0..=232"));
+        }
+        for (key, v) in [
+            ("ros.rates_hz.clock", ros.rates_hz.clock),
+            ("ros.rates_hz.jar_pose", ros.rates_hz.jar_pose),
+            ("ros.rates_hz.balls", ros.rates_hz.balls),
+            ("ros.rates_hz.ball_states", ros.rates_hz.ball_states),
+            ("ros.rates_hz.dissipation", ros.rates_hz.dissipation),
+        ] {
+            if !(v.is_finite() && (0.0..=1000.0).contains(&v)) {
+                return Err(bad(key, &v, "a rate in Hz in [0, 1000] (0: off)"));
+            }
+        }
+        let d = &self.dissipation;
+        if !(d.window_s.is_finite() && d.window_s > 0.0) {
+            return Err(bad("dissipation.window_s", &d.window_s, "seconds > 0"));
+        }
+        if !(1..=1000).contains(&d.samples_per_window) {
+            return Err(bad("dissipation.samples_per_window", &d.samples_per_window, "1 to 1000"));
+        }
+        if d.window_s / (d.samples_per_window as f64) < s.dt_s {
+            return Err(bad("dissipation.window_s", &d.window_s, "at least samples_per_window time steps"));
+        }
+        if self.shm.ball_frame_every_steps == 0 {
+            return Err(bad("shm.ball_frame_every_steps", &0, "a number of steps >= 1"));
+        }
+        if let Some(p) = &self.shm.service_prefix
+            && (p.is_empty() || p.starts_with('/') || p.ends_with('/') || p.contains("//"))
+        {
+            return Err(bad("shm.service_prefix", &format!("{p:?}"), "a service name prefix like \"millstone/mill\""));
+        }
+        Ok(())
+    }
+
+    /// Steps between two samples of the dissipation window.
+    pub fn sample_every_steps(&self) -> u64 {
+        let d = &self.dissipation;
+        ((d.window_s / d.samples_per_window as f64 / self.scenario.dt_s).round() as u64).max(1)
+    }
+
+    /// The iceoryx2 service-name prefix.
+    pub fn service_prefix(&self) -> String {
+        match &self.shm.service_prefix {
+            Some(p) => p.clone(),
+            None => format!("millstone{}", self.ros.namespace),
+        }
+    }
+
+    /// FNV-1a hash of what determines the simulation (the scenario and the dissipation
+    /// window), from their canonical JSON: equal hashes, same run for the same commands.
+    pub fn scenario_hash(&self) -> u64 {
+        let canon = serde_json::to_string(&(&self.scenario, &self.dissipation)).expect("plain data serialises");
+        fnv1a(canon.as_bytes())
+    }
+}
+
+/// (node namespace, node base name) of an absolute namespace like `/mill` or `/lab/mill`.
+pub fn ros_client_name(namespace: &str) -> Option<(String, String)> {
+    let rest = namespace.strip_prefix('/')?;
+    if rest.is_empty() || rest.ends_with('/') {
+        return None;
+    }
+    let ok_tok = |t: &str| {
+        !t.is_empty()
+            && t.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            && t.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && !t.contains("__")
+    };
+    if !rest.split('/').all(ok_tok) {
+        return None;
+    }
+    let (parent, base) = match rest.rsplit_once('/') {
+        Some((p, b)) => (format!("/{p}"), b.to_string()),
+        None => ("/".to_string(), rest.to_string()),
+    };
+    Some((parent, base))
+}
+
+/// FNV-1a, 64 bit.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01B3);
+    }
+    h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str =
+        "[scenario]\nball_diameter_m = 0.01\nfill_ratio = 0.1\ncoefficients = \"calibrated\"\nrpm = 600\n";
+
+    fn parse(text: &str) -> Result<BridgeConfig, ConfigError> {
+        BridgeConfig::parse(text, Path::new("bridge.toml"))
+    }
+
+    #[test]
+    fn minimal_file_takes_defaults() {
+        let c = parse(MINIMAL).unwrap();
+        assert_eq!(c.ros.namespace, "/mill");
+        assert_eq!(c.scenario.dt_s, 9.5e-7);
+        assert_eq!(c.service_prefix(), "millstone/mill");
+        assert_eq!(c.sample_every_steps(), (0.01f64 / 9.5e-7).round() as u64);
+    }
+
+    #[test]
+    fn unknown_key_names_file_and_key() {
+        let e = parse(&format!("{MINIMAL}rpmm = 3\n")).unwrap_err().to_string();
+        assert!(e.starts_with("bridge.toml: "), "{e}");
+        assert!(e.contains("rpmm"), "{e}");
+        let e = parse(&format!("{MINIMAL}[ros]\nnamespce = \"/x\"\n")).unwrap_err().to_string();
+        assert!(e.contains("namespce"), "{e}");
+    }
+
+    #[test]
+    fn bad_values_name_key_and_value() {
+        let e = parse(&MINIMAL.replace("rpm = 600", "rpm = 2500")).unwrap_err().to_string();
+        assert_eq!(e, "bridge.toml: scenario.rpm = 2500: expected a number in [0, 2000]");
+        let e = parse(&format!("{MINIMAL}[ros]\nnamespace = \"mill/\"\n")).unwrap_err().to_string();
+        assert!(e.contains("ros.namespace = \"mill/\""), "{e}");
+        let e =
+            parse(&MINIMAL.replace("fill_ratio = 0.1", "fill_ratio = 0.1\nball_count = 3")).unwrap_err().to_string();
+        assert!(e.contains("either fill_ratio or ball_count"), "{e}");
+        let e = parse(&format!("{MINIMAL}[ros.rates_hz]\nballs = -1\n")).unwrap_err().to_string();
+        assert!(e.contains("ros.rates_hz.balls = -1"), "{e}");
+    }
+
+    #[test]
+    fn namespaces_split_into_node_names() {
+        assert_eq!(ros_client_name("/mill"), Some(("/".into(), "mill".into())));
+        assert_eq!(ros_client_name("/lab/mill_2"), Some(("/lab".into(), "mill_2".into())));
+        assert_eq!(ros_client_name("mill"), None);
+        assert_eq!(ros_client_name("/"), None);
+        assert_eq!(ros_client_name("/2mill"), None);
+    }
+
+    #[test]
+    fn scenario_hash_ignores_ros_settings_but_not_physics() {
+        let a = parse(MINIMAL).unwrap();
+        let b = parse(&format!("{MINIMAL}[ros]\ndomain_id = 7\n")).unwrap();
+        let c = parse(&MINIMAL.replace("seed", "x").replace("rpm = 600", "rpm = 601")).unwrap();
+        assert_eq!(a.scenario_hash(), b.scenario_hash());
+        assert_ne!(a.scenario_hash(), c.scenario_hash());
+    }
+}

@@ -1,0 +1,266 @@
+//! The decision rules of `millstone-controller`, apart from ROS so they can be tested alone.
+//!
+//! **Closed loop.** Dissipated power grows with the jar speed roughly as P ∝ rpm³ (impact
+//! energy ∝ v², impact rate ∝ v), so the controller corrects multiplicatively in that law:
+//! rpm ← rpm · (P_target / P)^(g/3). Far from the target (|error| > `coarse`), g = 1: one
+//! step lands near the target; close to it, g = `fine_gain` (< 1) so that window noise does
+//! not make the speed wander; inside `deadband` nothing changes. Each decision uses a *fresh*
+//! window: one that starts after the last command took full effect (the setpoint was applied
+//! and the ramp reached it) and after the window the previous decision used, so no window is
+//! counted twice and none mixes two speeds.
+//!
+//! **Profile.** A list of (simulated time, rpm) setpoints, sent as simulated time passes them.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+/// Which quantity of the dissipation window the loop holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Quantity {
+    /// Sum of all dissipation channels (ledger), `p_dissipated` [W].
+    PDissipated,
+    /// Tangential damping power of the ended collisions, `p_t` [W].
+    PT,
+    /// Normal damping power of the ended collisions, `p_n` [W].
+    PN,
+}
+
+impl Quantity {
+    pub fn of(self, w: &millstone_msgs::ros::Dissipation) -> f64 {
+        match self {
+            Quantity::PDissipated => w.p_dissipated,
+            Quantity::PT => w.p_t,
+            Quantity::PN => w.p_n,
+        }
+    }
+}
+
+/// Tuning of the closed loop.
+#[derive(Clone, Debug)]
+pub struct LoopConfig {
+    pub target: f64,
+    pub quantity: Quantity,
+    pub rpm_min: f64,
+    pub rpm_max: f64,
+    /// Relative error below which nothing changes.
+    pub deadband: f64,
+    /// Relative error above which the full correction is applied.
+    pub coarse: f64,
+    /// Gain of the correction near the target (1 = full).
+    pub fine_gain: f64,
+    /// Largest change of rpm per decision (factor).
+    pub max_step: f64,
+}
+
+impl Default for LoopConfig {
+    fn default() -> Self {
+        LoopConfig {
+            target: 1.0,
+            quantity: Quantity::PDissipated,
+            rpm_min: 50.0,
+            rpm_max: 2000.0,
+            deadband: 0.03,
+            coarse: 0.15,
+            fine_gain: 0.3,
+            max_step: 1.5,
+        }
+    }
+}
+
+/// What the loop decided about one window.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Decision {
+    pub step_end: u64,
+    pub time_end: f64,
+    pub measured: f64,
+    pub target: f64,
+    pub error: f64,
+    pub rpm_setpoint: f64,
+    /// The new setpoint to send, if any.
+    pub command: Option<f64>,
+}
+
+/// The loop's memory between windows.
+#[derive(Clone, Debug, Default)]
+pub struct ClosedLoop {
+    pub cfg: LoopConfig,
+    /// Last setpoint we sent and are waiting to take effect.
+    pending: Option<f64>,
+    /// Windows must start at or after this step.
+    fresh_from: u64,
+}
+
+impl ClosedLoop {
+    pub fn new(cfg: LoopConfig) -> Self {
+        ClosedLoop { cfg, pending: None, fresh_from: 0 }
+    }
+
+    /// Looks at one dissipation message; returns a decision if the window was fresh.
+    pub fn on_window(&mut self, w: &millstone_msgs::ros::Dissipation) -> Option<Decision> {
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1.0);
+        if let Some(p) = self.pending {
+            // Wait until the bridge applied it and the ramp reached it; windows from then on.
+            if close(w.rpm_setpoint, p) && close(w.rpm, p) {
+                self.pending = None;
+                self.fresh_from = self.fresh_from.max(w.step_end);
+            }
+            return None;
+        }
+        if w.step_start < self.fresh_from || w.window <= 0.0 {
+            return None;
+        }
+        self.fresh_from = w.step_end;
+        let measured = self.cfg.quantity.of(w);
+        let c = &self.cfg;
+        let error = if c.target > 0.0 { measured / c.target - 1.0 } else { 0.0 };
+        let base = w.rpm_setpoint;
+        let mut command = None;
+        if error.abs() > c.deadband {
+            let ratio = if measured > 0.0 {
+                let g = if error.abs() > c.coarse { 1.0 } else { c.fine_gain };
+                (c.target / measured).powf(g / 3.0)
+            } else {
+                c.max_step
+            };
+            let ratio = ratio.clamp(1.0 / c.max_step, c.max_step);
+            let new = (base.max(c.rpm_min) * ratio).clamp(c.rpm_min, c.rpm_max);
+            if (new - base).abs() > 1e-6 {
+                command = Some(new);
+                self.pending = Some(new);
+            }
+        }
+        Some(Decision {
+            step_end: w.step_end,
+            time_end: w.time_start + w.window,
+            measured,
+            target: c.target,
+            error,
+            rpm_setpoint: base,
+            command,
+        })
+    }
+
+    /// Forget a command that was never applied (e.g. lost before discovery completed).
+    pub fn abandon_pending(&mut self) {
+        self.pending = None;
+    }
+
+    pub fn pending(&self) -> Option<f64> {
+        self.pending
+    }
+}
+
+/// A scheduled rpm profile: `[[step]] at_s = 0.5, rpm = 900` entries, in simulated time.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Profile {
+    pub step: Vec<ProfileStep>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfileStep {
+    /// Simulated time [s] at which to send it.
+    pub at_s: f64,
+    pub rpm: f64,
+}
+
+impl Profile {
+    pub fn load(path: &Path) -> Result<Profile, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let p: Profile =
+            toml::from_str(&text).map_err(|e| format!("{}: {}", path.display(), e.to_string().trim_end()))?;
+        let mut last = f64::NEG_INFINITY;
+        for (i, s) in p.step.iter().enumerate() {
+            if !(s.at_s.is_finite() && s.at_s >= 0.0 && s.at_s >= last) {
+                return Err(format!(
+                    "{}: step[{i}].at_s = {}: expected seconds >= 0, not decreasing",
+                    path.display(),
+                    s.at_s
+                ));
+            }
+            if crate::ros::check_rpm(s.rpm, 2000.0).is_err() {
+                return Err(format!("{}: step[{i}].rpm = {}: expected a number in [0, 2000]", path.display(), s.rpm));
+            }
+            last = s.at_s;
+        }
+        if p.step.is_empty() {
+            return Err(format!("{}: step: expected at least one [[step]]", path.display()));
+        }
+        Ok(p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use millstone_msgs::ros::{Dissipation, Header, Time};
+
+    fn window(start: u64, end: u64, p: f64, rpm: f64, set: f64) -> Dissipation {
+        let z = 0.0;
+        Dissipation {
+            header: Header { stamp: Time::ZERO, frame_id: String::new() },
+            step_start: start,
+            step_end: end,
+            time_start: start as f64 * 1e-6,
+            window: (end - start) as f64 * 1e-6,
+            collisions_ball_ball: 1,
+            collisions_ball_wall: 1,
+            mean_e_n: z,
+            mean_e_t: z,
+            p_n: z,
+            p_t: z,
+            collision_frequency: z,
+            drive_power: z,
+            p_normal_damping: z,
+            p_tangential_damping: z,
+            p_sliding: z,
+            p_rolling: z,
+            p_cohesion: z,
+            p_drag: z,
+            p_dissipated: p,
+            granular_temperature: z,
+            rpm,
+            rpm_setpoint: set,
+        }
+    }
+
+    #[test]
+    fn converges_on_a_cubic_plant_and_uses_each_window_once() {
+        let mut c = ClosedLoop::new(LoopConfig { target: 10.0, ..LoopConfig::default() });
+        let plant = |rpm: f64| 10.0 * (rpm / 800.0f64).powi(3);
+        let (mut rpm, mut step) = (600.0, 0u64);
+        let mut sent = 0;
+        for _ in 0..20 {
+            let w = window(step, step + 100, plant(rpm), rpm, rpm);
+            // The same window again is not fresh.
+            let d = c.on_window(&w);
+            assert!(c.on_window(&w).is_none());
+            step += 100;
+            if let Some(Decision { command: Some(new), .. }) = d {
+                sent += 1;
+                // Not applied yet: ignored; then applied and ramped: accepted from then on.
+                assert!(c.on_window(&window(step, step + 10, 0.0, rpm, rpm)).is_none());
+                rpm = new;
+                assert!(c.on_window(&window(step, step + 10, 0.0, rpm, rpm)).is_none());
+                step += 10;
+            }
+        }
+        assert!((rpm - 800.0).abs() < 800.0 * 0.03 / 3.0 + 1e-9, "{rpm}");
+        assert!(sent <= 3, "{sent} commands for a noise-free plant");
+    }
+
+    #[test]
+    fn profile_errors_name_file_key_and_value() {
+        let dir = std::env::temp_dir().join(format!("millstone-profile-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("p.toml");
+        std::fs::write(&p, "[[step]]\nat_s = 0.0\nrpm = 600\n[[step]]\nat_s = 0.1\nrpm = 2600\n").unwrap();
+        let e = Profile::load(&p).unwrap_err();
+        assert!(e.ends_with("step[1].rpm = 2600: expected a number in [0, 2000]"), "{e}");
+        std::fs::write(&p, "[[step]]\nat = 0.0\nrpm = 600\n").unwrap();
+        assert!(Profile::load(&p).unwrap_err().contains("unknown field `at`"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

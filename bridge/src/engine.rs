@@ -1,0 +1,365 @@
+//! The kernel as the bridge drives it: the world built from a [`Scenario`], the settle reset,
+//! the rolling dissipation window, and rpm commands applied at step boundaries.
+//!
+//! The bridge, `--replay` and the tests all step through [`Engine`], so a run and its replay
+//! execute the same sequence of kernel calls and agree bit for bit.
+
+use millstone_kernel::fill::ball_count_for_fill;
+use millstone_kernel::{CommandError, ConfigError as KernelConfigError, HertzMindlin, StepError, World, WorldConfig};
+use millstone_msgs::shm::{BALL_CAPACITY, BallFrame, DissipationWindow, JarState};
+
+use crate::config::BridgeConfig;
+
+/// Ball capacity of the bridge's world (= the ball frame's capacity).
+pub const N_BALLS: usize = BALL_CAPACITY;
+/// Candidate-pair capacity.
+pub const N_PAIRS: usize = 8192;
+/// The world the bridge runs. Megabytes large: build it on a big stack (see [`STACK_BYTES`]).
+pub type MillWorld = World<N_BALLS, N_PAIRS, HertzMindlin>;
+/// Stack size of a thread that builds a [`MillWorld`].
+pub const STACK_BYTES: usize = 256 << 20;
+
+/// Cumulative statistics at one step, since the last statistics reset.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sample {
+    pub step: u64,
+    pub time_s: f64,
+    pub count_bb: u64,
+    pub count_bw: u64,
+    pub sum_normal: f64,
+    pub sum_tangential: f64,
+    pub normal_damping: f64,
+    pub tangential_damping: f64,
+    pub sliding: f64,
+    pub rolling: f64,
+    pub cohesion: f64,
+    pub drag: f64,
+    pub drive_energy: f64,
+    /// Instantaneous granular temperature [m²/s²].
+    pub theta: f64,
+}
+
+impl Sample {
+    pub fn of(w: &mut MillWorld) -> Sample {
+        let c = *w.collisions();
+        let t = w.ledger().total;
+        let drive = w.drive().energy;
+        Sample {
+            step: w.step_count(),
+            time_s: w.time(),
+            count_bb: c.ball_ball.count,
+            count_bw: c.ball_wall.count,
+            sum_normal: c.ball_ball.sum_normal + c.ball_wall.sum_normal,
+            sum_tangential: c.ball_ball.sum_tangential + c.ball_wall.sum_tangential,
+            normal_damping: t.ball_ball.normal_damping + t.ball_wall.normal_damping,
+            tangential_damping: t.ball_ball.tangential_damping + t.ball_wall.tangential_damping,
+            sliding: t.ball_ball.sliding + t.ball_wall.sliding,
+            rolling: t.ball_ball.rolling + t.ball_wall.rolling,
+            cohesion: t.ball_ball.cohesion + t.ball_wall.cohesion,
+            drag: t.drag,
+            drive_energy: drive,
+            theta: granular_temperature(w),
+        }
+    }
+}
+
+/// θ = (⟨|V|²⟩ − |⟨V⟩|²)/3 of the ball velocities relative to the jar [m²/s²].
+pub fn granular_temperature(w: &MillWorld) -> f64 {
+    let b = w.balls();
+    let n = b.len;
+    if n == 0 {
+        return 0.0;
+    }
+    let vj = w.jar_velocity();
+    let (mut sx, mut sy, mut sz, mut s2) = (0.0, 0.0, 0.0, 0.0);
+    for i in 0..n {
+        let (vx, vy, vz) = (b.velocity.x[i] - vj.x, b.velocity.y[i] - vj.y, b.velocity.z[i] - vj.z);
+        sx += vx;
+        sy += vy;
+        sz += vz;
+        s2 += vx * vx + vy * vy + vz * vz;
+    }
+    let inv = 1.0 / n as f64;
+    let (mx, my, mz) = (sx * inv, sy * inv, sz * inv);
+    ((s2 * inv - (mx * mx + my * my + mz * mz)) / 3.0).max(0.0)
+}
+
+/// The dissipation window between two samples; `theta_mean` is the mean θ of the samples in
+/// (a, b].
+pub fn window_between(a: &Sample, b: &Sample, theta_mean: f64, rpm: f64, rpm_setpoint: f64) -> DissipationWindow {
+    let dt = b.time_s - a.time_s;
+    let inv = if dt > 0.0 { 1.0 / dt } else { 0.0 };
+    let bb = b.count_bb - a.count_bb;
+    let bw = b.count_bw - a.count_bw;
+    let n = bb + bw;
+    let e_n = b.sum_normal - a.sum_normal;
+    let e_t = b.sum_tangential - a.sum_tangential;
+    let per = |e: f64| if n > 0 { e / n as f64 } else { 0.0 };
+    let p = |x: f64, y: f64| (y - x) * inv;
+    let p_nd = p(a.normal_damping, b.normal_damping);
+    let p_td = p(a.tangential_damping, b.tangential_damping);
+    let p_sl = p(a.sliding, b.sliding);
+    let p_ro = p(a.rolling, b.rolling);
+    let p_co = p(a.cohesion, b.cohesion);
+    let p_dr = p(a.drag, b.drag);
+    DissipationWindow {
+        step_start: a.step,
+        step_end: b.step,
+        collisions_ball_ball: bb,
+        collisions_ball_wall: bw,
+        time_start_s: a.time_s,
+        time_end_s: b.time_s,
+        mean_e_n_j: per(e_n),
+        mean_e_t_j: per(e_t),
+        p_n_w: e_n * inv,
+        p_t_w: e_t * inv,
+        collision_frequency_hz: n as f64 * inv,
+        drive_power_w: p(a.drive_energy, b.drive_energy),
+        p_normal_damping_w: p_nd,
+        p_tangential_damping_w: p_td,
+        p_sliding_w: p_sl,
+        p_rolling_w: p_ro,
+        p_cohesion_w: p_co,
+        p_drag_w: p_dr,
+        p_dissipated_w: p_nd + p_td + p_sl + p_ro + p_co + p_dr,
+        granular_temperature_m2_s2: theta_mean,
+        rpm,
+        rpm_setpoint,
+    }
+}
+
+/// A ring of the last `samples_per_window + 1` samples.
+#[derive(Clone, Debug)]
+pub struct WindowRing {
+    samples: std::collections::VecDeque<Sample>,
+    capacity: usize,
+}
+
+impl WindowRing {
+    pub fn new(samples_per_window: u32) -> Self {
+        WindowRing { samples: Default::default(), capacity: samples_per_window as usize + 1 }
+    }
+    pub fn clear(&mut self) {
+        self.samples.clear();
+    }
+    pub fn push(&mut self, s: Sample) {
+        if self.samples.len() == self.capacity {
+            self.samples.pop_front();
+        }
+        self.samples.push_back(s);
+    }
+    /// The window from the oldest to the newest sample (`None` with fewer than two).
+    pub fn window(&self, rpm: f64, rpm_setpoint: f64) -> Option<DissipationWindow> {
+        let (a, b) = (self.samples.front()?, self.samples.back()?);
+        if self.samples.len() < 2 {
+            return None;
+        }
+        let k = self.samples.len() - 1;
+        let theta = self.samples.iter().skip(1).map(|s| s.theta).sum::<f64>() / k as f64;
+        Some(window_between(a, b, theta, rpm, rpm_setpoint))
+    }
+}
+
+/// Why an engine could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    #[error("scenario: {0}")]
+    Kernel(#[from] KernelConfigError),
+    #[error("scenario: {count} balls do not fit the bridge's world (capacity {capacity})")]
+    TooManyBalls { count: usize, capacity: usize },
+}
+
+/// The kernel plus what the bridge keeps beside it.
+pub struct Engine {
+    pub world: Box<MillWorld>,
+    /// Step after which the statistics were reset (0 when `settle_s` is 0).
+    pub settle_steps: u64,
+    sample_every: u64,
+    ring: WindowRing,
+    latest: Option<DissipationWindow>,
+    /// Steps since the last statistics reset, at the latest sample.
+    base_step: u64,
+}
+
+impl Engine {
+    /// Builds and fills the world and sets the initial rpm. Call on a thread with a stack of
+    /// at least [`STACK_BYTES`].
+    pub fn new(cfg: &BridgeConfig) -> Result<Engine, BuildError> {
+        let s = &cfg.scenario;
+        let wc = WorldConfig { dt: s.dt_s, ..WorldConfig::default() };
+        let laws = wc.paper_laws(s.coefficients.coefficients())?;
+        let count = match (s.ball_count, s.fill_ratio) {
+            (Some(n), _) => n,
+            (None, Some(f)) => ball_count_for_fill(f, wc.jar.volume(), s.ball_diameter_m),
+            (None, None) => 0,
+        };
+        if count > N_BALLS {
+            return Err(BuildError::TooManyBalls { count, capacity: N_BALLS });
+        }
+        let mut world: Box<MillWorld> = Box::new(World::new(wc, laws)?);
+        world.fill(count, s.ball_diameter_m, s.seed)?;
+        world.set_rpm(s.rpm).map_err(|_| KernelConfigError::Invalid {
+            what: "scenario",
+            key: "rpm",
+            value: s.rpm,
+            expected: "in [0, max_rpm]",
+        })?;
+        let settle_steps = (s.settle_s / s.dt_s).round() as u64;
+        let mut ring = WindowRing::new(cfg.dissipation.samples_per_window);
+        ring.push(Sample::of(&mut world));
+        Ok(Engine { world, settle_steps, sample_every: cfg.sample_every_steps(), ring, latest: None, base_step: 0 })
+    }
+
+    /// Sets the rpm setpoint at this step boundary (the kernel's ramp takes it from here).
+    pub fn set_rpm(&mut self, rpm: f64) -> Result<(), CommandError> {
+        self.world.set_rpm(rpm)
+    }
+
+    /// One kernel step, then the settle reset and the window sample when due. Returns the new
+    /// dissipation window when one was completed by this step.
+    pub fn step(&mut self) -> Result<Option<DissipationWindow>, StepError> {
+        self.world.step()?;
+        let step = self.world.step_count();
+        if self.settle_steps > 0 && step == self.settle_steps {
+            self.world.reset_statistics();
+            self.ring.clear();
+            self.ring.push(Sample::of(&mut self.world));
+            self.base_step = step;
+            self.latest = None;
+            return Ok(None);
+        }
+        if (step - self.base_step).is_multiple_of(self.sample_every) {
+            self.ring.push(Sample::of(&mut self.world));
+            let (rpm, set) = self.rpm();
+            self.latest = self.ring.window(rpm, set);
+            return Ok(self.latest);
+        }
+        Ok(None)
+    }
+
+    /// The latest completed dissipation window.
+    pub fn latest_window(&self) -> Option<DissipationWindow> {
+        self.latest
+    }
+
+    /// (actual, setpoint) jar speed [rpm].
+    pub fn rpm(&self) -> (f64, f64) {
+        let j = self.world.jar();
+        (millstone_kernel::rad_s_to_rpm(j.omega), millstone_kernel::rad_s_to_rpm(j.omega_setpoint))
+    }
+
+    /// The jar state (pacing fields zero; the caller fills them).
+    pub fn jar_state(&self) -> JarState {
+        let w = &self.world;
+        let j = w.jar();
+        let p = w.jar_position();
+        let v = w.jar_velocity();
+        JarState {
+            step: w.step_count(),
+            ball_count: w.balls().len as u64,
+            time_s: w.time(),
+            dt_s: w.dt(),
+            position: [p.x, p.y, p.z],
+            velocity: [v.x, v.y, v.z],
+            phase_rad: j.phase,
+            omega_rad_s: j.omega,
+            omega_setpoint_rad_s: j.omega_setpoint,
+            wall_time_s: 0.0,
+            real_time_factor: 0.0,
+            lag_s: 0.0,
+        }
+    }
+
+    /// Writes the complete ball state into a frame (e.g. one loaned in shared memory).
+    pub fn write_frame(&self, f: &mut BallFrame) {
+        let w = &self.world;
+        let b = w.balls();
+        let j = w.jar();
+        let p = w.jar_position();
+        f.step = w.step_count();
+        f.count = b.len as u64;
+        f.state_hash = w.state_hash();
+        f.time_s = w.time();
+        f.jar_phase_rad = j.phase;
+        f.jar_omega_rad_s = j.omega;
+        f.jar_omega_setpoint_rad_s = j.omega_setpoint;
+        f.jar_position = [p.x, p.y, p.z];
+        for i in 0..b.len {
+            f.radius[i] = b.radius[i];
+            f.position[i] = [b.position.x[i], b.position.y[i], b.position.z[i]];
+            f.velocity[i] = [b.velocity.x[i], b.velocity.y[i], b.velocity.z[i]];
+            f.angular_velocity[i] = [b.angular_velocity.x[i], b.angular_velocity.y[i], b.angular_velocity.z[i]];
+        }
+    }
+}
+
+/// Runs `f` on a fresh thread with a stack big enough for a [`MillWorld`] and returns its
+/// result (panics propagate).
+pub fn on_big_stack<T: Send + 'static>(name: &str, f: impl FnOnce() -> T + Send + 'static) -> T {
+    std::thread::Builder::new()
+        .name(name.into())
+        .stack_size(STACK_BYTES)
+        .spawn(f)
+        .expect("spawn thread")
+        .join()
+        .unwrap_or_else(|p| std::panic::resume_unwind(p))
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use std::path::Path;
+
+    pub(crate) fn small_config(extra: &str) -> BridgeConfig {
+        let text = format!(
+            "[scenario]\nball_diameter_m = 0.01\nball_count = 8\ncoefficients = \"calibrated\"\nrpm = 900\nsettle_s = 0.002\n\
+             [dissipation]\nwindow_s = 0.002\nsamples_per_window = 4\n{extra}"
+        );
+        BridgeConfig::parse(&text, Path::new("test.toml")).unwrap()
+    }
+
+    #[test]
+    fn windows_are_differences_of_cumulative_statistics() {
+        on_big_stack("t", || {
+            let cfg = small_config("");
+            let mut e = Engine::new(&cfg).unwrap();
+            assert_eq!(e.world.balls().len, 8);
+            let every = cfg.sample_every_steps();
+            let mut windows = Vec::new();
+            for _ in 0..(e.settle_steps + 12 * every) {
+                if let Some(w) = e.step().unwrap() {
+                    windows.push(w);
+                }
+            }
+            assert!(windows.len() >= 10, "{}", windows.len());
+            for w in &windows {
+                assert!(w.step_end > w.step_start);
+                // A window never spans the settle reset (statistics start anew there).
+                assert!(w.step_end <= e.settle_steps || w.step_start >= e.settle_steps, "window spans the reset");
+                assert!(w.step_end - w.step_start <= 4 * every);
+                assert!(w.p_dissipated_w >= 0.0 && w.p_normal_damping_w >= 0.0);
+                assert!(w.granular_temperature_m2_s2 >= 0.0);
+            }
+            let last = windows.last().unwrap();
+            assert_eq!(last.step_end - last.step_start, 4 * every);
+            assert_eq!(e.latest_window(), Some(*last));
+        });
+    }
+
+    #[test]
+    fn frame_hash_is_the_kernels_state_hash() {
+        on_big_stack("t", || {
+            let cfg = small_config("");
+            let mut e = Engine::new(&cfg).unwrap();
+            for _ in 0..500 {
+                e.step().unwrap();
+            }
+            let mut f = Box::new(BallFrame::ZERO);
+            e.write_frame(&mut f);
+            assert_eq!(f.state_hash, e.world.state_hash());
+            assert_eq!(f.recompute_state_hash(), e.world.state_hash());
+            f.velocity[3][1] += 1e-12;
+            assert_ne!(f.recompute_state_hash(), e.world.state_hash());
+        });
+    }
+}

@@ -1,0 +1,127 @@
+//! Shared by the bridge's integration tests: the interop peers' install, private network
+//! namespaces for everything that speaks DDS, temporary run directories, and replays.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use millstone_bridge::cmdlog::{CommandLog, Replay};
+use millstone_bridge::engine::{Engine, on_big_stack};
+
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+pub fn interop_dir() -> PathBuf {
+    repo().join("tests/interop")
+}
+
+/// Installs (once, cached) the Python venv with rclpy / Cyclone DDS / iceoryx2 and `iox2`.
+pub fn peers() -> &'static Path {
+    static CACHE: OnceLock<PathBuf> = OnceLock::new();
+    CACHE.get_or_init(|| {
+        let out =
+            Command::new("bash").arg(interop_dir().join("setup.sh")).output().expect("run tests/interop/setup.sh");
+        assert!(
+            out.status.success(),
+            "tests/interop/setup.sh failed:\n{}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        PathBuf::from(String::from_utf8(out.stdout).unwrap().trim().lines().last().unwrap())
+    })
+}
+
+pub fn python() -> PathBuf {
+    peers().join("venv/bin/python")
+}
+
+pub fn bridge_exe() -> &'static str {
+    env!("CARGO_BIN_EXE_millstone-bridge")
+}
+
+/// A fresh directory for one test.
+pub fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("millstone-it-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A unique iceoryx2 prefix per test and process.
+pub fn prefix(name: &str) -> String {
+    format!("millstone_test/{name}_{}", std::process::id())
+}
+
+/// Runs a bash script inside a new private network namespace (loopback only), bounded by
+/// `timeout_s`. Returns (success, combined output).
+pub fn in_netns(dir: &Path, script: &str, timeout_s: u32) -> (bool, String) {
+    let path = dir.join("netns.sh");
+    std::fs::write(&path, format!("set -u\ncd {}\n{script}", dir.display())).unwrap();
+    let out = Command::new("timeout")
+        .args(["-k", "5", &timeout_s.to_string(), "unshare", "-n", "bash"])
+        .arg(interop_dir().join("run_in_netns.sh"))
+        .arg("bash")
+        .arg(&path)
+        .output()
+        .expect("unshare (the tests run as root)");
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    (out.status.success(), text)
+}
+
+/// Runs a bash script on the host (for iceoryx2-only tests: no DDS participant), bounded.
+pub fn on_host(dir: &Path, script: &str, timeout_s: u32) -> (bool, String) {
+    let path = dir.join("host.sh");
+    std::fs::write(&path, format!("set -u\ncd {}\n{script}", dir.display())).unwrap();
+    let out = Command::new("timeout").args(["-k", "5", &timeout_s.to_string(), "bash"]).arg(&path).output().unwrap();
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    (out.status.success(), text)
+}
+
+pub fn read_json(p: &Path) -> serde_json::Value {
+    let t = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    serde_json::from_str(&t).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// Replays a command log, calling `at(step, engine)` after each step in `steps` (sorted,
+/// deduplicated here), and returns the final state hash at the log's end step.
+pub fn replay_at(
+    log: &Path,
+    mut steps: Vec<u64>,
+    at: impl FnMut(u64, &mut Engine) + Send + 'static,
+) -> (CommandLog, u64) {
+    let log = CommandLog::read(log).unwrap();
+    steps.sort_unstable();
+    steps.dedup();
+    let end = log.end.as_ref().expect("the bridge stopped cleanly: the log has an end record").end_step;
+    assert!(steps.last().is_none_or(|&s| s <= end), "a message from after the end step");
+    let l2 = log.clone();
+    let hash = on_big_stack("replay", move || {
+        let mut at = at;
+        let mut r = Replay::new(&l2).unwrap();
+        let mut k = 0;
+        r.run_to(end, |e| {
+            let s = e.world.step_count();
+            while k < steps.len() && steps[k] == s {
+                at(s, e);
+                k += 1;
+            }
+        })
+        .unwrap();
+        assert_eq!(k, steps.len(), "replay did not reach every requested step");
+        r.engine.world.state_hash()
+    });
+    (log, hash)
+}
+
+/// The step a simulated-time stamp (ns) belongs to: the step whose time rounds to it.
+pub fn step_of_stamp(stamp_ns: u64, dt: f64) -> u64 {
+    let s = (stamp_ns as f64 * 1e-9 / dt).round() as u64;
+    assert_eq!(
+        millstone_msgs::ros::sim_time(s as f64 * dt).to_nanos() as u64,
+        stamp_ns,
+        "stamp {stamp_ns} is not a step time"
+    );
+    s
+}
