@@ -88,6 +88,9 @@ pub struct Ended {
     pub signal: Option<i32>,
     /// It had to be killed after the stop timeout.
     pub killed: bool,
+    /// It ended on the SIGINT/SIGTERM the launcher forwarded after a stop request (an
+    /// orderly stop, even if the program does not catch the signal and exit 0 itself).
+    pub stopped_by_request: bool,
 }
 
 /// What a launch ended with.
@@ -99,9 +102,10 @@ pub struct Outcome {
 }
 
 impl Outcome {
-    /// Success: every process exited with 0 (after a stop request or on its own).
+    /// Success: every process exited with 0 (after a stop request or on its own), or ended on
+    /// the stop signal the launcher forwarded.
     pub fn success(&self) -> bool {
-        self.processes.iter().all(|p| p.code == Some(0))
+        self.processes.iter().all(|p| p.code == Some(0) || (p.stopped_by_request && !p.killed))
     }
     /// A process exit code for the launcher: 0 on success, else the code of the first process
     /// that exited with a non-zero code, else 1 (a process ended by a signal).
@@ -262,8 +266,15 @@ fn supervise(
         for p in procs.iter_mut() {
             let Some(c) = p.child.as_mut() else { continue };
             if let Ok(Some(status)) = c.try_wait() {
-                let e =
-                    Ended { name: p.spec.name.clone(), code: status.code(), signal: status.signal(), killed: false };
+                let asked = matches!(&stop, Some((_, _, true)));
+                let by_signal = matches!(status.signal(), Some(libc::SIGINT) | Some(libc::SIGTERM));
+                let e = Ended {
+                    name: p.spec.name.clone(),
+                    code: status.code(),
+                    signal: status.signal(),
+                    killed: false,
+                    stopped_by_request: asked && by_signal,
+                };
                 eprintln!("millstone launch: {} ended ({})", e.name, status);
                 if stop.is_none() && (p.spec.required || e.code != Some(0)) {
                     let why = if e.code == Some(0) { "ended" } else { "failed" };
@@ -318,6 +329,7 @@ fn supervise(
                         code: status.and_then(|s| s.code()),
                         signal: status.and_then(|s| s.signal()),
                         killed: true,
+                        stopped_by_request: false,
                     });
                     p.child = None;
                 }

@@ -115,6 +115,9 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Start the processes of a launch file (bridge, controller, …) and stop them all on Ctrl-C,
+    /// for users without ROS 2's launch system.
+    Launch { file: PathBuf },
     /// Compare measured calibration-rig data with the model, name what it misses, fit the
     /// extension and report the gain.
     Diagnose(millstone_lab::diagnose::DiagnoseArgs),
@@ -145,6 +148,11 @@ fn execute(cli: Cli) -> Result<(), millstone_lab::LabError> {
             Ok(())
         }
         Command::Diagnose(args) => millstone_lab::diagnose::main(&args),
+        Command::Launch { file } => {
+            let outcome = millstone_bridge::launch::run(&file).map_err(|e| millstone_lab::LabError::Other(format!("{}: {e}", file.display())))?;
+            let code = outcome.exit_code();
+            if code == 0 { Ok(()) } else { Err(millstone_lab::LabError::Other(format!("launch {}: a process failed (exit code {code})", file.display()))) }
+        }
         Command::Sweep { file, out, jobs, emit, estimate, quiet } => {
             use millstone_lab::sweep;
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));

@@ -34,3 +34,37 @@ fn bad_scenario_is_an_error_naming_file_and_key() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("bad.toml") && e.contains("radius_m"), "{e}");
 }
+
+/// `millstone launch` starts every process of a launch file and stops them all on Ctrl-C
+/// (SIGINT), exiting 0. (Plain processes here: the bridge's own tests launch the DDS set inside
+/// a private network namespace.)
+#[test]
+fn launch_starts_and_stops_a_process_set() {
+    let dir = common::tmp("cli_launch");
+    let f = dir.join("set.toml");
+    let marker = dir.join("started");
+    std::fs::write(
+        &f,
+        format!(
+            "[launch]\nstop_timeout_s = 5\n[[process]]\nname = \"a\"\ncommand = [\"sh\", \"-c\", \"touch {m}.a; exec sleep 60\"]\n[[process]]\nname = \"b\"\ncommand = [\"sh\", \"-c\", \"touch {m}.b; exec sleep 60\"]\nrequired = false\n",
+            m = marker.display()
+        ),
+    )
+    .unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_millstone")).arg("launch").arg(&f).spawn().unwrap();
+    let t0 = std::time::Instant::now();
+    while !(dir.join("started.a").exists() && dir.join("started.b").exists()) {
+        assert!(t0.elapsed().as_secs() < 20, "processes did not start");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let st = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(st.success());
+    let status = child.wait().unwrap();
+    assert!(status.success(), "launch exited with {status}");
+    assert!(t0.elapsed().as_secs() < 20);
+    // A bad launch file is an error naming the file.
+    std::fs::write(&f, "[[process]]\nname = \"x\"\ncommand = []\n").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_millstone")).arg("launch").arg(&f).output().unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("set.toml"));
+}
