@@ -68,3 +68,30 @@ fn launch_starts_and_stops_a_process_set() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("set.toml"));
 }
+
+/// `--vtk DIR` writes ParaView (legacy VTK) frames of the balls and the jar every k steps.
+#[test]
+fn vtk_frames() {
+    let dir = common::tmp("cli_vtk");
+    let scen = common::short_scenario(&dir, "vtk", 0.002, 0.004);
+    let vtk = dir.join("vtk");
+    let o = Command::new(env!("CARGO_BIN_EXE_millstone"))
+        .arg("run")
+        .arg(&scen)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--vtk")
+        .arg(&vtk)
+        .args(["--vtk-every", "2000", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut balls: Vec<_> = std::fs::read_dir(&vtk).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).filter(|n| n.starts_with("balls_")).collect();
+    balls.sort();
+    assert!(balls.len() >= 3, "{balls:?}");
+    let text = std::fs::read_to_string(vtk.join(&balls[1])).unwrap();
+    assert!(text.starts_with("# vtk DataFile Version 3.0"));
+    assert!(text.contains("POINTS 24 double") && text.contains("VECTORS velocity double"));
+    let jar = std::fs::read_to_string(vtk.join(balls[1].replace("balls_", "jar_"))).unwrap();
+    assert!(jar.contains("POLYGONS"));
+}
