@@ -6,8 +6,9 @@
 //! history type is fixed; a stateless variant leaves it untouched.
 
 use super::{
-    CohesionLaw, CohesionOutput, Composite, ConstantTorque, Hertz, Kinematics, MindlinHistory, NoCohesion,
-    NormalLaw, NormalOutput, RollingLaw, RollingOutput, TangentialLaw, TangentialOutput,
+    AdhesiveHertz, CohesionLaw, CohesionOutput, Composite, ConstantTorque, Hertz, Kinematics, LubricatedHertz,
+    MindlinHistory, NoCohesion, NormalLaw, NormalOutput, RollingLaw, RollingOutput, TangentialLaw, TangentialOutput,
+    ViscoelasticHertz, ViscousRolling,
 };
 use crate::law::mindlin::TangentialHistory;
 use crate::law::Separation;
@@ -33,14 +34,23 @@ impl Visit for SlotHistory {
 #[non_exhaustive]
 pub enum NormalModel {
     Hertz(Hertz),
+    /// Restitution falling with impact speed (`restitution_velocity`).
+    Viscoelastic(ViscoelasticHertz),
+    /// Restitution set by the impact Stokes number of a viscous film (`lubrication`).
+    Lubricated(LubricatedHertz),
+    /// Hertz with JKR adhesion hysteresis (`adhesion`).
+    Adhesive(AdhesiveHertz),
 }
 
 impl NormalLaw for NormalModel {
     type History = SlotHistory;
     #[inline(always)]
-    fn force(&self, _h: &mut SlotHistory, k: &Kinematics) -> NormalOutput {
+    fn force(&self, h: &mut SlotHistory, k: &Kinematics) -> NormalOutput {
         match self {
             NormalModel::Hertz(l) => l.force(&mut (), k),
+            NormalModel::Viscoelastic(l) => l.force(&mut (), k),
+            NormalModel::Lubricated(l) => l.force(h, k),
+            NormalModel::Adhesive(l) => l.force(h, k),
         }
     }
 }
@@ -90,6 +100,8 @@ impl TangentialLaw for TangentialModel {
 #[non_exhaustive]
 pub enum RollingModel {
     Constant(ConstantTorque),
+    /// Constant plus viscous rolling torque (`rolling_viscous`).
+    Viscous(ViscousRolling),
 }
 
 impl RollingLaw for RollingModel {
@@ -98,6 +110,7 @@ impl RollingLaw for RollingModel {
     fn torque(&self, _h: &mut SlotHistory, k: &Kinematics, load: f64) -> RollingOutput {
         match self {
             RollingModel::Constant(l) => l.torque(&mut (), k, load),
+            RollingModel::Viscous(l) => l.torque(&mut (), k, load),
         }
     }
 }

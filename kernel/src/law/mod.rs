@@ -20,17 +20,25 @@
 //! a positive normal force pushes i away from j (repulsive); forces and torques are those on i,
 //! ball j receives the opposite force.
 
+pub mod adhesion;
 pub mod cohesion;
 pub mod dynamic;
 pub mod hertz;
+pub mod lubrication;
 pub mod mindlin;
 pub mod rolling;
+pub mod rolling_viscous;
+pub mod viscoelastic;
 
 pub use cohesion::NoCohesion;
 pub use dynamic::DynLaw;
 pub use hertz::{Hertz, NormalClamp};
 pub use mindlin::MindlinHistory;
 pub use rolling::ConstantTorque;
+pub use adhesion::AdhesiveHertz;
+pub use lubrication::LubricatedHertz;
+pub use rolling_viscous::ViscousRolling;
+pub use viscoelastic::ViscoelasticHertz;
 
 use crate::material::InteractionProps;
 use crate::math::Vec3;

@@ -1,0 +1,210 @@
+//! The contact-law conformance suite: every law of the kernel — the paper's Hertz, Mindlin with
+//! history and constant rolling torque (static and run-time), and every extension law — must
+//!
+//! 1. act = −react: a pair evaluated from both sides gives opposite forces and swapped rolling
+//!    torques, step by step along a collision with a turning normal;
+//! 2. keep its tangential history in the tangent plane;
+//! 3. respect the Coulomb limit |F_t| ≤ μ F_load (the load the normal and cohesion slots give);
+//! 4. dissipate ≥ 0 in every ledger channel over a collision;
+//! 5. close the ledger of a single collision to < 1e-3 of its energy.
+//!
+//! 1–3 drive the law directly with a prescribed contact history (two balls of different radii,
+//! overlap δ_max sin(πt/T), normal turning by 0.04 rad, tangential velocity turning in the
+//! tangent plane, both balls spinning); 4–5 run seeded random ball–wall and ball–ball impacts
+//! (0.05–3 m/s, 0–80°, spins up to ±300 rad/s) in the world.
+
+mod ext_support;
+use ext_support::*;
+use millstone_kernel::law::dynamic::{NormalModel, RollingModel};
+use millstone_kernel::law::lubrication::CRITICAL_STOKES_DEFAULT;
+use millstone_kernel::law::mindlin::TangentialHistory;
+use millstone_kernel::law::{
+    AdhesiveHertz, CompositeHistory, ContactLaw, DynLaw, HertzMindlin, Kinematics, Laws, LubricatedHertz,
+    NormalClamp, ViscoelasticHertz, ViscousRolling,
+};
+use millstone_kernel::material::InteractionProps;
+use millstone_kernel::rng::SplitMix64;
+use millstone_kernel::{Coefficients, Vec3, WorldConfig};
+
+const MU_S: f64 = 0.3;
+const COEFFS: Coefficients = Coefficients { restitution: 0.5, sliding_friction: MU_S, rolling_friction: 0.045 };
+
+/// Every law of the kernel, as run-time laws (the lab's and the mill's `DynLaw`).
+fn dyn_laws() -> Vec<(&'static str, fn(&InteractionProps) -> DynLaw)> {
+    vec![
+        ("paper (DynLaw)", DynLaw::paper),
+        ("paper, clamped normal force", |p| {
+            let mut l = DynLaw::paper(p);
+            if let NormalModel::Hertz(h) = &mut l.normal {
+                h.clamp = NormalClamp::NonAttractive;
+            }
+            l
+        }),
+        ("viscoelastic (restitution_velocity)", |p| {
+            dyn_with(p, Some(NormalModel::Viscoelastic(ViscoelasticHertz::from_props(p, 3e-5))), None)
+        }),
+        ("lubricated (lubrication)", |p| {
+            dyn_with(p, Some(NormalModel::Lubricated(LubricatedHertz::from_props(p, 0.05, CRITICAL_STOKES_DEFAULT))), None)
+        }),
+        ("adhesive (adhesion)", |p| dyn_with(p, Some(NormalModel::Adhesive(AdhesiveHertz::from_props(p, 300.0))), None)),
+        ("viscous rolling (rolling_viscous)", |p| {
+            dyn_with(p, None, Some(RollingModel::Viscous(ViscousRolling::from_props(p, 0.3))))
+        }),
+        ("adhesive + viscous rolling", |p| {
+            dyn_with(
+                p,
+                Some(NormalModel::Adhesive(AdhesiveHertz::from_props(p, 300.0))),
+                Some(RollingModel::Viscous(ViscousRolling::from_props(p, 0.3))),
+            )
+        }),
+    ]
+}
+
+/// Kinematics of a prescribed contact between ball i (radius r_i) and j (r_j) at step s of n,
+/// seen from i (`mirror = false`) or from j.
+fn kinematics(s: usize, n: usize, mirror: bool) -> Kinematics {
+    let (ri, rj) = (0.005, 0.003);
+    let (mi, mj) = (mass(ri), mass(rj));
+    let t_c = 2e-4;
+    let dt = t_c / n as f64;
+    let t = (s as f64 + 0.5) * dt;
+    let delta_max = 4e-5;
+    let phase = std::f64::consts::PI * t / t_c;
+    let th = 0.3 + 200.0 * t;
+    let normal = Vec3::new(th.sin(), 0.0, th.cos());
+    let (t1, t2) = (Vec3::new(th.cos(), 0.0, -th.sin()), Vec3::new(0.0, 1.0, 0.0));
+    let phi = 3000.0 * t;
+    // Sticks in the first part of the contact, slides in the last.
+    let frac = s as f64 / n as f64;
+    let v_t = (t1 * phi.cos() + t2 * phi.sin()) * (0.002 + 0.4 * frac * frac * frac);
+    let v_n = -delta_max * std::f64::consts::PI / t_c * phase.cos();
+    let (wi, wj) = (Vec3::new(0.0, 40.0, 5.0), Vec3::new(3.0, -10.0, 0.0));
+    let (ii, ij) = (0.4 * mi * ri * ri, 0.4 * mj * rj * rj);
+    let k = Kinematics {
+        delta_n: delta_max * phase.sin(),
+        normal,
+        v_n,
+        v_t,
+        omega_rel: wi - wj,
+        r_eff: ri * rj / (ri + rj),
+        m_eff: mi * mj / (mi + mj),
+        lever_i: ri,
+        lever_j: rj,
+        inertia_eff: ii * ij / (ii + ij),
+        dt,
+        inv_dt: 1.0 / dt,
+    };
+    if !mirror {
+        return k;
+    }
+    Kinematics {
+        normal: -k.normal,
+        v_t: -k.v_t,
+        omega_rel: -k.omega_rel,
+        lever_i: k.lever_j,
+        lever_j: k.lever_i,
+        ..k
+    }
+}
+
+/// Checks 1–3 for one law.
+fn two_sided<A, B, D, L>(name: &str, law: L)
+where
+    A: Copy + Default,
+    B: Copy + Default,
+    D: Copy + Default,
+    L: ContactLaw<History = CompositeHistory<A, B, TangentialHistory, D>>,
+{
+    let n = 400;
+    let (mut hi, mut hj) = (L::History::default(), L::History::default());
+    let mut slid = 0;
+    for s in 0..n {
+        let (ki, kj) = (kinematics(s, n, false), kinematics(s, n, true));
+        let (oi, oj) = (law.evaluate(&mut hi, &ki), law.evaluate(&mut hj, &kj));
+        let fi = ki.normal * oi.f_normal() + oi.tangential.force;
+        let fj = kj.normal * oj.f_normal() + oj.tangential.force;
+        let scale = fi.norm().max(1e-9);
+        assert!((fi + fj).norm() <= 1e-9 * scale, "{name}, step {s}: force on i {fi:?}, on j {fj:?}");
+        let (ti, tj) = (oi.rolling.torque_i, oj.rolling.torque_j);
+        let tscale = ti.norm().max(1e-12);
+        assert!((ti - tj).norm() <= 1e-9 * tscale, "{name}, step {s}: rolling torque on i {ti:?} from i, {tj:?} from j");
+        assert!((oi.rolling.torque_j - oj.rolling.torque_i).norm() <= 1e-9 * oi.rolling.torque_j.norm().max(1e-12));
+        for (h, k) in [(&hi, &ki), (&hj, &kj)] {
+            let d = h.tangential.delta_t;
+            assert!(d.dot(k.normal).abs() <= 1e-9 * d.norm() + 1e-18, "{name}, step {s}: δ_t leaves the tangent plane: {d:?}");
+        }
+        for (o, k) in [(&oi, &ki), (&oj, &kj)] {
+            let load = o.normal.load + o.cohesion.extra_load;
+            let ft = o.tangential.force.norm();
+            assert!(ft <= MU_S * load * (1.0 + 1e-9) + 1e-15, "{name}, step {s}: |F_t| = {ft} > μ F_load = {}", MU_S * load);
+            assert!(o.tangential.force.dot(k.normal).abs() <= 1e-9 * ft + 1e-18, "{name}: F_t not tangential");
+            assert!(o.normal.load >= 0.0, "{name}: negative load");
+        }
+        slid += oi.tangential.sliding as usize;
+    }
+    println!("{name}: two-sided evaluation agrees over {n} steps ({slid} sliding)");
+}
+
+/// Checks 4–5 for one law over seeded random impacts.
+fn collisions<L: ContactLaw + Copy>(name: &str, cfg: WorldConfig, laws: Laws<L>) {
+    let mut rng = SplitMix64(0x5eed_0c0f_f00d);
+    let mut worst = (0.0f64, String::new());
+    for case in 0..12 {
+        let speed = 0.05 + 2.95 * rng.next_f64();
+        let angle = 80.0 * rng.next_f64();
+        let spin = 300.0 * rng.next_signed();
+        for (what, imp) in
+            [("ball-wall", wall_impact(cfg, laws, speed, angle, spin)), ("ball-ball", pair_impact(cfg, laws, speed, angle, spin))]
+        {
+            let c = imp.channels;
+            let tol = -1e-9 * imp.energy;
+            for (ch, v) in [
+                ("normal damping", c.normal_damping),
+                ("tangential damping", c.tangential_damping),
+                ("sliding", c.sliding),
+                ("rolling", c.rolling),
+                ("cohesion", c.cohesion),
+            ] {
+                assert!(v >= tol, "{name} {what} case {case} ({speed:.3} m/s, {angle:.1}°, {spin:.0} rad/s): {ch} = {v:e} J");
+            }
+            assert!(
+                imp.residual.abs() < 1e-3,
+                "{name} {what} case {case} ({speed:.3} m/s, {angle:.1}°): ledger residual {:.2e} of the impact energy",
+                imp.residual
+            );
+            if imp.residual.abs() > worst.0 {
+                worst = (imp.residual.abs(), format!("{what} {speed:.3} m/s {angle:.1}° {spin:.0} rad/s"));
+            }
+        }
+    }
+    println!("{name}: 24 impacts, channels ≥ 0, worst ledger residual {:.2e} of the impact energy ({})", worst.0, worst.1);
+}
+
+#[test]
+fn action_equals_reaction_history_in_plane_and_coulomb_limit() {
+    let cfg = plate(9.5e-7, 0.0);
+    let (bb, _) = cfg.interaction_props(COEFFS).unwrap();
+    two_sided("paper (static HertzMindlin)", HertzMindlin::from_props(&bb));
+    for (name, make) in dyn_laws() {
+        two_sided(name, make(&bb));
+    }
+}
+
+#[test]
+fn every_channel_dissipates_and_the_ledger_closes_per_collision() {
+    let cfg = plate(9.5e-7, 0.0);
+    collisions("paper (static HertzMindlin)", cfg, cfg.paper_laws(COEFFS).unwrap());
+    for (name, make) in dyn_laws() {
+        collisions(name, cfg, cfg.laws_with(COEFFS, make).unwrap());
+    }
+}
+
+/// The run-time paper law is the static one, bit for bit, in the world.
+#[test]
+fn run_time_paper_law_is_the_static_law() {
+    let cfg = plate(9.5e-7, 0.0);
+    let a = wall_impact(cfg, cfg.paper_laws(COEFFS).unwrap(), 0.8, 35.0, 50.0);
+    let b = wall_impact(cfg, cfg.laws_with(COEFFS, DynLaw::paper).unwrap(), 0.8, 35.0, 50.0);
+    assert_eq!(a.e_n.to_bits(), b.e_n.to_bits());
+    assert_eq!(a.e_t.to_bits(), b.e_t.to_bits());
+}
