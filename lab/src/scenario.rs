@@ -24,6 +24,10 @@ pub struct Scenario {
     #[serde(default)]
     pub wall: WallSection,
     pub coefficients: CoefficientsSection,
+    /// An extended contact model (what `millstone diagnose --model-out` writes); absent: the
+    /// paper's Hertz–Mindlin model with constant rolling torque.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<crate::diagnose::model::ModelSection>,
     pub run: RunSection,
     #[serde(default)]
     pub output: OutputSection,
@@ -234,6 +238,9 @@ impl Scenario {
         check(file, "wall.youngs_modulus_pa", w.youngs_modulus_pa, w.youngs_modulus_pa > 0.0, "finite and > 0")?;
         check(file, "wall.poisson_ratio", w.poisson_ratio, (0.0..0.5).contains(&w.poisson_ratio), "in [0, 0.5)")?;
         self.coefficient_values(file)?;
+        if let Some(m) = &self.model {
+            m.validate().map_err(|(key, msg)| invalid(file, &key, "", &msg))?;
+        }
         let r = &self.run;
         check(file, "run.max_rpm", r.max_rpm, r.max_rpm > 0.0, "finite and > 0")?;
         check(file, "run.rpm", r.rpm, r.rpm >= 0.0 && r.rpm <= r.max_rpm, &format!("in [0, run.max_rpm = {}]", r.max_rpm))?;
@@ -325,7 +332,7 @@ impl Scenario {
             skin_fraction: 0.2,
             limits: StepLimits::default(),
             grid_every: self.output.grid_every_steps,
-            drag: millstone_kernel::Drag::default(),
+            drag: self.model.as_ref().map(|m| m.drag()).unwrap_or_default(),
         }
     }
 

@@ -58,7 +58,7 @@ impl Run {
     pub fn empty(scenario: Scenario, file: &Path) -> Result<Run, LabError> {
         let cfg = scenario.world_config();
         let c = scenario.coefficient_values(file)?;
-        let laws = cfg.laws_with(c, DynLaw::paper).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?;
+        let laws = scenario_laws(&scenario, &cfg, c).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?;
         let world = Box::new(LabWorld::new(cfg, laws).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?);
         let (settle_steps, ramp_steps, drive_steps) = phase_steps(&scenario);
         Ok(Run { scenario, world, settle_steps, ramp_steps, drive_steps })
@@ -130,10 +130,22 @@ pub fn build_world(s: &Scenario, file: &Path) -> Result<Box<LabWorld>, LabError>
     let cfg = s.world_config();
     let c = s.coefficient_values(file)?;
     let config_err = |e| LabError::Config { file: file.to_path_buf(), source: e };
-    let laws = cfg.laws_with(c, DynLaw::paper).map_err(config_err)?;
+    let laws = scenario_laws(s, &cfg, c).map_err(config_err)?;
     let mut w = Box::new(LabWorld::new(cfg, laws).map_err(config_err)?);
     w.fill(s.ball_count(), s.balls.diameter_m, s.run.seed).map_err(config_err)?;
     Ok(w)
+}
+
+/// The scenario's contact laws: its extended model, or the paper's.
+pub fn scenario_laws(
+    s: &Scenario,
+    cfg: &millstone_kernel::WorldConfig,
+    c: millstone_kernel::Coefficients,
+) -> Result<millstone_kernel::Laws<DynLaw>, millstone_kernel::ConfigError> {
+    match &s.model {
+        Some(m) => m.laws(cfg, c),
+        None => cfg.laws_with(c, DynLaw::paper),
+    }
 }
 
 /// Runs `f` on a thread with a stack large enough for lab worlds, and returns its result.

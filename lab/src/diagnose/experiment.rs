@@ -112,7 +112,8 @@ pub(crate) fn line_column(text: &str, pos: usize) -> (usize, usize) {
 fn explain_unknown(message: &str) -> String {
     let Some(rest) = message.split("unknown field `").nth(1) else { return message.to_string() };
     let Some(field) = rest.split('`').next() else { return message.to_string() };
-    let expected: Vec<&str> = rest.split('`').skip(1).step_by(2).collect();
+    // "x`, expected `a` or `b`" / "x`, expected one of `a`, `b`, `c`": names at odd positions.
+    let expected: Vec<&str> = rest.split('`').skip(2).step_by(2).collect();
     for e in &expected {
         if let Some((stem, unit)) = stem_and_unit(e) {
             if let Some(given) = field.strip_prefix(stem).and_then(|s| s.strip_prefix('_')) {
@@ -124,7 +125,8 @@ fn explain_unknown(message: &str) -> String {
             }
         }
     }
-    format!("unknown key `{field}` (unknown keys are errors, not ignored); expected one of {}", expected.join(", "))
+    let list: Vec<String> = expected.iter().map(|e| format!("`{e}`")).collect();
+    format!("unknown key `{field}` (unknown keys are errors, not ignored); expected one of {}", list.join(", "))
 }
 
 fn key_err(file: &Path, key: impl Into<String>, message: impl Into<String>) -> DiagnoseError {
@@ -209,7 +211,7 @@ impl Experiment {
                 return Err(key_err(
                     file,
                     key("position_m"),
-                    format!("a ball of diameter {} m at {:?} touches or crosses a wall of the {:?} rig", b.diameter_m, r.position_m, self.rig),
+                    format!("a ball of diameter {} m at {:?} touches or crosses a wall of the {} rig", b.diameter_m, r.position_m, if self.rig == Rig::Plate { "plate" } else { "jar" }),
                 ));
             }
         }

@@ -1,0 +1,200 @@
+//! Plots of a diagnosis (PNG and SVG): per run the measured height against the baseline and
+//! the extended model, the residuals of both, and a rig summary — restitution against impact
+//! speed for drops, turning-point height against swing number for the wall release.
+
+use super::error::DiagnoseError;
+use super::experiment::Rig;
+use super::model::ModelSpec;
+use super::report::Report;
+use super::signatures;
+use super::Context;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+const FONT_PATHS: [&str; 3] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+];
+
+fn ensure_font() -> Result<(), DiagnoseError> {
+    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+    FONT.get_or_init(|| {
+        let paths = std::env::var("MILLSTONE_FONT").ok().map(PathBuf::from).into_iter().chain(FONT_PATHS.iter().map(PathBuf::from));
+        for p in paths {
+            if let Ok(bytes) = std::fs::read(&p) {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                return plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+                    .map_err(|_| format!("{}: not a usable TrueType font", p.display()));
+            }
+        }
+        Err(format!("no font for plot text: install fonts-dejavu-core or set MILLSTONE_FONT (tried {})", FONT_PATHS.join(", ")))
+    })
+    .clone()
+    .map_err(DiagnoseError::Other)
+}
+
+/// A series of a chart: dots (measured) or a line (simulated).
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    /// Dot radius in pixels; 0 draws a line.
+    pub dots: i32,
+    pub color: RGBColor,
+}
+
+const MEASURED: RGBColor = RGBColor(40, 40, 40);
+const BASELINE: RGBColor = RGBColor(214, 39, 40);
+const EXTENDED: RGBColor = RGBColor(31, 119, 180);
+
+/// Writes `<base>.png` and `<base>.svg`.
+pub fn chart(base: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<(), DiagnoseError> {
+    ensure_font()?;
+    if let Some(d) = base.parent() {
+        std::fs::create_dir_all(d).map_err(super::error::io(d))?;
+    }
+    let png = base.with_extension("png");
+    let svg = base.with_extension("svg");
+    let err = |p: &Path, m: String| DiagnoseError::Other(format!("{}: plotting failed: {m}", p.display()));
+    draw(BitMapBackend::new(&png, (1000, 600)).into_drawing_area(), title, x_label, y_label, series).map_err(|m| err(&png, m))?;
+    draw(SVGBackend::new(&svg, (1000, 600)).into_drawing_area(), title, x_label, y_label, series).map_err(|m| err(&svg, m))?;
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, xl: &str, yl: &str, series: &[Series]) -> Result<(), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for s in series {
+        for &(x, y) in &s.points {
+            if x.is_finite() && y.is_finite() {
+                x0 = x0.min(x);
+                x1 = x1.max(x);
+                y0 = y0.min(y);
+                y1 = y1.max(y);
+            }
+        }
+    }
+    if !x0.is_finite() {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    if x1 <= x0 {
+        x1 = x0 + 1.0;
+    }
+    if y1 <= y0 {
+        y1 = y0 + 1.0;
+    }
+    let pad = 0.05 * (y1 - y0);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+        .map_err(e)?;
+    chart.configure_mesh().x_desc(xl).y_desc(yl).label_style(("sans-serif", 14)).draw().map_err(e)?;
+    for s in series {
+        let c = s.color;
+        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+        if s.dots > 0 {
+            let r = s.dots;
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, r, c.filled())))
+                .map_err(e)?
+                .label(s.name.clone())
+                .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
+        } else {
+            chart
+                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                .map_err(e)?
+                .label(s.name.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        }
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).label_font(("sans-serif", 14)).draw().map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+fn dot(p: [f64; 3], u: [f64; 3]) -> f64 {
+    p[0] * u[0] + p[1] * u[1] + p[2] * u[2]
+}
+
+/// Every plot of a diagnosis into `dir`.
+pub(crate) fn write_all(dir: &Path, ctx: &Context, report: &Report, base: &ModelSpec, ext: &ModelSpec) -> Result<(), DiagnoseError> {
+    let exp = ctx.exp;
+    let up = exp.up().to_array();
+    let sigma = report.noise.sigma_m;
+    let mut summary_m: Vec<(f64, f64)> = vec![];
+    let mut summary_b: Vec<(f64, f64)> = vec![];
+    let mut summary_e: Vec<(f64, f64)> = vec![];
+    let ext_name = format!("extended ({})", report.extended.cause);
+    for (k, run) in ctx.meas.runs.iter().enumerate() {
+        let sim = |m: &ModelSpec| super::rig::simulate(exp, m, k, &run.t, ctx.settings, Some(1e-3), ctx.exp_file);
+        let (b, x) = (sim(base)?, sim(ext)?);
+        let height = |p: &[f64; 3]| 1e3 * dot(*p, up);
+        let held = if ctx.heldout_runs.contains(&k) { ", held out" } else { ", fitted" };
+        chart(
+            &dir.join(format!("run{}_height", run.id)),
+            &format!("run {}{held}: height of the ball centre", run.id),
+            "t [s]",
+            if exp.rig == Rig::Plate { "z [mm]" } else { "height along −g [mm]" },
+            &[
+                Series { name: "baseline".into(), points: b.dense_t.iter().zip(&b.dense).map(|(t, p)| (*t, height(p))).collect(), dots: 0, color: BASELINE },
+                Series { name: ext_name.clone(), points: x.dense_t.iter().zip(&x.dense).map(|(t, p)| (*t, height(p))).collect(), dots: 0, color: EXTENDED },
+                Series { name: "measured".into(), points: run.t.iter().zip(&run.pos).map(|(t, p)| (*t, height(p))).collect(), dots: 1, color: MEASURED },
+            ],
+        )?;
+        let res = |s: &[[f64; 3]]| -> Vec<(f64, f64)> {
+            run.t.iter().zip(&run.pos).zip(s).map(|((t, m), s)| (*t, 1e3 * ((0..3).map(|a| (m[a] - s[a]).powi(2)).sum::<f64>()).sqrt())).collect()
+        };
+        chart(
+            &dir.join(format!("run{}_residual", run.id)),
+            &format!("run {}{held}: distance measured − simulated (noise alone ≈ {:.2} mm)", run.id, 1e3 * 3f64.sqrt() * sigma),
+            "t [s]",
+            "|residual| [mm]",
+            &[
+                Series { name: "baseline".into(), points: res(&b.at_frames), dots: 2, color: BASELINE },
+                Series { name: ext_name.clone(), points: res(&x.at_frames), dots: 2, color: EXTENDED },
+            ],
+        )?;
+        match exp.rig {
+            Rig::Plate => {
+                let z = |v: &[[f64; 3]]| v.iter().map(|p| p[2]).collect::<Vec<f64>>();
+                for (dst, t, zz) in [
+                    (&mut summary_m, &run.t, z(&run.pos)),
+                    (&mut summary_b, &b.dense_t, z(&b.dense)),
+                    (&mut summary_e, &x.dense_t, z(&x.dense)),
+                ] {
+                    let a = signatures::bounces(t, &zz, exp.radius(), sigma);
+                    // Bounces too small to measure well through the noise are left out.
+                    dst.extend(a.bounces.iter().filter(|b| b.restitution_sigma <= 0.05).map(|b| (b.impact_speed_m_s, b.restitution)));
+                }
+            }
+            Rig::Jar => {
+                for (dst, t, p) in [(&mut summary_m, &run.t, &run.pos), (&mut summary_b, &b.dense_t, &b.dense), (&mut summary_e, &x.dense_t, &x.dense)] {
+                    let a = signatures::swings(t, p, up, sigma);
+                    dst.extend(a.amplitudes.iter().enumerate().map(|(i, h)| (i as f64 + 1.0, 1e3 * h)));
+                }
+            }
+        }
+    }
+    let (title, xl, yl) = match exp.rig {
+        Rig::Plate => ("restitution of each bounce (σ ≤ 0.05) against its impact speed", "impact speed [m/s]", "restitution"),
+        Rig::Jar => ("turning-point height of each swing", "swing", "height above the lowest point [mm]"),
+    };
+    chart(
+        &dir.join("summary"),
+        title,
+        xl,
+        yl,
+        &[
+            Series { name: "baseline".into(), points: summary_b, dots: 5, color: BASELINE },
+            Series { name: ext_name, points: summary_e, dots: 5, color: EXTENDED },
+            Series { name: "measured".into(), points: summary_m, dots: 3, color: MEASURED },
+        ],
+    )?;
+    Ok(())
+}

@@ -1,0 +1,117 @@
+//! report.json of the contract (`baseline`, `verdict`, `cause`, `evidence`, `extended`, `gain`,
+//! `candidates`), with further fields: the noise estimate, the test, the signatures, the
+//! parameters' uncertainties, information criteria, the held-out split, timings.
+
+use super::signatures::Signature;
+use super::stats::{NoiseEstimate, VarianceTest};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BaselineReport {
+    /// RMS distance between measured and simulated centre over every frame of every run [m].
+    pub rmse_m: f64,
+    /// The same over the held-out runs only [m].
+    pub heldout_rmse_m: f64,
+    /// The same over the runs the candidates are fitted on [m].
+    pub fit_rmse_m: f64,
+    pub parameters: BTreeMap<String, f64>,
+    /// The test of the verdict.
+    pub test: VarianceTest,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ExtendedReport {
+    pub cause: String,
+    pub rmse_m: f64,
+    pub heldout_rmse_m: f64,
+    pub fit_rmse_m: f64,
+    /// Fitted values (on the fit runs) of the parameters the candidate fits.
+    pub parameters: BTreeMap<String, f64>,
+    /// Their standard errors √(statistical² + numerical²).
+    pub uncertainties: BTreeMap<String, f64>,
+    /// From the fit's covariance σ² (JᵀJ)⁻¹ (σ = 1 in noise units; inflated by χ²/ν > 1).
+    pub statistical_uncertainties: BTreeMap<String, f64>,
+    /// The simulation's own error: twice the shift of the solution when it is refitted with the
+    /// fit runs simulated at dt/2.
+    pub numerical_uncertainties: BTreeMap<String, f64>,
+    /// Parameters kept at their baseline or fixed value (not determined by this rig's data,
+    /// or fixed by the candidate's definition).
+    pub fixed: BTreeMap<String, f64>,
+    /// Derived quantities (e.g. the critical impact speed of a film).
+    pub derived: BTreeMap<String, f64>,
+    /// The test of the extended model's held-out residual against the noise.
+    pub heldout_test: Option<VarianceTest>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CandidateReport {
+    pub cause: String,
+    pub heldout_rmse_m: Option<f64>,
+    pub rmse_m: Option<f64>,
+    pub fit_rmse_m: Option<f64>,
+    pub parameters: BTreeMap<String, f64>,
+    pub uncertainties: BTreeMap<String, f64>,
+    pub statistical_uncertainties: BTreeMap<String, f64>,
+    pub numerical_uncertainties: BTreeMap<String, f64>,
+    pub fixed: BTreeMap<String, f64>,
+    /// Akaike weight among the eligible candidates (0 if not eligible or not fitted).
+    pub score: f64,
+    /// χ² of the fit runs, its number of residuals, the number of fitted parameters.
+    pub fit_chi2: Option<f64>,
+    pub heldout_chi2: Option<f64>,
+    pub n_parameters: usize,
+    /// AIC = χ² + 2k, BIC = χ² + k ln N on the fit runs (σ known from the noise estimate).
+    pub aic: Option<f64>,
+    pub bic: Option<f64>,
+    /// p of the likelihood-ratio test against its nested reduction (`misfit`).
+    pub nested_p_value: Option<f64>,
+    pub eligible: bool,
+    pub note: String,
+    pub evaluations: usize,
+    pub wall_time_s: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Split {
+    pub fit_runs: Vec<u64>,
+    pub heldout_runs: Vec<u64>,
+    pub rule: &'static str,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Numerics {
+    pub dt_s: f64,
+    /// RMS of one coordinate between the baseline at dt and at dt/2, doubled (first-order
+    /// Richardson estimate of the simulation's own error) [m].
+    pub numerical_error_m: f64,
+    pub threads: usize,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub experiment: String,
+    pub rig: String,
+    pub runs: usize,
+    pub frames: usize,
+    pub baseline: BaselineReport,
+    /// "consistent" | "discrepancy".
+    pub verdict: String,
+    pub cause: String,
+    /// How sure the named cause is, in [0, 1] (docs/diagnose.md): the Akaike weight of the
+    /// named candidate, halved when the held-out runs prefer another, times the fraction of the
+    /// baseline's excess variance it removes when its held-out residual is still significant;
+    /// for `none` from the test's p; for `unexplained` the fraction of the excess the best
+    /// candidate leaves.
+    pub confidence: f64,
+    pub evidence: String,
+    pub extended: ExtendedReport,
+    /// 1 − extended.heldout_rmse / baseline.heldout_rmse.
+    pub gain: f64,
+    pub candidates: Vec<CandidateReport>,
+    pub signatures: Vec<Signature>,
+    pub noise: NoiseEstimate,
+    pub split: Split,
+    pub numerics: Numerics,
+    pub wall_time_s: f64,
+}

@@ -1,0 +1,279 @@
+//! The statistics `diagnose` states: the measurement noise estimated from the data, the
+//! variance-ratio test of residuals against it, χ² tail probabilities for nested-model tests.
+
+use super::measured::RunFrames;
+use serde::Serialize;
+
+/// Standard normal upper tail Q(z) = 1 − Φ(z) (erfc, |error| < 1.2e-7; Numerical Recipes §6.2).
+pub fn normal_upper_tail(z: f64) -> f64 {
+    0.5 * erfc(z / std::f64::consts::SQRT_2)
+}
+
+fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let r = t
+        * (-z * z - 1.26551223
+            + t * (1.00002368
+                + t * (0.37409196
+                    + t * (0.09678418
+                        + t * (-0.18628806 + t * (0.27886807 + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
+            .exp();
+    if x >= 0.0 { r } else { 2.0 - r }
+}
+
+/// ln Γ(x), Lanczos (g = 7, n = 9), x > 0.
+fn ln_gamma(x: f64) -> f64 {
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        return (std::f64::consts::PI / (std::f64::consts::PI * x).sin()).ln() - ln_gamma(1.0 - x);
+    }
+    let x = x - 1.0;
+    let mut a = C[0];
+    let t = x + 7.5;
+    for (i, c) in C.iter().enumerate().skip(1) {
+        a += c / (x + i as f64);
+    }
+    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
+}
+
+/// Upper regularised incomplete gamma Q(a, x) (series / continued fraction, Numerical Recipes §6.2).
+pub fn gamma_q(a: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 1.0;
+    }
+    let gln = ln_gamma(a);
+    if x < a + 1.0 {
+        let (mut ap, mut sum, mut del) = (a, 1.0 / a, 1.0 / a);
+        for _ in 0..10_000 {
+            ap += 1.0;
+            del *= x / ap;
+            sum += del;
+            if del.abs() < sum.abs() * 1e-15 {
+                break;
+            }
+        }
+        1.0 - sum * (-x + a * x.ln() - gln).exp()
+    } else {
+        let mut b = x + 1.0 - a;
+        let mut c = 1.0 / 1e-300;
+        let mut d = 1.0 / b;
+        let mut h = d;
+        for i in 1..10_000 {
+            let an = -(i as f64) * (i as f64 - a);
+            b += 2.0;
+            d = an * d + b;
+            if d.abs() < 1e-300 {
+                d = 1e-300;
+            }
+            c = b + an / c;
+            if c.abs() < 1e-300 {
+                c = 1e-300;
+            }
+            d = 1.0 / d;
+            let del = d * c;
+            h *= del;
+            if (del - 1.0).abs() < 1e-15 {
+                break;
+            }
+        }
+        (-x + a * x.ln() - gln).exp() * h
+    }
+}
+
+/// P(χ²_ν > x).
+pub fn chi2_upper_tail(x: f64, nu: f64) -> f64 {
+    gamma_q(0.5 * nu, 0.5 * x)
+}
+
+/// The noise of the tracked positions, estimated from the data alone.
+#[derive(Clone, Debug, Serialize)]
+pub struct NoiseEstimate {
+    /// σ of one coordinate of one frame [m].
+    pub sigma_m: f64,
+    /// The same per axis x, y, z [m].
+    pub per_axis_m: [f64; 3],
+    /// How many local residuals it is made of.
+    pub samples: usize,
+    /// Degrees of freedom of σ² as an estimate (for the variance-ratio test).
+    pub dof: f64,
+    pub method: &'static str,
+}
+
+pub const NOISE_METHOD: &str = "residual of a local quadratic through 5 consecutive frames (exact for free flight, \
+whose jerk is zero; the tracked curves are smooth on this scale elsewhere), normalised by √(1 − h_ii) of the \
+local fit, pooled over axes and runs; σ = 1.4826 × median |r| (median absolute deviation: impacts and other \
+kinks are outliers it ignores); dof of σ² = 0.367 N / (1 + 2 Σ ρ_k²) for the MAD of N overlapping residuals";
+
+/// Local-quadratic residuals of one coordinate series, normalised to unit variance per σ².
+fn local_residuals(t: &[f64], x: &[f64], out: &mut Vec<f64>) {
+    let n = t.len();
+    if n < 5 {
+        return;
+    }
+    for i in 2..n - 2 {
+        let tc = t[i];
+        let ts: [f64; 5] = std::array::from_fn(|j| t[i - 2 + j] - tc);
+        let xs: [f64; 5] = std::array::from_fn(|j| x[i - 2 + j]);
+        // Normal equations of x ≈ a + b τ + c τ², in scaled τ for conditioning.
+        let s = ts.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-12);
+        let u: [f64; 5] = std::array::from_fn(|j| ts[j] / s);
+        let mut m = [[0.0f64; 3]; 3];
+        let mut rhs = [0.0f64; 3];
+        for j in 0..5 {
+            let phi = [1.0, u[j], u[j] * u[j]];
+            for a in 0..3 {
+                rhs[a] += phi[a] * xs[j];
+                for b in 0..3 {
+                    m[a][b] += phi[a] * phi[b];
+                }
+            }
+        }
+        let Some(inv) = inverse3(m) else { continue };
+        // Fitted value at τ = 0 is coefficient a; h_ii = φ(0)ᵀ M⁻¹ φ(0) = inv[0][0].
+        let a0 = (0..3).map(|b| inv[0][b] * rhs[b]).sum::<f64>();
+        let h = inv[0][0];
+        if h < 1.0 - 1e-9 {
+            out.push((xs[2] - a0) / (1.0 - h).sqrt());
+        }
+    }
+}
+
+pub(crate) fn inverse3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    if !(det.abs() > 1e-300) {
+        return None;
+    }
+    let inv = [
+        [m[1][1] * m[2][2] - m[1][2] * m[2][1], m[0][2] * m[2][1] - m[0][1] * m[2][2], m[0][1] * m[1][2] - m[0][2] * m[1][1]],
+        [m[1][2] * m[2][0] - m[1][0] * m[2][2], m[0][0] * m[2][2] - m[0][2] * m[2][0], m[0][2] * m[1][0] - m[0][0] * m[1][2]],
+        [m[1][0] * m[2][1] - m[1][1] * m[2][0], m[0][1] * m[2][0] - m[0][0] * m[2][1], m[0][0] * m[1][1] - m[0][1] * m[1][0]],
+    ];
+    Some(inv.map(|row| row.map(|v| v / det)))
+}
+
+fn mad_sigma(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    for x in v.iter_mut() {
+        *x = x.abs();
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    let med = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
+    1.4826 * med
+}
+
+/// Estimates the tracking noise from the frames alone.
+pub fn estimate_noise(runs: &[RunFrames]) -> NoiseEstimate {
+    let mut all = Vec::new();
+    let mut per_axis = [0.0; 3];
+    for (a, pa) in per_axis.iter_mut().enumerate() {
+        let mut axis = Vec::new();
+        for r in runs {
+            let x: Vec<f64> = r.pos.iter().map(|p| p[a]).collect();
+            local_residuals(&r.t, &x, &mut axis);
+        }
+        all.extend_from_slice(&axis);
+        *pa = mad_sigma(&mut axis);
+    }
+    let samples = all.len();
+    let sigma = mad_sigma(&mut all);
+    // Correlation of overlapping residuals for evenly spaced frames: the filter is
+    // c = e₂ − H row 2 of the 5-point quadratic fit; ρ_k = Σ c_j c_{j+k} / Σ c_j².
+    let c = [3.0 / 35.0, -12.0 / 35.0, 18.0 / 35.0, -12.0 / 35.0, 3.0 / 35.0];
+    let c0: f64 = c.iter().map(|v| v * v).sum();
+    let mut rho2 = 0.0;
+    for k in 1..5 {
+        let r: f64 = (0..5 - k).map(|j| c[j] * c[j + k]).sum::<f64>() / c0;
+        rho2 += r * r;
+    }
+    let dof = 0.367 * samples as f64 / (1.0 + 2.0 * rho2);
+    NoiseEstimate { sigma_m: sigma, per_axis_m: per_axis, samples, dof, method: NOISE_METHOD }
+}
+
+/// The variance-ratio test of residuals against the noise: F = mean(r²)/σ_tot², with
+/// ln F ≈ N(0, 2/ν_r + 2/ν_σ) under "the model explains the data within its noise".
+#[derive(Clone, Debug, Serialize)]
+pub struct VarianceTest {
+    pub name: &'static str,
+    /// Σ r²/σ_tot² over every coordinate of every frame.
+    pub chi2: f64,
+    /// Number of residual components.
+    pub dof: f64,
+    /// F = χ²/dof.
+    pub variance_ratio: f64,
+    pub z: f64,
+    pub p_value: f64,
+    pub alpha: f64,
+    /// σ_tot = √(σ_noise² + σ_numerical²) [m].
+    pub sigma_total_m: f64,
+    pub consistent: bool,
+}
+
+pub const TEST_NAME: &str = "variance ratio F = Σr²/(N σ_tot²) of the residual against the noise estimated from the data, \
+σ_tot² = σ_noise² + σ_numerical²; one-sided test on ln F ~ N(0, 2/N + 2/ν_noise); discrepancy when p < α";
+
+/// Significance level of every test `diagnose` makes.
+pub const ALPHA: f64 = 1e-3;
+
+pub fn variance_test(sum_sq_m2: f64, n: usize, noise: &NoiseEstimate, numerical_m: f64) -> VarianceTest {
+    let s2 = noise.sigma_m * noise.sigma_m + numerical_m * numerical_m;
+    let chi2 = sum_sq_m2 / s2;
+    let dof = n as f64;
+    let f = chi2 / dof.max(1.0);
+    let var = 2.0 / dof.max(1.0) + 2.0 / noise.dof.max(1.0);
+    let z = f.ln() / var.sqrt();
+    let p = normal_upper_tail(z);
+    VarianceTest { name: TEST_NAME, chi2, dof, variance_ratio: f, z, p_value: p, alpha: ALPHA, sigma_total_m: s2.sqrt(), consistent: p >= ALPHA }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tails() {
+        assert!((normal_upper_tail(0.0) - 0.5).abs() < 1e-7);
+        assert!((normal_upper_tail(3.090232) - 1e-3).abs() < 1e-6);
+        assert!((chi2_upper_tail(10.827566, 1.0) - 1e-3).abs() < 1e-6);
+        assert!((chi2_upper_tail(13.815511, 2.0) - 1e-3).abs() < 1e-6);
+        // Even ν: Q = e^{−x/2} Σ_{k<ν/2} (x/2)^k / k! = 0.014 614 … (summed in log space).
+        assert!((chi2_upper_tail(1100.0, 1000.0) / 0.014614 - 1.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn noise_of_a_parabola_with_gaps() {
+        let mut rng = millstone_kernel::rng::SplitMix64(7);
+        let mut gauss = || {
+            let (u, v) = (rng.next_f64().max(1e-300), rng.next_f64());
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        };
+        let sigma = 2e-4;
+        let mut t = vec![];
+        let mut pos = vec![];
+        for k in 0..3000 {
+            if k % 37 == 5 {
+                continue;
+            }
+            let tt = k as f64 * 1e-3;
+            t.push(tt);
+            pos.push([0.3 * tt + sigma * gauss(), sigma * gauss(), 1.0 - 4.905 * tt * tt + sigma * gauss()]);
+        }
+        let n = estimate_noise(&[RunFrames { id: 1, t, lines: vec![0; pos.len()], pos }]);
+        println!("{n:?}");
+        assert!((n.sigma_m / sigma - 1.0).abs() < 0.03);
+    }
+}
