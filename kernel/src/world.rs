@@ -749,22 +749,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let n = self.balls.len;
         let step_no = self.step + 1;
 
-        // 1. drift
-        let mut max_disp2 = 0.0f64;
-        {
-            let b = &mut self.balls;
-            let bp = &self.build_position;
-            for i in 0..n {
-                b.position.x[i] += b.velocity.x[i] * dt;
-                b.position.y[i] += b.velocity.y[i] * dt;
-                b.position.z[i] += b.velocity.z[i] * dt;
-                let dx = b.position.x[i] - bp.x[i];
-                let dy = b.position.y[i] - bp.y[i];
-                let dz = b.position.z[i] - bp.z[i];
-                let d2 = dx * dx + dy * dy + dz * dz;
-                max_disp2 = if d2 > max_disp2 { d2 } else { max_disp2 };
-            }
-        }
+        // 1. drift (forces and torques cleared for stage 5 on the way)
+        let half_skin = 0.5 * self.skin;
+        let moved_far = self.drift(dt, half_skin * half_skin);
 
         // 2. jar motion
         let jar_step = self.jar.advance(dt);
@@ -774,14 +761,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
 
         // 3–4. detect, history
         let mut flows = Flows::default();
-        let half_skin = 0.5 * self.skin;
-        if self.needs_rebuild || !(max_disp2 <= half_skin * half_skin) {
+        if self.needs_rebuild || moved_far {
             self.rebuild(step_no, &mut flows.ball_ball)?;
         }
 
         // 5. contact laws
-        self.balls.force.clear(n);
-        self.balls.torque.clear(n);
         let mut elastic = 0.0;
         let mut wall_spring = Vec3::ZERO;
         let mut wall_damp = Vec3::ZERO;
@@ -796,38 +780,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         }
 
         // 6. kick (gravity included)
-        let g = self.cfg.gravity;
-        let mut finite = 0.0;
-        {
-            let b = &mut self.balls;
-            let (mv, mw) = (&mut self.mid_velocity, &mut self.mid_angular_velocity);
-            for i in 0..n {
-                let m = b.mass[i];
-                b.force.x[i] += m * g.x;
-                b.force.y[i] += m * g.y;
-                b.force.z[i] += m * g.z;
-                let im = b.inv_mass[i] * dt;
-                let (dvx, dvy, dvz) = (b.force.x[i] * im, b.force.y[i] * im, b.force.z[i] * im);
-                mv.x[i] = b.velocity.x[i] + 0.5 * dvx;
-                mv.y[i] = b.velocity.y[i] + 0.5 * dvy;
-                mv.z[i] = b.velocity.z[i] + 0.5 * dvz;
-                b.velocity.x[i] += dvx;
-                b.velocity.y[i] += dvy;
-                b.velocity.z[i] += dvz;
-                let ii = b.inv_inertia[i] * dt;
-                let (dwx, dwy, dwz) = (b.torque.x[i] * ii, b.torque.y[i] * ii, b.torque.z[i] * ii);
-                mw.x[i] = b.angular_velocity.x[i] + 0.5 * dwx;
-                mw.y[i] = b.angular_velocity.y[i] + 0.5 * dwy;
-                mw.z[i] = b.angular_velocity.z[i] + 0.5 * dwz;
-                b.angular_velocity.x[i] += dwx;
-                b.angular_velocity.y[i] += dwy;
-                b.angular_velocity.z[i] += dwz;
-                finite += b.position.x[i] + b.position.y[i] + b.position.z[i];
-                finite += b.velocity.x[i] + b.velocity.y[i] + b.velocity.z[i];
-                finite += b.angular_velocity.x[i] + b.angular_velocity.y[i] + b.angular_velocity.z[i];
-            }
-        }
-        if !finite.is_finite() {
+        if !self.kick(dt) {
             let b = &self.balls;
             let bad = (0..n)
                 .find(|&i| {
@@ -869,6 +822,84 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             self.sample_grid();
         }
         Ok(())
+    }
+
+    /// Drift x += v dt of every ball, and zeroes its force and torque for the contact stage.
+    /// Returns whether a ball is now farther than √`limit2` from where the neighbour list was
+    /// built (or the distance is not a number).
+    #[inline(always)]
+    fn drift(&mut self, dt: f64, limit2: f64) -> bool {
+        let n = self.balls.len;
+        let b = &mut self.balls;
+        let (px, py, pz) = (&mut b.position.x[..n], &mut b.position.y[..n], &mut b.position.z[..n]);
+        let (vx, vy, vz) = (&b.velocity.x[..n], &b.velocity.y[..n], &b.velocity.z[..n]);
+        let bp = &self.build_position;
+        let (bx, by, bz) = (&bp.x[..n], &bp.y[..n], &bp.z[..n]);
+        let (fx, fy, fz) = (&mut b.force.x[..n], &mut b.force.y[..n], &mut b.force.z[..n]);
+        let (tx, ty, tz) = (&mut b.torque.x[..n], &mut b.torque.y[..n], &mut b.torque.z[..n]);
+        let mut far = false;
+        for i in 0..n {
+            px[i] += vx[i] * dt;
+            py[i] += vy[i] * dt;
+            pz[i] += vz[i] * dt;
+            let (dx, dy, dz) = (px[i] - bx[i], py[i] - by[i], pz[i] - bz[i]);
+            far |= !(dx * dx + dy * dy + dz * dz <= limit2);
+            fx[i] = 0.0;
+            fy[i] = 0.0;
+            fz[i] = 0.0;
+            tx[i] = 0.0;
+            ty[i] = 0.0;
+            tz[i] = 0.0;
+        }
+        far
+    }
+
+    /// Kick v += (F + m g)/m dt, ω += τ/I dt of every ball (gravity added to the force), keeping
+    /// the mid-step velocities for the ledger. Returns whether every position and velocity is
+    /// finite.
+    #[inline(always)]
+    fn kick(&mut self, dt: f64) -> bool {
+        let n = self.balls.len;
+        let g = self.cfg.gravity;
+        let b = &mut self.balls;
+        let (px, py, pz) = (&b.position.x[..n], &b.position.y[..n], &b.position.z[..n]);
+        let (vx, vy, vz) = (&mut b.velocity.x[..n], &mut b.velocity.y[..n], &mut b.velocity.z[..n]);
+        let av = &mut b.angular_velocity;
+        let (wx, wy, wz) = (&mut av.x[..n], &mut av.y[..n], &mut av.z[..n]);
+        let (fx, fy, fz) = (&mut b.force.x[..n], &mut b.force.y[..n], &mut b.force.z[..n]);
+        let (tx, ty, tz) = (&b.torque.x[..n], &b.torque.y[..n], &b.torque.z[..n]);
+        let (mass, inv_mass, inv_inertia) = (&b.mass[..n], &b.inv_mass[..n], &b.inv_inertia[..n]);
+        let mv = &mut self.mid_velocity;
+        let (mvx, mvy, mvz) = (&mut mv.x[..n], &mut mv.y[..n], &mut mv.z[..n]);
+        let mw = &mut self.mid_angular_velocity;
+        let (mwx, mwy, mwz) = (&mut mw.x[..n], &mut mw.y[..n], &mut mw.z[..n]);
+        let mut finite = true;
+        for i in 0..n {
+            let m = mass[i];
+            fx[i] += m * g.x;
+            fy[i] += m * g.y;
+            fz[i] += m * g.z;
+            let im = inv_mass[i] * dt;
+            let (dvx, dvy, dvz) = (fx[i] * im, fy[i] * im, fz[i] * im);
+            mvx[i] = vx[i] + 0.5 * dvx;
+            mvy[i] = vy[i] + 0.5 * dvy;
+            mvz[i] = vz[i] + 0.5 * dvz;
+            vx[i] += dvx;
+            vy[i] += dvy;
+            vz[i] += dvz;
+            let ii = inv_inertia[i] * dt;
+            let (dwx, dwy, dwz) = (tx[i] * ii, ty[i] * ii, tz[i] * ii);
+            mwx[i] = wx[i] + 0.5 * dwx;
+            mwy[i] = wy[i] + 0.5 * dwy;
+            mwz[i] = wz[i] + 0.5 * dwz;
+            wx[i] += dwx;
+            wy[i] += dwy;
+            wz[i] += dwz;
+            // One sum per ball: infinite or NaN when any term is (or, harmlessly, on overflow).
+            let sum = (px[i] + py[i] + pz[i]) + (vx[i] + vy[i] + vz[i]) + (wx[i] + wy[i] + wz[i]);
+            finite &= sum.is_finite();
+        }
+        finite
     }
 
     fn rebuild(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {
