@@ -204,6 +204,7 @@ pub fn report(c: &Collected, m: &Master, size: Size) -> String {
             }
         }
     }
+    s += &rpm_exceptions(c, &size);
     s += "\n## Where the energy goes (all cases)\n\n| case | W_jar [J] | dissipated [J] | normal damping | tangential damping | sliding | rolling | residual / W_jar |\n|---|---|---|---|---|---|---|---|\n";
     for r in &c.cases {
         let l = &r.ledger;
@@ -228,4 +229,75 @@ pub fn report(c: &Collected, m: &Master, size: Size) -> String {
         paper::PREDICTED_RPM
     );
     s
+}
+
+/// The cases where Ē_n or Ē_t + sliding does not grow from 600 to 1200 rpm (Fig. 6 says both
+/// do), with how the dissipation moved between channels: the evidence for what we believe the
+/// cause is.
+fn rpm_exceptions(c: &Collected, size: &Size) -> String {
+    let share = |r: &Results| {
+        let l = &r.ledger;
+        let d = if l.dissipated_j > 0.0 { l.dissipated_j } else { f64::NAN };
+        (
+            100.0 * (l.ball_ball.normal_damping_j + l.ball_wall.normal_damping_j) / d,
+            100.0 * (l.ball_ball.rolling_j + l.ball_wall.rolling_j) / d,
+        )
+    };
+    let mut rows = Vec::new();
+    for set in ["standard", "calibrated"] {
+        for &d in size.diameters {
+            for &fr in size.fill_ratios {
+                let (Some(a), Some(b)) = (find(c, set, d, 600.0, fr), find(c, set, d, 1200.0, fr)) else { continue };
+                let en = b.collisions.all.mean_normal_j / a.collisions.all.mean_normal_j;
+                let et = b.mean_tangential_with_sliding_j / a.mean_tangential_with_sliding_j;
+                if !(en > 1.0 && et > 1.0) {
+                    let ((na, ra), (nb, rb)) = (share(a), share(b));
+                    rows.push(format!(
+                        "{set}, {} mm, f_r {fr:.2} (Ē_n ×{en:.2}, Ē_t ×{et:.2}): normal damping {na:.0} % → {nb:.0} % of the dissipation, \
+                         rolling {ra:.0} % → {rb:.0} %; ball-time at the side wall {:.0} % → {:.0} %",
+                        d * 1e3,
+                        100.0 * at_side_wall(a, d),
+                        100.0 * at_side_wall(b, d),
+                    ));
+                }
+            }
+        }
+    }
+    if rows.is_empty() {
+        return "\nBoth grow with rpm in every case, as in Fig. 6.\n".into();
+    }
+    let mut s = format!("\nNot growing with rpm, against Fig. 6 ({} case(s)):\n\n", rows.len());
+    for r in rows {
+        s += &format!("- {r}\n");
+    }
+    let rpm = size.rpms.iter().cloned().fold(0.0, f64::max);
+    let g = REFERENCE_AMPLITUDE_M * millstone_kernel::rpm_to_rad_s(rpm).powi(2) / 9.81;
+    s += &format!("\nWhat we believe: with few balls at {rpm:.0} rpm the jar's acceleration (A Ω² = {g:.0} g for A = 17 mm) pins the charge to the wall, where \
+          the balls roll with it instead of flying across: impacts give way to rolling contact, the normal damping's share collapses \
+          and the energy goes into rolling. The shares above are our evidence, not a proof; a longer run or the paper's mesh may differ.\n");
+    s
+}
+
+/// The orbit radius of `launch_configs/reference.toml`, which every case of the study inherits [m].
+const REFERENCE_AMPLITUDE_M: f64 = 0.017;
+
+/// Fraction of the occupancy map (ball-time, projected through the depth) in cells whose centre
+/// lies within 1.5 ball radii of the side wall of the reference jar: ≈ 1 when the charge never
+/// leaves the wall.
+fn at_side_wall(r: &Results, diameter_m: f64) -> f64 {
+    let m = &r.maps;
+    let jar = millstone_kernel::Stadium::EMAX_125ML;
+    let (mut near, mut total) = (0.0, 0.0);
+    for (iy, row) in m.occupancy.iter().enumerate() {
+        for (ix, &v) in row.iter().enumerate() {
+            let x = -m.half_x_m + (ix as f64 + 0.5) * 2.0 * m.half_x_m / m.nx as f64;
+            let y = -m.half_y_m + (iy as f64 + 0.5) * 2.0 * m.half_y_m / m.ny as f64;
+            let (dist, _) = jar.distance(millstone_kernel::Wall::Side, millstone_kernel::Vec3::new(x, y, 0.0));
+            total += v;
+            if dist < 0.75 * diameter_m {
+                near += v;
+            }
+        }
+    }
+    if total > 0.0 { near / total } else { f64::NAN }
 }
