@@ -4,7 +4,8 @@
 use crate::error::{io, LabError};
 use crate::fsutil::write_atomic;
 use crate::master::{self, Master};
-use crate::results::Results;
+use crate::results::{LedgerSummary, Results};
+use crate::scenario::Scenario;
 use crate::sweep::{self, Collected};
 use std::path::{Path, PathBuf};
 
@@ -208,16 +209,17 @@ pub fn report(c: &Collected, m: &Master, size: Size) -> String {
     s += "\n## Where the energy goes (all cases)\n\n| case | W_jar [J] | dissipated [J] | normal damping | tangential damping | sliding | rolling | residual / W_jar |\n|---|---|---|---|---|---|---|---|\n";
     for r in &c.cases {
         let l = &r.ledger;
-        let f = |x: f64| if l.dissipated_j > 0.0 { format!("{:.0} %", 100.0 * x / l.dissipated_j) } else { "-".into() };
+        let f = |x: f64| if x.is_finite() { format!("{x:.0} %") } else { "-".into() };
+        let sh = ChannelShares::of(l);
         s += &format!(
             "| {} | {:.3e} | {:.3e} | {} | {} | {} | {} | {:.1e} |\n",
             r.scenario,
             l.jar_work_j,
             l.dissipated_j,
-            f(l.ball_ball.normal_damping_j + l.ball_wall.normal_damping_j),
-            f(l.ball_ball.tangential_damping_j + l.ball_wall.tangential_damping_j),
-            f(l.ball_ball.sliding_j + l.ball_wall.sliding_j),
-            f(l.ball_ball.rolling_j + l.ball_wall.rolling_j),
+            f(sh.normal_damping),
+            f(sh.tangential_damping),
+            f(sh.sliding),
+            f(sh.rolling),
             l.residual_relative
         );
     }
@@ -235,14 +237,9 @@ pub fn report(c: &Collected, m: &Master, size: Size) -> String {
 /// do), with how the dissipation moved between channels: the evidence for what we believe the
 /// cause is.
 fn rpm_exceptions(c: &Collected, size: &Size) -> String {
-    let share = |r: &Results| {
-        let l = &r.ledger;
-        let d = if l.dissipated_j > 0.0 { l.dissipated_j } else { f64::NAN };
-        (
-            100.0 * (l.ball_ball.normal_damping_j + l.ball_wall.normal_damping_j) / d,
-            100.0 * (l.ball_ball.rolling_j + l.ball_wall.rolling_j) / d,
-        )
-    };
+    let reference = Scenario::parse(REFERENCE_SCENARIO, Path::new("launch_configs/reference.toml"))
+        .expect("the embedded reference scenario parses (tested)");
+    let (jar, amplitude_m) = (reference.stadium(), reference.jar.amplitude_m);
     let mut rows = Vec::new();
     for set in ["standard", "calibrated"] {
         for &d in size.diameters {
@@ -251,13 +248,14 @@ fn rpm_exceptions(c: &Collected, size: &Size) -> String {
                 let en = b.collisions.all.mean_normal_j / a.collisions.all.mean_normal_j;
                 let et = b.mean_tangential_with_sliding_j / a.mean_tangential_with_sliding_j;
                 if !(en > 1.0 && et > 1.0) {
-                    let ((na, ra), (nb, rb)) = (share(a), share(b));
+                    let (sa, sb) = (ChannelShares::of(&a.ledger), ChannelShares::of(&b.ledger));
+                    let ((na, ra), (nb, rb)) = ((sa.normal_damping, sa.rolling), (sb.normal_damping, sb.rolling));
                     rows.push(format!(
                         "{set}, {} mm, f_r {fr:.2} (Ē_n ×{en:.2}, Ē_t ×{et:.2}): normal damping {na:.0} % → {nb:.0} % of the dissipation, \
                          rolling {ra:.0} % → {rb:.0} %; ball-time at the side wall {:.0} % → {:.0} %",
                         d * 1e3,
-                        100.0 * at_side_wall(a, d),
-                        100.0 * at_side_wall(b, d),
+                        100.0 * at_side_wall(&jar, a, d),
+                        100.0 * at_side_wall(&jar, b, d),
                     ));
                 }
             }
@@ -271,22 +269,41 @@ fn rpm_exceptions(c: &Collected, size: &Size) -> String {
         s += &format!("- {r}\n");
     }
     let rpm = size.rpms.iter().cloned().fold(0.0, f64::max);
-    let g = REFERENCE_AMPLITUDE_M * millstone_kernel::rpm_to_rad_s(rpm).powi(2) / 9.81;
-    s += &format!("\nWhat we believe: with few balls at {rpm:.0} rpm the jar's acceleration (A Ω² = {g:.0} g for A = 17 mm) pins the charge to the wall, where \
+    let g = amplitude_m * millstone_kernel::rpm_to_rad_s(rpm).powi(2) / 9.81;
+    let a_mm = amplitude_m * 1e3;
+    s += &format!("\nWhat we believe: with few balls at {rpm:.0} rpm the jar's acceleration (A Ω² = {g:.0} g for A = {a_mm:.0} mm) pins the charge to the wall, where \
           the balls roll with it instead of flying across: impacts give way to rolling contact, the normal damping's share collapses \
           and the energy goes into rolling. The shares above are our evidence, not a proof; a longer run or the paper's mesh may differ.\n");
     s
 }
 
-/// The orbit radius of `launch_configs/reference.toml`, which every case of the study inherits [m].
-const REFERENCE_AMPLITUDE_M: f64 = 0.017;
+/// Each dissipation channel's share of the dissipated energy, both contact kinds together [%]
+/// (NaN when nothing was dissipated).
+struct ChannelShares {
+    normal_damping: f64,
+    tangential_damping: f64,
+    sliding: f64,
+    rolling: f64,
+}
+
+impl ChannelShares {
+    fn of(l: &LedgerSummary) -> Self {
+        let pct = |x: f64| if l.dissipated_j > 0.0 { 100.0 * x / l.dissipated_j } else { f64::NAN };
+        let (bb, bw) = (&l.ball_ball, &l.ball_wall);
+        ChannelShares {
+            normal_damping: pct(bb.normal_damping_j + bw.normal_damping_j),
+            tangential_damping: pct(bb.tangential_damping_j + bw.tangential_damping_j),
+            sliding: pct(bb.sliding_j + bw.sliding_j),
+            rolling: pct(bb.rolling_j + bw.rolling_j),
+        }
+    }
+}
 
 /// Fraction of the occupancy map (ball-time, projected through the depth) in cells whose centre
-/// lies within 1.5 ball radii of the side wall of the reference jar: ≈ 1 when the charge never
-/// leaves the wall.
-fn at_side_wall(r: &Results, diameter_m: f64) -> f64 {
+/// lies within 1.5 ball radii of the side wall of `jar`: ≈ 1 when the charge never leaves the
+/// wall.
+fn at_side_wall(jar: &millstone_kernel::Stadium, r: &Results, diameter_m: f64) -> f64 {
     let m = &r.maps;
-    let jar = millstone_kernel::Stadium::EMAX_125ML;
     let (mut near, mut total) = (0.0, 0.0);
     for (iy, row) in m.occupancy.iter().enumerate() {
         for (ix, &v) in row.iter().enumerate() {

@@ -81,28 +81,32 @@ pub fn wall_impact<L: ContactLaw>(cfg: WorldConfig, laws: Laws<L>, speed: f64, a
     })
     .unwrap();
     let e0 = w.ledger().now.total();
-    let max_steps = (0.05 / cfg.dt) as u64;
-    let mut touched = false;
-    let mut separated = false;
-    for _ in 0..max_steps {
-        w.step().unwrap();
-        let z = w.balls().position.z[0];
-        if z < R {
-            touched = true;
-        }
-        if touched && z > R {
-            // One more step so the contact table sees the separation.
-            w.step().unwrap();
-            separated = true;
-            break;
-        }
-    }
+    let separated = step_through_contact(&mut w, cfg.dt, |w| w.balls().position.z[0] - R);
     let b = w.balls();
     let e_n = b.velocity.z[0] / vn;
     let e_t = if vt != 0.0 { b.velocity.x[0] / vt } else { f64::NAN };
     let channels = w.ledger().total.ball_wall;
     let residual = w.ledger().residual() / e0;
     Impact { e_n, e_t, residual, channels, energy: e0, separated }
+}
+
+/// Steps (for at most 0.05 s) until `gap` (the surface distance, < 0 in contact) has gone
+/// negative and positive again, then one more step so the contact table sees the separation.
+/// Returns whether the contact ended.
+fn step_through_contact<L: ContactLaw>(w: &mut W<L>, dt: f64, gap: impl Fn(&W<L>) -> f64) -> bool {
+    let mut touched = false;
+    for _ in 0..(0.05 / dt) as u64 {
+        w.step().unwrap();
+        let g = gap(w);
+        if g < 0.0 {
+            touched = true;
+        }
+        if touched && g > 0.0 {
+            w.step().unwrap();
+            return true;
+        }
+    }
+    false
 }
 
 /// Two equal balls colliding with equal and opposite velocities (relative speed `speed`,
@@ -123,22 +127,10 @@ pub fn pair_impact<L: ContactLaw>(cfg: WorldConfig, laws: Laws<L>, speed: f64, a
         .unwrap();
     }
     let e0 = w.ledger().now.total();
-    let max_steps = (0.05 / cfg.dt) as u64;
-    let mut touched = false;
-    let mut separated = false;
-    for _ in 0..max_steps {
-        w.step().unwrap();
+    let separated = step_through_contact(&mut w, cfg.dt, |w| {
         let b = w.balls();
-        let d = (b.position.get(1) - b.position.get(0)).norm();
-        if d < 2.0 * R {
-            touched = true;
-        }
-        if touched && d > 2.0 * R {
-            w.step().unwrap();
-            separated = true;
-            break;
-        }
-    }
+        (b.position.get(1) - b.position.get(0)).norm() - 2.0 * R
+    });
     let b = w.balls();
     let v_rel = b.velocity.get(0) - b.velocity.get(1);
     let e_n = -v_rel.z / vn;
