@@ -111,6 +111,38 @@ pub fn save(path: &Path, run: &mut Run, lab: LabState) -> Result<(), LabError> {
 
 /// Reads a checkpoint. If `expected` is given, the checkpoint must be of that scenario.
 pub fn load(path: &Path, expected: Option<&Scenario>) -> Result<(Run, LabState), LabError> {
+    load_as(path, expected, Match::Same)
+}
+
+/// Reads a checkpoint written when another case of the same settling (see
+/// [`Scenario::settle_fingerprint`]) ended its settling, as the start of `scenario`'s ramp.
+pub fn load_settled(path: &Path, scenario: &Scenario) -> Result<(Run, LabState), LabError> {
+    let (mut run, lab) = load_as(path, Some(scenario), Match::Settled)?;
+    if run.world.step_count() != run.settle_steps {
+        return Err(LabError::Checkpoint {
+            file: path.to_path_buf(),
+            message: format!(
+                "key `step` = {}: expected {} (the end of the settling of `{}`)",
+                run.world.step_count(),
+                run.settle_steps,
+                scenario.name
+            ),
+        });
+    }
+    run.enter_phase()?;
+    Ok((run, lab))
+}
+
+/// Which scenarios a checkpoint may be restored into.
+#[derive(Clone, Copy, PartialEq)]
+enum Match {
+    /// The one it was written from.
+    Same,
+    /// Any with the same settling.
+    Settled,
+}
+
+fn load_as(path: &Path, expected: Option<&Scenario>, how: Match) -> Result<(Run, LabState), LabError> {
     let bytes = std::fs::read(path).map_err(io(path))?;
     let bad = |message: String| LabError::Checkpoint { file: path.to_path_buf(), message };
     if bytes.len() < 8 + 4 + 8 || &bytes[..8] != MAGIC {
@@ -139,7 +171,18 @@ pub fn load(path: &Path, expected: Option<&Scenario>) -> Result<(Run, LabState),
     if scenario.fingerprint() != fingerprint {
         return Err(bad("key `scenario_fingerprint` does not match the embedded scenario".into()));
     }
-    if let Some(want) = expected {
+    if let (Some(want), Match::Settled) = (expected, how) {
+        if want.settle_fingerprint() != scenario.settle_fingerprint() {
+            return Err(bad(format!(
+                "key `settle_fingerprint` = {:#x}: expected {:#x}, the settling of `{}` (the checkpoint is of `{}`)",
+                scenario.settle_fingerprint(),
+                want.settle_fingerprint(),
+                want.name,
+                scenario.name
+            )));
+        }
+    }
+    if let (Some(want), Match::Same) = (expected, how) {
         if want.fingerprint() != fingerprint {
             return Err(bad(format!(
                 "key `scenario_fingerprint` = {fingerprint:#x}: expected {:#x}, the scenario `{}` given (the checkpoint is of `{}`)",

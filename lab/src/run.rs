@@ -27,6 +27,10 @@ pub struct RunOptions {
     pub stop_after_steps: Option<u64>,
     /// Updated with the step count as the run goes (for a sweep's progress display).
     pub progress: Option<std::sync::Arc<std::sync::atomic::AtomicU64>>,
+    /// The settled state of this scenario's settling (see [`Scenario::settle_fingerprint`]):
+    /// start from it if it is there, else write it when the settling ends. The series rows of
+    /// the settling sit beside it (`.series.csv`).
+    pub settle_cache: Option<PathBuf>,
 }
 
 /// What a run left behind.
@@ -51,12 +55,21 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
         }
         None => {
             let s = given.clone().ok_or_else(|| LabError::Other("a scenario file or --resume is needed".into()))?;
-            let run = Run::new(s, scenario_path.unwrap())?;
-            (run, LabState::default(), false)
+            let cache = opts.settle_cache.as_deref().filter(|p| p.exists());
+            let settled = cache.map(|c| start_settled(c, &s, &opts.out.clone().unwrap_or_else(|| s.output_dir())));
+            match settled {
+                Some(Ok((run, lab))) => (run, lab, true),
+                Some(Err(e)) => {
+                    eprintln!("warning: {e}; `{}` settles by itself", s.name);
+                    (Run::new(s, scenario_path.unwrap())?, LabState::default(), false)
+                }
+                None => (Run::new(s, scenario_path.unwrap())?, LabState::default(), false),
+            }
         }
     };
     let out_dir = opts.out.clone().unwrap_or_else(|| run.scenario.output_dir());
     std::fs::create_dir_all(&out_dir).map_err(crate::error::io(&out_dir))?;
+    let mut settle_save = opts.settle_cache.clone().filter(|_| run.world.step_count() < run.settle_steps);
     let series_path = out_dir.join("series.csv");
     let mut series = Series::open(&series_path, if resumed { Some(lab.series_len) } else { None })?;
     if resumed {
@@ -89,6 +102,9 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
         if let Some(v) = next_vtk {
             target = target.min(v);
         }
+        if settle_save.is_some() && now < run.settle_steps {
+            target = target.min(run.settle_steps);
+        }
         if let Some(b) = budget_end {
             if now >= b {
                 break;
@@ -113,6 +129,13 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
                 series.flush()?;
                 checkpoint::save(&ckpt_path, &mut run, lab_state(&series, next_series))?;
                 next_ckpt = Some(c + k);
+            }
+        }
+        if let Some(cache) = &settle_save {
+            if now == run.settle_steps {
+                series.flush()?;
+                save_settled(cache, &mut run, lab_state(&series, next_series), &series_path)?;
+                settle_save = None;
             }
         }
         if let Some(p) = &opts.progress {
@@ -159,6 +182,39 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
         println!("  wrote {}", out_dir.join("results.json").display());
     }
     Ok(Outcome { results: Some(res), out_dir, state_hash, steps })
+}
+
+/// Where the series rows of a settled state are kept.
+fn settled_series(cache: &Path) -> PathBuf {
+    cache.with_extension("series.csv")
+}
+
+/// Starts `scenario` from the settled state another case of the same settling left in
+/// `cache`, its series rows copied into `out_dir`.
+fn start_settled(cache: &Path, scenario: &Scenario, out_dir: &Path) -> Result<(Run, LabState), LabError> {
+    let (run, lab) = checkpoint::load_settled(cache, scenario)?;
+    let rows_path = settled_series(cache);
+    let rows = std::fs::read(&rows_path).map_err(crate::error::io(&rows_path))?;
+    if rows.len() as u64 != lab.series_len {
+        return Err(LabError::Checkpoint {
+            file: rows_path,
+            message: format!("series has {} bytes, the settled state expects {}", rows.len(), lab.series_len),
+        });
+    }
+    std::fs::create_dir_all(out_dir).map_err(crate::error::io(out_dir))?;
+    write_atomic(&out_dir.join("series.csv"), &rows)?;
+    Ok((run, lab))
+}
+
+/// Writes the settled state and its series rows (the rows first: the state marks both done).
+fn save_settled(cache: &Path, run: &mut Run, lab: LabState, series_path: &Path) -> Result<(), LabError> {
+    if let Some(dir) = cache.parent() {
+        std::fs::create_dir_all(dir).map_err(crate::error::io(dir))?;
+    }
+    let mut rows = std::fs::read(series_path).map_err(crate::error::io(series_path))?;
+    rows.truncate(lab.series_len as usize);
+    write_atomic(&settled_series(cache), &rows)?;
+    checkpoint::save(cache, run, lab)
 }
 
 fn lab_state(series: &Series, next_series: u64) -> LabState {

@@ -350,6 +350,16 @@ impl Scenario {
         fnv1a(text.as_bytes())
     }
 
+    /// Fingerprint of what the settling depends on: the scenario without its name, outputs,
+    /// rpm and drive. Cases that differ only in those settle to the same state bit for bit
+    /// (the jar is at rest until the settling ends), so a sweep settles them once.
+    pub fn settle_fingerprint(&self) -> u64 {
+        let mut s = self.clone();
+        s.name = String::new();
+        s.run.rpm = 0.0;
+        s.fingerprint()
+    }
+
     /// The scenario as TOML.
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("scenario serialises to TOML")

@@ -36,7 +36,7 @@ pub struct Run {
     pub drive_steps: u64,
 }
 
-fn phase_steps(s: &Scenario) -> (u64, u64, u64) {
+pub fn phase_steps(s: &Scenario) -> (u64, u64, u64) {
     let dt = s.run.dt_s;
     let settle = (s.run.settle_s / dt).round() as u64;
     let ramp = (millstone_kernel::rpm_to_rad_s(s.run.rpm) / s.jar.ramp_rad_s2 / dt).ceil() as u64;
@@ -86,6 +86,12 @@ impl Run {
 
     pub fn finished(&self) -> bool {
         self.world.step_count() >= self.total_steps()
+    }
+
+    /// Acts on the phase boundary the world is at, if any (after restoring a state written at
+    /// one by another case: its rpm, not the writer's).
+    pub fn enter_phase(&mut self) -> Result<(), LabError> {
+        self.boundaries()
     }
 
     /// What happens at the phase boundaries: the rpm is set when settling ends, statistics

@@ -20,7 +20,7 @@ use crate::run::{run, RunOptions};
 use crate::scenario::{sanitize, Scenario};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -275,33 +275,52 @@ pub fn run_case(dir: &Path, manifest: &Manifest, index: usize, progress: Option<
         checkpoint_every_s: Some(manifest.checkpoint_every_s),
         resume: if ckpt.exists() { Some(ckpt) } else { None },
         progress,
+        settle_cache: Some(settle_cache(dir, &Scenario::load(&scen)?)),
         ..RunOptions::default()
     };
     let out = run(Some(&scen), &opts)?;
     out.results.ok_or_else(|| LabError::Other(format!("case {} stopped early", case.id)))
 }
 
+/// Where a sweep keeps the settled state shared by the cases that settle alike (the same
+/// scenario but for the rpm): they settle once, and each drives from there.
+pub fn settle_cache(dir: &Path, s: &Scenario) -> PathBuf {
+    dir.join("settled").join(format!("{:016x}.bin", s.settle_fingerprint()))
+}
+
 /// Runs every unfinished case on `jobs` workers, showing progress; returns the number run.
+/// Cases that settle alike go to one worker, one after the other, so that the settling is
+/// done once (bit-identical to each settling by itself).
 pub fn run_local(dir: &Path, manifest: &Manifest, jobs: usize, quiet: bool) -> Result<usize, LabError> {
     let n = manifest.cases.len();
-    let mut pending = Vec::new();
+    // Unfinished cases, grouped by their settling (in manifest order within a group).
+    let mut groups: Vec<(u64, Vec<usize>, f64)> = Vec::new();
     let mut steps_total = Vec::new();
     for (k, c) in manifest.cases.iter().enumerate() {
         let s = Scenario::load(&dir.join(&c.scenario))?;
         let cost = (s.run.settle_s + s.run.drive_s) / s.run.dt_s * (s.ball_count() as f64 + 10.0);
         steps_total.push(((s.run.settle_s + s.run.drive_s) / s.run.dt_s).round() as u64);
         if finished(dir, c)?.is_none() {
-            pending.push((k, cost));
+            let key = s.settle_fingerprint();
+            match groups.iter_mut().find(|g| g.0 == key) {
+                Some(g) => {
+                    g.1.push(k);
+                    g.2 += cost;
+                }
+                None => groups.push((key, vec![k], cost)),
+            }
         }
     }
-    let done_before = n - pending.len();
     // Longest first: the sweep ends sooner.
-    pending.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let pending: Vec<usize> = pending.into_iter().map(|(k, _)| k).collect();
+    groups.sort_by(|a, b| b.2.total_cmp(&a.2));
+    let groups: Vec<Vec<usize>> = groups.into_iter().map(|g| g.1).collect();
+    let pending: Vec<usize> = groups.iter().flatten().copied().collect();
+    let done_before = n - pending.len();
     let total_cost: f64 = pending.iter().map(|&k| steps_total[k] as f64 * ball_weight(dir, &manifest.cases[k])).sum();
     let next = AtomicUsize::new(0);
     let progress: Vec<Arc<AtomicU64>> = (0..n).map(|_| Arc::new(AtomicU64::new(0))).collect();
     let running = Mutex::new(Vec::<usize>::new());
+    let ended: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
     let finished_count = AtomicUsize::new(0);
     let errors = Mutex::new(Vec::<String>::new());
     let start = Instant::now();
@@ -310,17 +329,20 @@ pub fn run_local(dir: &Path, manifest: &Manifest, jobs: usize, quiet: bool) -> R
             scope.spawn(|| {
                 loop {
                     let slot = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(&k) = pending.get(slot) else { break };
-                    running.lock().unwrap().push(k);
-                    let dir = dir.to_path_buf();
-                    let m = manifest.clone();
-                    let p = progress[k].clone();
-                    let r = crate::sim::with_big_stack(move || run_case(&dir, &m, k, Some(p)).map(|_| ()));
-                    running.lock().unwrap().retain(|&x| x != k);
-                    if let Err(e) = r {
-                        errors.lock().unwrap().push(format!("case {}: {e}", manifest.cases[k].id));
+                    let Some(group) = groups.get(slot) else { break };
+                    for &k in group {
+                        running.lock().unwrap().push(k);
+                        let dir = dir.to_path_buf();
+                        let m = manifest.clone();
+                        let p = progress[k].clone();
+                        let r = crate::sim::with_big_stack(move || run_case(&dir, &m, k, Some(p)).map(|_| ()));
+                        running.lock().unwrap().retain(|&x| x != k);
+                        if let Err(e) = r {
+                            errors.lock().unwrap().push(format!("case {}: {e}", manifest.cases[k].id));
+                        }
+                        ended[k].store(true, Ordering::SeqCst);
+                        finished_count.fetch_add(1, Ordering::SeqCst);
                     }
-                    finished_count.fetch_add(1, Ordering::SeqCst);
                 }
             });
         }
@@ -334,10 +356,15 @@ pub fn run_local(dir: &Path, manifest: &Manifest, jobs: usize, quiet: bool) -> R
             let done = finished_count.load(Ordering::SeqCst);
             let run_now = running.lock().unwrap().clone();
             let mut spent = 0.0;
-            for &k in pending.iter().take(next.load(Ordering::SeqCst).min(pending.len())) {
-                let frac = (progress[k].load(Ordering::Relaxed) as f64 / steps_total[k].max(1) as f64).min(1.0);
-                let is_done = !run_now.contains(&k);
-                spent += if is_done { 1.0 } else { frac } * steps_total[k] as f64 * ball_weight(dir, &manifest.cases[k]);
+            for &k in &pending {
+                let frac = if ended[k].load(Ordering::SeqCst) {
+                    1.0
+                } else if run_now.contains(&k) {
+                    (progress[k].load(Ordering::Relaxed) as f64 / steps_total[k].max(1) as f64).min(1.0)
+                } else {
+                    0.0
+                };
+                spent += frac * steps_total[k] as f64 * ball_weight(dir, &manifest.cases[k]);
             }
             let wall = start.elapsed().as_secs_f64();
             let eta = if spent > 0.0 { wall * (total_cost - spent).max(0.0) / spent } else { f64::NAN };
@@ -469,54 +496,114 @@ pub fn collect(dir: &Path) -> Result<Collected, LabError> {
     Ok(out)
 }
 
-/// Estimated wall time of a sweep at its full durations: every case is simulated briefly (jar
-/// ramped to its rpm and driven), its driven µs per step measured, and the cases scheduled
-/// longest first on `jobs` workers.
+/// Estimated wall time of a sweep at its full durations: every case is simulated briefly and
+/// its µs per step measured while settling (the jar at rest: a dense pile, more contacts) and
+/// while driven at its rpm; the settling is counted once per group of cases that settle alike
+/// (as [`run_local`] runs them), and the groups are scheduled longest first on `jobs` workers.
 pub fn estimate(file: &Path, jobs: usize) -> Result<String, LabError> {
     let sweep = SweepFile::load(file)?;
     let scenarios = sweep.expand(file)?;
-    let mut rows = Vec::new();
+    struct Row {
+        name: String,
+        balls: usize,
+        group: u64,
+        settle_us: f64,
+        drive_us: f64,
+        settle_wall: f64,
+        drive_wall: f64,
+    }
+    let mut rows: Vec<Row> = Vec::new();
     for s in &scenarios {
+        let group = s.settle_fingerprint();
+        let settle_known = rows.iter().find(|r| r.group == group).map(|r| r.settle_us);
         let s2 = s.clone();
         let f = file.to_path_buf();
-        let per_step = crate::sim::with_big_stack(move || -> Result<f64, LabError> {
+        let (settle_us, drive_us) = crate::sim::with_big_stack(move || -> Result<(f64, f64), LabError> {
             let mut run = crate::sim::Run::new(s2.clone(), &f)?;
             let dt = s2.run.dt_s;
-            // Settle briefly, ramp to the rpm, drive 0.05 s, then time 0.05 s of driving.
+            let timed = |run: &mut crate::sim::Run, n: u64| -> Result<f64, LabError> {
+                let t = Instant::now();
+                run.world.run(n)?;
+                Ok(t.elapsed().as_secs_f64() * 1e6 / n.max(1) as f64)
+            };
+            // Settle 0.05 s (time the second half of it unless known), ramp to the rpm, drive
+            // 0.05 s, then time 0.05 s of driving.
+            let settle = (s2.run.settle_s.min(0.05) / dt) as u64;
+            run.world.run(settle / 2)?;
+            let settle_us = match settle_known {
+                Some(us) => {
+                    run.world.run(settle - settle / 2)?;
+                    us
+                }
+                None if settle > 1 => timed(&mut run, settle - settle / 2)?,
+                None => 0.0,
+            };
             let ramp = millstone_kernel::rpm_to_rad_s(s2.run.rpm) / s2.jar.ramp_rad_s2;
-            let warm = ((s2.run.settle_s.min(0.05) + ramp + 0.05) / dt) as u64;
             run.world.set_rpm(s2.run.rpm).map_err(|e| LabError::Other(e.to_string()))?;
-            run.world.run(warm)?;
-            let n = (0.05 / dt) as u64;
-            let t = Instant::now();
-            run.world.run(n)?;
-            Ok(t.elapsed().as_secs_f64() / n as f64)
+            run.world.run(((ramp + 0.05) / dt) as u64)?;
+            let drive_us = timed(&mut run, (0.05 / dt) as u64)?;
+            Ok((settle_us, drive_us))
         })?;
-        let steps = (s.run.settle_s + s.run.drive_s) / s.run.dt_s;
-        rows.push((s.name.clone(), s.ball_count(), per_step, per_step * steps));
+        let (settle_steps, ramp_steps, drive_steps) = crate::sim::phase_steps(s);
+        rows.push(Row {
+            name: s.name.clone(),
+            balls: s.ball_count(),
+            group,
+            settle_us,
+            drive_us,
+            settle_wall: settle_us * 1e-6 * settle_steps as f64,
+            drive_wall: drive_us * 1e-6 * (ramp_steps + drive_steps) as f64,
+        });
     }
-    // Longest-first list scheduling on `jobs` workers.
-    let mut order: Vec<usize> = (0..rows.len()).collect();
-    order.sort_by(|&a, &b| rows[b].3.total_cmp(&rows[a].3));
-    let mut workers = vec![0.0f64; jobs.max(1)];
-    for k in order {
-        let w = workers.iter_mut().min_by(|a, b| a.total_cmp(b)).unwrap();
-        *w += rows[k].3;
+    // Groups of cases that settle alike: settled once, then each case driven.
+    let mut groups: Vec<(u64, f64)> = Vec::new();
+    for r in &rows {
+        match groups.iter_mut().find(|g| g.0 == r.group) {
+            Some(g) => g.1 += r.drive_wall,
+            None => groups.push((r.group, r.settle_wall + r.drive_wall)),
+        }
     }
-    let makespan = workers.iter().cloned().fold(0.0, f64::max);
-    let serial: f64 = rows.iter().map(|r| r.3).sum();
+    let makespan = |mut costs: Vec<f64>| {
+        costs.sort_by(|a, b| b.total_cmp(a));
+        let mut workers = vec![0.0f64; jobs.max(1)];
+        for c in costs {
+            let w = workers.iter_mut().min_by(|a, b| a.total_cmp(b)).unwrap();
+            *w += c;
+        }
+        workers.iter().cloned().fold(0.0, f64::max)
+    };
+    let shared: Vec<f64> = groups.iter().map(|g| g.1).collect();
+    let unshared: Vec<f64> = rows.iter().map(|r| r.settle_wall + r.drive_wall).collect();
+    let serial: f64 = shared.iter().sum();
+    let serial_unshared: f64 = unshared.iter().sum();
     let mut out = format!(
-        "estimate for sweep `{}` ({} cases, settle {} s + drive {} s each) on {} worker(s):\n",
+        "estimate for sweep `{}` ({} cases in {} settling groups, settle {} s + drive {} s each) on {} worker(s):\n",
         sweep.name,
         rows.len(),
+        groups.len(),
         scenarios.first().map(|s| s.run.settle_s).unwrap_or(0.0),
         scenarios.first().map(|s| s.run.drive_s).unwrap_or(0.0),
         jobs
     );
-    out += "case,balls,us_per_step,case_wall_s\n";
+    out += "case,balls,settle_us_per_step,drive_us_per_step,settle_wall_s,drive_wall_s\n";
     for r in &rows {
-        out += &format!("{},{},{:.3},{:.0}\n", r.0, r.1, r.2 * 1e6, r.3);
+        out += &format!("{},{},{:.3},{:.3},{:.3},{:.3}\n", r.name, r.balls, r.settle_us, r.drive_us, r.settle_wall, r.drive_wall);
     }
-    out += &format!("total {} serial, {} on {} workers\n", fmt_duration(serial), fmt_duration(makespan), jobs);
+    out += &format!(
+        "each case settling by itself: {} serial ({:.3} s), {} on {} workers\n",
+        fmt_duration(serial_unshared),
+        serial_unshared,
+        fmt_duration(makespan(unshared)),
+        jobs
+    );
+    let makespan = makespan(shared);
+    out += &format!(
+        "total (settling shared): {} serial ({:.3} s), {} on {} workers ({:.3} s)\n",
+        fmt_duration(serial),
+        serial,
+        fmt_duration(makespan),
+        jobs,
+        makespan
+    );
     Ok(out)
 }

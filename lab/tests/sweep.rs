@@ -78,3 +78,106 @@ fn bad_sweep_input_is_refused_without_loss() {
         assert_eq!(std::fs::read_to_string(&scen).unwrap(), before);
     });
 }
+
+/// Results as JSON without the wall-clock fields.
+fn physics(r: &millstone_lab::results::Results) -> serde_json::Value {
+    let mut v = serde_json::to_value(r).unwrap();
+    let o = v.as_object_mut().unwrap();
+    o.remove("wall_time_s");
+    o.remove("real_time_factor");
+    v
+}
+
+#[test]
+fn cases_that_settle_alike_settle_once_with_unchanged_results() {
+    common::big(|| {
+        let dir = common::tmp("sweep_settle_once");
+        let file = sweep_file(&dir, "series_every_s = 0.002\n");
+        let shared = dir.join("shared");
+        let m = sweep::prepare(&file, &shared).unwrap();
+        assert_eq!(sweep::run_local(&shared, &m, 2, true).unwrap(), 2);
+        // One settled state for the two rpm, with its series rows.
+        let settled: Vec<_> = std::fs::read_dir(shared.join("settled")).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(settled.len(), 2, "{settled:?}");
+        let s0 = millstone_lab::scenario::Scenario::load(&shared.join(&m.cases[0].scenario)).unwrap();
+        let s1 = millstone_lab::scenario::Scenario::load(&shared.join(&m.cases[1].scenario)).unwrap();
+        assert_ne!(s0.fingerprint(), s1.fingerprint());
+        assert_eq!(s0.settle_fingerprint(), s1.settle_fingerprint());
+        let cache = sweep::settle_cache(&shared, &s0);
+        assert!(cache.exists() && cache.with_extension("series.csv").exists());
+
+        // Each case run by itself, settling included, gives the same results and series.
+        for c in &m.cases {
+            let alone = dir.join("alone").join(&c.id);
+            let opts = millstone_lab::run::RunOptions { quiet: true, out: Some(alone.clone()), ..Default::default() };
+            let out = millstone_lab::run::run(Some(&shared.join(&c.scenario)), &opts).unwrap();
+            let r = sweep::finished(&shared, c).unwrap().expect("case finished");
+            assert!(physics(&r) == physics(out.results.as_ref().unwrap()), "{}: results differ", c.id);
+            let a = std::fs::read(alone.join("series.csv")).unwrap();
+            let b = std::fs::read(shared.join("cases").join(&c.id).join("series.csv")).unwrap();
+            assert!(a == b, "{}: series differ", c.id);
+        }
+
+        // A case given the settled state starts from it (one step taken after the settling) ...
+        let settle_steps = (s1.run.settle_s / s1.run.dt_s).round() as u64;
+        let probe = |cache: &std::path::Path, name: &str| {
+            let opts = millstone_lab::run::RunOptions {
+                quiet: true,
+                out: Some(dir.join(name)),
+                settle_cache: Some(cache.to_path_buf()),
+                stop_after_steps: Some(1),
+                ..Default::default()
+            };
+            millstone_lab::run::run(Some(&shared.join(&m.cases[1].scenario)), &opts).unwrap().steps
+        };
+        assert_eq!(probe(&cache, "probe"), settle_steps + 1);
+        // ... but not from a corrupt one, nor from another settling: it settles by itself.
+        let bad = dir.join("bad.bin");
+        let bytes = std::fs::read(&cache).unwrap();
+        std::fs::write(&bad, &bytes[..bytes.len() / 2]).unwrap();
+        std::fs::copy(cache.with_extension("series.csv"), bad.with_extension("series.csv")).unwrap();
+        assert_eq!(probe(&bad, "probe_bad"), 1);
+        let mut other = s1.clone();
+        other.balls.fill_ratio = Some(0.06);
+        let e = millstone_lab::checkpoint::load_settled(&cache, &other).err().expect("another settling is refused").to_string();
+        assert!(e.contains("settle_fingerprint") && e.contains(&cache.display().to_string()), "{e}");
+    });
+}
+
+/// The seconds in brackets after `key` in a line ("… serial (123.4 s) …").
+fn bracketed(line: &str, key: &str) -> f64 {
+    let at = line.find(key).unwrap_or_else(|| panic!("`{key}` in `{line}`")) + key.len();
+    let rest = line[at..].trim_start().strip_prefix('(').unwrap_or_else(|| panic!("bracket after `{key}` in `{line}`"));
+    rest.split(" s)").next().unwrap().parse().unwrap_or_else(|_| panic!("seconds in `{line}`"))
+}
+
+#[test]
+fn estimate_times_settling_and_driving_and_counts_a_shared_settling_once() {
+    common::big(|| {
+        let dir = common::tmp("sweep_estimate");
+        let file = sweep_file(&dir, "");
+        let text = sweep::estimate(&file, 2).unwrap();
+        assert!(text.contains("2 cases in 1 settling groups"), "{text}");
+        let rows: Vec<Vec<&str>> = text.lines().filter(|l| l.starts_with("calibrated_")).map(|l| l.split(',').collect()).collect();
+        assert_eq!(rows.len(), 2, "{text}");
+        let (settle_steps, drive_steps) = ((0.01f64 / 9.5e-7).round(), (0.02f64 / 9.5e-7).round());
+        let mut unshared = 0.0;
+        for r in &rows {
+            let v: Vec<f64> = r[2..].iter().map(|x| x.parse().unwrap()).collect();
+            assert!(v[0] > 0.0 && v[1] > 0.0, "{r:?}");
+            // Wall times are µs per step × steps (drive: the ramp too, so at least the drive).
+            assert!((v[2] - v[0] * 1e-6 * settle_steps).abs() <= 1e-3 + 1e-3 * v[2], "{r:?}");
+            assert!(v[3] + 1e-3 >= v[1] * 1e-6 * drive_steps, "{r:?}");
+            unshared += v[2] + v[3];
+        }
+        let line = |prefix: &str| text.lines().find(|l| l.starts_with(prefix)).unwrap_or_else(|| panic!("{prefix} in {text}")).to_string();
+        let alone = line("each case settling by itself: ");
+        let shared = line("total (settling shared): ");
+        // Each case by itself: the sum of its rows; shared: one settling fewer.
+        let first_settle: f64 = rows[0][4].parse().unwrap();
+        assert!((bracketed(&alone, "serial") - unshared).abs() <= 3e-3, "{alone} vs {unshared}");
+        let want = unshared - first_settle;
+        assert!((bracketed(&shared, "serial") - want).abs() <= 3e-3, "{shared} vs {want}");
+        assert!(bracketed(&shared, "serial") < bracketed(&alone, "serial"), "{shared} / {alone}");
+    });
+}
