@@ -299,7 +299,8 @@ pub fn run_local(dir: &Path, manifest: &Manifest, jobs: usize, quiet: bool) -> R
     for (k, c) in manifest.cases.iter().enumerate() {
         let s = Scenario::load(&dir.join(&c.scenario))?;
         let cost = (s.run.settle_s + s.run.drive_s) / s.run.dt_s * (s.ball_count() as f64 + 10.0);
-        steps_total.push(((s.run.settle_s + s.run.drive_s) / s.run.dt_s).round() as u64);
+        let (settle, ramp, drive) = crate::sim::phase_steps(&s);
+        steps_total.push(settle + ramp + drive);
         if finished(dir, c)?.is_none() {
             let key = s.settle_fingerprint();
             match groups.iter_mut().find(|g| g.0 == key) {
