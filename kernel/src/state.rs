@@ -8,7 +8,7 @@ use crate::math::Vec3;
 /// benches) start a multiple of 4 KiB apart, so entry i of every array maps to the same L1 set.
 /// The kick touches 24 such arrays, more than the set's 12 ways, and they evict each other on
 /// every ball. A line after each array moves the next one to the next set. Measured with
-/// cachegrind on bench case (b): L1 data misses fell from 8 200 to 2 900 per step.
+/// cachegrind on bench case (b): L1 data misses fell from 8 200 to 3 600 per step.
 #[derive(Clone, Copy, PartialEq, Eq)]
 pub struct Pad([u64; 8]);
 
