@@ -45,7 +45,6 @@ pub struct PairTable<H: Copy, const C: usize> {
     pub active: [bool; C],
     pub history: [H; C],
     pub collision: [CollisionAccumulator; C],
-    pub scratch: [Scratch; C],
     /// Pair constants, computed when the list is built: R*, m* and I* (1/I* = 1/I_i + 1/I_j).
     pub r_eff: [f64; C],
     pub m_eff: [f64; C],
@@ -63,7 +62,6 @@ impl<H: Copy + Default, const C: usize> PairTable<H, C> {
             active: [false; C],
             history: [H::default(); C],
             collision: [CollisionAccumulator::default(); C],
-            scratch: [Scratch::default(); C],
         }
     }
 }
@@ -80,7 +78,6 @@ pub struct WallTable<H: Copy, const N: usize> {
     pub active: [[bool; 3]; N],
     pub history: [[H; 3]; N],
     pub collision: [[CollisionAccumulator; 3]; N],
-    pub scratch: [[Scratch; 3]; N],
 }
 
 impl<H: Copy + Default, const N: usize> WallTable<H, N> {
@@ -89,7 +86,6 @@ impl<H: Copy + Default, const N: usize> WallTable<H, N> {
             active: [[false; 3]; N],
             history: [[H::default(); 3]; N],
             collision: [[CollisionAccumulator::default(); 3]; N],
-            scratch: [[Scratch::default(); 3]; N],
         }
     }
 }

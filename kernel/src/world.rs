@@ -303,9 +303,14 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     current: usize,
     active_pairs: [u32; C],
     n_active_pairs: usize,
-    /// Balls with at least one open wall contact this step.
-    active_wall_balls: [u32; N],
-    n_active_wall_balls: usize,
+    /// What the ledger pass needs of the open pair `active_pairs[a]`, at a (contiguous, so the
+    /// pass after the kick streams through it).
+    pair_scratch: [Scratch; C],
+    /// Open wall contacts of this step, in ball then slot order: (ball << 2) | slot, and what
+    /// the ledger pass needs of each (3 per ball at most, stored flat).
+    wall_open: [[u32; 3]; N],
+    wall_scratch: [[Scratch; 3]; N],
+    n_wall_open: usize,
     walls: WallTable<L::History, N>,
     /// Drag force on each ball this step [N] (only when drag is on).
     drag_force: Axes<N>,
@@ -359,8 +364,10 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             current: 0,
             active_pairs: [0; C],
             n_active_pairs: 0,
-            active_wall_balls: [0; N],
-            n_active_wall_balls: 0,
+            pair_scratch: [Scratch::default(); C],
+            wall_open: [[0; 3]; N],
+            wall_scratch: [[Scratch::default(); 3]; N],
+            n_wall_open: 0,
             walls: WallTable::new(),
             drag_force: Axes::ZERO,
             mid_velocity: Axes::ZERO,
@@ -1010,7 +1017,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             ch.sliding += out.tangential.slip;
             ch.spring_term += out.tangential.spring_term;
             t.collision[s].sliding += out.tangential.slip;
-            t.scratch[s] = scratch_of(&out, nrm, ri, rj);
+            self.pair_scratch[a] = scratch_of(&out, nrm, ri, rj);
             open += 1;
         }
         self.counters.open_ball_ball = open;
@@ -1037,9 +1044,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let b = &mut self.balls;
         let w = &mut self.walls;
         let mut open = 0u64;
-        let mut n_active = 0usize;
         for i in 0..b.len {
-            let open_before = open;
             let x = b.position.get(i);
             let p = x - x_jar;
             let ri = b.radius[i];
@@ -1099,15 +1104,13 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 ch.sliding += out.tangential.slip;
                 ch.spring_term += out.tangential.spring_term;
                 w.collision[i][slot].sliding += out.tangential.slip;
-                w.scratch[i][slot] = scratch_of(&out, nrm, ri, 0.0);
+                let k = open as usize;
+                self.wall_open.as_flattened_mut()[k] = ((i as u32) << 2) | slot as u32;
+                self.wall_scratch.as_flattened_mut()[k] = scratch_of(&out, nrm, ri, 0.0);
                 open += 1;
             }
-            if open > open_before {
-                self.active_wall_balls[n_active] = i as u32;
-                n_active += 1;
-            }
         }
-        self.n_active_wall_balls = n_active;
+        self.n_wall_open = open as usize;
         self.counters.open_ball_wall = open;
         Ok(())
     }
@@ -1131,25 +1134,21 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let s = self.active_pairs[a] as usize;
             let k = t.key[s];
             let (i, j) = (key_i(k), key_j(k));
-            let sc = &t.scratch[s];
+            let sc = &self.pair_scratch[a];
             let (wi, wj) = (mid_w(i), mid_w(j));
             let v_rel = mid_v(i) - mid_v(j) - (wi * sc.lever_i + wj * sc.lever_j).cross(sc.normal);
             let e = dissipation(sc, v_rel, wi, wj, dt);
             book(&mut flows.ball_ball, &mut t.collision[s], e);
         }
         let w = &mut self.walls;
-        for a in 0..self.n_active_wall_balls {
-            let i = self.active_wall_balls[a] as usize;
-            for slot in 0..3 {
-                if !w.active[i][slot] {
-                    continue;
-                }
-                let sc = &w.scratch[i][slot];
-                let wi = mid_w(i);
-                let v_rel = mid_v(i) - u - (wi * sc.lever_i).cross(sc.normal);
-                let e = dissipation(sc, v_rel, wi, Vec3::ZERO, dt);
-                book(&mut flows.ball_wall, &mut w.collision[i][slot], e);
-            }
+        let keys = &self.wall_open.as_flattened()[..self.n_wall_open];
+        let scratch = &self.wall_scratch.as_flattened()[..self.n_wall_open];
+        for (&key, sc) in keys.iter().zip(scratch) {
+            let (i, slot) = ((key >> 2) as usize, (key & 3) as usize);
+            let wi = mid_w(i);
+            let v_rel = mid_v(i) - u - (wi * sc.lever_i).cross(sc.normal);
+            let e = dissipation(sc, v_rel, wi, Vec3::ZERO, dt);
+            book(&mut flows.ball_wall, &mut w.collision[i][slot], e);
         }
     }
 
