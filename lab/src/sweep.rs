@@ -296,6 +296,8 @@ pub fn run_local(dir: &Path, manifest: &Manifest, jobs: usize, quiet: bool) -> R
     // Unfinished cases, grouped by their settling (in manifest order within a group).
     let mut groups: Vec<(u64, Vec<usize>, f64)> = Vec::new();
     let mut steps_total = Vec::new();
+    // Step each case starts at: after the settling when it will start from a shared one.
+    let mut first_step = vec![0u64; n];
     for (k, c) in manifest.cases.iter().enumerate() {
         let s = Scenario::load(&dir.join(&c.scenario))?;
         let cost = (s.run.settle_s + s.run.drive_s) / s.run.dt_s * (s.ball_count() as f64 + 10.0);
@@ -303,12 +305,21 @@ pub fn run_local(dir: &Path, manifest: &Manifest, jobs: usize, quiet: bool) -> R
         steps_total.push(settle + ramp + drive);
         if finished(dir, c)?.is_none() {
             let key = s.settle_fingerprint();
+            let fresh = !dir.join("cases").join(&c.id).join("checkpoint.bin").exists();
             match groups.iter_mut().find(|g| g.0 == key) {
                 Some(g) => {
                     g.1.push(k);
                     g.2 += cost;
+                    if fresh {
+                        first_step[k] = settle;
+                    }
                 }
-                None => groups.push((key, vec![k], cost)),
+                None => {
+                    groups.push((key, vec![k], cost));
+                    if fresh && settle_cache(dir, &s).exists() {
+                        first_step[k] = settle;
+                    }
+                }
             }
         }
     }
@@ -317,7 +328,10 @@ pub fn run_local(dir: &Path, manifest: &Manifest, jobs: usize, quiet: bool) -> R
     let groups: Vec<Vec<usize>> = groups.into_iter().map(|g| g.1).collect();
     let pending: Vec<usize> = groups.iter().flatten().copied().collect();
     let done_before = n - pending.len();
-    let total_cost: f64 = pending.iter().map(|&k| steps_total[k] as f64 * ball_weight(dir, &manifest.cases[k])).sum();
+    // Work left per case, in ball-steps.
+    let work: Vec<f64> =
+        (0..n).map(|k| steps_total[k].saturating_sub(first_step[k]) as f64 * ball_weight(dir, &manifest.cases[k])).collect();
+    let total_cost: f64 = pending.iter().map(|&k| work[k]).sum();
     let next = AtomicUsize::new(0);
     let progress: Vec<Arc<AtomicU64>> = (0..n).map(|_| Arc::new(AtomicU64::new(0))).collect();
     let running = Mutex::new(Vec::<usize>::new());
@@ -361,11 +375,12 @@ pub fn run_local(dir: &Path, manifest: &Manifest, jobs: usize, quiet: bool) -> R
                 let frac = if ended[k].load(Ordering::SeqCst) {
                     1.0
                 } else if run_now.contains(&k) {
-                    (progress[k].load(Ordering::Relaxed) as f64 / steps_total[k].max(1) as f64).min(1.0)
+                    let at = progress[k].load(Ordering::Relaxed).saturating_sub(first_step[k]) as f64;
+                    (at / steps_total[k].saturating_sub(first_step[k]).max(1) as f64).min(1.0)
                 } else {
                     0.0
                 };
-                spent += frac * steps_total[k] as f64 * ball_weight(dir, &manifest.cases[k]);
+                spent += frac * work[k];
             }
             let wall = start.elapsed().as_secs_f64();
             let eta = if spent > 0.0 { wall * (total_cost - spent).max(0.0) / spent } else { f64::NAN };
