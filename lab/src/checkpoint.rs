@@ -181,8 +181,7 @@ fn load_as(path: &Path, expected: Option<&Scenario>, how: Match) -> Result<(Run,
                 scenario.name
             )));
         }
-    }
-    if let (Some(want), Match::Same) = (expected, how) {
+    } else if let Some(want) = expected {
         if want.fingerprint() != fingerprint {
             return Err(bad(format!(
                 "key `scenario_fingerprint` = {fingerprint:#x}: expected {:#x}, the scenario `{}` given (the checkpoint is of `{}`)",

@@ -56,13 +56,12 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
         None => {
             let s = given.clone().ok_or_else(|| LabError::Other("a scenario file or --resume is needed".into()))?;
             let cache = opts.settle_cache.as_deref().filter(|p| p.exists());
-            let settled = cache.map(|c| start_settled(c, &s, &opts.out.clone().unwrap_or_else(|| s.output_dir())));
+            let out = opts.out.clone().unwrap_or_else(|| s.output_dir());
+            let settled = cache.and_then(|c| {
+                start_settled(c, &s, &out).map_err(|e| eprintln!("warning: {e}; `{}` settles by itself", s.name)).ok()
+            });
             match settled {
-                Some(Ok((run, lab))) => (run, lab, true),
-                Some(Err(e)) => {
-                    eprintln!("warning: {e}; `{}` settles by itself", s.name);
-                    (Run::new(s, scenario_path.unwrap())?, LabState::default(), false)
-                }
+                Some((run, lab)) => (run, lab, true),
                 None => (Run::new(s, scenario_path.unwrap())?, LabState::default(), false),
             }
         }

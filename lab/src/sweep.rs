@@ -282,6 +282,18 @@ pub fn run_case(dir: &Path, manifest: &Manifest, index: usize, progress: Option<
     out.results.ok_or_else(|| LabError::Other(format!("case {} stopped early", case.id)))
 }
 
+/// Indices of `keys` grouped by equal key, the groups in order of first appearance.
+fn groups_by<K: PartialEq>(keys: &[K]) -> Vec<Vec<usize>> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (k, key) in keys.iter().enumerate() {
+        match groups.iter_mut().find(|g| keys[g[0]] == *key) {
+            Some(g) => g.push(k),
+            None => groups.push(vec![k]),
+        }
+    }
+    groups
+}
+
 /// Where a sweep keeps the settled state shared by the cases that settle alike (the same
 /// scenario but for the rpm): they settle once, and each drives from there.
 pub fn settle_cache(dir: &Path, s: &Scenario) -> PathBuf {
@@ -293,39 +305,41 @@ pub fn settle_cache(dir: &Path, s: &Scenario) -> PathBuf {
 /// done once (bit-identical to each settling by itself).
 pub fn run_local(dir: &Path, manifest: &Manifest, jobs: usize, quiet: bool) -> Result<usize, LabError> {
     let n = manifest.cases.len();
-    // Unfinished cases, grouped by their settling (in manifest order within a group).
-    let mut groups: Vec<(u64, Vec<usize>, f64)> = Vec::new();
     let mut steps_total = Vec::new();
-    // Step each case starts at: after the settling when it will start from a shared one.
-    let mut first_step = vec![0u64; n];
+    let mut settle_steps = Vec::new();
+    let mut cost = Vec::new();
+    let mut unfinished = Vec::new();
+    let mut keys = Vec::new();
     for (k, c) in manifest.cases.iter().enumerate() {
         let s = Scenario::load(&dir.join(&c.scenario))?;
-        let cost = (s.run.settle_s + s.run.drive_s) / s.run.dt_s * (s.ball_count() as f64 + 10.0);
         let (settle, ramp, drive) = crate::sim::phase_steps(&s);
         steps_total.push(settle + ramp + drive);
+        settle_steps.push(settle);
+        cost.push((s.run.settle_s + s.run.drive_s) / s.run.dt_s * (s.ball_count() as f64 + 10.0));
         if finished(dir, c)?.is_none() {
-            let key = s.settle_fingerprint();
-            let fresh = !dir.join("cases").join(&c.id).join("checkpoint.bin").exists();
-            match groups.iter_mut().find(|g| g.0 == key) {
-                Some(g) => {
-                    g.1.push(k);
-                    g.2 += cost;
-                    if fresh {
-                        first_step[k] = settle;
-                    }
-                }
-                None => {
-                    groups.push((key, vec![k], cost));
-                    if fresh && settle_cache(dir, &s).exists() {
-                        first_step[k] = settle;
-                    }
-                }
-            }
+            unfinished.push((k, settle_cache(dir, &s)));
+            keys.push(s.settle_fingerprint());
         }
     }
-    // Longest first: the sweep ends sooner.
-    groups.sort_by(|a, b| b.2.total_cmp(&a.2));
-    let groups: Vec<Vec<usize>> = groups.into_iter().map(|g| g.1).collect();
+    // Unfinished cases grouped by their settling (manifest order within a group). The step
+    // each case starts at: after the settling when it starts from a shared one (written by an
+    // earlier case of its group, or already there), not from its own checkpoint.
+    let mut first_step = vec![0u64; n];
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for g in groups_by(&keys) {
+        let cache_there = unfinished[g[0]].1.exists();
+        let cases: Vec<usize> = g.iter().map(|&u| unfinished[u].0).collect();
+        for (p, &k) in cases.iter().enumerate() {
+            let fresh = !dir.join("cases").join(&manifest.cases[k].id).join("checkpoint.bin").exists();
+            if fresh && (p > 0 || cache_there) {
+                first_step[k] = settle_steps[k];
+            }
+        }
+        groups.push(cases);
+    }
+    // Longest group first: the sweep ends sooner.
+    let group_cost = |g: &Vec<usize>| g.iter().map(|&k| cost[k]).sum::<f64>();
+    groups.sort_by(|a, b| group_cost(b).total_cmp(&group_cost(a)));
     let pending: Vec<usize> = groups.iter().flatten().copied().collect();
     let done_before = n - pending.len();
     // Work left per case, in ball-steps.
@@ -572,13 +586,8 @@ pub fn estimate(file: &Path, jobs: usize) -> Result<String, LabError> {
         });
     }
     // Groups of cases that settle alike: settled once, then each case driven.
-    let mut groups: Vec<(u64, f64)> = Vec::new();
-    for r in &rows {
-        match groups.iter_mut().find(|g| g.0 == r.group) {
-            Some(g) => g.1 += r.drive_wall,
-            None => groups.push((r.group, r.settle_wall + r.drive_wall)),
-        }
-    }
+    let keys: Vec<u64> = rows.iter().map(|r| r.group).collect();
+    let groups = groups_by(&keys);
     let makespan = |mut costs: Vec<f64>| {
         costs.sort_by(|a, b| b.total_cmp(a));
         let mut workers = vec![0.0f64; jobs.max(1)];
@@ -588,7 +597,8 @@ pub fn estimate(file: &Path, jobs: usize) -> Result<String, LabError> {
         }
         workers.iter().cloned().fold(0.0, f64::max)
     };
-    let shared: Vec<f64> = groups.iter().map(|g| g.1).collect();
+    let shared: Vec<f64> =
+        groups.iter().map(|g| rows[g[0]].settle_wall + g.iter().map(|&k| rows[k].drive_wall).sum::<f64>()).collect();
     let unshared: Vec<f64> = rows.iter().map(|r| r.settle_wall + r.drive_wall).collect();
     let serial: f64 = shared.iter().sum();
     let serial_unshared: f64 = unshared.iter().sum();

@@ -78,29 +78,38 @@ pub fn write_files(dir: &Path, exp: &Experiment, meas: &Measured) -> Result<(Pat
     Ok((e, m))
 }
 
-/// A drop experiment: balls of the paper's soft steel dropped from `heights_m` (of the ball's
-/// bottom over the plate), each run `duration_s` long.
-pub fn drop_experiment(name: &str, baseline: millstone_kernel::Coefficients, heights_m: &[f64], duration_s: f64) -> Experiment {
+/// Radius of the synthetic rigs' ball [m] (10 mm, the paper's).
+const RIG_BALL_RADIUS_M: f64 = 0.005;
+
+/// An experiment with one 10 mm ball of the paper's soft steel against a wall of the same, on
+/// `rig`, judged against `baseline`; each run starts at rest at a position from `starts`.
+fn soft_steel_experiment(
+    name: &str,
+    rig: super::experiment::Rig,
+    gravity_m_s2: [f64; 3],
+    jar: Option<super::experiment::JarSpec>,
+    baseline: millstone_kernel::Coefficients,
+    starts: impl Iterator<Item = [f64; 3]>,
+    duration_s: f64,
+) -> Experiment {
     use super::experiment::*;
-    let r = 0.005;
     Experiment {
         name: name.into(),
-        rig: Rig::Plate,
-        gravity_m_s2: [0.0, 0.0, -9.81],
-        ball: BallSpec { diameter_m: 2.0 * r, density_kg_m3: 7700.0, youngs_modulus_pa: 2.05e9, poisson_ratio: 0.235 },
+        rig,
+        gravity_m_s2,
+        ball: BallSpec { diameter_m: 2.0 * RIG_BALL_RADIUS_M, density_kg_m3: 7700.0, youngs_modulus_pa: 2.05e9, poisson_ratio: 0.235 },
         wall: WallSpec { youngs_modulus_pa: 2.05e9, poisson_ratio: 0.235 },
         model: BaselineSpec {
             restitution: baseline.restitution,
             sliding_friction: baseline.sliding_friction,
             rolling_friction: baseline.rolling_friction,
         },
-        jar: None,
-        runs: heights_m
-            .iter()
+        jar,
+        runs: starts
             .enumerate()
-            .map(|(k, h)| RunSpec {
+            .map(|(k, position_m)| RunSpec {
                 id: k as u64 + 1,
-                position_m: [0.0, 0.0, r + h],
+                position_m,
                 velocity_m_s: [0.0; 3],
                 angular_velocity_rad_s: [0.0; 3],
                 duration_s,
@@ -109,35 +118,20 @@ pub fn drop_experiment(name: &str, baseline: millstone_kernel::Coefficients, hei
     }
 }
 
+/// A drop experiment: balls of the paper's soft steel dropped from `heights_m` (of the ball's
+/// bottom over the plate), each run `duration_s` long.
+pub fn drop_experiment(name: &str, baseline: millstone_kernel::Coefficients, heights_m: &[f64], duration_s: f64) -> Experiment {
+    let r = RIG_BALL_RADIUS_M;
+    let starts = heights_m.iter().map(|h| [0.0, 0.0, r + h]);
+    soft_steel_experiment(name, super::experiment::Rig::Plate, [0.0, 0.0, -9.81], None, baseline, starts, duration_s)
+}
+
 /// A wall-release experiment in the upright Emax jar (gravity along −x, the straight walls
 /// vertical): the ball released at rest next to the midpoint of a straight wall (x = `x0_m`,
 /// 10 µm from the wall), runs of `duration_s`.
 pub fn wall_release_experiment(name: &str, baseline: millstone_kernel::Coefficients, releases: &[(f64, f64)], duration_s: f64) -> Experiment {
-    use super::experiment::*;
-    let r = 0.005;
-    let jar = JarSpec { straight_length_m: 0.03108, end_radius_m: 0.020, depth_m: 0.050 };
-    Experiment {
-        name: name.into(),
-        rig: Rig::Jar,
-        gravity_m_s2: [-9.81, 0.0, 0.0],
-        ball: BallSpec { diameter_m: 2.0 * r, density_kg_m3: 7700.0, youngs_modulus_pa: 2.05e9, poisson_ratio: 0.235 },
-        wall: WallSpec { youngs_modulus_pa: 2.05e9, poisson_ratio: 0.235 },
-        model: BaselineSpec {
-            restitution: baseline.restitution,
-            sliding_friction: baseline.sliding_friction,
-            rolling_friction: baseline.rolling_friction,
-        },
-        jar: Some(jar),
-        runs: releases
-            .iter()
-            .enumerate()
-            .map(|(k, &(x0, side))| RunSpec {
-                id: k as u64 + 1,
-                position_m: [x0, side * (jar.end_radius_m - r - 1e-5), 0.0],
-                velocity_m_s: [0.0; 3],
-                angular_velocity_rad_s: [0.0; 3],
-                duration_s,
-            })
-            .collect(),
-    }
+    let r = RIG_BALL_RADIUS_M;
+    let jar = super::experiment::JarSpec { straight_length_m: 0.03108, end_radius_m: 0.020, depth_m: 0.050 };
+    let starts = releases.iter().map(|&(x0, side)| [x0, side * (jar.end_radius_m - r - 1e-5), 0.0]);
+    soft_steel_experiment(name, super::experiment::Rig::Jar, [-9.81, 0.0, 0.0], Some(jar), baseline, starts, duration_s)
 }
