@@ -208,3 +208,110 @@ fn run_time_paper_law_is_the_static_law() {
     assert_eq!(a.e_n.to_bits(), b.e_n.to_bits());
     assert_eq!(a.e_t.to_bits(), b.e_t.to_bits());
 }
+
+/// A random contact at step `step` of a drive: overlaps from grazing to deep, normal and
+/// tangential speeds that stick, cap the damping or slide, spins from rest to fast (exactly at
+/// rest in some lanes), and a history that is off the tangent plane by a little or a lot.
+fn random_contact(rng: &mut SplitMix64) -> (Kinematics, TangentialHistory) {
+    let unit = |rng: &mut SplitMix64| {
+        let v = Vec3::new(rng.next_signed(), rng.next_signed(), rng.next_signed());
+        v * (1.0 / v.norm())
+    };
+    let normal = unit(rng);
+    let v = Vec3::new(rng.next_signed(), rng.next_signed(), rng.next_signed()) * 10f64.powf(-3.0 + 3.5 * rng.next_f64());
+    let v_t = v - normal * v.dot(normal);
+    let spin = match rng.next_u64() % 4 {
+        0 => Vec3::ZERO,
+        _ => unit(rng) * 10f64.powf(-2.0 + 5.0 * rng.next_f64()),
+    };
+    let (ri, rj) = (0.0025 + 0.0025 * rng.next_f64(), 0.0025 + 0.0025 * rng.next_f64());
+    let (mi, mj) = (mass(ri), mass(rj));
+    let (ii, ij) = (0.4 * mi * ri * ri, 0.4 * mj * rj * rj);
+    let k = Kinematics {
+        delta_n: 10f64.powf(-9.0 + 4.5 * rng.next_f64()),
+        normal,
+        v_n: rng.next_signed() * 10f64.powf(-3.0 + 3.5 * rng.next_f64()),
+        v_t,
+        omega_rel: spin,
+        r_eff: ri * rj / (ri + rj),
+        m_eff: mi * mj / (mi + mj),
+        lever_i: ri,
+        lever_j: rj,
+        inertia_eff: ii * ij / (ii + ij),
+        dt: 9.5e-7,
+        inv_dt: 1.0 / 9.5e-7,
+    };
+    let off_plane = [0.0, 1e-6, 1e-3, 0.02, 0.3, 1.0, 3.0][(rng.next_u64() % 7) as usize];
+    let d = match rng.next_u64() % 5 {
+        0 => Vec3::ZERO,
+        1 => normal * 1e-7,
+        _ => {
+            let t = unit(rng);
+            let t = t - normal * t.dot(normal);
+            (t * (1.0 / t.norm()) + normal * off_plane) * 10f64.powf(-9.0 + 4.0 * rng.next_f64())
+        }
+    };
+    let k_t = if d.norm2() == 0.0 { 0.0 } else { 1e4 * 10f64.powf(3.0 * rng.next_f64()) };
+    (k, TangentialHistory { delta_t: d, k_t })
+}
+
+/// The four-lane evaluation the world's contact pipeline uses gives, in every lane, the bits of
+/// the scalar law on that contact: outputs and history, for the static and the run-time paper
+/// law (native lanes, with and without the clamp) and for every extension law (lane by lane).
+#[test]
+fn lanes_match_scalar_bit_for_bit() {
+    use millstone_kernel::law::lanes::KinematicsX4;
+    fn bits(o: &millstone_kernel::law::ContactOutput) -> Vec<u64> {
+        let t = &o.tangential;
+        let r = &o.rolling;
+        let n = &o.normal;
+        let c = &o.cohesion;
+        [
+            n.f_elastic, n.f_damping, n.contact_radius, n.sqrt_radius_mass, n.load, n.stored, c.f, c.extra_load, c.stored,
+            t.force.x, t.force.y, t.force.z, t.damping.x, t.damping.y, t.damping.z, t.slip, t.spring_term, t.stored,
+            r.torque_i.x, r.torque_i.y, r.torque_i.z, r.torque_j.x, r.torque_j.y, r.torque_j.z,
+            if t.sliding { 1.0 } else { 0.0 },
+        ]
+        .iter()
+        .map(|v| v.to_bits())
+        .collect()
+    }
+    fn check<L: ContactLaw>(name: &str, law: &L, wrap: impl Fn(TangentialHistory) -> L::History, tang: impl Fn(&L::History) -> TangentialHistory) {
+        let mut rng = SplitMix64(0x5eed);
+        let mut branches = [0usize; 3];
+        for _ in 0..4000 {
+            let c: [(Kinematics, TangentialHistory); 4] = core::array::from_fn(|_| random_contact(&mut rng));
+            let k4 = KinematicsX4::from_lanes(&core::array::from_fn(|l| c[l].0));
+            let mut h4: [L::History; 4] = core::array::from_fn(|l| wrap(c[l].1));
+            let o4 = law.evaluate_x4(&mut h4, &k4);
+            for l in 0..4 {
+                let mut h = wrap(c[l].1);
+                let o = law.evaluate(&mut h, &c[l].0);
+                assert_eq!(bits(&o), bits(&o4.lane(l)), "{name}: lane {l} output differs for {:?}", c[l]);
+                let (a, b) = (tang(&h), tang(&h4[l]));
+                assert_eq!(
+                    [a.delta_t.x, a.delta_t.y, a.delta_t.z, a.k_t].map(f64::to_bits),
+                    [b.delta_t.x, b.delta_t.y, b.delta_t.z, b.k_t].map(f64::to_bits),
+                    "{name}: lane {l} history differs"
+                );
+                branches[if !o.tangential.sliding { 0 } else if o.tangential.damping == Vec3::ZERO { 1 } else { 2 }] += 1;
+            }
+        }
+        // Every branch of the Coulomb limit was taken often: stick, gross sliding, capped damping.
+        assert!(branches.iter().all(|&b| b > 200), "{name}: branches stick/slide/capped {branches:?}");
+    }
+    let cfg = WorldConfig::default();
+    for c in [COEFFS, Coefficients::CALIBRATED, Coefficients::STANDARD] {
+        let (bb, _) = cfg.interaction_props(c).unwrap();
+        let paper = HertzMindlin::from_props(&bb);
+        let whole = |t| CompositeHistory { normal: (), cohesion: (), tangential: t, rolling: () };
+        check("paper", &paper, whole, |h| h.tangential);
+        let mut clamped = paper;
+        clamped.normal.clamp = NormalClamp::NonAttractive;
+        check("paper, clamped", &clamped, whole, |h| h.tangential);
+        for (name, make) in dyn_laws() {
+            let law = make(&bb);
+            check(name, &law, |t| CompositeHistory { tangential: t, ..Default::default() }, |h| h.tangential);
+        }
+    }
+}

@@ -32,3 +32,45 @@ pub fn driven(case: &Case) -> Box<Mill> {
     w.reset_statistics();
     w
 }
+
+/// Like [`driven`], but the driven state is kept in `/tmp/millstone-profile-<case>.bin` (raw state
+/// bits) and restored from there on later runs, so profiling runs start at once.
+#[allow(dead_code)]
+pub fn driven_cached(case: &Case, tag: &str) -> Box<Mill> {
+    use millstone_kernel::snapshot::StateVisitor;
+    struct Save(Vec<u64>);
+    impl StateVisitor for Save {
+        fn f64(&mut self, x: &mut f64) {
+            self.0.push(x.to_bits());
+        }
+        fn u64(&mut self, x: &mut u64) {
+            self.0.push(*x);
+        }
+    }
+    struct Load(Vec<u64>, usize);
+    impl StateVisitor for Load {
+        fn f64(&mut self, x: &mut f64) {
+            *x = f64::from_bits(self.0[self.1]);
+            self.1 += 1;
+        }
+        fn u64(&mut self, x: &mut u64) {
+            *x = self.0[self.1];
+            self.1 += 1;
+        }
+    }
+    let path = format!("/tmp/millstone-profile-{tag}.bin");
+    if let Ok(bytes) = std::fs::read(&path) {
+        let vals: Vec<u64> = bytes.chunks(8).map(|c| u64::from_le_bytes(c.try_into().unwrap())).collect();
+        let cfg = WorldConfig { grid_every: 100, ..WorldConfig::default() };
+        let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
+        if w.visit_state(&mut Load(vals, 0)).is_ok() {
+            return w;
+        }
+    }
+    let mut w = driven(case);
+    let mut t = Save(Vec::new());
+    w.visit_state(&mut t).unwrap();
+    let bytes: Vec<u8> = t.0.iter().flat_map(|v| v.to_le_bytes()).collect();
+    std::fs::write(&path, bytes).unwrap();
+    w
+}

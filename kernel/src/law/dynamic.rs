@@ -10,6 +10,9 @@ use super::{
     MindlinHistory, NoCohesion, NormalLaw, NormalOutput, RollingLaw, RollingOutput, TangentialLaw, TangentialOutput,
     ViscoelasticHertz, ViscousRolling,
 };
+use super::lanes::{
+    per_lane, CohesionOutputX4, KinematicsX4, NormalOutputX4, RollingOutputX4, TangentialOutputX4, F4,
+};
 use crate::law::mindlin::TangentialHistory;
 use crate::law::Separation;
 use crate::material::InteractionProps;
@@ -53,6 +56,14 @@ impl NormalLaw for NormalModel {
             NormalModel::Adhesive(l) => l.force(h, k),
         }
     }
+    /// Hertz on four lanes; the other variants one lane at a time.
+    #[inline(always)]
+    fn force_x4(&self, h: &mut [SlotHistory; 4], k: &KinematicsX4) -> NormalOutputX4 {
+        match self {
+            NormalModel::Hertz(l) => l.force_x4(&mut [(); 4], k),
+            _ => NormalOutputX4::from_lanes(&per_lane(h, k, |h, k, _| self.force(h, k))),
+        }
+    }
 }
 
 /// Cohesion slot, chosen at run time.
@@ -70,6 +81,12 @@ impl CohesionLaw for CohesionModel {
             CohesionModel::None(l) => l.force(&mut (), k, n),
         }
     }
+    #[inline(always)]
+    fn force_x4(&self, _h: &mut [SlotHistory; 4], k: &KinematicsX4, n: &NormalOutputX4) -> CohesionOutputX4 {
+        match self {
+            CohesionModel::None(l) => l.force_x4(&mut [(); 4], k, n),
+        }
+    }
 }
 
 /// Tangential slot, chosen at run time.
@@ -85,6 +102,12 @@ impl TangentialLaw for TangentialModel {
     fn force(&self, h: &mut TangentialHistory, k: &Kinematics, n: &NormalOutput, load: f64) -> TangentialOutput {
         match self {
             TangentialModel::Mindlin(l) => l.force(h, k, n, load),
+        }
+    }
+    #[inline(always)]
+    fn force_x4(&self, h: &mut [TangentialHistory; 4], k: &KinematicsX4, n: &NormalOutputX4, load: F4) -> TangentialOutputX4 {
+        match self {
+            TangentialModel::Mindlin(l) => l.force_x4(h, k, n, load),
         }
     }
     #[inline]
@@ -111,6 +134,17 @@ impl RollingLaw for RollingModel {
         match self {
             RollingModel::Constant(l) => l.torque(&mut (), k, load),
             RollingModel::Viscous(l) => l.torque(&mut (), k, load),
+        }
+    }
+    /// Constant torque on four lanes; viscous rolling one lane at a time.
+    #[inline(always)]
+    fn torque_x4(&self, h: &mut [SlotHistory; 4], k: &KinematicsX4, load: F4) -> RollingOutputX4 {
+        match self {
+            RollingModel::Constant(l) => l.torque_x4(&mut [(); 4], k, load),
+            RollingModel::Viscous(_) => {
+                let load = load.to_array();
+                RollingOutputX4::from_lanes(&per_lane(h, k, |h, k, l| self.torque(h, k, load[l])))
+            }
         }
     }
 }

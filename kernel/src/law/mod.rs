@@ -24,6 +24,7 @@ pub mod adhesion;
 pub mod cohesion;
 pub mod dynamic;
 pub mod hertz;
+pub mod lanes;
 pub mod lubrication;
 pub mod mindlin;
 pub mod rolling;
@@ -42,6 +43,9 @@ pub use viscoelastic::ViscoelasticHertz;
 
 use crate::material::InteractionProps;
 use crate::math::Vec3;
+use lanes::{
+    per_lane, CohesionOutputX4, ContactOutputX4, KinematicsX4, NormalOutputX4, RollingOutputX4, TangentialOutputX4, F4,
+};
 
 /// What a law sees of one contact at one step.
 #[derive(Clone, Copy, Debug, Default)]
@@ -160,18 +164,35 @@ pub struct Separation {
 pub trait NormalLaw {
     type History: Copy + Default + crate::snapshot::Visit;
     fn force(&self, h: &mut Self::History, k: &Kinematics) -> NormalOutput;
+    /// Four contacts side by side ([`lanes`]); by default one lane at a time through
+    /// [`NormalLaw::force`]. A law that overrides it gives the same bits per lane.
+    #[inline(always)]
+    fn force_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4) -> NormalOutputX4 {
+        NormalOutputX4::from_lanes(&per_lane(h, k, |h, k, _| self.force(h, k)))
+    }
 }
 
 /// Slot 2: cohesion.
 pub trait CohesionLaw {
     type History: Copy + Default + crate::snapshot::Visit;
     fn force(&self, h: &mut Self::History, k: &Kinematics, n: &NormalOutput) -> CohesionOutput;
+    /// Four contacts side by side; by default one lane at a time.
+    #[inline(always)]
+    fn force_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4, n: &NormalOutputX4) -> CohesionOutputX4 {
+        CohesionOutputX4::from_lanes(&per_lane(h, k, |h, k, l| self.force(h, k, &n.lane(l))))
+    }
 }
 
 /// Slot 3: tangential force with Coulomb limit.
 pub trait TangentialLaw {
     type History: Copy + Default + crate::snapshot::Visit;
     fn force(&self, h: &mut Self::History, k: &Kinematics, n: &NormalOutput, load: f64) -> TangentialOutput;
+    /// Four contacts side by side; by default one lane at a time.
+    #[inline(always)]
+    fn force_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4, n: &NormalOutputX4, load: F4) -> TangentialOutputX4 {
+        let load = load.to_array();
+        TangentialOutputX4::from_lanes(&per_lane(h, k, |h, k, l| self.force(h, k, &n.lane(l), load[l])))
+    }
     /// Called once when the contact ends, before the history is reset.
     fn separate(&self, _h: &Self::History) -> Separation {
         Separation::default()
@@ -182,6 +203,12 @@ pub trait TangentialLaw {
 pub trait RollingLaw {
     type History: Copy + Default + crate::snapshot::Visit;
     fn torque(&self, h: &mut Self::History, k: &Kinematics, load: f64) -> RollingOutput;
+    /// Four contacts side by side; by default one lane at a time.
+    #[inline(always)]
+    fn torque_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4, load: F4) -> RollingOutputX4 {
+        let load = load.to_array();
+        RollingOutputX4::from_lanes(&per_lane(h, k, |h, k, l| self.torque(h, k, load[l])))
+    }
 }
 
 /// A complete contact law: what the world calls for every contact.
@@ -189,6 +216,13 @@ pub trait ContactLaw {
     type History: Copy + Default + crate::snapshot::Visit;
     fn evaluate(&self, h: &mut Self::History, k: &Kinematics) -> ContactOutput;
     fn separate(&self, h: &Self::History) -> Separation;
+    /// Four contacts side by side (what the world's contact pipeline calls); by default one
+    /// lane at a time through [`ContactLaw::evaluate`]. Lane l gives the same bits as
+    /// `evaluate` on contact l.
+    #[inline(always)]
+    fn evaluate_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4) -> ContactOutputX4 {
+        ContactOutputX4::from_lanes(&per_lane(h, k, |h, k, _| self.evaluate(h, k)))
+    }
 }
 
 /// Per-contact history of a [`Composite`]: one field per slot.
@@ -225,6 +259,24 @@ impl<N: NormalLaw, C: CohesionLaw, T: TangentialLaw, R: RollingLaw> ContactLaw f
     #[inline]
     fn separate(&self, h: &Self::History) -> Separation {
         self.tangential.separate(&h.tangential)
+    }
+
+    /// The four slots, each on four lanes, in the order of [`Composite::evaluate`].
+    #[inline(always)]
+    fn evaluate_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4) -> ContactOutputX4 {
+        let mut hn = [h[0].normal, h[1].normal, h[2].normal, h[3].normal];
+        let mut hc = [h[0].cohesion, h[1].cohesion, h[2].cohesion, h[3].cohesion];
+        let mut ht = [h[0].tangential, h[1].tangential, h[2].tangential, h[3].tangential];
+        let mut hr = [h[0].rolling, h[1].rolling, h[2].rolling, h[3].rolling];
+        let normal = self.normal.force_x4(&mut hn, k);
+        let cohesion = self.cohesion.force_x4(&mut hc, k, &normal);
+        let load = normal.load + cohesion.extra_load;
+        let tangential = self.tangential.force_x4(&mut ht, k, &normal, load);
+        let rolling = self.rolling.torque_x4(&mut hr, k, load);
+        for l in 0..4 {
+            h[l] = CompositeHistory { normal: hn[l], cohesion: hc[l], tangential: ht[l], rolling: hr[l] };
+        }
+        ContactOutputX4 { normal, cohesion, tangential, rolling }
     }
 }
 

@@ -2,7 +2,9 @@
 
 use super::{Kinematics, RollingLaw, RollingOutput};
 use crate::material::InteractionProps;
+use super::lanes::{neg, select, KinematicsX4, RollingOutputX4, F4};
 use crate::math::sqrt;
+use wide::CmpEq;
 
 /// Constant-directional rolling torque, Eq. (16):
 ///
@@ -48,5 +50,28 @@ impl RollingLaw for ConstantTorque {
         let scale_i = (mag * k.lever_i).min(cap) * inv_w;
         let scale_j = (mag * k.lever_j).min(cap) * inv_w;
         RollingOutput { torque_i: k.omega_rel * (-scale_i), torque_j: k.omega_rel * scale_j }
+    }
+
+    /// [`RollingLaw::torque`] on four lanes, the same operations in the same order.
+    #[inline(always)]
+    fn torque_x4(&self, _h: &mut [(); 4], k: &KinematicsX4, load: F4) -> RollingOutputX4 {
+        if self.mu_r == 0.0 {
+            return RollingOutputX4::default();
+        }
+        let w2 = k.omega_rel.norm2();
+        let w = w2.sqrt();
+        let inv_w = F4::ONE / w;
+        let cap = k.inertia_eff * w * F4::splat(k.inv_dt);
+        let mag = F4::splat(self.mu_r) * load;
+        let at_rest = w2.cmp_eq(F4::ZERO);
+        let scale_i = select(at_rest, F4::ZERO, (mag * k.lever_i).min(cap) * inv_w);
+        let scale_j = select(at_rest, F4::ZERO, (mag * k.lever_j).min(cap) * inv_w);
+        let torque_i = k.omega_rel.scale(neg(scale_i));
+        let torque_j = k.omega_rel.scale(scale_j);
+        let zero = super::lanes::V4::ZERO;
+        RollingOutputX4 {
+            torque_i: super::lanes::V4::select(at_rest, zero, torque_i),
+            torque_j: super::lanes::V4::select(at_rest, zero, torque_j),
+        }
     }
 }

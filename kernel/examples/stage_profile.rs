@@ -1,0 +1,132 @@
+//! The stage profile of the step: time per step of each stage, ns per open contact and per
+//! ball, for the bench cases (a), (b), (c) in their driven steady state.
+//!
+//! Usage: `cargo run --release -p millstone-kernel --example stage_profile -- [CASES] [STEPS]`
+//! (CASES: any of `abc`, default all; STEPS default 20 000). The driven states are cached in
+//! /tmp (see `benches/common`). Stages are timed with the CPU's time-stamp counter, calibrated
+//! against the wall clock; the timer's own cost (measured with empty stages) is reported and
+//! the untimed step is timed too, so the sum can be checked against it.
+#[path = "../benches/common/mod.rs"]
+mod common;
+use millstone_kernel::profile::{Stage, StageTimer};
+use std::time::Instant;
+
+#[cfg(target_arch = "x86_64")]
+fn ticks() -> u64 {
+    // SAFETY: rdtsc has no memory effects; every x86-64 CPU has it.
+    unsafe { core::arch::x86_64::_rdtsc() }
+}
+#[cfg(not(target_arch = "x86_64"))]
+fn ticks() -> u64 {
+    use std::sync::OnceLock;
+    static T0: OnceLock<Instant> = OnceLock::new();
+    T0.get_or_init(Instant::now).elapsed().as_nanos() as u64
+}
+
+/// Ticks per nanosecond, from 50 ms of both clocks.
+fn ticks_per_ns() -> f64 {
+    let (t0, c0) = (Instant::now(), ticks());
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    let (t1, c1) = (Instant::now(), ticks());
+    (c1 - c0) as f64 / (t1 - t0).as_nanos() as f64
+}
+
+#[derive(Default)]
+struct Tsc {
+    sum: [u64; Stage::COUNT],
+    current: Option<(Stage, u64)>,
+}
+impl StageTimer for Tsc {
+    #[inline(always)]
+    fn enter(&mut self, stage: Stage) {
+        let now = ticks();
+        if let Some((s, t)) = self.current {
+            self.sum[s as usize] += now - t;
+        }
+        self.current = Some((stage, now));
+    }
+    #[inline(always)]
+    fn exit(&mut self) {
+        let now = ticks();
+        if let Some((s, t)) = self.current.take() {
+            self.sum[s as usize] += now - t;
+        }
+    }
+}
+
+fn main() {
+    std::thread::Builder::new()
+        .stack_size(512 << 20)
+        .spawn(|| {
+            let args: Vec<String> = std::env::args().collect();
+            let which = args.get(1).cloned().unwrap_or_else(|| "abc".into());
+            let steps: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20_000);
+            let tpn = ticks_per_ns();
+            // The timer's own cost: one enter + one exit with nothing between.
+            let mut t = Tsc::default();
+            let c0 = ticks();
+            for _ in 0..100_000 {
+                t.enter(Stage::Drift);
+                t.exit();
+            }
+            let pair_ns = (ticks() - c0) as f64 / tpn / 100_000.0;
+            println!("timer: {pair_ns:.1} ns per stage timed (enter+exit)");
+            for (k, case) in common::CASES.iter().enumerate() {
+                let tag = ["a", "b", "c"][k];
+                if !which.contains(tag) {
+                    continue;
+                }
+                let mut w = common::driven_cached(case, tag);
+                // Untimed steps first, then the same number timed stage by stage (steady state).
+                let t0 = Instant::now();
+                w.run(steps).unwrap();
+                let plain_ns = t0.elapsed().as_secs_f64() * 1e9 / steps as f64;
+                let mut t = Tsc::default();
+                let (mut bb, mut bw, mut rebuilds) = (0u64, 0u64, w.counters().neighbour_rebuilds);
+                for _ in 0..steps {
+                    w.step_timed(&mut t).unwrap();
+                    bb += w.counters().open_ball_ball;
+                    bw += w.counters().open_ball_wall;
+                }
+                rebuilds = w.counters().neighbour_rebuilds - rebuilds;
+                let n = w.balls().len as f64;
+                let (bb, bw) = (bb as f64 / steps as f64, bw as f64 / steps as f64);
+                let contacts = bb + bw;
+                let total: u64 = t.sum.iter().sum();
+                let total_ns = total as f64 / tpn / steps as f64;
+                println!(
+                    "\n{}: {} balls, {:.0} + {:.0} open contacts (ball-ball + ball-wall), {} candidate pairs, {} rebuilds in {} steps",
+                    case.name,
+                    n,
+                    bb,
+                    bw,
+                    w.counters().candidate_pairs,
+                    rebuilds,
+                    steps
+                );
+                println!("{:<16} {:>10} {:>7} {:>14} {:>11}", "stage", "ns/step", "share", "ns/contact", "ns/ball");
+                for s in Stage::ALL {
+                    let ns = t.sum[s as usize] as f64 / tpn / steps as f64;
+                    println!(
+                        "{:<16} {:>10.1} {:>6.1}% {:>14.2} {:>11.2}",
+                        s.name(),
+                        ns,
+                        100.0 * ns / total_ns,
+                        ns / contacts,
+                        ns / n
+                    );
+                }
+                println!("{:<16} {:>10.1} {:>6.1}% {:>14.2} {:>11.2}", "sum of stages", total_ns, 100.0, total_ns / contacts, total_ns / n);
+                println!(
+                    "untimed step: {:.1} ns ({:.3} µs, real-time factor {:.2}); {:.1} ns per open contact",
+                    plain_ns,
+                    plain_ns / 1e3,
+                    w.dt() * 1e9 / plain_ns,
+                    plain_ns / contacts
+                );
+            }
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+}

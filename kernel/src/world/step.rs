@@ -1,0 +1,172 @@
+//! The fixed step: its outline, stage by stage, and the small stages (body forces, counters, grid).
+
+use super::{JarProbe, World};
+use crate::error::StepError;
+use crate::law::ContactLaw;
+use crate::ledger::Flows;
+use crate::math::{Vec3, PI};
+use crate::profile::{Stage, StageTimer};
+
+impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
+    /// Advances the world by one fixed step dt, in stages:
+    ///
+    /// 1. **drift** — x += v dt (semi-implicit Euler: the velocity of the previous kick);
+    /// 2. **jar motion** — phase and speed through the ramp; the wall velocity is the jar's
+    ///    displacement over the step / dt;
+    /// 3. **detect** — rebuild the neighbour list if a ball moved more than skin/2 since the
+    ///    last build;
+    /// 4. **match contact history** — history is carried by the list entries and the wall
+    ///    slots; merged across rebuilds;
+    /// 5. **contact laws + ledger** — every overlapping pair and wall: forces, torques, stored
+    ///    energy, slip and spring terms; contacts that separated end their collision;
+    /// 6. **kick** — v += F/m dt, ω += τ/I dt, with gravity;
+    /// 7. **counters** — dissipation at mid-step velocities, jar work, drive power and torque,
+    ///    grid samples, time.
+    ///
+    /// Never panics. A non-finite state, a full contact table or a ball through a wall returns
+    /// an error naming the ball and step, and the world refuses to go on.
+    pub fn step(&mut self) -> Result<(), StepError> {
+        if let Some(_) = self.failed {
+            return Err(StepError::Poisoned);
+        }
+        let r = self.step_inner(&mut ());
+        if let Err(e) = r {
+            self.failed = Some(e);
+        }
+        r
+    }
+
+    /// Like [`World::step`], telling `timer` when each stage of the step starts (see
+    /// [`crate::profile`]). The results are the same bits as [`World::step`]'s.
+    pub fn step_timed(&mut self, timer: &mut impl StageTimer) -> Result<(), StepError> {
+        if let Some(_) = self.failed {
+            return Err(StepError::Poisoned);
+        }
+        let r = self.step_inner(timer);
+        timer.exit();
+        if let Err(e) = r {
+            self.failed = Some(e);
+        }
+        r
+    }
+
+    /// Runs `n` steps, stopping at the first error.
+    pub fn run(&mut self, n: u64) -> Result<(), StepError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    fn step_inner(&mut self, timer: &mut impl StageTimer) -> Result<(), StepError> {
+        let dt = self.cfg.dt;
+        let n = self.balls.len;
+        let step_no = self.step + 1;
+
+        // 1. drift (forces and torques cleared for stage 5 on the way)
+        timer.enter(Stage::Drift);
+        let half_skin = 0.5 * self.skin;
+        let moved_far = self.drift(dt, half_skin * half_skin);
+
+        // 2. jar motion
+        timer.enter(Stage::Jar);
+        let jar_step = self.jar.advance(dt);
+        self.jar_position = self.jar.position();
+        let u = jar_step * (1.0 / dt);
+        self.jar_drift_velocity = u;
+
+        // 3–4. detect, history
+        let mut flows = Flows::default();
+        if self.needs_rebuild || moved_far {
+            timer.enter(Stage::Rebuild);
+            self.rebuild(step_no, &mut flows.ball_ball)?;
+        }
+
+        // 5. contact laws
+        let mut elastic = 0.0;
+        let mut wall_spring = Vec3::ZERO;
+        let mut wall_damp = Vec3::ZERO;
+        let mut torque_eq24 = 0.0;
+        self.n_active_pairs = 0;
+        self.ball_ball_contacts(step_no, &mut flows.ball_ball, &mut elastic, timer);
+        timer.enter(Stage::WallTests);
+        self.ball_wall_contacts(step_no, &mut flows.ball_wall, &mut elastic, &mut wall_spring, &mut wall_damp, &mut torque_eq24)?;
+
+        // Body forces: air drag, relative to the air that moves with the jar.
+        if self.cfg.drag.is_on() {
+            timer.enter(Stage::BodyForces);
+            self.apply_drag(u);
+        }
+
+        // 6. kick (gravity included)
+        timer.enter(Stage::Kick);
+        if !self.kick(dt) {
+            let b = &self.balls;
+            let bad = (0..n)
+                .find(|&i| {
+                    !(b.position.get(i).is_finite() && b.velocity.get(i).is_finite() && b.angular_velocity.get(i).is_finite())
+                })
+                .unwrap_or(0);
+            return Err(StepError::NonFinite { ball: bad, step: step_no });
+        }
+
+        // 7. counters: dissipation at mid-step velocities, jar work, drive
+        timer.enter(Stage::Ledger);
+        self.ledger_pass(&mut flows, u);
+        timer.enter(Stage::Counters);
+        flows.jar_work += ((self.wall_spring_prev + wall_spring) * 0.5 + wall_damp).dot(jar_step);
+        self.wall_spring_prev = wall_spring;
+        self.elastic = elastic;
+        self.ledger.step = flows;
+        self.ledger.total.add(&flows);
+
+        let f_total = wall_spring + wall_damp;
+        let v_jar = self.jar.velocity();
+        let lever = self.jar_position - self.jar.orbit_centre;
+        let t_drive = lever.cross(f_total).z;
+        let omega = self.jar.omega;
+        let power = f_total.dot(v_jar);
+        self.probe = JarProbe { force_on_balls: f_total, drive_power: power, drive_torque_z: t_drive, torque_eq24_z: torque_eq24 };
+        let d = &mut self.drive;
+        d.energy += power * dt;
+        d.torque_drive_z_dt += t_drive * dt;
+        d.omega_torque_drive_dt += omega * t_drive * dt;
+        d.torque_eq24_z_dt += torque_eq24 * dt;
+        d.omega_torque_eq24_dt += omega * torque_eq24 * dt;
+        d.angle += omega * dt;
+        d.time += dt;
+
+        self.step = step_no;
+        self.time = step_no as f64 * dt;
+        self.collisions.time += dt;
+        self.counters.steps += 1;
+        if self.cfg.grid_every > 0 && step_no % self.cfg.grid_every as u64 == 0 {
+            timer.enter(Stage::Grid);
+            self.sample_grid();
+        }
+        Ok(())
+    }
+
+    fn apply_drag(&mut self, u: Vec3) {
+        let d = self.cfg.drag;
+        let b = &mut self.balls;
+        for i in 0..b.len {
+            let r = b.radius[i];
+            let w = b.velocity.get(i) - u;
+            let c = 6.0 * PI * d.air_viscosity_pa_s * r + 0.5 * d.air_density_kg_m3 * d.drag_coefficient * PI * r * r * w.norm();
+            let f = w * (-c);
+            self.drag_force.set(i, f);
+            b.force.add(i, f);
+        }
+    }
+
+    fn sample_grid(&mut self) {
+        let x_jar = self.jar_position;
+        let v_jar = self.jar.velocity();
+        let b = &self.balls;
+        self.grid.instants += 1;
+        for i in 0..b.len {
+            self.grid.record(b.position.get(i) - x_jar, b.velocity.get(i) - v_jar);
+        }
+    }
+}
