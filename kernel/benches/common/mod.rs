@@ -6,23 +6,47 @@ use millstone_kernel::{Coefficients, HertzMindlin, World, WorldConfig};
 pub type Mill = World<1024, 16384, HertzMindlin>;
 
 /// A bench case: the paper's reference conditions for the speed targets.
+#[derive(Clone, Copy)]
 pub struct Case {
     pub name: &'static str,
     pub fill_ratio: f64,
     pub diameter: f64,
     pub rpm: f64,
+    pub coefficients: Coefficients,
 }
 
+/// The kernel issue's cases (a), (b), (c), calibrated coefficients.
 pub const CASES: [Case; 3] = [
-    Case { name: "a_24x10mm_600rpm", fill_ratio: 0.10, diameter: 0.010, rpm: 600.0 },
-    Case { name: "b_191x5mm_1698rpm", fill_ratio: 0.10, diameter: 0.005, rpm: 1698.0 },
-    Case { name: "c_764x5mm_1200rpm", fill_ratio: 0.40, diameter: 0.005, rpm: 1200.0 },
+    Case { name: "a_24x10mm_600rpm", fill_ratio: 0.10, diameter: 0.010, rpm: 600.0, coefficients: Coefficients::CALIBRATED },
+    Case { name: "b_191x5mm_1698rpm", fill_ratio: 0.10, diameter: 0.005, rpm: 1698.0, coefficients: Coefficients::CALIBRATED },
+    Case { name: "c_764x5mm_1200rpm", fill_ratio: 0.40, diameter: 0.005, rpm: 1200.0, coefficients: Coefficients::CALIBRATED },
 ];
+
+/// The cases of the LIGGGHTS timing set-up (`shared/liggghts-timing/README.md`): (a) and (b) as
+/// above, (c) 24 × 10 mm with the standard set at 1200 rpm, (d) 96 × 10 mm calibrated at 600 rpm.
+#[allow(dead_code)]
+pub const LIGGGHTS_CASES: [(&str, Case); 4] = [
+    ("a", CASES[0]),
+    ("b", CASES[1]),
+    ("lc", Case { name: "lc_24x10mm_standard_1200rpm", fill_ratio: 0.10, diameter: 0.010, rpm: 1200.0, coefficients: Coefficients::STANDARD }),
+    ("d", Case { name: "d_96x10mm_600rpm", fill_ratio: 0.40, diameter: 0.010, rpm: 600.0, coefficients: Coefficients::CALIBRATED }),
+];
+
+/// The case of a tag: a, b, c (the kernel cases), lc, d (the LIGGGHTS-only ones).
+#[allow(dead_code)]
+pub fn case_by_tag(tag: &str) -> Option<&'static Case> {
+    match tag {
+        "a" => Some(&CASES[0]),
+        "b" => Some(&CASES[1]),
+        "c" => Some(&CASES[2]),
+        _ => LIGGGHTS_CASES.iter().find(|(t, _)| *t == tag).map(|(_, c)| c),
+    }
+}
 
 /// Filled, settled 0.2 s, then driven until the ramp is over and 0.2 s more: driven steady state.
 pub fn driven(case: &Case) -> Box<Mill> {
     let cfg = WorldConfig { grid_every: 100, ..WorldConfig::default() };
-    let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
+    let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(case.coefficients).unwrap()).unwrap());
     let n = ball_count_for_fill(case.fill_ratio, TABLE4_JAR_VOLUME_M3, case.diameter);
     w.fill(n, case.diameter, 1).unwrap();
     w.run((0.2 / cfg.dt) as u64).unwrap();
@@ -62,7 +86,7 @@ pub fn driven_cached(case: &Case, tag: &str) -> Box<Mill> {
     if let Ok(bytes) = std::fs::read(&path) {
         let vals: Vec<u64> = bytes.chunks(8).map(|c| u64::from_le_bytes(c.try_into().unwrap())).collect();
         let cfg = WorldConfig { grid_every: 100, ..WorldConfig::default() };
-        let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
+        let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(case.coefficients).unwrap()).unwrap());
         if w.visit_state(&mut Load(vals, 0)).is_ok() {
             return w;
         }

@@ -18,6 +18,19 @@ pub use wide::f64x4 as F4;
 /// Lanes per batch.
 pub const LANES: usize = 4;
 
+/// `[f(0), f(1), f(2), f(3)]`, written out (`core::array::from_fn` and `map` do not always
+/// inline into straight code).
+#[inline(always)]
+pub fn arr4<T>(f: impl Fn(usize) -> T) -> [T; 4] {
+    [f(0), f(1), f(2), f(3)]
+}
+
+/// Lane l of `f(l)` for l = 0 … 3.
+#[inline(always)]
+pub fn f4(f: impl Fn(usize) -> f64) -> F4 {
+    F4::from([f(0), f(1), f(2), f(3)])
+}
+
 /// All bits set where `m` is true: a lane mask as [`F4`] comparisons return it.
 #[inline(always)]
 pub fn mask_from(m: [bool; 4]) -> F4 {

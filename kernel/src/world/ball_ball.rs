@@ -5,11 +5,22 @@ use crate::collisions::CollisionAccumulator;
 use crate::contacts::{key_i, key_j};
 use crate::detect;
 use crate::error::StepError;
-use crate::law::{ContactLaw, Kinematics};
+use crate::law::lanes::{arr4, f4, neg, KinematicsX4, F4, LANES, V4};
+use crate::law::ContactLaw;
 use crate::ledger::Channels;
-use crate::math::{sqrt, Vec3};
 use crate::profile::{Stage, StageTimer};
-use super::ledger_pass::scratch_of;
+use super::ledger_pass::scratch_x4;
+use crate::state::Axes;
+
+/// Entries i_0 … i_3 of three per-axis arrays, in lanes.
+#[inline(always)]
+pub(super) fn gather<const N: usize>(a: &Axes<N>, i: [usize; LANES]) -> V4 {
+    V4 {
+        x: f4(|l| a.x[i[l]]),
+        y: f4(|l| a.y[i[l]]),
+        z: f4(|l| a.z[i[l]]),
+    }
+}
 
 impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     pub(super) fn rebuild(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {
@@ -42,7 +53,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         Ok(())
     }
 
-    #[inline(always)]
+    #[inline(never)]
     pub(super) fn ball_ball_contacts(&mut self, step_no: u64, ch: &mut Channels, elastic: &mut f64, timer: &mut impl StageTimer) {
         let dt = self.cfg.dt;
         let inv_dt = 1.0 / dt;
@@ -73,57 +84,78 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             }
         }
         self.n_active_pairs = n_touch;
-        // Contact laws over the overlapping pairs, in key order.
+        // Contact laws over the overlapping pairs, in key order, four side by side.
         timer.enter(Stage::BallBallLaws);
-        for a in 0..n_touch {
-            let s = self.active_pairs[a] as usize;
-            let k = t.key[s];
-            let (i, j) = (key_i(k), key_j(k));
-            let dx = b.position.x[i] - b.position.x[j];
-            let dy = b.position.y[i] - b.position.y[j];
-            let dz = b.position.z[i] - b.position.z[j];
-            let r2 = dx * dx + dy * dy + dz * dz;
-            let (ri, rj) = (b.radius[i], b.radius[j]);
+        let mut a = 0usize;
+        while a < n_touch {
+            let live = (n_touch - a).min(LANES);
+            // Lanes past the last contact repeat it; their results are dropped.
+            let slot: [usize; LANES] = arr4(|l| self.active_pairs[a + l.min(live - 1)] as usize);
+            for &s in &slot[..live] {
+                if !t.active[s] {
+                    t.active[s] = true;
+                    t.history[s] = L::History::default();
+                    t.collision[s] = CollisionAccumulator { start_step: step_no, ..CollisionAccumulator::default() };
+                }
+            }
+            let key = arr4(|l| t.key[slot[l]]);
+            let (bi, bj) = (arr4(|l| key_i(key[l])), arr4(|l| key_j(key[l])));
+            let p = &b.position;
+            let d = V4 {
+                x: f4(|l| p.x[bi[l]] - p.x[bj[l]]),
+                y: f4(|l| p.y[bi[l]] - p.y[bj[l]]),
+                z: f4(|l| p.z[bi[l]] - p.z[bj[l]]),
+            };
+            let ri = f4(|l| b.radius[bi[l]]);
+            let rj = f4(|l| b.radius[bj[l]]);
+            let vi = gather(&b.velocity, bi);
+            let vj = gather(&b.velocity, bj);
+            let wi = gather(&b.angular_velocity, bi);
+            let wj = gather(&b.angular_velocity, bj);
+            let r2 = d.norm2();
             let rsum = ri + rj;
-            let r = sqrt(r2);
-            let nrm = Vec3::new(dx, dy, dz) * (1.0 / r);
-            let delta = rsum - r;
-            let wi = b.angular_velocity.get(i);
-            let wj = b.angular_velocity.get(j);
-            let v_rel = b.velocity.get(i) - b.velocity.get(j) - (wi * ri + wj * rj).cross(nrm);
+            let r = r2.sqrt();
+            let nrm = d.scale(F4::ONE / r);
+            let v_rel = vi.sub(vj).sub(wi.scale(ri).add(wj.scale(rj)).cross(nrm));
             let v_n = v_rel.dot(nrm);
-            let kin = Kinematics {
-                delta_n: delta,
+            let kin = KinematicsX4 {
+                delta_n: rsum - r,
                 normal: nrm,
                 v_n,
-                v_t: v_rel - nrm * v_n,
-                omega_rel: wi - wj,
-                r_eff: t.r_eff[s],
-                m_eff: t.m_eff[s],
+                v_t: v_rel.sub(nrm.scale(v_n)),
+                omega_rel: wi.sub(wj),
+                r_eff: f4(|l| t.r_eff[slot[l]]),
+                m_eff: f4(|l| t.m_eff[slot[l]]),
                 lever_i: ri,
                 lever_j: rj,
-                inertia_eff: t.i_eff[s],
+                inertia_eff: f4(|l| t.i_eff[slot[l]]),
                 dt,
                 inv_dt,
             };
-            if !t.active[s] {
-                t.active[s] = true;
-                t.history[s] = L::History::default();
-                t.collision[s] = CollisionAccumulator { start_step: step_no, ..CollisionAccumulator::default() };
-            }
-            let out = law.evaluate(&mut t.history[s], &kin);
-            let f = nrm * out.f_normal() + out.tangential.force;
-            b.force.add(i, f);
-            b.force.sub(j, f);
+            let mut hist = arr4(|l| t.history[slot[l]]);
+            let out = law.evaluate_x4(&mut hist, &kin);
+            let f = nrm.scale(out.f_normal()).add(out.tangential.force);
             let arm = nrm.cross(out.tangential.force);
-            b.torque.add(i, arm * (-ri) + out.rolling.torque_i);
-            b.torque.add(j, arm * (-rj) + out.rolling.torque_j);
-            *elastic += out.stored();
-            ch.sliding += out.tangential.slip;
-            ch.spring_term += out.tangential.spring_term;
-            t.collision[s].sliding += out.tangential.slip;
-            self.pair_scratch[a] = scratch_of(&out, nrm, ri, rj);
-            open += 1;
+            let torque_i = arm.scale(neg(ri)).add(out.rolling.torque_i);
+            let torque_j = arm.scale(neg(rj)).add(out.rolling.torque_j);
+            let (f, torque_i, torque_j) = (f.lanes(), torque_i.lanes(), torque_j.lanes());
+            let (stored, slip, spring) = (out.stored().to_array(), out.tangential.slip.to_array(), out.tangential.spring_term.to_array());
+            let scratch = scratch_x4(&out, nrm, ri, rj);
+            for l in 0..live {
+                let (s, i, j) = (slot[l], bi[l], bj[l]);
+                t.history[s] = hist[l];
+                b.force.add(i, f[l]);
+                b.force.sub(j, f[l]);
+                b.torque.add(i, torque_i[l]);
+                b.torque.add(j, torque_j[l]);
+                *elastic += stored[l];
+                ch.sliding += slip[l];
+                ch.spring_term += spring[l];
+                t.collision[s].sliding += slip[l];
+                self.pair_scratch[a + l] = scratch[l];
+            }
+            open += live as u64;
+            a += live;
         }
         self.counters.open_ball_ball = open;
     }

@@ -1,47 +1,49 @@
-//! Ball–wall contacts: which balls touch which wall, and the laws.
+//! Ball–wall contacts: which balls touch which wall (a branch-free reject of the balls clear
+//! of every wall, then the exact test of the rest), and the laws on the open contacts, four side
+//! by side, with the jar's force and torque.
 
+use super::ball_ball::gather;
+use super::ledger_pass::scratch_x4;
 use super::World;
 use crate::collisions::CollisionAccumulator;
 use crate::error::StepError;
 use crate::jar::Wall;
-use crate::law::{ContactLaw, Kinematics};
+use crate::law::lanes::{arr4, f4, neg, KinematicsX4, F4, LANES, V4};
+use crate::law::ContactLaw;
 use crate::ledger::Channels;
 use crate::math::Vec3;
-use super::ledger_pass::scratch_of;
+use crate::profile::{Stage, StageTimer};
 
 impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
-    #[inline(always)]
-    pub(super) fn ball_wall_contacts(
-        &mut self,
-        step_no: u64,
-        ch: &mut Channels,
-        elastic: &mut f64,
-        wall_spring: &mut Vec3,
-        wall_damp: &mut Vec3,
-        torque_eq24: &mut f64,
-    ) -> Result<(), StepError> {
-        let dt = self.cfg.dt;
-        let inv_dt = 1.0 / dt;
+    /// Wall tests: fills the open wall contacts of this step (ball then slot order) with their
+    /// overlap and normal, opens new contacts and ends those that separated.
+    #[inline(never)]
+    pub(super) fn wall_tests(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {
         let law = &self.laws.ball_wall;
         let jar = self.cfg.jar;
         let shape = self.cfg.walls;
         let x_jar = self.jar_position;
-        let u = self.jar_drift_velocity;
-        let centre = self.jar.orbit_centre;
-        let b = &mut self.balls;
+        let b = &self.balls;
         let w = &mut self.walls;
-        let mut open = 0u64;
-        for i in 0..b.len {
-            let x = b.position.get(i);
-            let p = x - x_jar;
+        let n = b.len;
+        // Branch-free: every ball that may touch a wall, or had a wall contact, in index order.
+        let mut n_near = 0usize;
+        let (px, py, pz, rad) = (&b.position.x[..n], &b.position.y[..n], &b.position.z[..n], &b.radius[..n]);
+        let act = &w.active[..n];
+        let near = &mut self.wall_near[..n];
+        for i in 0..n {
+            let p = Vec3::new(px[i] - x_jar.x, py[i] - x_jar.y, pz[i] - x_jar.z);
+            let was_open = act[i][0] | act[i][1] | act[i][2];
+            near[n_near] = i as u32;
+            n_near += (was_open | !shape.surely_clear(&jar, p, rad[i])) as usize;
+        }
+        let mut open = 0usize;
+        for &i in &self.wall_near[..n_near] {
+            let i = i as usize;
+            let p = b.position.get(i) - x_jar;
             let ri = b.radius[i];
-            let was_open = w.active[i][0] | w.active[i][1] | w.active[i][2];
-            if !was_open && shape.surely_clear(&jar, p, ri) {
-                continue;
-            }
             for (slot, &wall) in Wall::ALL.iter().enumerate() {
-                let touching = shape.touching(&jar, wall, p, ri);
-                let Some((dist, nrm)) = touching else {
+                let Some((dist, nrm)) = shape.touching(&jar, wall, p, ri) else {
                     if w.active[i][slot] {
                         w.active[i][slot] = false;
                         ch.spring_term += law.separate(&w.history[i][slot]).spring_term;
@@ -54,51 +56,95 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 if !(delta < ri) {
                     return Err(StepError::Escaped { ball: i, step: step_no });
                 }
-                let wi = b.angular_velocity.get(i);
-                let v_rel = b.velocity.get(i) - u - (wi * ri).cross(nrm);
-                let v_n = v_rel.dot(nrm);
-                let kin = Kinematics {
-                    delta_n: delta,
-                    normal: nrm,
-                    v_n,
-                    v_t: v_rel - nrm * v_n,
-                    omega_rel: wi,
-                    r_eff: ri,
-                    m_eff: b.mass[i],
-                    lever_i: ri,
-                    lever_j: 0.0,
-                    inertia_eff: b.inertia[i],
-                    dt,
-                    inv_dt,
-                };
                 if !w.active[i][slot] {
                     w.active[i][slot] = true;
                     w.history[i][slot] = L::History::default();
                     w.collision[i][slot] = CollisionAccumulator { start_step: step_no, ..CollisionAccumulator::default() };
                 }
-                let out = law.evaluate(&mut w.history[i][slot], &kin);
-                let f = nrm * out.f_normal() + out.tangential.force;
-                b.force.add(i, f);
-                let arm = nrm.cross(out.tangential.force);
-                b.torque.add(i, arm * (-ri) + out.rolling.torque_i);
-                let damp = nrm * out.normal.f_damping + out.tangential.damping;
-                *wall_damp += damp;
-                *wall_spring += f - damp;
-                // Eq. (24): ball force on the jar (−f) at the contact point, about the orbit centre.
-                let contact = x - nrm * ri;
-                *torque_eq24 += (contact - centre).cross(-f).z;
-                *elastic += out.stored();
-                ch.sliding += out.tangential.slip;
-                ch.spring_term += out.tangential.spring_term;
-                w.collision[i][slot].sliding += out.tangential.slip;
-                let k = open as usize;
-                self.wall_open.as_flattened_mut()[k] = ((i as u32) << 2) | slot as u32;
-                self.wall_scratch.as_flattened_mut()[k] = scratch_of(&out, nrm, ri, 0.0);
+                self.wall_open.as_flattened_mut()[open] = ((i as u32) << 2) | slot as u32;
+                self.wall_delta.as_flattened_mut()[open] = delta;
+                self.wall_normal.as_flattened_mut()[open] = nrm;
                 open += 1;
             }
         }
-        self.n_wall_open = open as usize;
-        self.counters.open_ball_wall = open;
+        self.n_wall_open = open;
+        self.counters.open_ball_wall = open as u64;
         Ok(())
+    }
+
+    /// Wall laws on the open wall contacts, four side by side; forces and torques scattered in
+    /// contact order; the jar's spring and damping force and the Eq. (24) torque summed.
+    #[inline(never)]
+    pub(super) fn wall_laws(
+        &mut self,
+        ch: &mut Channels,
+        elastic: &mut f64,
+        wall_spring: &mut Vec3,
+        wall_damp: &mut Vec3,
+        torque_eq24: &mut f64,
+        timer: &mut impl StageTimer,
+    ) {
+        timer.enter(Stage::WallLaws);
+        let dt = self.cfg.dt;
+        let inv_dt = 1.0 / dt;
+        let law = &self.laws.ball_wall;
+        let u = V4::splat(self.jar_drift_velocity);
+        let centre = self.jar.orbit_centre;
+        let b = &mut self.balls;
+        let w = &mut self.walls;
+        let n_open = self.n_wall_open;
+        let mut a = 0usize;
+        while a < n_open {
+            let live = (n_open - a).min(LANES);
+            let k: [usize; LANES] = arr4(|l| a + l.min(live - 1));
+            let key = arr4(|l| self.wall_open.as_flattened()[k[l]]);
+            let (ball, slot) = (arr4(|l| (key[l] >> 2) as usize), arr4(|l| (key[l] & 3) as usize));
+            let nrm = V4::from_lanes(arr4(|l| self.wall_normal.as_flattened()[k[l]]));
+            let ri = f4(|l| b.radius[ball[l]]);
+            let wi = gather(&b.angular_velocity, ball);
+            let v_rel = gather(&b.velocity, ball).sub(u).sub(wi.scale(ri).cross(nrm));
+            let v_n = v_rel.dot(nrm);
+            let kin = KinematicsX4 {
+                delta_n: f4(|l| self.wall_delta.as_flattened()[k[l]]),
+                normal: nrm,
+                v_n,
+                v_t: v_rel.sub(nrm.scale(v_n)),
+                omega_rel: wi,
+                r_eff: ri,
+                m_eff: f4(|l| b.mass[ball[l]]),
+                lever_i: ri,
+                lever_j: F4::ZERO,
+                inertia_eff: f4(|l| b.inertia[ball[l]]),
+                dt,
+                inv_dt,
+            };
+            let mut hist: [L::History; LANES] = arr4(|l| w.history[ball[l]][slot[l]]);
+            let out = law.evaluate_x4(&mut hist, &kin);
+            let f = nrm.scale(out.f_normal()).add(out.tangential.force);
+            let arm = nrm.cross(out.tangential.force);
+            let torque = arm.scale(neg(ri)).add(out.rolling.torque_i);
+            let damp = nrm.scale(out.normal.f_damping).add(out.tangential.damping);
+            let (f, torque, damp, nrm_l) = (f.lanes(), torque.lanes(), damp.lanes(), nrm.lanes());
+            let (stored, slip, spring) = (out.stored().to_array(), out.tangential.slip.to_array(), out.tangential.spring_term.to_array());
+            let scratch = scratch_x4(&out, nrm, ri, F4::ZERO);
+            let r = ri.to_array();
+            for l in 0..live {
+                let (i, s) = (ball[l], slot[l]);
+                w.history[i][s] = hist[l];
+                b.force.add(i, f[l]);
+                b.torque.add(i, torque[l]);
+                *wall_damp += damp[l];
+                *wall_spring += f[l] - damp[l];
+                // Eq. (24): ball force on the jar (−f) at the contact point, about the orbit centre.
+                let contact = b.position.get(i) - nrm_l[l] * r[l];
+                *torque_eq24 += (contact - centre).cross(-f[l]).z;
+                *elastic += stored[l];
+                ch.sliding += slip[l];
+                ch.spring_term += spring[l];
+                w.collision[i][s].sliding += slip[l];
+                self.wall_scratch.as_flattened_mut()[a + l] = scratch[l];
+            }
+            a += live;
+        }
     }
 }

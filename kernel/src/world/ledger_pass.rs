@@ -4,12 +4,14 @@
 use super::World;
 use crate::collisions::CollisionAccumulator;
 use crate::contacts::{key_i, key_j, Scratch};
-use crate::law::{ContactLaw, ContactOutput};
+use crate::law::lanes::{arr4, ContactOutputX4, F4, LANES, V4};
+use crate::law::ContactLaw;
 use crate::ledger::{Channels, Flows};
 use crate::math::Vec3;
 
 impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     /// Books the dissipative channels with mid-step velocities v̄ = v_after − ½ Δv_kick.
+    #[inline(never)]
     pub(super) fn ledger_pass(&mut self, flows: &mut Flows, u: Vec3) {
         let dt = self.cfg.dt;
         let b = &self.balls;
@@ -47,17 +49,21 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     }
 }
 
+/// What the ledger pass needs of four contacts: geometry, and the dissipative forces and
+/// torques they applied.
 #[inline(always)]
-pub(super) fn scratch_of(out: &ContactOutput, normal: Vec3, lever_i: f64, lever_j: f64) -> Scratch {
-    Scratch {
-        normal,
-        lever_i,
-        lever_j,
-        f_damp_n: out.normal.f_damping,
-        f_damp_t: out.tangential.damping,
-        torque_i: out.rolling.torque_i,
-        torque_j: out.rolling.torque_j,
-    }
+pub(super) fn scratch_x4(out: &ContactOutputX4, normal: V4, lever_i: F4, lever_j: F4) -> [Scratch; LANES] {
+    let (n, d, ti, tj) = (normal.lanes(), out.tangential.damping.lanes(), out.rolling.torque_i.lanes(), out.rolling.torque_j.lanes());
+    let (li, lj, fd) = (lever_i.to_array(), lever_j.to_array(), out.normal.f_damping.to_array());
+    arr4(|l| Scratch {
+        normal: n[l],
+        lever_i: li[l],
+        lever_j: lj[l],
+        f_damp_n: fd[l],
+        f_damp_t: d[l],
+        torque_i: ti[l],
+        torque_j: tj[l],
+    })
 }
 
 /// (normal damping, tangential damping, rolling) energy of one contact over the step [J].

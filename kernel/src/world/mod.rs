@@ -60,6 +60,11 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     /// the ledger pass needs of each (3 per ball at most, stored flat).
     wall_open: [[u32; 3]; N],
     wall_scratch: [[Scratch; 3]; N],
+    /// Overlap and normal of the open wall contacts of this step (the wall tests' output).
+    wall_delta: [[f64; 3]; N],
+    wall_normal: [[Vec3; 3]; N],
+    /// Balls that may touch a wall this step, in index order (the reject's output).
+    wall_near: [u32; N],
     n_wall_open: usize,
     walls: WallTable<L::History, N>,
     /// Drag force on each ball this step [N] (only when drag is on).
@@ -117,6 +122,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             pair_scratch: [Scratch::default(); C],
             wall_open: [[0; 3]; N],
             wall_scratch: [[Scratch::default(); 3]; N],
+            wall_delta: [[0.0; 3]; N],
+            wall_normal: [[Vec3::ZERO; 3]; N],
+            wall_near: [0; N],
             n_wall_open: 0,
             walls: WallTable::new(),
             drag_force: Axes::ZERO,

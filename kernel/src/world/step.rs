@@ -90,7 +90,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         self.n_active_pairs = 0;
         self.ball_ball_contacts(step_no, &mut flows.ball_ball, &mut elastic, timer);
         timer.enter(Stage::WallTests);
-        self.ball_wall_contacts(step_no, &mut flows.ball_wall, &mut elastic, &mut wall_spring, &mut wall_damp, &mut torque_eq24)?;
+        self.wall_tests(step_no, &mut flows.ball_wall)?;
+        self.wall_laws(&mut flows.ball_wall, &mut elastic, &mut wall_spring, &mut wall_damp, &mut torque_eq24, timer);
 
         // Body forces: air drag, relative to the air that moves with the jar.
         if self.cfg.drag.is_on() {
