@@ -2,24 +2,25 @@
 //! carry the history of the contacts among them) and the three wall slots of every ball.
 
 use crate::collisions::CollisionAccumulator;
-use crate::math::Vec3;
+use crate::law::lanes::{F4, V4};
 
-/// What the ledger pass needs of a contact after the kick: its geometry and the dissipative
-/// forces and torques it applied this step.
+/// What the ledger pass needs of four contacts after the kick (one lane each, in contact
+/// order: chunk k holds contacts 4k … 4k+3): their geometry and the dissipative forces and
+/// torques they applied this step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Scratch {
+pub struct ScratchX4 {
     /// Normal from partner to ball i.
-    pub normal: Vec3,
+    pub normal: V4,
     /// Lever arms R_i, R_j [m].
-    pub lever_i: f64,
-    pub lever_j: f64,
+    pub lever_i: F4,
+    pub lever_j: F4,
     /// Normal damping force along n [N].
-    pub f_damp_n: f64,
+    pub f_damp_n: F4,
     /// Tangential damping force [N].
-    pub f_damp_t: Vec3,
+    pub f_damp_t: V4,
     /// Rolling torques on i and j [N m].
-    pub torque_i: Vec3,
-    pub torque_j: Vec3,
+    pub torque_i: V4,
+    pub torque_j: V4,
 }
 
 /// Key of a ball–ball pair, i < j: (i << 16) | j.

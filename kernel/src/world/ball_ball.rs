@@ -140,7 +140,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let torque_j = arm.scale(neg(rj)).add(out.rolling.torque_j);
             let (f, torque_i, torque_j) = (f.lanes(), torque_i.lanes(), torque_j.lanes());
             let (stored, slip, spring) = (out.stored().to_array(), out.tangential.slip.to_array(), out.tangential.spring_term.to_array());
-            let scratch = scratch_x4(&out, nrm, ri, rj);
+            self.pair_scratch[a / LANES] = scratch_x4(&out, nrm, ri, rj);
             for l in 0..live {
                 let (s, i, j) = (slot[l], bi[l], bj[l]);
                 t.history[s] = hist[l];
@@ -152,7 +152,6 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 ch.sliding += slip[l];
                 ch.spring_term += spring[l];
                 t.collision[s].sliding += slip[l];
-                self.pair_scratch[a + l] = scratch[l];
             }
             open += live as u64;
             a += live;

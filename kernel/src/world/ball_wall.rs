@@ -126,7 +126,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let damp = nrm.scale(out.normal.f_damping).add(out.tangential.damping);
             let (f, torque, damp, nrm_l) = (f.lanes(), torque.lanes(), damp.lanes(), nrm.lanes());
             let (stored, slip, spring) = (out.stored().to_array(), out.tangential.slip.to_array(), out.tangential.spring_term.to_array());
-            let scratch = scratch_x4(&out, nrm, ri, F4::ZERO);
+            self.wall_scratch[a / LANES] = scratch_x4(&out, nrm, ri, F4::ZERO);
             let r = ri.to_array();
             for l in 0..live {
                 let (i, s) = (ball[l], slot[l]);
@@ -142,7 +142,6 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 ch.sliding += slip[l];
                 ch.spring_term += spring[l];
                 w.collision[i][s].sliding += slip[l];
-                self.wall_scratch.as_flattened_mut()[a + l] = scratch[l];
             }
             a += live;
         }

@@ -3,8 +3,9 @@
 
 use super::World;
 use crate::collisions::CollisionAccumulator;
-use crate::contacts::{key_i, key_j, Scratch};
-use crate::law::lanes::{arr4, ContactOutputX4, F4, LANES, V4};
+use super::ball_ball::gather;
+use crate::contacts::{key_i, key_j, ScratchX4};
+use crate::law::lanes::{arr4, neg, ContactOutputX4, F4, LANES, V4};
 use crate::law::ContactLaw;
 use crate::ledger::{Channels, Flows};
 use crate::math::Vec3;
@@ -17,7 +18,6 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let b = &self.balls;
         let (mv, mw) = (&self.mid_velocity, &self.mid_angular_velocity);
         let mid_v = |i: usize| mv.get(i);
-        let mid_w = |i: usize| mw.get(i);
         if self.cfg.drag.is_on() {
             for i in 0..b.len {
                 let f = self.drag_force.get(i);
@@ -26,25 +26,38 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             }
         }
         let t = &mut self.pairs[self.current];
-        for a in 0..self.n_active_pairs {
-            let s = self.active_pairs[a] as usize;
-            let k = t.key[s];
-            let (i, j) = (key_i(k), key_j(k));
-            let sc = &self.pair_scratch[a];
-            let (wi, wj) = (mid_w(i), mid_w(j));
-            let v_rel = mid_v(i) - mid_v(j) - (wi * sc.lever_i + wj * sc.lever_j).cross(sc.normal);
+        let n_pairs = self.n_active_pairs;
+        let mut a = 0usize;
+        while a < n_pairs {
+            let live = (n_pairs - a).min(LANES);
+            let slot = arr4(|l| self.active_pairs[a + l.min(live - 1)] as usize);
+            let key = arr4(|l| t.key[slot[l]]);
+            let (bi, bj) = (arr4(|l| key_i(key[l])), arr4(|l| key_j(key[l])));
+            let sc = &self.pair_scratch[a / LANES];
+            let (wi, wj) = (gather(mw, bi), gather(mw, bj));
+            let v_rel = gather(mv, bi).sub(gather(mv, bj)).sub(wi.scale(sc.lever_i).add(wj.scale(sc.lever_j)).cross(sc.normal));
             let e = dissipation(sc, v_rel, wi, wj, dt);
-            book(&mut flows.ball_ball, &mut t.collision[s], e);
+            for l in 0..live {
+                book(&mut flows.ball_ball, &mut t.collision[slot[l]], e, l);
+            }
+            a += live;
         }
         let w = &mut self.walls;
-        let keys = &self.wall_open.as_flattened()[..self.n_wall_open];
-        let scratch = &self.wall_scratch.as_flattened()[..self.n_wall_open];
-        for (&key, sc) in keys.iter().zip(scratch) {
-            let (i, slot) = ((key >> 2) as usize, (key & 3) as usize);
-            let wi = mid_w(i);
-            let v_rel = mid_v(i) - u - (wi * sc.lever_i).cross(sc.normal);
-            let e = dissipation(sc, v_rel, wi, Vec3::ZERO, dt);
-            book(&mut flows.ball_wall, &mut w.collision[i][slot], e);
+        let uu = V4::splat(u);
+        let n_wall = self.n_wall_open;
+        let mut a = 0usize;
+        while a < n_wall {
+            let live = (n_wall - a).min(LANES);
+            let key = arr4(|l| self.wall_open.as_flattened()[a + l.min(live - 1)]);
+            let (ball, slot) = (arr4(|l| (key[l] >> 2) as usize), arr4(|l| (key[l] & 3) as usize));
+            let sc = &self.wall_scratch[a / LANES];
+            let wi = gather(mw, ball);
+            let v_rel = gather(mv, ball).sub(uu).sub(wi.scale(sc.lever_i).cross(sc.normal));
+            let e = dissipation(sc, v_rel, wi, V4::ZERO, dt);
+            for l in 0..live {
+                book(&mut flows.ball_wall, &mut w.collision[ball[l]][slot[l]], e, l);
+            }
+            a += live;
         }
     }
 }
@@ -52,33 +65,35 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
 /// What the ledger pass needs of four contacts: geometry, and the dissipative forces and
 /// torques they applied.
 #[inline(always)]
-pub(super) fn scratch_x4(out: &ContactOutputX4, normal: V4, lever_i: F4, lever_j: F4) -> [Scratch; LANES] {
-    let (n, d, ti, tj) = (normal.lanes(), out.tangential.damping.lanes(), out.rolling.torque_i.lanes(), out.rolling.torque_j.lanes());
-    let (li, lj, fd) = (lever_i.to_array(), lever_j.to_array(), out.normal.f_damping.to_array());
-    arr4(|l| Scratch {
-        normal: n[l],
-        lever_i: li[l],
-        lever_j: lj[l],
-        f_damp_n: fd[l],
-        f_damp_t: d[l],
-        torque_i: ti[l],
-        torque_j: tj[l],
-    })
+pub(super) fn scratch_x4(out: &ContactOutputX4, normal: V4, lever_i: F4, lever_j: F4) -> ScratchX4 {
+    ScratchX4 {
+        normal,
+        lever_i,
+        lever_j,
+        f_damp_n: out.normal.f_damping,
+        f_damp_t: out.tangential.damping,
+        torque_i: out.rolling.torque_i,
+        torque_j: out.rolling.torque_j,
+    }
 }
 
-/// (normal damping, tangential damping, rolling) energy of one contact over the step [J].
+/// (normal damping, tangential damping, rolling) energy of four contacts over the step [J]:
+/// −F_n,d V̄_n dt, −F_t,d·V̄_t dt, −(τ_i·ω̄_i + τ_j·ω̄_j) dt.
 #[inline(always)]
-fn dissipation(sc: &Scratch, v_rel_mid: Vec3, wi_mid: Vec3, wj_mid: Vec3, dt: f64) -> (f64, f64, f64) {
+fn dissipation(sc: &ScratchX4, v_rel_mid: V4, wi_mid: V4, wj_mid: V4, dt: f64) -> [F4; 3] {
+    let dt = F4::splat(dt);
     let v_n = v_rel_mid.dot(sc.normal);
-    let v_t = v_rel_mid - sc.normal * v_n;
-    let e_n = -sc.f_damp_n * v_n * dt;
-    let e_t = -sc.f_damp_t.dot(v_t) * dt;
-    let e_r = -(sc.torque_i.dot(wi_mid) + sc.torque_j.dot(wj_mid)) * dt;
-    (e_n, e_t, e_r)
+    let v_t = v_rel_mid.sub(sc.normal.scale(v_n));
+    let e_n = neg(sc.f_damp_n) * v_n * dt;
+    let e_t = neg(sc.f_damp_t.dot(v_t)) * dt;
+    let e_r = neg(sc.torque_i.dot(wi_mid) + sc.torque_j.dot(wj_mid)) * dt;
+    [e_n, e_t, e_r]
 }
 
+/// Lane l of the energies into the channels and the contact's collision.
 #[inline(always)]
-fn book(ch: &mut Channels, acc: &mut CollisionAccumulator, (e_n, e_t, e_r): (f64, f64, f64)) {
+fn book(ch: &mut Channels, acc: &mut CollisionAccumulator, e: [F4; 3], l: usize) {
+    let (e_n, e_t, e_r) = (e[0].to_array()[l], e[1].to_array()[l], e[2].to_array()[l]);
     ch.normal_damping += e_n;
     ch.tangential_damping += e_t;
     ch.rolling += e_r;

@@ -19,7 +19,7 @@ pub use config::{BallInit, Drag, WorldConfig};
 pub use stats::{DriveStats, JarProbe, WorkCounters};
 
 use crate::collisions::CollisionStats;
-use crate::contacts::{PairTable, Scratch, WallTable};
+use crate::contacts::{PairTable, ScratchX4, WallTable};
 use crate::error::{CommandError, ConfigError, StepError};
 use crate::fill;
 use crate::grid::CellGrid;
@@ -55,11 +55,11 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     n_active_pairs: usize,
     /// What the ledger pass needs of the open pair `active_pairs[a]`, at a (contiguous, so the
     /// pass after the kick streams through it).
-    pair_scratch: [Scratch; C],
+    pair_scratch: [ScratchX4; C],
     /// Open wall contacts of this step, in ball then slot order: (ball << 2) | slot, and what
     /// the ledger pass needs of each (3 per ball at most, stored flat).
     wall_open: [[u32; 3]; N],
-    wall_scratch: [[Scratch; 3]; N],
+    wall_scratch: [ScratchX4; N],
     /// Overlap and normal of the open wall contacts of this step (the wall tests' output).
     wall_delta: [[f64; 3]; N],
     wall_normal: [[Vec3; 3]; N],
@@ -119,9 +119,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             current: 0,
             active_pairs: [0; C],
             n_active_pairs: 0,
-            pair_scratch: [Scratch::default(); C],
+            pair_scratch: [ScratchX4::default(); C],
             wall_open: [[0; 3]; N],
-            wall_scratch: [[Scratch::default(); 3]; N],
+            wall_scratch: [ScratchX4::default(); N],
             wall_delta: [[0.0; 3]; N],
             wall_normal: [[Vec3::ZERO; 3]; N],
             wall_near: [0; N],
