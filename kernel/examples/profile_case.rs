@@ -20,6 +20,9 @@ fn main() {
                 std::process::exit(2);
             };
             let mut w = common::driven_cached(case, tag);
+            if let Some(f) = std::env::var("SKIN").ok().and_then(|s| s.parse().ok()) {
+                w.set_skin_fraction(f).unwrap();
+            }
             let t = Instant::now();
             w.run(steps).unwrap();
             let us = t.elapsed().as_secs_f64() * 1e6 / steps as f64;

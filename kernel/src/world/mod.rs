@@ -211,6 +211,20 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         })
     }
 
+    /// Sets the neighbour-list skin as a fraction of the largest radius; the list is rebuilt at
+    /// the next step. The results do not depend on it (pairs act only when they overlap, always
+    /// in key order), only the speed does: a thinner skin means fewer candidate pairs and more
+    /// rebuilds.
+    pub fn set_skin_fraction(&mut self, fraction: f64) -> Result<(), ConfigError> {
+        if !(fraction.is_finite() && fraction > 0.0) {
+            return Err(ConfigError::Invalid { what: "world", key: "skin_fraction", value: fraction, expected: "finite and > 0" });
+        }
+        self.cfg.skin_fraction = fraction;
+        self.skin = fraction * self.r_max;
+        self.needs_rebuild = true;
+        Ok(())
+    }
+
     /// Sets the rpm setpoint; takes effect at the next step through the ramp.
     pub fn set_rpm(&mut self, rpm: f64) -> Result<(), CommandError> {
         self.jar.set_rpm(rpm)
