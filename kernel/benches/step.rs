@@ -3,7 +3,7 @@
 
 mod common;
 use common::{driven, CASES};
-use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use criterion::{criterion_group, Criterion, Throughput};
 use std::time::Instant;
 
 const STEPS: u64 = 2000;
@@ -38,6 +38,33 @@ fn bench(c: &mut Criterion) {
         g.bench_function(case.name, |b| b.iter(|| w.run(STEPS).unwrap()));
     }
     g.finish();
+
+    // Case (c) with a second thread from a pool (rayon): the same bits, the laws in two halves.
+    let mut g = c.benchmark_group("driven_step_two_threads");
+    g.sample_size(20);
+    g.throughput(Throughput::Elements(STEPS));
+    let case = &CASES[2];
+    let mut w = driven(case);
+    let mut per_step: Vec<f64> = (0..15)
+        .map(|_| {
+            let t = Instant::now();
+            w.run_with(STEPS, &Pool).unwrap();
+            t.elapsed().as_secs_f64() / STEPS as f64
+        })
+        .collect();
+    per_step.sort_by(f64::total_cmp);
+    let med = per_step[per_step.len() / 2];
+    eprintln!("{} on two threads: median {:.3} µs/step, real-time factor {:.3}", case.name, med * 1e6, w.dt() / med);
+    g.bench_function(case.name, |b| b.iter(|| w.run_with(STEPS, &Pool).unwrap()));
+    g.finish();
+}
+
+/// The host's second thread: rayon's pool.
+struct Pool;
+impl millstone_kernel::Fork for Pool {
+    fn join<A: FnOnce() + Send, B: FnOnce() + Send>(&self, a: A, b: B) {
+        rayon::join(a, b);
+    }
 }
 
 criterion_group!(benches, bench);

@@ -8,6 +8,14 @@
 mod common;
 use std::time::Instant;
 
+/// The host's second thread (THREADS=2): rayon's pool.
+struct Pool;
+impl millstone_kernel::Fork for Pool {
+    fn join<A: FnOnce() + Send, B: FnOnce() + Send>(&self, a: A, b: B) {
+        rayon::join(a, b);
+    }
+}
+
 fn main() {
     std::thread::Builder::new()
         .stack_size(512 << 20)
@@ -23,8 +31,13 @@ fn main() {
             if let Some(f) = std::env::var("SKIN").ok().and_then(|s| s.parse().ok()) {
                 w.set_skin_fraction(f).unwrap();
             }
+            let threads = std::env::var("THREADS").ok().and_then(|s| s.parse::<usize>().ok()).unwrap_or(1);
             let t = Instant::now();
-            w.run(steps).unwrap();
+            if threads > 1 {
+                w.run_with(steps, &Pool).unwrap();
+            } else {
+                w.run(steps).unwrap();
+            }
             let us = t.elapsed().as_secs_f64() * 1e6 / steps as f64;
             let k = w.counters();
             println!(

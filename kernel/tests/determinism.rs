@@ -105,3 +105,58 @@ fn no_platform_divergent_float_operations() {
         }
     }
 }
+
+/// Two threads from the host: each half on its own thread, joined per call (std's scoped
+/// threads; slow, but a real second thread).
+struct ScopedThreads;
+impl millstone_kernel::Fork for ScopedThreads {
+    fn join<A: FnOnce() + Send, B: FnOnce() + Send>(&self, a: A, b: B) {
+        std::thread::scope(|s| {
+            let other = s.spawn(b);
+            a();
+            other.join().unwrap();
+        });
+    }
+}
+
+/// The pool of a host that keeps its threads (rayon).
+struct Pool;
+impl millstone_kernel::Fork for Pool {
+    fn join<A: FnOnce() + Send, B: FnOnce() + Send>(&self, a: A, b: B) {
+        rayon::join(a, b);
+    }
+}
+
+/// The same bits for any thread count: a dense 5 mm charge (enough open contacts that the
+/// step splits) driven at 1200 rpm, stepped serially, on two scoped threads and on a pool.
+#[test]
+fn two_threads_same_bits() {
+    type Big = World<512, 4096, HertzMindlin>;
+    let cfg = WorldConfig::default();
+    let mut start = Box::new(Big::new(cfg, cfg.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
+    start.fill(400, 0.005, 5).unwrap();
+    start.run(40_000).unwrap();
+    start.set_rpm(1200.0).unwrap();
+    let mut tape = Tape::default();
+    start.visit_state(&mut tape).unwrap();
+    let fresh = |tape: &Tape| {
+        let mut w = Box::new(Big::new(cfg, cfg.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
+        let mut t = Tape { values: tape.values.clone(), read: Some(0) };
+        w.visit_state(&mut t).unwrap();
+        w
+    };
+    let (mut serial, mut scoped, mut pool) = (fresh(&tape), fresh(&tape), fresh(&tape));
+    let mut most_open = 0;
+    for _ in 0..600 {
+        serial.step().unwrap();
+        most_open = most_open.max(serial.counters().open_ball_ball as usize);
+    }
+    scoped.run_with(600, &ScopedThreads).unwrap();
+    pool.run_with(600, &Pool).unwrap();
+    assert!(most_open >= millstone_kernel::parallel::MIN_CONTACTS_TO_SPLIT, "the step never split: {most_open} open contacts");
+    assert_eq!(serial.state_hash(), scoped.state_hash());
+    assert_eq!(serial.state_hash(), pool.state_hash());
+    assert_eq!(serial.ledger().total, scoped.ledger().total);
+    assert_eq!(serial.ledger().total, pool.ledger().total);
+    assert_eq!(serial.collisions_with_open(), pool.collisions_with_open());
+}

@@ -161,8 +161,8 @@ pub struct Separation {
 }
 
 /// Slot 1: normal force.
-pub trait NormalLaw {
-    type History: Copy + Default + crate::snapshot::Visit;
+pub trait NormalLaw: Sync {
+    type History: Copy + Default + crate::snapshot::Visit + Send;
     fn force(&self, h: &mut Self::History, k: &Kinematics) -> NormalOutput;
     /// Four contacts side by side ([`lanes`]); by default one lane at a time through
     /// [`NormalLaw::force`]. A law that overrides it gives the same bits per lane.
@@ -173,8 +173,8 @@ pub trait NormalLaw {
 }
 
 /// Slot 2: cohesion.
-pub trait CohesionLaw {
-    type History: Copy + Default + crate::snapshot::Visit;
+pub trait CohesionLaw: Sync {
+    type History: Copy + Default + crate::snapshot::Visit + Send;
     fn force(&self, h: &mut Self::History, k: &Kinematics, n: &NormalOutput) -> CohesionOutput;
     /// Four contacts side by side; by default one lane at a time.
     #[inline(always)]
@@ -184,8 +184,8 @@ pub trait CohesionLaw {
 }
 
 /// Slot 3: tangential force with Coulomb limit.
-pub trait TangentialLaw {
-    type History: Copy + Default + crate::snapshot::Visit;
+pub trait TangentialLaw: Sync {
+    type History: Copy + Default + crate::snapshot::Visit + Send;
     fn force(&self, h: &mut Self::History, k: &Kinematics, n: &NormalOutput, load: f64) -> TangentialOutput;
     /// Four contacts side by side; by default one lane at a time.
     #[inline(always)]
@@ -200,8 +200,8 @@ pub trait TangentialLaw {
 }
 
 /// Slot 4: rolling resistance.
-pub trait RollingLaw {
-    type History: Copy + Default + crate::snapshot::Visit;
+pub trait RollingLaw: Sync {
+    type History: Copy + Default + crate::snapshot::Visit + Send;
     fn torque(&self, h: &mut Self::History, k: &Kinematics, load: f64) -> RollingOutput;
     /// Four contacts side by side; by default one lane at a time.
     #[inline(always)]
@@ -211,9 +211,10 @@ pub trait RollingLaw {
     }
 }
 
-/// A complete contact law: what the world calls for every contact.
-pub trait ContactLaw {
-    type History: Copy + Default + crate::snapshot::Visit;
+/// A complete contact law: what the world calls for every contact. Laws are shared by the
+/// host's threads and histories move between them ([`crate::parallel`]): plain data is both.
+pub trait ContactLaw: Sync {
+    type History: Copy + Default + crate::snapshot::Visit + Send;
     fn evaluate(&self, h: &mut Self::History, k: &Kinematics) -> ContactOutput;
     fn separate(&self, h: &Self::History) -> Separation;
     /// Four contacts side by side (what the world's contact pipeline calls); by default one

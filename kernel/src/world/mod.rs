@@ -56,6 +56,8 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     /// What the ledger pass needs of the open pair `active_pairs[a]`, at a (contiguous, so the
     /// pass after the kick streams through it).
     pair_scratch: [ScratchX4; C],
+    /// What each open pair's law gives the scatter, at a (contact order).
+    pair_out: [ball_ball::PairOut; C],
     /// Open wall contacts of this step, in ball then slot order: (ball << 2) | slot, and what
     /// the ledger pass needs of each (3 per ball at most, stored flat).
     wall_open: [[u32; 3]; N],
@@ -120,6 +122,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             active_pairs: [0; C],
             n_active_pairs: 0,
             pair_scratch: [ScratchX4::default(); C],
+            pair_out: [ball_ball::PairOut::default(); C],
             wall_open: [[0; 3]; N],
             wall_scratch: [ScratchX4::default(); N],
             wall_delta: [[0.0; 3]; N],

@@ -5,6 +5,7 @@ use crate::error::StepError;
 use crate::law::ContactLaw;
 use crate::ledger::Flows;
 use crate::math::{Vec3, PI};
+use crate::parallel::{Fork, Serial};
 use crate::profile::{Stage, StageTimer};
 
 impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
@@ -29,7 +30,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         if let Some(_) = self.failed {
             return Err(StepError::Poisoned);
         }
-        let r = self.step_inner(&mut ());
+        let r = self.step_inner(&mut (), &Serial);
         if let Err(e) = r {
             self.failed = Some(e);
         }
@@ -42,7 +43,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         if let Some(_) = self.failed {
             return Err(StepError::Poisoned);
         }
-        let r = self.step_inner(timer);
+        let r = self.step_inner(timer, &Serial);
         timer.exit();
         if let Err(e) = r {
             self.failed = Some(e);
@@ -58,7 +59,28 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         Ok(())
     }
 
-    fn step_inner(&mut self, timer: &mut impl StageTimer) -> Result<(), StepError> {
+    /// Like [`World::step`], with the host's threads: `fork` runs the two halves of the stages
+    /// that split (see [`crate::parallel`]). The same bits as [`World::step`], for any `fork`.
+    pub fn step_with<F: Fork>(&mut self, fork: &F) -> Result<(), StepError> {
+        if let Some(_) = self.failed {
+            return Err(StepError::Poisoned);
+        }
+        let r = self.step_inner(&mut (), fork);
+        if let Err(e) = r {
+            self.failed = Some(e);
+        }
+        r
+    }
+
+    /// Runs `n` steps with the host's threads, stopping at the first error.
+    pub fn run_with<F: Fork>(&mut self, n: u64, fork: &F) -> Result<(), StepError> {
+        for _ in 0..n {
+            self.step_with(fork)?;
+        }
+        Ok(())
+    }
+
+    fn step_inner<F: Fork>(&mut self, timer: &mut impl StageTimer, fork: &F) -> Result<(), StepError> {
         let dt = self.cfg.dt;
         let n = self.balls.len;
         let step_no = self.step + 1;
@@ -88,7 +110,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let mut wall_damp = Vec3::ZERO;
         let mut torque_eq24 = 0.0;
         self.n_active_pairs = 0;
-        self.ball_ball_contacts(step_no, &mut flows.ball_ball, &mut elastic, timer);
+        self.ball_ball_contacts(step_no, &mut flows.ball_ball, &mut elastic, timer, fork);
         timer.enter(Stage::WallTests);
         self.wall_tests(step_no, &mut flows.ball_wall)?;
         self.wall_laws(&mut flows.ball_wall, &mut elastic, &mut wall_spring, &mut wall_damp, &mut torque_eq24, timer);
