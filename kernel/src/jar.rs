@@ -62,6 +62,22 @@ impl WallShape {
         }
     }
 
+    /// Distance from p (jar frame) to each wall slot of [`Wall::ALL`], measured inward, with the
+    /// inward normal: the values [`WallShape::touching`] gives where a ball touches (a wall the
+    /// shape lacks is infinitely far). One square root at most (the half-cylinders).
+    #[inline(always)]
+    pub fn distances(self, jar: &Stadium, p: Vec3) -> [(f64, Vec3); 3] {
+        let (up, down) = (Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, 0.0, -1.0));
+        match self {
+            WallShape::Jar => {
+                let half_depth = 0.5 * jar.depth_m;
+                let (d, n, _) = jar.side_distance(p);
+                [(p.z + half_depth, up), (half_depth - p.z, down), (d, n)]
+            }
+            WallShape::Plate => [(p.z, up), (f64::INFINITY, down), (f64::INFINITY, up)],
+        }
+    }
+
     /// A cheap sufficient test (no square root) that a ball touches no wall; `false` means
     /// "maybe touching", to be settled by [`WallShape::touching`].
     #[inline(always)]

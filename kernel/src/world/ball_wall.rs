@@ -7,7 +7,6 @@ use super::ledger_pass::scratch_x4;
 use super::World;
 use crate::collisions::CollisionAccumulator;
 use crate::error::StepError;
-use crate::jar::Wall;
 use crate::law::lanes::{arr4, f4, neg, KinematicsX4, F4, LANES, V4};
 use crate::law::ContactLaw;
 use crate::ledger::Channels;
@@ -42,8 +41,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let i = i as usize;
             let p = b.position.get(i) - x_jar;
             let ri = b.radius[i];
-            for (slot, &wall) in Wall::ALL.iter().enumerate() {
-                let Some((dist, nrm)) = shape.touching(&jar, wall, p, ri) else {
+            let walls = shape.distances(&jar, p);
+            for (slot, &(dist, nrm)) in walls.iter().enumerate() {
+                if !(dist < ri) {
                     if w.active[i][slot] {
                         w.active[i][slot] = false;
                         ch.spring_term += law.separate(&w.history[i][slot]).spring_term;
@@ -51,7 +51,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                         w.history[i][slot] = L::History::default();
                     }
                     continue;
-                };
+                }
                 let delta = ri - dist;
                 if !(delta < ri) {
                     return Err(StepError::Escaped { ball: i, step: step_no });
