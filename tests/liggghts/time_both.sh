@@ -39,7 +39,7 @@ results="$work/results.txt"
 for r in $(seq 1 "$rounds"); do
     for c in $cases; do
         read -r pack d e mu mur rpm skin binsz <<<"$(args_of "$c")"
-        (cd "$work" && liggghts -in timing.in -log "t_$c.log" -screen none -var pack "$pack" -var d "$d" -var e "$e" \
+        (cd "$work" && liggghts -in timing.in -log "t_$c.log" -var pack "$pack" -var d "$d" -var e "$e" \
             -var mu "$mu" -var mur "$mur" -var rpm "$rpm" -var skin "$skin" -var binsz "$binsz" -var nevery 1 \
             -var ndelay 0 -var mover var -var nsettle 105300 -var nwarm 52632 -var ntime 100000 -var stamp "t_$c.stamp" >/dev/null)
         lig=$(grep 'Loop time' "$work/t_$c.log" | tail -1 | awk '{printf "%.3f", $4 / $9 * 1e6}')
