@@ -33,5 +33,23 @@ fn main() {
         let ns = t.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
         if rep > 0 { println!("{ns:.1} ns per contact evaluation"); }
     }
+    // The same contacts four side by side (what the world's pipeline calls).
+    use millstone_kernel::law::lanes::KinematicsX4;
+    let k4: Vec<KinematicsX4> = kin.chunks(4).map(|c| KinematicsX4::from_lanes(&[c[0], c[1], c[2], c[3]])).collect();
+    let mut h4 = vec![[<HertzMindlin as ContactLaw>::History::default(); 4]; n / 4];
+    for rep in 0..5 {
+        let t = Instant::now();
+        let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(2000);
+        for _ in 0..reps {
+            for k in 0..n / 4 {
+                let o = law.evaluate_x4(&mut h4[k], &k4[k]);
+                acc += (o.f_normal() + o.tangential.force.x + o.rolling.torque_i.y).reduce_add();
+            }
+        }
+        let ns = t.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
+        if rep > 0 {
+            println!("{ns:.1} ns per contact, four lanes at a time");
+        }
+    }
     println!("{acc:e}");
 }
