@@ -13,6 +13,7 @@ pub mod law;
 pub mod ledger;
 pub mod material;
 pub mod math;
+pub mod mesh;
 pub mod rng;
 pub mod snapshot;
 pub mod state;

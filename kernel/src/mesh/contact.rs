@@ -1,0 +1,381 @@
+//! Ball–triangle contacts on a [`TriMesh`] through its [`TriGrid`], with de-duplication.
+//!
+//! Per triangle (Ericson, *Real-Time Collision Detection*, 2005, §5.1.5, "closest point on
+//! triangle to point"): the closest point q of the triangle to the ball centre c and its Voronoi
+//! region: the face, edge k (v_k → v_(k+1)) or vertex k.
+//!
+//! De-duplication, after LIGGGHTS (`surface_mesh_I.h` marks a shared edge inactive on both
+//! triangles when they are coplanar and active on one only otherwise, a shared corner active on
+//! one triangle only; `fix_contact_history_mesh_I.h` keeps one face contact per group of coplanar
+//! neighbours and copies its history to the next coplanar triangle), written our own way:
+//! 1. **One contact per smooth patch**: of the triangles of one patch the ball touches, the one
+//!    nearest the centre (smallest |c − q|; on a tie the face region, then the lower triangle id).
+//!    The nearest point of the patch's surface is the nearest of its triangles' nearest points,
+//!    so this is the exact contact of a ball with the (piecewise-flat) patch. It contains
+//!    LIGGGHTS' rule: when triangle A's nearest point lies on an edge or vertex it shares with B,
+//!    that point is in B too, so B is at least as near (a face contact of B wins).
+//! 2. **Across patches**: an edge or vertex contact is dropped when a triangle of another
+//!    patch's kept contact shares that edge or vertex and has a face contact there; edge or
+//!    vertex contacts of different patches at the same point (|q_a − q_b| ≤ 1e-12 m) are merged
+//!    into one (the lower triangle id).
+//!
+//! A ball in a corner between two patches (the stadium's flat face and its side wall) has two
+//! contacts; a ball on a seam of the flat face, or on the crease of two facets of the side wall,
+//! has one.
+//!
+//! Which side counts: a ball touches a triangle when |c − q| < r and c is in front of the
+//! triangle's plane (n·c − n·v0 > 0), or, for the face region only, behind it by less than r (a
+//! ball pushed part-way through is pushed back out along n, with distance n·c − n·v0 < 0, as the
+//! analytic wall does with its negative distances).
+
+use super::index::TriGrid;
+use super::trimesh::TriMesh;
+use super::{MeshError, MeshOptions};
+use crate::math::{sqrt, Vec3};
+
+/// Where on a triangle the closest point lies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Region {
+    /// Inside the face; the contact normal is the triangle's normal.
+    Face,
+    /// On edge k (from vertex k to vertex (k+1) mod 3).
+    Edge(u8),
+    /// At vertex k.
+    Vertex(u8),
+}
+
+/// What a contact's tangential history follows from step to step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum HistoryCarry {
+    /// One history per (ball, patch): a ball rolling across the triangles of a smooth surface
+    /// keeps its history and its collision, as on the analytic wall. The default.
+    #[default]
+    WithinPatch,
+    /// One history per (ball, triangle): moving to another triangle starts a new contact with a
+    /// zero history (LIGGGHTS on a faceted wall: its coplanar groups aside, each triangle its own).
+    PerTriangle,
+}
+
+/// One ball–mesh contact, in the jar frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshContact {
+    /// From the ball centre to the surface [m]; overlap = radius − distance. Negative when the
+    /// centre is behind a face it touches.
+    pub distance: f64,
+    /// Unit normal from the surface toward the ball centre.
+    pub normal: Vec3,
+    /// Closest point on the mesh [m].
+    pub point: Vec3,
+    /// Triangle (0-based, file order).
+    pub triangle: u32,
+    /// Smooth patch of the triangle.
+    pub patch: u32,
+    /// Region of the triangle the point lies in.
+    pub region: Region,
+}
+
+impl MeshContact {
+    pub const NONE: MeshContact = MeshContact {
+        distance: f64::INFINITY,
+        normal: Vec3::ZERO,
+        point: Vec3::ZERO,
+        triangle: u32::MAX,
+        patch: u32::MAX,
+        region: Region::Face,
+    };
+
+    /// The key the world stores this contact's tangential history under (per ball): the patch
+    /// or the triangle, as `carry` says. Stable from step to step while the ball stays on it.
+    #[inline(always)]
+    pub fn history_key(&self, carry: HistoryCarry) -> u32 {
+        match carry {
+            HistoryCarry::WithinPatch => self.patch,
+            HistoryCarry::PerTriangle => self.triangle,
+        }
+    }
+}
+
+/// Closest point q on triangle (a, b, c) to p and its region (Ericson 2005, §5.1.5: the
+/// barycentric signs of p's projection decided from six dot products, no square root).
+#[inline(always)]
+pub fn closest_point(p: Vec3, [a, b, c]: [Vec3; 3]) -> (Vec3, Region) {
+    let ab = b - a;
+    let ac = c - a;
+    let ap = p - a;
+    let d1 = ab.dot(ap);
+    let d2 = ac.dot(ap);
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (a, Region::Vertex(0));
+    }
+    let bp = p - b;
+    let d3 = ab.dot(bp);
+    let d4 = ac.dot(bp);
+    if d3 >= 0.0 && d4 <= d3 {
+        return (b, Region::Vertex(1));
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (a + ab * v, Region::Edge(0));
+    }
+    let cp = p - c;
+    let d5 = ab.dot(cp);
+    let d6 = ac.dot(cp);
+    if d6 >= 0.0 && d5 <= d6 {
+        return (c, Region::Vertex(2));
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return (a + ac * w, Region::Edge(2));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (b + (c - b) * w, Region::Edge(1));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    (a + ab * (vb * denom) + ac * (vc * denom), Region::Face)
+}
+
+/// Distances within this are one point (merging) or a tie (patch choice) [m].
+const SAME_POINT_M: f64 = 1e-12;
+/// An edge or vertex nearest point within this fraction of the radius from the foot of the
+/// perpendicular on the plane counts as the face's.
+const FOOT_TOLERANCE: f64 = 1e-9;
+
+/// A wall made of a triangle mesh: the mesh (`T` triangles), its grid (`G` cells, `R` triangle
+/// references) and the reach the grid was built for.
+#[derive(Clone, Debug)]
+pub struct MeshWall<const T: usize, const G: usize, const R: usize> {
+    mesh: TriMesh<T>,
+    grid: TriGrid<G, R>,
+}
+
+impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
+    /// Reads and validates an STL file and indexes it.
+    pub fn from_stl(bytes: &[u8], opts: &MeshOptions) -> Result<Self, MeshError> {
+        Self::from_mesh(TriMesh::from_stl(bytes, opts)?, opts)
+    }
+
+    /// Indexes a validated mesh for balls up to `opts.max_ball_radius_m`.
+    pub fn from_mesh(mesh: TriMesh<T>, opts: &MeshOptions) -> Result<Self, MeshError> {
+        let grid = TriGrid::new(&mesh, opts)?;
+        Ok(MeshWall { mesh, grid })
+    }
+
+    pub fn mesh(&self) -> &TriMesh<T> {
+        &self.mesh
+    }
+    pub fn grid(&self) -> &TriGrid<G, R> {
+        &self.grid
+    }
+
+    /// The contacts of a ball (centre in the jar frame [m], radius [m] ≤ the grid's reach) with
+    /// the mesh, de-duplicated (module doc), written to `out` in increasing patch order of first
+    /// touch. Returns the number found; when that exceeds `out.len()` the deepest `out.len()`
+    /// are kept (the world counts the overflow). No allocation, no square root for a triangle
+    /// whose plane is farther than r or whose nearest point is farther than r.
+    #[inline]
+    pub fn contacts(&self, centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
+        let cand = self.grid.candidates(centre);
+        if cand.is_empty() {
+            return 0;
+        }
+        let m = &self.mesh;
+        let r2 = radius * radius;
+        let mut n = 0usize;
+        let mut found = 0usize;
+        for &t in cand {
+            let t = t as usize;
+            let nt = m.n[t];
+            let dp = nt.dot(centre) - m.offset[t];
+            if dp >= radius || dp <= -radius {
+                continue;
+            }
+            let patch = m.patch[t];
+            let slot = out[..n].iter().position(|o| o.patch == patch);
+            // Every point of t is at least dp from the centre: a kept contact of this patch
+            // nearer than dp (or a face contact as near: it wins the tie) cannot be beaten.
+            if let Some(k) = slot {
+                let o = &out[k];
+                if o.distance < dp - SAME_POINT_M || (o.distance <= dp + SAME_POINT_M && o.region == Region::Face) {
+                    continue;
+                }
+            }
+            let (q, region) = closest_point(centre, m.v[t]);
+            let (dist, normal, region) = if region == Region::Face {
+                (dp, nt, region)
+            } else {
+                let d = centre - q;
+                let d2 = d.norm2();
+                if dp <= 0.0 || d2 >= r2 {
+                    continue;
+                }
+                // The nearest point is on the boundary but (to round-off) at the foot of the
+                // perpendicular, e.g. a ball above a seam of a flat face: the face's contact,
+                // exact distance and normal.
+                let lateral = d - nt * dp;
+                let tol = FOOT_TOLERANCE * radius;
+                if lateral.norm2() <= tol * tol {
+                    (dp, nt, Region::Face)
+                } else {
+                    let dist = sqrt(d2);
+                    // NOTE: dist > 0 here since dp > 0.
+                    (dist, d * (1.0 / dist), region)
+                }
+            };
+            let c = MeshContact { distance: dist, normal, point: q, triangle: t as u32, patch, region };
+            // 1. One contact per patch: the nearest (ties: face, then lower id, which came first).
+            if let Some(k) = slot {
+                let o = &out[k];
+                let nearer = c.distance < o.distance - SAME_POINT_M
+                    || (c.distance <= o.distance + SAME_POINT_M && c.region == Region::Face && o.region != Region::Face);
+                if nearer {
+                    out[k] = c;
+                }
+                continue;
+            }
+            found += 1;
+            if n < out.len() {
+                out[n] = c;
+                n += 1;
+            } else if let Some((k, _)) = out.iter().enumerate().max_by(|a, b| a.1.distance.total_cmp(&b.1.distance)) {
+                if c.distance < out[k].distance {
+                    out[k] = c;
+                }
+            }
+        }
+        // 2. Across patches: drop edge/vertex contacts covered by a neighbour's face contact,
+        // merge coincident edge/vertex contacts.
+        let mut k = 0;
+        while k < n {
+            let c = out[k];
+            let drop = c.region != Region::Face
+                && out[..n].iter().enumerate().any(|(j, o)| {
+                    j != k
+                        && if o.region == Region::Face {
+                            self.shares_feature(c, o.triangle as usize)
+                        } else {
+                            (o.point - c.point).norm2() <= SAME_POINT_M * SAME_POINT_M && o.triangle < c.triangle
+                        }
+                });
+            if drop {
+                out.copy_within(k + 1..n, k);
+                n -= 1;
+                found -= 1;
+            } else {
+                k += 1;
+            }
+        }
+        found
+    }
+
+    /// Whether triangle u contains the edge or vertex of contact c (by welded vertex ids).
+    fn shares_feature(&self, c: MeshContact, u: usize) -> bool {
+        let t = c.triangle as usize;
+        let ids = self.mesh.vid[t];
+        match c.region {
+            Region::Face => false,
+            Region::Vertex(k) => self.mesh.has_vertex(u, ids[k as usize]),
+            Region::Edge(k) => {
+                let k = k as usize;
+                self.mesh.has_vertex(u, ids[k]) && self.mesh.has_vertex(u, ids[(k + 1) % 3])
+            }
+        }
+    }
+
+    /// Whether p lies inside the closed mesh: generalised winding number w = Σ Ω_t / 4π with the
+    /// solid angle of each triangle seen from p (Van Oosterom & Strackee 1983:
+    /// tan(Ω/2) = a·(b×c) / (|a||b||c| + (a·b)|c| + (b·c)|a| + (c·a)|b|), a, b, c from p to the
+    /// vertices); with inward normals w = −1 inside, 0 outside. O(T): for construction checks.
+    pub fn contains_point(&self, p: Vec3) -> bool {
+        let mut w = 0.0;
+        for t in 0..self.mesh.len {
+            let [a, b, c] = self.mesh.v[t].map(|v| v - p);
+            let (la, lb, lc) = (a.norm(), b.norm(), c.norm());
+            let num = a.dot(b.cross(c));
+            let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+            w += 2.0 * libm::atan2(num, den);
+        }
+        w / (4.0 * crate::math::PI) < -0.5
+    }
+
+    /// Distance from p to the nearest point of the mesh [m] (unsigned), by brute force over all
+    /// triangles. O(T): for construction checks and tests.
+    pub fn distance_to_mesh(&self, p: Vec3) -> f64 {
+        let mut best = f64::INFINITY;
+        for t in 0..self.mesh.len {
+            let (q, _) = closest_point(p, self.mesh.v[t]);
+            best = best.min((p - q).norm2());
+        }
+        sqrt(best)
+    }
+
+    /// Whether a ball of radius r at p (jar frame) lies inside the mesh without touching it (the
+    /// mesh's [`crate::Stadium::contains_ball`]). O(T).
+    pub fn contains_ball(&self, p: Vec3, r: f64) -> bool {
+        self.contains_point(p) && self.distance_to_mesh(p) > r
+    }
+
+    /// The radius of the largest sphere inside the mesh, estimated from below [m]: the best of
+    /// 16 × 16 × 16 points spread over the mesh's bounds (inside, largest distance to the mesh;
+    /// 16 per axis whatever the aspect ratio, so a thin part is still sampled), refined by a
+    /// pattern search (steps of half the sample spacing, halved down to 1e-9 of the mesh size,
+    /// along ±x, ±y, ±z). O(4096 T): call it once at construction.
+    pub fn inscribed_radius(&self) -> f64 {
+        const NS: usize = 16;
+        let (lo, hi) = self.mesh.bounds();
+        let ext = hi - lo;
+        let mut best = (0.0, (lo + hi) * 0.5);
+        for iz in 0..NS {
+            for iy in 0..NS {
+                for ix in 0..NS {
+                    let f = |i: usize| (i as f64 + 0.5) / NS as f64;
+                    let p = lo + Vec3::new(ext.x * f(ix), ext.y * f(iy), ext.z * f(iz));
+                    let d = self.distance_to_mesh(p);
+                    if d > best.0 && self.contains_point(p) {
+                        best = (d, p);
+                    }
+                }
+            }
+        }
+        let h = ext.x.max(ext.y).max(ext.z) / NS as f64;
+        let size = (hi - lo).norm();
+        let mut step = 0.5 * h;
+        while step > 1e-9 * size {
+            let mut moved = false;
+            for dir in [(1.0, 0.0, 0.0), (-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, 1.0), (0.0, 0.0, -1.0)] {
+                let p = best.1 + Vec3::new(dir.0, dir.1, dir.2) * step;
+                let d = self.distance_to_mesh(p);
+                if d > best.0 && self.contains_point(p) {
+                    best = (d, p);
+                    moved = true;
+                }
+            }
+            if !moved {
+                step *= 0.5;
+            }
+        }
+        best.0
+    }
+
+    /// Whether balls of radius r can be simulated with this mesh: within the grid's reach,
+    /// smaller than the largest inscribed sphere ([`MeshWall::inscribed_radius`]), and smaller
+    /// than the smallest concave radius of curvature inside a smooth patch (one contact per patch
+    /// would miss a second touch). O(G T): call once at construction.
+    pub fn check_ball(&self, r: f64) -> Result<(), MeshError> {
+        if !(r > 0.0 && r <= self.grid.reach()) {
+            return Err(MeshError::BallBeyondReach { radius: r, reach: self.grid.reach() });
+        }
+        let (rho, triangle, edge) = self.mesh.concave_radius();
+        if r >= rho {
+            return Err(MeshError::BallTooLargeForPatch { radius: r, curvature_radius: rho, triangle, edge });
+        }
+        let inscribed = self.inscribed_radius();
+        if r >= inscribed {
+            return Err(MeshError::BallDoesNotFit { radius: r, inscribed_radius: inscribed });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,489 @@
+//! The mesh wall against the analytic jar: the shipped STL, both STL formats, distances and
+//! normals within the chord error and converging with refinement, exact flat faces,
+//! de-duplication, the fit checks, and a stand-alone Hertz integrator on the mesh.
+
+mod mesh_support;
+use mesh_support::*;
+use millstone_kernel::mesh::contact::closest_point;
+use millstone_kernel::mesh::{stadium, stl, HistoryCarry, MeshContact, MeshError, MeshOptions, MeshWall, Region, TriMesh};
+use millstone_kernel::{Vec3, Wall};
+use std::f64::consts::PI;
+
+const HALF_L: f64 = 0.5 * 0.03108;
+const R_JAR: f64 = 0.020;
+const HALF_D: f64 = 0.025;
+
+fn query<const T: usize, const G: usize, const R: usize>(w: &MeshWall<T, G, R>, p: Vec3, r: f64) -> Vec<MeshContact> {
+    let mut out = [MeshContact::NONE; 8];
+    let n = w.contacts(p, r, &mut out);
+    assert!(n <= out.len());
+    out[..n].to_vec()
+}
+
+/// Triangles whose nearest point is within r of p (no de-duplication).
+fn raw_touching<const T: usize, const G: usize, const R: usize>(w: &MeshWall<T, G, R>, p: Vec3, r: f64) -> usize {
+    (0..w.mesh().len()).filter(|&t| (p - closest_point(p, w.mesh().triangle(t)).0).norm() < r).count()
+}
+
+#[test]
+fn shipped_stl_is_the_generated_stadium() {
+    big_stack(|| {
+        let file = TriMesh::<524>::from_stl(SHIPPED, &opts()).unwrap();
+        let made = stadium::<524>(&JAR, 64, &opts()).unwrap();
+        assert_eq!((file.len(), made.len()), (524, 524));
+        for t in 0..524 {
+            for k in 0..3 {
+                assert!((file.triangle(t)[k] - made.triangle(t)[k]).norm() < 1e-13, "triangle {t} vertex {k}");
+            }
+            // Inward: toward the nearest point of the jar's spine (|x| ≤ L/2, y = 0, z = 0).
+            let [a, b, c] = file.triangle(t);
+            let g = (a + b + c) * (1.0 / 3.0);
+            let spine = Vec3::new(g.x.clamp(-HALF_L, HALF_L), 0.0, 0.0);
+            assert!(file.normal(t).dot(spine - g) > 0.0, "triangle {t} points outward");
+        }
+        // Two caps of 2n + 4 vertices (perimeter 2n + 2, two fan centres).
+        assert_eq!(file.vertex_count(), 2 * (2 * 64 + 4));
+        assert_eq!(file.patch_count(), 3, "back face, front face, side wall");
+        // Polygonal stadium volume: (2 R L + n R² sin(π/n)) · depth.
+        let exact = (2.0 * R_JAR * 0.03108 + 64.0 * R_JAR * R_JAR * (PI / 64.0).sin()) * 0.05;
+        assert!((file.volume() - exact).abs() < 1e-12 * exact, "{} vs {exact}", file.volume());
+    });
+}
+
+#[test]
+fn ascii_binary_and_scaled_files_read_the_same() {
+    big_stack(|| {
+        let facets = facets_of_ascii(std::str::from_utf8(SHIPPED).unwrap());
+        assert_eq!(facets.len(), 524);
+        let mut bin = binary_stl(&facets, 1.0);
+        assert!(stl::is_binary(&bin) && !stl::is_binary(SHIPPED));
+        // A binary header may begin with "solid": the size decides.
+        bin[..5].copy_from_slice(b"solid");
+        assert!(stl::is_binary(&bin));
+        let a = TriMesh::<524>::from_stl(SHIPPED, &opts()).unwrap();
+        let b = TriMesh::<524>::from_stl(&bin, &opts()).unwrap();
+        let mm = binary_stl(&facets, 1000.0);
+        let mm_opts = MeshOptions { scale: 1e-3, ..opts() };
+        let c = TriMesh::<524>::from_stl(&mm, &mm_opts).unwrap();
+        let mm_text = ascii_stl(&facets.iter().map(|(v, n)| (v.map(|p| p * 1000.0), *n)).collect::<Vec<_>>());
+        let d = TriMesh::<524>::from_stl(mm_text.as_bytes(), &mm_opts).unwrap();
+        for t in 0..524 {
+            for k in 0..3 {
+                let p = a.triangle(t)[k];
+                // f32: relative 2^-24 of |coordinate| ≤ 0.036 m.
+                assert!((b.triangle(t)[k] - p).norm() < 4e-9);
+                assert!((c.triangle(t)[k] - p).norm() < 4e-9);
+                assert!((d.triangle(t)[k] - p).norm() < 1e-16);
+            }
+        }
+        for m in [&b, &c, &d] {
+            assert_eq!((m.vertex_count(), m.patch_count()), (a.vertex_count(), a.patch_count()));
+        }
+    });
+}
+
+/// Points inside the jar within `band` of the side wall and clear of the faces by the ball.
+fn side_points(n: usize, band: f64, seed: u64) -> Vec<Vec3> {
+    let mut rng = Rng::new(seed);
+    let mut pts = Vec::new();
+    while pts.len() < n {
+        let p = Vec3::new(
+            rng.range(-HALF_L - R_JAR, HALF_L + R_JAR),
+            rng.range(-R_JAR, R_JAR),
+            rng.range(-HALF_D + BALL_R + 1e-4, HALF_D - BALL_R - 1e-4),
+        );
+        let d = JAR.side_distance(p).0;
+        if d > 0.0 && d < band {
+            pts.push(p);
+        }
+    }
+    pts
+}
+
+/// (max error on the arcs, max error on the straight walls) of the mesh's side distance, with
+/// every per-point check of the chord geometry.
+fn side_errors<const T: usize, const G: usize, const R: usize>(w: &MeshWall<T, G, R>, n: usize) -> (f64, f64) {
+    let s = sagitta(R_JAR, n);
+    let (mut arc, mut straight) = (0.0f64, 0.0f64);
+    for p in side_points(4000, 0.98 * BALL_R, 7) {
+        let (d_a, n_a, _) = JAR.side_distance(p);
+        let c = query(w, p, BALL_R);
+        assert_eq!(c.len(), 1, "one side contact at {p:?}: {c:?}");
+        let c = c[0];
+        assert_eq!(c.region, Region::Face, "a concave wall is touched on faces");
+        assert!(c.normal.z == 0.0 && (c.normal.norm() - 1.0).abs() < 1e-15);
+        // The facets are chords: inside the analytic wall by at most the sagitta.
+        let err = d_a - c.distance;
+        assert!(err >= -1e-15 && err <= s * (1.0 + 1e-9) + 1e-15, "error {err} > sagitta {s} at {p:?}");
+        // Facet normals are the radial direction at the facet's middle: within π/2n.
+        let angle = c.normal.dot(n_a).min(1.0).acos();
+        assert!(angle <= PI / (2.0 * n as f64) + 1e-7, "normal off by {angle} at {p:?}");
+        // Within r sin(π/2n) of the junction the first arc facet (a chord, inside the arc) is
+        // nearer than the straight wall: the foot on it is at x > L/2 when ε < d sin(π/2n).
+        if p.x.abs() <= HALF_L - BALL_R * (PI / (2.0 * n as f64)).sin() - 1e-12 {
+            straight = straight.max(err.abs());
+        } else {
+            arc = arc.max(err);
+        }
+    }
+    (arc, straight)
+}
+
+#[test]
+fn side_wall_within_chord_error_and_converging() {
+    big_stack(|| {
+        let e16 = side_errors(&*wall::<140, 4096, 131072>(16), 16);
+        let e64 = side_errors(&*wall::<524, 4096, 131072>(64), 64);
+        let e256 = side_errors(&*wall::<2060, 4096, 524288>(256), 256);
+        eprintln!("max side error (arc, straight) [m]: n=16 {e16:?}, n=64 {e64:?}, n=256 {e256:?}");
+        // Straight walls are flat: exact to round-off.
+        for e in [e16, e64, e256] {
+            assert!(e.1 <= 1e-17, "straight wall error {}", e.1);
+        }
+        // The sampled maximum reaches the sagitta (the bound is attained, not loose) and shrinks
+        // as 1/n² (16× per 4× refinement; sampled maxima, so ≥ 8×).
+        for (e, n) in [(e16, 16), (e64, 64), (e256, 256)] {
+            assert!(e.0 > 0.5 * sagitta(R_JAR, n), "n={n}: {} vs sagitta {}", e.0, sagitta(R_JAR, n));
+        }
+        assert!(e64.0 < e16.0 / 8.0 && e256.0 < e64.0 / 8.0);
+    });
+}
+
+#[test]
+fn flat_faces_are_exact() {
+    big_stack(|| {
+        let w = wall::<524, 4096, 131072>(64);
+        let mut rng = Rng::new(11);
+        let mut checked = 0;
+        while checked < 2000 {
+            let back = rng.next() < 0.5;
+            let h = rng.range(1e-7, BALL_R * 0.999);
+            let p = Vec3::new(rng.range(-0.035, 0.035), rng.range(-0.02, 0.02), if back { -HALF_D + h } else { HALF_D - h });
+            if JAR.side_distance(p).0 <= BALL_R {
+                continue;
+            }
+            let (d_a, n_a) = JAR.distance(if back { Wall::FaceBack } else { Wall::FaceFront }, p);
+            let c = query(&*w, p, BALL_R);
+            assert_eq!(c.len(), 1, "{p:?}: {c:?}");
+            assert_eq!((c[0].distance, c[0].normal), (d_a, n_a), "bit-identical to the analytic face at {p:?}");
+            checked += 1;
+        }
+    });
+}
+
+#[test]
+fn a_ball_on_a_seam_of_the_flat_face_has_one_contact() {
+    big_stack(|| {
+        let w = wall::<524, 4096, 131072>(64);
+        let m = w.mesh();
+        // Fan triangles 0 and 1 of the back cap share the edge (fan centre → arc vertex 1).
+        let [c0, _, v1] = m.triangle(0);
+        assert_eq!(m.triangle(1)[0], c0);
+        assert_eq!(m.triangle(1)[1], v1);
+        let seam = (c0 + v1) * 0.5;
+        for h in [BALL_R - 1e-6, 0.5 * BALL_R] {
+            let p = seam + Vec3::new(0.0, 0.0, h);
+            assert!(raw_touching(&*w, p, BALL_R) >= 2, "the test must touch both triangles");
+            let c = query(&*w, p, BALL_R);
+            assert_eq!(c.len(), 1, "{c:?}");
+            assert_eq!((c[0].region, c[0].normal, c[0].patch), (Region::Face, Vec3::new(0.0, 0.0, 1.0), m.patch(0)));
+            assert!((c[0].distance - h).abs() < 1e-17);
+        }
+    });
+}
+
+#[test]
+fn a_ball_on_a_crease_of_the_curved_end_has_one_merged_contact() {
+    big_stack(|| {
+        let n = 64;
+        let w = wall::<524, 4096, 131072>(n);
+        let half = PI / (2.0 * n as f64);
+        for k in [n / 2, n / 3, 1] {
+            // On the radial line through arc vertex k (a crease): both facets' planes at r − δ.
+            let phi = -0.5 * PI + PI * k as f64 / n as f64;
+            let want = BALL_R - 2e-6;
+            let rho = R_JAR - want / half.cos();
+            let p = Vec3::new(HALF_L + rho * phi.cos(), rho * phi.sin(), 0.003);
+            assert!(raw_touching(&*w, p, BALL_R) >= 2);
+            let c = query(&*w, p, BALL_R);
+            assert_eq!(c.len(), 1, "crease {k}: {c:?}");
+            let side = w.mesh().patch(w.mesh().len() - 1);
+            assert_eq!(c[0].patch, side);
+            assert!((c[0].distance - want).abs() < 1e-15, "{} vs {want}", c[0].distance);
+            let radial = Vec3::new(-phi.cos(), -phi.sin(), 0.0);
+            assert!((c[0].normal.dot(radial).acos() - half).abs() < 1e-7);
+        }
+    });
+}
+
+#[test]
+fn a_ball_in_the_corner_of_face_and_side_has_two_contacts() {
+    big_stack(|| {
+        let w = wall::<524, 4096, 131072>(64);
+        let d = BALL_R - 1e-6;
+        for p in [Vec3::new(0.004, R_JAR - d, -HALF_D + d), Vec3::new(-0.002, -R_JAR + d, HALF_D - d)] {
+            let c = query(&*w, p, BALL_R);
+            assert_eq!(c.len(), 2, "{c:?}");
+            assert_ne!(c[0].patch, c[1].patch);
+            let face = c.iter().find(|c| c.normal.z != 0.0).unwrap();
+            let side = c.iter().find(|c| c.normal.z == 0.0).unwrap();
+            let fw = if p.z < 0.0 { Wall::FaceBack } else { Wall::FaceFront };
+            assert_eq!((face.distance, face.normal), JAR.distance(fw, p));
+            let (d_a, n_a) = JAR.distance(Wall::Side, p);
+            assert!((side.distance - d_a).abs() < 1e-17 && side.normal == n_a);
+        }
+    });
+}
+
+#[test]
+fn history_keys_follow_the_patch_or_the_triangle() {
+    big_stack(|| {
+        let w = wall::<524, 4096, 131072>(64);
+        let (mut patch_keys, mut tri_keys) = (Vec::new(), Vec::new());
+        // Roll along the whole right half-cylinder and onto the straight walls.
+        let rho = R_JAR - BALL_R + 1e-6;
+        let path = (0..=100)
+            .map(|i| Vec3::new(-HALF_L + 2.0 * HALF_L * i as f64 / 100.0, -rho, 0.0))
+            .chain((0..=400).map(|i| {
+                let phi = -0.5 * PI + PI * i as f64 / 400.0;
+                Vec3::new(HALF_L + rho * phi.cos(), rho * phi.sin(), 0.0)
+            }));
+        for p in path {
+            let c = query(&*w, p, BALL_R);
+            assert_eq!(c.len(), 1);
+            patch_keys.push(c[0].history_key(HistoryCarry::WithinPatch));
+            tri_keys.push(c[0].history_key(HistoryCarry::PerTriangle));
+        }
+        patch_keys.dedup();
+        tri_keys.sort();
+        tri_keys.dedup();
+        assert_eq!(patch_keys.len(), 1, "one smooth side patch");
+        assert!(tri_keys.len() > 64, "{} triangles visited", tri_keys.len());
+    });
+}
+
+/// An L-shaped prism (units 1 cm, depth 2 cm): its reflex edge at (1, 1) is convex seen from
+/// the balls, the one place where two patches meet at an edge contact.
+fn l_prism() -> Vec<[Vec3; 3]> {
+    let s = 0.01;
+    let poly = [(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 2.0), (0.0, 2.0)];
+    let cap = [[3, 4, 5], [3, 5, 0], [3, 0, 1], [3, 1, 2]];
+    let (z0, z1) = (0.0, 2.0 * s);
+    let p = |i: usize, z: f64| Vec3::new(poly[i].0 * s, poly[i].1 * s, z);
+    let mut t = Vec::new();
+    for c in cap {
+        t.push([p(c[0], z0), p(c[1], z0), p(c[2], z0)]);
+        t.push([p(c[0], z1), p(c[2], z1), p(c[1], z1)]);
+    }
+    for i in 0..6 {
+        let j = (i + 1) % 6;
+        t.push([p(i, z0), p(i, z1), p(j, z0)]);
+        t.push([p(j, z0), p(i, z1), p(j, z1)]);
+    }
+    t
+}
+
+#[test]
+fn coincident_edge_contacts_of_two_patches_merge_and_covered_ones_drop() {
+    big_stack(|| {
+        let o = MeshOptions::new(0.004);
+        let w = MeshWall::<24, 4096, 65536>::from_mesh(TriMesh::from_triangles(&l_prism(), &o).unwrap(), &o).unwrap();
+        assert_eq!(w.mesh().patch_count(), 8);
+        // On the diagonal off the reflex edge: both walls' nearest point is the edge.
+        let e = 0.001;
+        let p = Vec3::new(0.01 - e, 0.01 - e, 0.01);
+        assert_eq!(raw_touching(&w, p, 0.002), 2);
+        let c = query(&w, p, 0.002);
+        assert_eq!(c.len(), 1, "{c:?}");
+        assert!(matches!(c[0].region, Region::Edge(_)));
+        assert!((c[0].distance - e * 2f64.sqrt()).abs() < 1e-15);
+        let diag = Vec3::new(-1.0, -1.0, 0.0) * (0.5f64.sqrt());
+        assert!((c[0].normal - diag).norm() < 1e-12);
+        // Beside the edge, in front of the wall x = 1: its face contact covers the other wall's
+        // edge contact.
+        let p = Vec3::new(0.01 - e, 0.01 + 0.0002, 0.005);
+        assert_eq!(raw_touching(&w, p, 0.002), 2);
+        let c = query(&w, p, 0.002);
+        assert_eq!(c.len(), 1, "{c:?}");
+        assert_eq!((c[0].region, c[0].normal), (Region::Face, Vec3::new(-1.0, 0.0, 0.0)));
+        assert!((c[0].distance - e).abs() < 1e-15);
+    });
+}
+
+#[test]
+fn inscribed_sphere_and_ball_checks() {
+    big_stack(|| {
+        let o = MeshOptions::new(0.03);
+        let w = MeshWall::<524, 4096, 1048576>::from_mesh(stadium(&JAR, 64, &o).unwrap(), &o).unwrap();
+        // Largest sphere: centred on the spine, touching both straight walls: R.
+        let ins = w.inscribed_radius();
+        assert!((ins - R_JAR).abs() < 1e-8, "inscribed radius {ins}");
+        // Concave radius of curvature of the side patch: the polygon's circumradius, R.
+        let (rho, t, _) = w.mesh().concave_radius();
+        assert!((rho - R_JAR).abs() < 1e-12 && w.mesh().normal(t).z == 0.0);
+        assert_eq!(w.check_ball(0.005), Ok(()));
+        assert_eq!(w.check_ball(0.0199), Ok(()));
+        assert!(matches!(w.check_ball(0.0201), Err(MeshError::BallTooLargeForPatch { .. })));
+        assert!(matches!(w.check_ball(0.031), Err(MeshError::BallBeyondReach { .. })));
+        // A flat box of 6 mm: the ball does not fit although no patch is curved.
+        let b = |x: f64, y: f64, z: f64| Vec3::new(x * 0.02, y * 0.02, z * 0.006);
+        let tris = box_triangles(b);
+        let w = MeshWall::<12, 4096, 65536>::from_mesh(TriMesh::from_triangles(&tris, &o).unwrap(), &o).unwrap();
+        assert!((w.inscribed_radius() - 0.003).abs() < 1e-8);
+        assert!(matches!(w.check_ball(0.005), Err(MeshError::BallDoesNotFit { radius, inscribed_radius })
+            if radius == 0.005 && (inscribed_radius - 0.003).abs() < 1e-8));
+    });
+}
+
+/// The unit cube mapped by f, 12 triangles, normals inward.
+pub fn box_triangles(f: impl Fn(f64, f64, f64) -> Vec3) -> Vec<[Vec3; 3]> {
+    let mut t = Vec::new();
+    // For each face: axis, side; quads wound counter-clockwise seen from inside.
+    for axis in 0..3 {
+        for side in [0.0, 1.0] {
+            let at = |u: f64, v: f64| {
+                let mut c = [0.0; 3];
+                c[axis] = side;
+                c[(axis + 1) % 3] = u;
+                c[(axis + 2) % 3] = v;
+                f(c[0], c[1], c[2])
+            };
+            let (a, b, c, d) = (at(0.0, 0.0), at(1.0, 0.0), at(1.0, 1.0), at(0.0, 1.0));
+            // (u, v, axis) is right-handed: u × v = +axis, inward at side 0.
+            if side == 0.0 {
+                t.push([a, b, c]);
+                t.push([a, c, d]);
+            } else {
+                t.push([a, c, b]);
+                t.push([a, d, c]);
+            }
+        }
+    }
+    t
+}
+
+#[test]
+fn contains_ball_agrees_with_the_analytic_jar_off_the_chord_band() {
+    big_stack(|| {
+        let w = wall::<524, 4096, 131072>(64);
+        let s = sagitta(R_JAR, 64);
+        let mut rng = Rng::new(5);
+        let (mut inside, mut outside) = (0, 0);
+        for _ in 0..3000 {
+            let p = Vec3::new(rng.range(-0.04, 0.04), rng.range(-0.025, 0.025), rng.range(-0.03, 0.03));
+            let r = rng.range(0.001, 0.005);
+            // The facets are chords inside the analytic wall by at most the sagitta s.
+            let m_in = w.contains_ball(p, r);
+            if m_in {
+                assert!(JAR.contains_ball(p, r), "{p:?} r={r}");
+            }
+            if JAR.contains_ball(p, r + s * (1.0 + 1e-9)) {
+                assert!(m_in, "{p:?} r={r}");
+            }
+            if m_in { inside += 1 } else { outside += 1 }
+        }
+        assert!(inside > 300 && outside > 300, "{inside} {outside}");
+    });
+}
+
+/// Semi-implicit Euler of one frictionless ball under gravity against a wall given as a contact
+/// function (Hertz F = K δ^{3/2} along each contact normal, critically damped in the normal
+/// direction only). Returns the positions.
+fn integrate(mut contacts: impl FnMut(Vec3, &mut Vec<(f64, Vec3)>), p0: Vec3, g: Vec3, steps: usize, dt: f64) -> Vec<Vec3> {
+    let r = BALL_R;
+    let mass = 7700.0 * 4.0 / 3.0 * PI * r * r * r;
+    // E* of two equal materials E = 2.05 GPa, ν = 0.235: E / (2 (1 − ν²)); K = 4/3 E* √R.
+    let e_star = 2.05e9 / (2.0 * (1.0 - 0.235 * 0.235));
+    let k = 4.0 / 3.0 * e_star * r.sqrt();
+    let (mut p, mut v) = (p0, Vec3::ZERO);
+    let mut out = Vec::with_capacity(steps);
+    let mut cs = Vec::new();
+    for _ in 0..steps {
+        cs.clear();
+        contacts(p, &mut cs);
+        let mut f = g * mass;
+        for &(d, n) in &cs {
+            let delta = r - d;
+            // Normal damping −2 √(m k_n) v_n with the tangent stiffness k_n = 3/2 K √δ
+            // (critical for the linearised spring): impacts die out, sliding is free.
+            let k_n = 1.5 * k * delta.sqrt();
+            f += n * (k * delta * delta.sqrt() - 2.0 * (mass * k_n).sqrt() * v.dot(n));
+        }
+        v += f * (dt / mass);
+        p += v * dt;
+        out.push(p);
+    }
+    out
+}
+
+fn analytic_contacts(p: Vec3, cs: &mut Vec<(f64, Vec3)>) {
+    for wall in Wall::ALL {
+        if let Some(c) = JAR.touching(wall, p, BALL_R) {
+            cs.push(c);
+        }
+    }
+}
+
+fn mesh_contacts<const T: usize, const G: usize, const R: usize>(w: &MeshWall<T, G, R>) -> impl FnMut(Vec3, &mut Vec<(f64, Vec3)>) + '_ {
+    move |p, cs| {
+        let mut out = [MeshContact::NONE; 4];
+        let n = w.contacts(p, BALL_R, &mut out);
+        cs.extend(out[..n].iter().map(|c| (c.distance, c.normal)));
+    }
+}
+
+#[test]
+fn a_ball_dropped_on_a_face_follows_the_analytic_wall_exactly() {
+    big_stack(|| {
+        let w = wall::<524, 4096, 131072>(64);
+        let p0 = Vec3::new(0.003, -0.004, -HALF_D + BALL_R + 0.002);
+        let g = Vec3::new(0.0, 0.0, -9.81);
+        let (dt, steps) = (1e-6, 60_000);
+        let a = integrate(analytic_contacts, p0, g, steps, dt);
+        let m = integrate(mesh_contacts(&*w), p0, g, steps, dt);
+        let lowest = a.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+        assert!(lowest < -HALF_D + BALL_R, "the ball must hit the face");
+        assert_eq!(a, m, "flat faces are exact: the trajectories are bit-identical");
+    });
+}
+
+#[test]
+fn a_ball_swinging_in_the_curved_end_converges_to_the_analytic_swing() {
+    big_stack(|| {
+        // Gravity along +x: the right half-cylinder is the bottom of a frictionless pendulum of
+        // length R − r; released at 40° from the bottom, clear of every wall (of the coarsest
+        // mesh too: by 1 % of its sagitta). Half a period ≈ 0.12 s.
+        let g = Vec3::new(9.81, 0.0, 0.0);
+        let th = 40f64.to_radians();
+        let rho = R_JAR - BALL_R - 1.01 * sagitta(R_JAR, 16);
+        let p0 = Vec3::new(HALF_L + rho * th.cos(), rho * th.sin(), 0.0);
+        let (dt, steps) = (1e-6, 120_000);
+        let a = integrate(analytic_contacts, p0, g, steps, dt);
+        let err = |m: Vec<Vec3>| a.iter().zip(&m).map(|(x, y)| (*x - *y).norm()).fold(0.0, f64::max);
+        let e16 = err(integrate(mesh_contacts(&*wall::<140, 4096, 131072>(16)), p0, g, steps, dt));
+        let e64 = err(integrate(mesh_contacts(&*wall::<524, 4096, 131072>(64)), p0, g, steps, dt));
+        let e256 = err(integrate(mesh_contacts(&*wall::<2060, 4096, 524288>(256)), p0, g, steps, dt));
+        let travel = a.iter().map(|p| (*p - p0).norm()).fold(0.0, f64::max);
+        eprintln!("swing: travel {travel:.3e} m, max deviation n=16 {e16:.3e}, n=64 {e64:.3e}, n=256 {e256:.3e} m");
+        assert!(travel > 0.01, "the ball must swing through the bottom");
+        // The chord error falls as 1/n², but the trajectory's deviation as 1/n: at each of the
+        // ~n creases it crosses, the normal turns by π/n and the normal damping takes
+        // ½ m (v π/n)², so the energy lost (hence the phase lag) is ∝ n (π/n)² = π²/n.
+        // Measured: 8.6e-4, 2.3e-4, 5.4e-5 m for n = 16, 64, 256 (3.7× and 4.3× per 4×).
+        assert!(e64 < e16 / 3.0 && e256 < e64 / 3.0, "{e16} {e64} {e256}");
+        assert!(e256 < 0.01 * travel);
+    });
+}
+
+#[test]
+fn grid_statistics() {
+    fn show<const T: usize, const G: usize, const R: usize>(n: usize, w: &MeshWall<T, G, R>) {
+        let g = w.grid();
+        eprintln!("n={n}: h={:.4} dims={:?} refs={} max cell={}", g.cell_size(), g.dims(), g.reference_count(), g.max_cell_count());
+    }
+    big_stack(|| {
+        show(16, &*wall::<140, 4096, 524288>(16));
+        show(64, &*wall::<524, 4096, 524288>(64));
+        show(256, &*wall::<2060, 4096, 524288>(256));
+    });
+}
