@@ -487,3 +487,20 @@ fn grid_statistics() {
         show(256, &*wall::<2060, 4096, 524288>(256));
     });
 }
+
+#[test]
+fn candidate_statistics() {
+    big_stack(|| {
+        let w = wall::<524, 4096, 131072>(64);
+        let mut rng = Rng::new(1);
+        let (mut side, mut ns) = (0usize, 0usize);
+        let (mut face, mut nf) = (0usize, 0usize);
+        for _ in 0..20000 {
+            let p = Vec3::new(rng.range(-0.0355, 0.0355), rng.range(-0.02, 0.02), rng.range(-0.025, 0.025));
+            let (ds, df) = (JAR.side_distance(p).0, 0.025 - p.z.abs());
+            if ds > 0.0 && ds < BALL_R && df > BALL_R { side += w.grid().candidates(p).len(); ns += 1; }
+            if df > 0.0 && df < BALL_R && ds > BALL_R { face += w.grid().candidates(p).len(); nf += 1; }
+        }
+        eprintln!("mean candidates: side {:.1}, face {:.1}", side as f64 / ns as f64, face as f64 / nf as f64);
+    });
+}

@@ -184,53 +184,66 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
         }
         let m = &self.mesh;
         let r2 = radius * radius;
+        // NOTE: while scanning, `distance` holds dp (signed) for face contacts and |c − q|² for
+        // edge/vertex ones (their normal unset): no square root until a contact is kept. They
+        // compare by key = dp |dp| or |c − q|² (both the squared distance, signed for a face).
+        let key = |o: &MeshContact| if o.region == Region::Face { o.distance * o.distance.abs() } else { o.distance };
+        let tie = 2.0 * radius * SAME_POINT_M;
         let mut n = 0usize;
         let mut found = 0usize;
         for &t in cand {
             let t = t as usize;
-            let nt = m.n[t];
-            let dp = nt.dot(centre) - m.offset[t];
+            let pl = &m.plane[t];
+            let dp = pl[0] * centre.x + pl[1] * centre.y + pl[2] * centre.z - pl[3];
             if dp >= radius || dp <= -radius {
                 continue;
             }
+            let nt = Vec3::new(pl[0], pl[1], pl[2]);
             let patch = m.patch[t];
             let slot = out[..n].iter().position(|o| o.patch == patch);
-            // Every point of t is at least dp from the centre: a kept contact of this patch
-            // nearer than dp (or a face contact as near: it wins the tie) cannot be beaten.
+            // Every point of t is at least |dp| from the centre: a kept contact of this patch
+            // nearer than that (or a face contact as near: it wins the tie) cannot be beaten.
+            let dp_key = dp * dp.abs();
             if let Some(k) = slot {
                 let o = &out[k];
-                if o.distance < dp - SAME_POINT_M || (o.distance <= dp + SAME_POINT_M && o.region == Region::Face) {
+                let ko = key(o);
+                if ko < dp_key - tie || (ko <= dp_key + tie && o.region == Region::Face) {
                     continue;
                 }
             }
-            let (q, region) = closest_point(centre, m.v[t]);
-            let (dist, normal, region) = if region == Region::Face {
-                (dp, nt, region)
+            // Edge planes: reject when the centre is more than r beyond an edge's line; all
+            // three inside is the face region (no closest-point search then).
+            let ep = &m.edge_planes[t];
+            let s = |k: usize| ep[k][0] * centre.x + ep[k][1] * centre.y + ep[k][2] * centre.z - ep[k][3];
+            let (s0, s1, s2) = (s(0), s(1), s(2));
+            if s0 > radius || s1 > radius || s2 > radius {
+                continue;
+            }
+            let c = if s0 <= 0.0 && s1 <= 0.0 && s2 <= 0.0 {
+                MeshContact { distance: dp, normal: nt, point: centre - nt * dp, triangle: t as u32, patch, region: Region::Face }
             } else {
+                let (q, region) = closest_point(centre, m.v[t]);
                 let d = centre - q;
                 let d2 = d.norm2();
-                if dp <= 0.0 || d2 >= r2 {
+                if region != Region::Face && (dp <= 0.0 || d2 >= r2) {
                     continue;
                 }
-                // The nearest point is on the boundary but (to round-off) at the foot of the
-                // perpendicular, e.g. a ball above a seam of a flat face: the face's contact,
-                // exact distance and normal.
+                // A nearest point on the boundary that is (to round-off) the foot of the
+                // perpendicular, e.g. a ball above a seam of a flat face, is the face's
+                // contact: exact distance and normal.
                 let lateral = d - nt * dp;
                 let tol = FOOT_TOLERANCE * radius;
-                if lateral.norm2() <= tol * tol {
-                    (dp, nt, Region::Face)
+                if region == Region::Face || lateral.norm2() <= tol * tol {
+                    MeshContact { distance: dp, normal: nt, point: q, triangle: t as u32, patch, region: Region::Face }
                 } else {
-                    let dist = sqrt(d2);
-                    // NOTE: dist > 0 here since dp > 0.
-                    (dist, d * (1.0 / dist), region)
+                    MeshContact { distance: d2, normal: Vec3::ZERO, point: q, triangle: t as u32, patch, region }
                 }
             };
-            let c = MeshContact { distance: dist, normal, point: q, triangle: t as u32, patch, region };
-            // 1. One contact per patch: the nearest (ties: face, then lower id, which came first).
+            // 1. One contact per patch: the nearest (ties: face, then the first in the cell's
+            // order).
             if let Some(k) = slot {
-                let o = &out[k];
-                let nearer = c.distance < o.distance - SAME_POINT_M
-                    || (c.distance <= o.distance + SAME_POINT_M && c.region == Region::Face && o.region != Region::Face);
+                let (kc, ko) = (key(&c), key(&out[k]));
+                let nearer = kc < ko - tie || (kc <= ko + tie && c.region == Region::Face && out[k].region != Region::Face);
                 if nearer {
                     out[k] = c;
                 }
@@ -240,10 +253,18 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             if n < out.len() {
                 out[n] = c;
                 n += 1;
-            } else if let Some((k, _)) = out.iter().enumerate().max_by(|a, b| a.1.distance.total_cmp(&b.1.distance)) {
-                if c.distance < out[k].distance {
+            } else if let Some((k, _)) = out.iter().enumerate().max_by(|a, b| key(a.1).total_cmp(&key(b.1))) {
+                if key(&c) < key(&out[k]) {
                     out[k] = c;
                 }
+            }
+        }
+        // The kept edge/vertex contacts: distance and normal (dist > 0 since dp > 0).
+        for o in out[..n].iter_mut() {
+            if o.region != Region::Face {
+                let dist = sqrt(o.distance);
+                o.distance = dist;
+                o.normal = (centre - o.point) * (1.0 / dist);
             }
         }
         // 2. Across patches: drop edge/vertex contacts covered by a neighbour's face contact,

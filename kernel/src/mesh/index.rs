@@ -4,8 +4,11 @@
 //! The grid box is the mesh's bounds grown by the reach; a centre outside it touches nothing.
 //! A triangle is listed in a cell when it overlaps the cell's box grown by the reach in every
 //! direction (separating-axis test, Akenine-Möller 2001, "Fast 3D triangle-box overlap
-//! testing"): a superset of "within reach of the cell" (the grown box has square corners).
+//! testing") and lies within reach + (√3/2) h of the cell's centre (the sphere about the cell):
+//! both are necessary for "within reach of some point of the cell", so nothing is missed, and
+//! together they trim the grown box's square corners.
 
+use super::contact::closest_point;
 use super::trimesh::TriMesh;
 use super::{MeshError, MeshOptions};
 use crate::math::{floor, Vec3};
@@ -89,14 +92,30 @@ impl<const G: usize, const R: usize> TriGrid<G, R> {
             g.count[cell] += 1;
         });
         g.n_refs = total;
+        // Each list nearest-first (distance from the cell centre to the triangle, then id): the
+        // query meets the touched triangle of a patch early and skips the rest of that patch
+        // with one plane test each.
+        for c in 0..dims[0] * dims[1] * dims[2] {
+            let (ix, iy, iz) = (c % dims[0], (c / dims[0]) % dims[1], c / (dims[0] * dims[1]));
+            let centre = g.origin + Vec3::new((ix as f64 + 0.5) * h, (iy as f64 + 0.5) * h, (iz as f64 + 0.5) * h);
+            let s = g.start[c] as usize;
+            let list = &mut g.refs[s..s + g.count[c] as usize];
+            let d2 = |t: u32| {
+                let (q, _) = closest_point(centre, mesh.triangle(t as usize));
+                (q - centre).norm2()
+            };
+            list.sort_unstable_by(|&a, &b| d2(a).total_cmp(&d2(b)).then(a.cmp(&b)));
+        }
         Ok(g)
     }
 
-    /// Calls `f(grid, cell, triangle)` for every listed pair, triangles in increasing order
-    /// within a cell (so cell lists are sorted).
+    /// Calls `f(grid, cell, triangle)` for every listed pair.
     fn for_each_overlap<const T: usize>(&mut self, mesh: &TriMesh<T>, mut f: impl FnMut(&mut Self, usize, usize)) {
         let r = self.reach;
         let half = 0.5 * self.h + r;
+        // Also within reach of the sphere around the cell: |q − centre| < r + (√3/2) h.
+        let sphere = r + 0.866_025_403_784_438_7 * self.h;
+        let sphere2 = sphere * sphere;
         for t in 0..mesh.len() {
             let [a, b, c] = mesh.triangle(t);
             let lo = Vec3::new(a.x.min(b.x).min(c.x), a.y.min(b.y).min(c.y), a.z.min(b.z).min(c.z)) - Vec3::new(r, r, r);
@@ -108,7 +127,10 @@ impl<const G: usize, const R: usize> TriGrid<G, R> {
                     for ix in i0[0]..=i1[0] {
                         let centre = self.origin
                             + Vec3::new((ix as f64 + 0.5) * self.h, (iy as f64 + 0.5) * self.h, (iz as f64 + 0.5) * self.h);
-                        if tri_box_overlap(centre, half, [a, b, c]) {
+                        if tri_box_overlap(centre, half, [a, b, c]) && {
+                            let q = closest_point(centre, [a, b, c]).0;
+                            (q - centre).norm2() < sphere2
+                        } {
                             let cell = ix + self.dims[0] * (iy + self.dims[1] * iz);
                             f(self, cell, t);
                         }
@@ -125,8 +147,8 @@ impl<const G: usize, const R: usize> TriGrid<G, R> {
         [c(q.x, self.dims[0]), c(q.y, self.dims[1]), c(q.z, self.dims[2])]
     }
 
-    /// The triangles a ball centred at p (jar frame) with radius ≤ reach may touch, sorted
-    /// ascending; empty outside the grid. Cost: three multiplies and compares, one load.
+    /// The triangles a ball centred at p (jar frame) with radius ≤ reach may touch, nearest
+    /// the cell's centre first; empty outside the grid. Cost: three multiplies and compares, one load.
     #[inline(always)]
     pub fn candidates(&self, p: Vec3) -> &[u32] {
         let q = (p - self.origin) * self.inv_h;

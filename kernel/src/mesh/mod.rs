@@ -101,8 +101,9 @@ pub enum MeshError {
     NonManifoldEdge { triangle: usize, edge: usize, uses: usize, line: usize },
     /// Two triangles traverse their shared edge in the same direction: their windings disagree.
     InconsistentOrientation { triangle: usize, neighbour: usize, edge: usize, line: usize },
-    /// The normals point out of the enclosed volume (signed volume ≥ 0, with the outward
-    /// convention's sign flipped: see the module doc); reverse the winding of every triangle.
+    /// The normals point out of the enclosed volume: the signed volume with inward normals,
+    /// −Σ v0·(v1 × v2)/6, which is the enclosed volume for a good mesh, is ≤ 0. Reverse the
+    /// winding of every triangle.
     InvertedNormals { signed_volume_m3: f64 },
     /// The grid needs more cells or triangle references than its capacity.
     GridCapacity { what: &'static str, needed: usize, capacity: usize },
@@ -164,7 +165,7 @@ impl fmt::Display for MeshError {
             }
             MeshError::InvertedNormals { signed_volume_m3 } => write!(
                 f,
-                "the normals point out of the jar (signed volume {signed_volume_m3:e} m³, must be < 0 with inward normals): reverse every triangle's winding"
+                "the normals point out of the jar (signed volume {signed_volume_m3:e} m³ with inward normals, must be > 0): reverse every triangle's winding"
             ),
             MeshError::GridCapacity { what, needed, capacity } => {
                 write!(f, "mesh grid: {needed} {what} needed, capacity {capacity}")

@@ -13,13 +13,19 @@ pub(crate) const NONE: u32 = u32::MAX;
 ///
 /// Per triangle t (0-based, file order): vertices `v[t]`, unit inward normal `n[t]` and plane
 /// offset `n[t]·v[t][0]`, welded vertex ids, the triangle across each edge k (v_k → v_(k+1)), and
-/// its smooth patch. Memory: about 140 bytes per triangle of capacity.
+/// its smooth patch. Memory: about 240 bytes per triangle of capacity.
 #[derive(Clone, Debug)]
 pub struct TriMesh<const T: usize> {
     pub(crate) len: usize,
     pub(crate) v: [[Vec3; 3]; T],
     pub(crate) n: [Vec3; T],
     pub(crate) offset: [f64; T],
+    /// (n_x, n_y, n_z, n·v0) packed: the first test of a query reads one 32-byte entry.
+    pub(crate) plane: [[f64; 4]; T],
+    /// Per edge k: the in-plane outward unit normal m_k = (v_(k+1) − v_k) × n / |…| and its
+    /// offset m_k·v_k. s_k = m_k·c − offset is the distance of c's projection beyond edge k's
+    /// line: s_k > r for some k rejects the triangle; s_k ≤ 0 for all k is the face region.
+    pub(crate) edge_planes: [[[f64; 4]; 3]; T],
     pub(crate) vid: [[u32; 3]; T],
     pub(crate) nbr: [[u32; 3]; T],
     pub(crate) patch: [u32; T],
@@ -42,6 +48,8 @@ impl<const T: usize> TriMesh<T> {
             v: [[Vec3::ZERO; 3]; T],
             n: [Vec3::ZERO; T],
             offset: [0.0; T],
+            plane: [[0.0; 4]; T],
+            edge_planes: [[[0.0; 4]; 3]; T],
             vid: [[0; 3]; T],
             nbr: [[NONE; 3]; T],
             patch: [0; T],
@@ -102,6 +110,13 @@ impl<const T: usize> TriMesh<T> {
         self.v[i] = f.vertices;
         self.n[i] = n;
         self.offset[i] = n.dot(a);
+        self.plane[i] = [n.x, n.y, n.z, n.dot(a)];
+        for k in 0..3 {
+            let (p, q) = (f.vertices[k], f.vertices[(k + 1) % 3]);
+            let m = (q - p).cross(n);
+            let m = m * (1.0 / m.norm());
+            self.edge_planes[i][k] = [m.x, m.y, m.z, m.dot(p)];
+        }
         self.line[i] = line as u32;
         self.len += 1;
         Ok(())

@@ -1,0 +1,58 @@
+//! Reading, validating and indexing a mesh and querying contacts allocate nothing.
+
+use millstone_kernel::mesh::{MeshContact, MeshOptions, MeshWall};
+use millstone_kernel::Vec3;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+const STL: &[u8] = include_bytes!("../../launch_configs/jar_stadium_64.stl");
+
+#[test]
+fn read_index_and_query_allocate_nothing() {
+    // Meshes are held by value: a thread with room for them (spawning allocates, before counting).
+    std::thread::Builder::new()
+        .stack_size(64 << 20)
+        .spawn(|| {
+            let before = ALLOCATIONS.load(Ordering::SeqCst);
+            let opts = MeshOptions::new(0.005);
+            let w = MeshWall::<524, 4096, 131072>::from_stl(STL, &opts).unwrap();
+            let mut out = [MeshContact::NONE; 4];
+            let mut total = 0usize;
+            // A sweep through the jar: clear, near faces, sides, corners.
+            for i in 0..20_000 {
+                let f = i as f64 / 20_000.0;
+                let p = Vec3::new(0.035 * (37.0 * f).sin(), 0.0199 * (53.0 * f).cos(), 0.0249 * (71.0 * f).sin());
+                total += w.contacts(p, 0.005, &mut out);
+            }
+            let ok = w.check_ball(0.005).is_ok() && w.contains_ball(Vec3::ZERO, 0.005);
+            let after = ALLOCATIONS.load(Ordering::SeqCst);
+            assert!(total > 1000 && ok, "the sweep must touch the walls ({total})");
+            assert_eq!(after - before, 0, "the mesh code allocated {} times", after - before);
+            // The counter works: this allocates.
+            let v = vec![1u8; 10];
+            assert!(ALLOCATIONS.load(Ordering::SeqCst) > after && v.len() == 10);
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+}
