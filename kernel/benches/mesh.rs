@@ -1,6 +1,7 @@
 //! ns per ball–wall query: the shipped mesh (`MeshWall::contacts`) against the analytic stadium
 //! (the world's sequence: `WallShape::surely_clear`, then `touching` for the three walls) on the
-//! same points: balls touching the side wall, touching a flat face, and clear of every wall.
+//! same points: balls touching the side wall, touching a flat face (overlap ≤ 2 % of r), and
+//! clear of every wall.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use millstone_kernel::mesh::{MeshContact, MeshOptions, MeshWall};
@@ -28,12 +29,18 @@ fn points(seed: u64, keep: impl Fn(Vec3) -> bool) -> Vec<Vec3> {
     out
 }
 
+/// Overlaps of a real contact: δ/r up to 2 % (a 5 mm steel ball at 5 m/s on the calibrated
+/// soft steel reaches ~1 %); deeper balls see more triangles within r and are not the mill's.
+fn touching(d: f64) -> bool {
+    d < R && d > 0.98 * R
+}
+
 fn cases() -> [(&'static str, Vec<Vec3>); 3] {
     let face = |p: Vec3| 0.025 - p.z.abs();
     let side = |p: Vec3| JAR.side_distance(p).0;
     [
-        ("side", points(1, |p| side(p) < 0.99 * R && face(p) > R)),
-        ("face", points(2, |p| face(p) < 0.99 * R && side(p) > R)),
+        ("side", points(1, |p| touching(side(p)) && face(p) > R)),
+        ("face", points(2, |p| touching(face(p)) && side(p) > R)),
         ("clear", points(3, |p| face(p) > R && side(p) > R)),
     ]
 }

@@ -474,33 +474,3 @@ fn a_ball_swinging_in_the_curved_end_converges_to_the_analytic_swing() {
         assert!(e256 < 0.01 * travel);
     });
 }
-
-#[test]
-fn grid_statistics() {
-    fn show<const T: usize, const G: usize, const R: usize>(n: usize, w: &MeshWall<T, G, R>) {
-        let g = w.grid();
-        eprintln!("n={n}: h={:.4} dims={:?} refs={} max cell={}", g.cell_size(), g.dims(), g.reference_count(), g.max_cell_count());
-    }
-    big_stack(|| {
-        show(16, &*wall::<140, 4096, 524288>(16));
-        show(64, &*wall::<524, 4096, 524288>(64));
-        show(256, &*wall::<2060, 4096, 524288>(256));
-    });
-}
-
-#[test]
-fn candidate_statistics() {
-    big_stack(|| {
-        let w = wall::<524, 4096, 131072>(64);
-        let mut rng = Rng::new(1);
-        let (mut side, mut ns) = (0usize, 0usize);
-        let (mut face, mut nf) = (0usize, 0usize);
-        for _ in 0..20000 {
-            let p = Vec3::new(rng.range(-0.0355, 0.0355), rng.range(-0.02, 0.02), rng.range(-0.025, 0.025));
-            let (ds, df) = (JAR.side_distance(p).0, 0.025 - p.z.abs());
-            if ds > 0.0 && ds < BALL_R && df > BALL_R { side += w.grid().candidates(p).len(); ns += 1; }
-            if df > 0.0 && df < BALL_R && ds > BALL_R { face += w.grid().candidates(p).len(); nf += 1; }
-        }
-        eprintln!("mean candidates: side {:.1}, face {:.1}", side as f64 / ns as f64, face as f64 / nf as f64);
-    });
-}

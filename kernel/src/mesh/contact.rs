@@ -191,8 +191,31 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
         let tie = 2.0 * radius * SAME_POINT_M;
         let mut n = 0usize;
         let mut found = 0usize;
+        // f32 copies for the first rejection; every bound widened by the rounding margin.
+        let (cx, cy, cz) = (centre.x as f32, centre.y as f32, centre.z as f32);
+        let r32 = (radius + m.f32_margin) as f32;
+        // Shrinking each f32 distance by the margin before squaring keeps the test conservative.
+        let m_32 = m.f32_margin as f32;
+        let r2_32 = (radius as f32) * (radius as f32) * (1.0 + 1e-6);
         for &t in cand {
             let t = t as usize;
+            let h = &m.hot[t];
+            let dp32 = h[0] * cx + h[1] * cy + h[2] * cz - h[3];
+            if !(dp32 < r32 && dp32 > -r32) {
+                continue;
+            }
+            // The triangle lies in its plane on the inner side of each edge line, so its
+            // distance from c is at least √(dp² + s_k²) for every s_k > 0 (s_k: how far c's
+            // projection is beyond edge k).
+            let e = |k: usize| h[4 + 4 * k] * cx + h[5 + 4 * k] * cy + h[6 + 4 * k] * cz - h[7 + 4 * k];
+            let s_max = e(0).max(e(1)).max(e(2)).max(0.0);
+            let a = dp32.abs() - m_32;
+            let a = if a > 0.0 { a } else { 0.0 };
+            let b = s_max - m_32;
+            let b = if b > 0.0 { b } else { 0.0 };
+            if a * a + b * b >= r2_32 {
+                continue;
+            }
             let pl = &m.plane[t];
             let dp = pl[0] * centre.x + pl[1] * centre.y + pl[2] * centre.z - pl[3];
             if dp >= radius || dp <= -radius {
@@ -216,7 +239,8 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             let ep = &m.edge_planes[t];
             let s = |k: usize| ep[k][0] * centre.x + ep[k][1] * centre.y + ep[k][2] * centre.z - ep[k][3];
             let (s0, s1, s2) = (s(0), s(1), s(2));
-            if s0 > radius || s1 > radius || s2 > radius {
+            let s_max = s0.max(s1).max(s2).max(0.0);
+            if dp * dp + s_max * s_max >= r2 {
                 continue;
             }
             let c = if s0 <= 0.0 && s1 <= 0.0 && s2 <= 0.0 {

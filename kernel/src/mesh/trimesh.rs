@@ -13,15 +13,23 @@ pub(crate) const NONE: u32 = u32::MAX;
 ///
 /// Per triangle t (0-based, file order): vertices `v[t]`, unit inward normal `n[t]` and plane
 /// offset `n[t]·v[t][0]`, welded vertex ids, the triangle across each edge k (v_k → v_(k+1)), and
-/// its smooth patch. Memory: about 240 bytes per triangle of capacity.
+/// its smooth patch. Memory: about 300 bytes per triangle of capacity.
 #[derive(Clone, Debug)]
 pub struct TriMesh<const T: usize> {
     pub(crate) len: usize,
     pub(crate) v: [[Vec3; 3]; T],
     pub(crate) n: [Vec3; T],
     pub(crate) offset: [f64; T],
-    /// (n_x, n_y, n_z, n·v0) packed: the first test of a query reads one 32-byte entry.
+    /// (n_x, n_y, n_z, n·v0) packed: the exact plane test of a query reads one 32-byte entry.
     pub(crate) plane: [[f64; 4]; T],
+    /// The plane and the three edge planes in f32, one 64-byte line per triangle (33 KB for
+    /// 524 triangles, cache-resident): the query's conservative first rejection, with
+    /// [`TriMesh::f32_margin`] added to every bound.
+    pub(crate) hot: [[f32; 16]; T],
+    /// Bound on the f32 rounding of a plane distance [m]: 1e-6 of the mesh's bounding-box
+    /// diagonal plus its largest coordinate (f32 ε = 6e-8; a dot product and a subtraction of
+    /// terms ≤ that size round by < 4 ε of it).
+    pub(crate) f32_margin: f64,
     /// Per edge k: the in-plane outward unit normal m_k = (v_(k+1) − v_k) × n / |…| and its
     /// offset m_k·v_k. s_k = m_k·c − offset is the distance of c's projection beyond edge k's
     /// line: s_k > r for some k rejects the triangle; s_k ≤ 0 for all k is the face region.
@@ -49,6 +57,8 @@ impl<const T: usize> TriMesh<T> {
             n: [Vec3::ZERO; T],
             offset: [0.0; T],
             plane: [[0.0; 4]; T],
+            hot: [[0.0; 16]; T],
+            f32_margin: 0.0,
             edge_planes: [[[0.0; 4]; 3]; T],
             vid: [[0; 3]; T],
             nbr: [[NONE; 3]; T],
@@ -156,6 +166,20 @@ impl<const T: usize> TriMesh<T> {
         }
         self.signed_volume = vol;
         self.bbox = (lo, hi);
+        let big = [lo.x, lo.y, lo.z, hi.x, hi.y, hi.z].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        self.f32_margin = 1e-6 * ((hi - lo).norm() + big);
+        for t in 0..len {
+            let mut h = [0.0f32; 16];
+            for j in 0..4 {
+                h[j] = self.plane[t][j] as f32;
+            }
+            for k in 0..3 {
+                for j in 0..4 {
+                    h[4 + 4 * k + j] = self.edge_planes[t][k][j] as f32;
+                }
+            }
+            self.hot[t] = h;
+        }
         if !(vol < 0.0) {
             return Err(MeshError::InvertedNormals { signed_volume_m3: -vol });
         }
