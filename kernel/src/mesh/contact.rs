@@ -193,47 +193,37 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
         let mut found = 0usize;
         // f32 copies for the first rejection; every bound widened by the rounding margin.
         let (cx, cy, cz) = (centre.x as f32, centre.y as f32, centre.z as f32);
-        let r32 = (radius + m.f32_margin) as f32;
         // Shrinking each f32 distance by the margin before squaring keeps the test conservative.
         let m_32 = m.f32_margin as f32;
         let r2_32 = (radius as f32) * (radius as f32) * (1.0 + 1e-6);
         for &t in cand {
             let t = t as usize;
-            let h = &m.hot[t];
-            let dp32 = h[0] * cx + h[1] * cy + h[2] * cz - h[3];
-            if !(dp32 < r32 && dp32 > -r32) {
-                continue;
-            }
-            // The triangle lies in its plane on the inner side of each edge line, so its
-            // distance from c is at least √(dp² + s_k²) for every s_k > 0 (s_k: how far c's
-            // projection is beyond edge k).
-            let e = |k: usize| h[4 + 4 * k] * cx + h[5 + 4 * k] * cy + h[6 + 4 * k] * cz - h[7 + 4 * k];
-            let s_max = e(0).max(e(1)).max(e(2)).max(0.0);
-            let a = dp32.abs() - m_32;
-            let a = if a > 0.0 { a } else { 0.0 };
-            let b = s_max - m_32;
-            let b = if b > 0.0 { b } else { 0.0 };
-            if a * a + b * b >= r2_32 {
-                continue;
-            }
             let pl = &m.plane[t];
             let dp = pl[0] * centre.x + pl[1] * centre.y + pl[2] * centre.z - pl[3];
             if dp >= radius || dp <= -radius {
                 continue;
             }
-            let nt = Vec3::new(pl[0], pl[1], pl[2]);
+            // Every point of t is at least |dp| from the centre: a kept contact of this patch
+            // nearer (or a face contact as near: it wins the tie) cannot be beaten.
             let patch = m.patch[t];
             let slot = out[..n].iter().position(|o| o.patch == patch);
-            // Every point of t is at least |dp| from the centre: a kept contact of this patch
-            // nearer than that (or a face contact as near: it wins the tie) cannot be beaten.
-            let dp_key = dp * dp.abs();
             if let Some(k) = slot {
-                let o = &out[k];
-                let ko = key(o);
-                if ko < dp_key - tie || (ko <= dp_key + tie && o.region == Region::Face) {
+                let (ko, lb) = (key(&out[k]), dp * dp);
+                if ko < lb - tie || (ko <= lb + tie && out[k].region == Region::Face) {
                     continue;
                 }
             }
+            // The triangle lies in its plane on the inner side of each edge line, so its
+            // distance from c is at least √(dp² + s_k²) for every s_k > 0 (s_k: how far c's
+            // projection is beyond edge k). First in f32 from the triangle's 64-byte line, each
+            // distance shrunk by the rounding margin (conservative).
+            let h = &m.hot[t];
+            let e = |k: usize| h[4 + 4 * k] * cx + h[5 + 4 * k] * cy + h[6 + 4 * k] * cz - h[7 + 4 * k];
+            let b = e(0).max(e(1)).max(e(2)) - m_32;
+            if b > 0.0 && (dp * dp) as f32 + b * b >= r2_32 {
+                continue;
+            }
+            let nt = Vec3::new(pl[0], pl[1], pl[2]);
             // Edge planes: reject when the centre is more than r beyond an edge's line; all
             // three inside is the face region (no closest-point search then).
             let ep = &m.edge_planes[t];
