@@ -474,3 +474,23 @@ fn a_ball_swinging_in_the_curved_end_converges_to_the_analytic_swing() {
         assert!(e256 < 0.01 * travel);
     });
 }
+
+#[test]
+fn with_liggghts_coplanar_patches_a_crease_has_two_contacts() {
+    big_stack(|| {
+        let n = 64;
+        let o = MeshOptions { smooth_angle_rad: MeshOptions::LIGGGHTS_COPLANAR_RAD, ..opts() };
+        let w = Box::new(MeshWall::<524, 4096, 131072>::from_mesh(stadium(&JAR, n, &o).unwrap(), &o).unwrap());
+        // Two faces + (2n + 2) side quads, each quad's two triangles coplanar.
+        assert_eq!(w.mesh().patch_count(), 2 + 2 * n + 2);
+        let half = PI / (2.0 * n as f64);
+        let want = BALL_R - 2e-6;
+        let rho = R_JAR - want / half.cos();
+        let phi = 0.0;
+        let p = Vec3::new(HALF_L + rho * f64::cos(phi), rho * f64::sin(phi), 0.003);
+        let c = query(&*w, p, BALL_R);
+        assert_eq!(c.len(), 2, "{c:?}");
+        assert!(c.iter().all(|c| c.region == Region::Face && (c.distance - want).abs() < 1e-15));
+        assert_ne!(c[0].patch, c[1].patch);
+    });
+}

@@ -172,8 +172,8 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     }
 
     /// The contacts of a ball (centre in the jar frame [m], radius [m] ≤ the grid's reach) with
-    /// the mesh, de-duplicated (module doc), written to `out` in increasing patch order of first
-    /// touch. Returns the number found; when that exceeds `out.len()` the deepest `out.len()`
+    /// the mesh, de-duplicated (module doc), written to `out` in the order their patches were first
+    /// met. Returns the number found; when that exceeds `out.len()` the deepest `out.len()`
     /// are kept (the world counts the overflow). No allocation, no square root for a triangle
     /// whose plane is farther than r or whose nearest point is farther than r.
     #[inline]

@@ -48,7 +48,9 @@ pub struct MeshOptions {
     /// history carried across) when the angle between their normals is below this [rad].
     /// Default 20° (a 16-segment semicircle has 11.25° between facets; the stadium's faces meet
     /// its side at 90°). [`MeshOptions::LIGGGHTS_COPLANAR_RAD`] groups only coplanar triangles,
-    /// as LIGGGHTS does.
+    /// as LIGGGHTS does: each facet of a curved wall is then its own patch and a ball in a
+    /// concave crease has two face contacts, as in LIGGGHTS (which also keeps, unlike us, the
+    /// edge contact of the crease's owning triangle beside a face contact of its neighbour).
     pub smooth_angle_rad: f64,
     /// The largest ball radius the grid must answer for [m] (its reach). Queries with a larger
     /// radius are refused by [`MeshWall::check_ball`]; the query itself does not check.

@@ -374,7 +374,7 @@ impl<const T: usize> TriMesh<T> {
     pub fn concave_radius(&self) -> (f64, usize, usize) {
         self.concave_radius
     }
-    /// Whether triangles s and t share welded vertex `id`.
+    /// Whether triangle t has welded vertex `id`.
     #[inline(always)]
     pub(crate) fn has_vertex(&self, t: usize, id: u32) -> bool {
         let v = self.vid[t];
