@@ -3,7 +3,7 @@
 //! same points: balls touching the side wall, touching a flat face (overlap ≤ 2 % of r), and
 //! clear of every wall.
 
-use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use criterion::{criterion_group, Criterion, Throughput};
 use millstone_kernel::mesh::{MeshContact, MeshOptions, MeshWall};
 use millstone_kernel::rng::SplitMix64;
 use millstone_kernel::{Stadium, Vec3, Wall, WallShape};
