@@ -14,8 +14,10 @@ pub mod run;
 pub mod scenario;
 pub mod series;
 pub mod sim;
+pub mod stats;
 pub mod sweep;
 pub mod vtk;
+pub mod window;
 
 pub use error::LabError;
 pub use scenario::Scenario;

@@ -30,9 +30,16 @@ enum Command {
         /// Write ParaView (legacy VTK) files of balls and jar into DIR.
         #[arg(long, value_name = "DIR")]
         vtk: Option<PathBuf>,
-        /// Steps between VTK frames.
+        /// Steps between VTK frames (at least 1; the run says how much it will write first).
         #[arg(long, default_value_t = 10_000)]
         vtk_every: u64,
+        /// Run N independent packings (seeds seed, seed+1, …) in parallel, each in
+        /// OUT/seed-<seed>/, and pool them: values the means, intervals across the seeds.
+        #[arg(long, value_name = "N")]
+        seeds: Option<usize>,
+        /// Parallel runs with --seeds (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
         /// No progress bar or summary.
         #[arg(long)]
         quiet: bool,
@@ -54,6 +61,7 @@ enum Command {
         /// Estimate the wall time of the sweep at its durations instead of running it.
         #[arg(long)]
         estimate: bool,
+        /// No progress display; only the final line.
         #[arg(long)]
         quiet: bool,
     },
@@ -61,9 +69,13 @@ enum Command {
     #[command(hide = true)]
     RunCase { dir: PathBuf, index: usize },
     /// Gather the results of a sweep folder into collected.json and collected.csv.
-    Collect { dir: PathBuf },
+    Collect {
+        /// Sweep folder (written by `sweep --emit slurm DIR` or `sweep`).
+        dir: PathBuf,
+    },
     /// Master curves (Figs. 11, 12, 14) of a sweep folder: tables, faer fits and plots.
     Master {
+        /// Sweep folder with finished cases (collected.json is made if missing).
         sweep_dir: PathBuf,
         /// Output folder (default SWEEP_DIR/master).
         #[arg(long)]
@@ -71,15 +83,20 @@ enum Command {
     },
     /// Solve for the rpm (or density, amplitude) that keeps the mean energies per collision of a
     /// reference condition under a change (Section 3.4).
+    #[command(allow_negative_numbers = true)]
     Predict {
         /// The reference scenario.
         reference: PathBuf,
+        /// New ball diameter [m].
         #[arg(long)]
         diameter_m: Option<f64>,
+        /// New ball density [kg/m³] (or solved for with --solve density).
         #[arg(long)]
         density_kg_m3: Option<f64>,
+        /// New orbit amplitude [m] (or solved for with --solve amplitude).
         #[arg(long)]
         amplitude_m: Option<f64>,
+        /// New fill ratio (needs --master).
         #[arg(long)]
         fill_ratio: Option<f64>,
         /// rpm (default), density or amplitude.
@@ -110,14 +127,20 @@ enum Command {
         /// Output folder (default out/reproduce, or out/reproduce-full).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Parallel cases (default: all cores).
         #[arg(long)]
         jobs: Option<usize>,
+        /// No progress display.
         #[arg(long)]
         quiet: bool,
     },
     /// Start the processes of a launch file (bridge, controller, …) and stop them all on Ctrl-C,
-    /// for users without ROS 2's launch system.
-    Launch { file: PathBuf },
+    /// for users without ROS 2's launch system. Needs a build with `--features launch`; the
+    /// bridge's `millstone-launch FILE` does the same.
+    Launch {
+        /// Launch file (TOML), e.g. launch_configs/closed_loop.toml.
+        file: PathBuf,
+    },
     /// Compare measured calibration-rig data with the model, name what it misses, fit the
     /// extension and report the gain.
     Diagnose(millstone_lab::diagnose::DiagnoseArgs),
@@ -137,22 +160,33 @@ fn main() -> ExitCode {
 
 fn execute(cli: Cli) -> Result<(), millstone_lab::LabError> {
     match cli.command {
-        Command::Run { scenario, resume, checkpoint_every, out, vtk, vtk_every, quiet } => {
+        Command::Run { scenario, resume, checkpoint_every, out, vtk, vtk_every, seeds, jobs, quiet } => {
             if let Some(t) = checkpoint_every {
                 if !(t.is_finite() && t > 0.0) {
                     return Err(millstone_lab::LabError::Other(format!("--checkpoint-every {t}: expected a positive number of seconds")));
                 }
             }
+            if vtk_every == 0 {
+                return Err(millstone_lab::LabError::Other("--vtk-every 0: expected at least 1 step between frames".into()));
+            }
             let opts = RunOptions { checkpoint_every_s: checkpoint_every, resume, out, vtk, vtk_every, quiet, ..RunOptions::default() };
-            run(scenario.as_deref(), &opts)?;
+            match seeds {
+                Some(n) => {
+                    let path = scenario.ok_or_else(|| millstone_lab::LabError::Other("--seeds needs a scenario file".into()))?;
+                    if opts.resume.is_some() || opts.vtk.is_some() {
+                        return Err(millstone_lab::LabError::Other("--seeds: not with --resume or --vtk (run one seed for those)".into()));
+                    }
+                    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+                    millstone_lab::run::run_seeds(&path, n, jobs, &opts)?;
+                }
+                None => {
+                    run(scenario.as_deref(), &opts)?;
+                }
+            }
             Ok(())
         }
         Command::Diagnose(args) => millstone_lab::diagnose::main(&args),
-        Command::Launch { file } => {
-            let outcome = millstone_bridge::launch::run(&file).map_err(|e| millstone_lab::LabError::Other(format!("{}: {e}", file.display())))?;
-            let code = outcome.exit_code();
-            if code == 0 { Ok(()) } else { Err(millstone_lab::LabError::Other(format!("launch {}: a process failed (exit code {code})", file.display()))) }
-        }
+        Command::Launch { file } => launch(&file),
         Command::Sweep { file, out, jobs, emit, estimate, quiet } => {
             use millstone_lab::sweep;
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
@@ -216,10 +250,19 @@ fn execute(cli: Cli) -> Result<(), millstone_lab::LabError> {
                 None => None,
             };
             let change = predict::Change { diameter_m, density_kg_m3, amplitude_m, fill_ratio, solve };
+            let what = change.describe();
             let (mut p, scenario) = predict::predict(&s, &change, m.as_ref())?;
             let out = out.unwrap_or_else(|| PathBuf::from("out/predict"));
-            scenario.validate(&reference)?;
-            millstone_lab::fsutil::write_atomic(&out.join("predicted_scenario.toml"), scenario.to_toml().as_bytes())?;
+            // Errors in the predicted scenario come from the command line's change.
+            scenario.validate(std::path::Path::new(&format!("the predicted scenario ({} with {what})", reference.display())))?;
+            let target = out.join("predicted_scenario.toml");
+            let text = scenario.to_toml();
+            if let Ok(old) = std::fs::read_to_string(&target) {
+                if old != text {
+                    eprintln!("millstone: note: replacing the earlier prediction in {} (pass --out DIR to keep it)", target.display());
+                }
+            }
+            millstone_lab::fsutil::write_atomic(&target, text.as_bytes())?;
             if verify {
                 p.verification = Some(predict::verify(&s, &scenario, &out, drive_s)?);
             }
@@ -248,4 +291,24 @@ fn execute(cli: Cli) -> Result<(), millstone_lab::LabError> {
             if c.missing.is_empty() { Ok(()) } else { Err(millstone_lab::LabError::Other(format!("{} case(s) have no results yet", c.missing.len()))) }
         }
     }
+}
+
+#[cfg(feature = "launch")]
+fn launch(file: &std::path::Path) -> Result<(), millstone_lab::LabError> {
+    let outcome = millstone_bridge::launch::run(file).map_err(|e| millstone_lab::LabError::Other(format!("{}: {e}", file.display())))?;
+    let code = outcome.exit_code();
+    if code == 0 { Ok(()) } else { Err(millstone_lab::LabError::Other(format!("launch {}: a process failed (exit code {code})", file.display()))) }
+}
+
+/// Without the `launch` feature the ROS 2 / iceoryx2 stack is not built in: say where the
+/// launcher is.
+#[cfg(not(feature = "launch"))]
+fn launch(file: &std::path::Path) -> Result<(), millstone_lab::LabError> {
+    Err(millstone_lab::LabError::Other(format!(
+        "launch {}: this millstone is built without the ROS 2 / iceoryx2 stack; run the bridge's launcher \
+         `cargo run --release -p millstone-bridge --bin millstone-launch -- {}` \
+         (or build millstone with `--features launch`)",
+        file.display(),
+        file.display()
+    )))
 }

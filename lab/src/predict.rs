@@ -55,7 +55,44 @@ pub struct Verification {
     pub deviation_tangential: f64,
     pub deviation_tangential_with_sliding: f64,
     pub deviation_f_per_ball: f64,
+    /// Half-widths of the 95 % intervals of the deviations (both runs' intervals combined),
+    /// `None` where a run has no interval (too short).
+    #[serde(default)]
+    pub deviation_normal_half_width: Option<f64>,
+    #[serde(default)]
+    pub deviation_tangential_half_width: Option<f64>,
+    #[serde(default)]
+    pub deviation_tangential_with_sliding_half_width: Option<f64>,
+    #[serde(default)]
+    pub deviation_f_per_ball_half_width: Option<f64>,
     pub drive_s: f64,
+    /// The reference's measured steady-state window [s].
+    #[serde(default)]
+    pub window_s: f64,
+}
+
+/// The relative difference y/x − 1 of two independent estimates and the half-width of its
+/// 95 % interval, (y/x) √((h_y/y)² + (h_x/x)²) (first order).
+pub fn relative_difference(x: f64, hx: Option<f64>, y: f64, hy: Option<f64>) -> (f64, Option<f64>) {
+    if x == 0.0 {
+        return (f64::NAN, None);
+    }
+    let d = y / x - 1.0;
+    let h = match (hx, hy) {
+        (Some(a), Some(b)) if y != 0.0 => Some((y / x).abs() * ((a / x).powi(2) + (b / y).powi(2)).sqrt()),
+        (Some(a), None) if y == 0.0 => Some((a / x).abs()),
+        _ => None,
+    };
+    (d, h)
+}
+
+/// "−12 ± 5 %", with "(within the interval)" when the interval includes zero.
+pub fn percent(d: f64, h: Option<f64>) -> String {
+    match h {
+        Some(h) if d.abs() <= h => format!("{:+.1} ± {:.1} %, not significant", 100.0 * d, 100.0 * h),
+        Some(h) => format!("{:+.1} ± {:.1} %", 100.0 * d, 100.0 * h),
+        None => format!("{:+.1} %, no interval", 100.0 * d),
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -101,8 +138,41 @@ fn master_factors(m: &Master, set: &str, fr: f64) -> Result<(f64, f64, f64, bool
     }
 }
 
+impl Change {
+    /// The changes as given on the command line (`--diameter-m 0.005 --solve rpm`).
+    pub fn describe(&self) -> String {
+        let mut v: Vec<String> = [("--diameter-m", self.diameter_m), ("--density-kg-m3", self.density_kg_m3), ("--amplitude-m", self.amplitude_m), ("--fill-ratio", self.fill_ratio)]
+            .iter()
+            .filter_map(|(k, x)| x.map(|x| format!("{k} {x}")))
+            .collect();
+        if let Some(s) = &self.solve {
+            v.push(format!("--solve {s}"));
+        }
+        if v.is_empty() { "no change".into() } else { v.join(" ") }
+    }
+
+    /// Each given value must be a finite positive number (the fill ratio also below 1): the
+    /// error names the flag.
+    pub fn check(&self) -> Result<(), LabError> {
+        for (key, v, below_one) in [("--diameter-m", self.diameter_m, false), ("--density-kg-m3", self.density_kg_m3, false), ("--amplitude-m", self.amplitude_m, false), ("--fill-ratio", self.fill_ratio, true)] {
+            if let Some(x) = v {
+                if !(x.is_finite() && x > 0.0 && (!below_one || x < 1.0)) {
+                    return Err(LabError::Invalid {
+                        file: PathBuf::from("<command line>"),
+                        key: key.into(),
+                        value: x.to_string(),
+                        expected: if below_one { "in (0, 1)".into() } else { "a finite number > 0".into() },
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Solves for the free variable.
 pub fn predict(reference: &Scenario, change: &Change, master: Option<&Master>) -> Result<(Prediction, Scenario), LabError> {
+    change.check()?;
     let r = condition(reference);
     let mut notes = Vec::new();
     let solve = change.solve.clone().unwrap_or_else(|| "rpm".into());
@@ -202,7 +272,12 @@ pub fn verify(reference: &Scenario, predicted: &Scenario, out: &Path, drive_s: O
     let rb = crate::sim::with_big_stack(move || run(Some(&pb), &RunOptions { quiet: true, ..RunOptions::default() }))?;
     let ra = ra.join().map_err(|_| LabError::Other("reference run panicked".into()))??;
     let (x, y) = (ra.results.unwrap(), rb.results.unwrap());
-    let dev = |p: f64, r: f64| if r != 0.0 { p / r - 1.0 } else { f64::NAN };
+    let hw = |r: &crate::results::Results, path: &str| crate::window::half_width(r, path);
+    let d = |path: &str, xv: f64, yv: f64| relative_difference(xv, hw(&x, path), yv, hw(&y, path));
+    let (dn, hn) = d("collisions.all.mean_normal_j", x.collisions.all.mean_normal_j, y.collisions.all.mean_normal_j);
+    let (dt, ht) = d("collisions.all.mean_tangential_j", x.collisions.all.mean_tangential_j, y.collisions.all.mean_tangential_j);
+    let (ds, hs) = d("mean_tangential_with_sliding_j", x.mean_tangential_with_sliding_j, y.mean_tangential_with_sliding_j);
+    let (df, hf) = d("collisions.frequency_per_ball_hz", x.collisions.frequency_per_ball_hz, y.collisions.frequency_per_ball_hz);
     Ok(Verification {
         reference_mean_normal_j: x.collisions.all.mean_normal_j,
         predicted_mean_normal_j: y.collisions.all.mean_normal_j,
@@ -212,11 +287,16 @@ pub fn verify(reference: &Scenario, predicted: &Scenario, out: &Path, drive_s: O
         predicted_mean_tangential_with_sliding_j: y.mean_tangential_with_sliding_j,
         reference_f_per_ball_hz: x.collisions.frequency_per_ball_hz,
         predicted_f_per_ball_hz: y.collisions.frequency_per_ball_hz,
-        deviation_normal: dev(y.collisions.all.mean_normal_j, x.collisions.all.mean_normal_j),
-        deviation_tangential: dev(y.collisions.all.mean_tangential_j, x.collisions.all.mean_tangential_j),
-        deviation_tangential_with_sliding: dev(y.mean_tangential_with_sliding_j, x.mean_tangential_with_sliding_j),
-        deviation_f_per_ball: dev(y.collisions.frequency_per_ball_hz, x.collisions.frequency_per_ball_hz),
+        deviation_normal: dn,
+        deviation_tangential: dt,
+        deviation_tangential_with_sliding: ds,
+        deviation_f_per_ball: df,
+        deviation_normal_half_width: hn,
+        deviation_tangential_half_width: ht,
+        deviation_tangential_with_sliding_half_width: hs,
+        deviation_f_per_ball_half_width: hf,
         drive_s: x.drive_s,
+        window_s: x.steady_state.window_s,
     })
 }
 
@@ -236,17 +316,18 @@ predicted: {:.2} rpm, d = {} mm, ρ = {:.1} kg/m³, A = {:.3} mm, f_r = {:.3} ({
     }
     if let Some(v) = &p.verification {
         s += &format!(
-            "verified over {:.2} s driven:
-  Ē_n           {:.4e} J → {:.4e} J ({:+.1} %)
-  Ē_t (Eq. 18)  {:.4e} J → {:.4e} J ({:+.1} %)
-  Ē_t + sliding {:.4e} J → {:.4e} J ({:+.1} %)
-  f_coll/n_ball {:.1} 1/s → {:.1} 1/s ({:+.1} %)
+            "verified over {:.2} s driven, the reference's steady-state window {:.2} s (differences with their 95 % intervals):
+  Ē_n           {:.4e} J → {:.4e} J ({})
+  Ē_t (Eq. 18)  {:.4e} J → {:.4e} J ({})
+  Ē_t + sliding {:.4e} J → {:.4e} J ({})
+  f_coll/n_ball {:.1} 1/s → {:.1} 1/s ({})
 ",
             v.drive_s,
-            v.reference_mean_normal_j, v.predicted_mean_normal_j, 100.0 * v.deviation_normal,
-            v.reference_mean_tangential_j, v.predicted_mean_tangential_j, 100.0 * v.deviation_tangential,
-            v.reference_mean_tangential_with_sliding_j, v.predicted_mean_tangential_with_sliding_j, 100.0 * v.deviation_tangential_with_sliding,
-            v.reference_f_per_ball_hz, v.predicted_f_per_ball_hz, 100.0 * v.deviation_f_per_ball
+            v.window_s,
+            v.reference_mean_normal_j, v.predicted_mean_normal_j, percent(v.deviation_normal, v.deviation_normal_half_width),
+            v.reference_mean_tangential_j, v.predicted_mean_tangential_j, percent(v.deviation_tangential, v.deviation_tangential_half_width),
+            v.reference_mean_tangential_with_sliding_j, v.predicted_mean_tangential_with_sliding_j, percent(v.deviation_tangential_with_sliding, v.deviation_tangential_with_sliding_half_width),
+            v.reference_f_per_ball_hz, v.predicted_f_per_ball_hz, percent(v.deviation_f_per_ball, v.deviation_f_per_ball_half_width)
         );
     }
     s

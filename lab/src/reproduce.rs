@@ -94,8 +94,27 @@ fn find<'a>(c: &'a Collected, set: &str, d: f64, rpm: f64, fr: f64) -> Option<&'
     c.cases.iter().find(|r| r.coefficient_set == set && (r.diameter_m - d).abs() < 1e-9 && (r.rpm - rpm).abs() < 1e-9 && (r.fill_ratio - fr).abs() < 1e-9)
 }
 
-fn pct(ours: f64, theirs: f64) -> String {
-    format!("{:+.0} %", 100.0 * (ours / theirs - 1.0))
+/// Ours against the paper's number (which carries no interval): the relative difference with
+/// the half-width of our 95 % interval, and whether that is a disagreement.
+fn against_paper(r: &Results, path: &str, ours: f64, theirs: f64) -> (String, &'static str) {
+    let h = crate::window::half_width(r, path);
+    let d = ours / theirs - 1.0;
+    let hr = h.map(|h| h / theirs.abs());
+    let text = crate::predict::percent(d, hr);
+    let verdict = match hr {
+        Some(h) if d.abs() > h => "disagrees",
+        Some(_) => "agrees within our interval",
+        None => "no interval (too short)",
+    };
+    (text.replace(", not significant", ""), verdict)
+}
+
+/// `value ± half-width` with the value's own format.
+fn pm(r: &Results, path: &str, value: f64) -> String {
+    match crate::window::half_width(r, path) {
+        Some(h) => format!("{value:.3e} ± {h:.1e}"),
+        None => format!("{value:.3e}"),
+    }
 }
 
 /// Trend of a sequence: "rises", "falls" or "mixed".
@@ -129,16 +148,27 @@ pub fn report(c: &Collected, m: &Master, size: Size) -> String {
           sliding contacts too; both are reported.\n\n";
 
     // Reference case.
-    s += "## The reference case (600 rpm, 10 %, 10 mm, calibrated)\n\n| quantity | paper | ours | difference |\n|---|---|---|---|\n";
+    s += "## The reference case (600 rpm, 10 %, 10 mm, calibrated)\n\nOurs over the measured steady-state window, ± the half-width of its 95 % interval \
+          (batch means of whole revolutions); a difference is a disagreement only when it lies outside that interval.\n\n\
+          | quantity | paper | ours | difference | verdict |\n|---|---|---|---|---|\n";
     if let Some(r) = find(c, "calibrated", 0.010, 600.0, 0.10) {
-        let en = r.collisions.all.mean_normal_j;
-        let et = r.collisions.all.mean_tangential_j;
-        let ets = r.mean_tangential_with_sliding_j;
-        let f = r.collisions.frequency_per_ball_hz;
-        s += &format!("| Ē_n [J] | {:.3e} | {:.3e} | {} |\n", paper::REFERENCE_EN, en, pct(en, paper::REFERENCE_EN));
-        s += &format!("| Ē_t [J], Eq. (18) | {:.3e} | {:.3e} | {} |\n", paper::REFERENCE_ET, et, pct(et, paper::REFERENCE_ET));
-        s += &format!("| Ē_t + sliding [J] | {:.3e} | {:.3e} | {} |\n", paper::REFERENCE_ET, ets, pct(ets, paper::REFERENCE_ET));
-        s += &format!("| f_coll/n_ball [1/s] | {} | {:.1} | {} |\n\n", paper::REFERENCE_F_PER_BALL, f, pct(f, paper::REFERENCE_F_PER_BALL));
+        for (name, path, ours, theirs) in [
+            ("Ē_n [J]", "collisions.all.mean_normal_j", r.collisions.all.mean_normal_j, paper::REFERENCE_EN),
+            ("Ē_t [J], Eq. (18)", "collisions.all.mean_tangential_j", r.collisions.all.mean_tangential_j, paper::REFERENCE_ET),
+            ("Ē_t + sliding [J]", "mean_tangential_with_sliding_j", r.mean_tangential_with_sliding_j, paper::REFERENCE_ET),
+            ("f_coll/n_ball [1/s]", "collisions.frequency_per_ball_hz", r.collisions.frequency_per_ball_hz, paper::REFERENCE_F_PER_BALL),
+        ] {
+            let (d, verdict) = against_paper(r, path, ours, theirs);
+            s += &format!("| {name} | {theirs:.3e} | {} | {d} | {verdict} |\n", pm(r, path, ours));
+        }
+        let ss = &r.steady_state;
+        s += &format!(
+            "\nWindow: {:.3}–{:.3} s ({:.1} revolutions){}.\n\n",
+            ss.start_s,
+            ss.end_s,
+            ss.revolutions,
+            if ss.stationary { ", stationary".to_string() } else { format!(", **not stationary**: {}", ss.note) }
+        );
         s += &format!(
             "Energy balance of this case: the jar delivered {:.4e} J; the ledger books {:.4e} J dissipated and {:.4e} J stored, residual {:.2e} of W_jar.\n\n",
             r.ledger.jar_work_j,
@@ -195,27 +225,43 @@ pub fn report(c: &Collected, m: &Master, size: Size) -> String {
         for &d in size.diameters {
             for &fr in size.fill_ratios {
                 if let (Some(a), Some(b)) = (find(c, set, d, 600.0, fr), find(c, set, d, 1200.0, fr)) {
+                    let growth = |path: &str, x: f64, y: f64| {
+                        let (d, h) = crate::predict::relative_difference(x, crate::window::half_width(a, path), y, crate::window::half_width(b, path));
+                        match h {
+                            Some(h) => format!("×{:.2} ± {:.2}", 1.0 + d, h),
+                            None => format!("×{:.2}", 1.0 + d),
+                        }
+                    };
                     s += &format!(
-                        "| {set} | {} | {fr:.2} | ×{:.2} | ×{:.2} |\n",
+                        "| {set} | {} | {fr:.2} | {} | {} |\n",
                         d * 1e3,
-                        b.collisions.all.mean_normal_j / a.collisions.all.mean_normal_j,
-                        b.mean_tangential_with_sliding_j / a.mean_tangential_with_sliding_j
+                        growth("collisions.all.mean_normal_j", a.collisions.all.mean_normal_j, b.collisions.all.mean_normal_j),
+                        growth("mean_tangential_with_sliding_j", a.mean_tangential_with_sliding_j, b.mean_tangential_with_sliding_j)
                     );
                 }
             }
         }
     }
     s += &rpm_exceptions(c, &size);
-    s += "\n## Where the energy goes (all cases)\n\n| case | W_jar [J] | dissipated [J] | normal damping | tangential damping | sliding | rolling | residual / W_jar |\n|---|---|---|---|---|---|---|---|\n";
+    s += "\n## Where the energy goes (all cases)\n\nOver each case's steady-state window. W_jar − dissipated is what the charge stored \
+          (ΔE_kin + ΔE_pot + ΔE_el, ± its 95 % interval): in a steady state it is zero within the interval.\n\n\
+          | case | window [s] | W_jar [J] | dissipated [J] | stored [J] | normal damping | tangential damping | sliding | rolling | residual / W_jar |\n|---|---|---|---|---|---|---|---|---|---|\n";
     for r in &c.cases {
         let l = &r.ledger;
         let f = |x: f64| if x.is_finite() { format!("{x:.0} %") } else { "-".into() };
         let sh = ChannelShares::of(l);
+        let stored = l.delta_kinetic_j + l.delta_potential_j + l.delta_elastic_j;
+        let h = |p: &str| crate::window::half_width(r, p).unwrap_or(0.0).powi(2);
+        let hs = (h("ledger.delta_kinetic_j") + h("ledger.delta_potential_j") + h("ledger.delta_elastic_j")).sqrt();
+        let ss = &r.steady_state;
         s += &format!(
-            "| {} | {:.3e} | {:.3e} | {} | {} | {} | {} | {:.1e} |\n",
+            "| {} | {:.2}–{:.2}{} | {} | {} | {stored:+.2e} ± {hs:.1e} | {} | {} | {} | {} | {:.1e} |\n",
             r.scenario,
-            l.jar_work_j,
-            l.dissipated_j,
+            ss.start_s,
+            ss.end_s,
+            if ss.stationary { "" } else { " (not stationary)" },
+            pm(r, "ledger.jar_work_j", l.jar_work_j),
+            pm(r, "ledger.dissipated_j", l.dissipated_j),
             f(sh.normal_damping),
             f(sh.tangential_damping),
             f(sh.sliding),

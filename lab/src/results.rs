@@ -196,11 +196,20 @@ pub struct Results {
     pub restitution: f64,
     pub sliding_friction: f64,
     pub rolling_friction: f64,
+    /// The packing's seed; with `--seeds`, the seeds pooled (`seeds`).
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub seeds: Vec<u64>,
     pub settle_s: f64,
     pub drive_s: f64,
+    /// Steps, wall time and real-time factor of the whole run: settling, ramp and drive.
     pub steps: u64,
     pub wall_time_s: f64,
     pub real_time_factor: f64,
+    /// Simulated time of the whole run (settling, ramp and drive) [s].
+    #[serde(default)]
+    pub simulated_s: f64,
     pub collisions: CollisionSummary,
     /// Ē_t with the Coulomb sliding work of each collision added [J].
     pub mean_tangential_with_sliding_j: f64,
@@ -210,6 +219,17 @@ pub struct Results {
     pub ledger: LedgerSummary,
     pub distributions: Distributions,
     pub maps: Maps,
+    /// θ of the whole charge, ⅓(⟨|v|²⟩ − |⟨v⟩|²) over all balls, averaged over the series rows
+    /// of the window [m²/s²] (the maps have Eq. 26 per cell).
+    #[serde(default)]
+    pub granular_temperature_m2_s2: f64,
+    /// The measured window: where the steady state starts, and whether it is stationary.
+    #[serde(default)]
+    pub steady_state: crate::window::SteadyState,
+    /// Half-widths of the 95 % intervals, at the same paths as the values
+    /// (`uncertainty.collisions.all.mean_normal_j` is that of `collisions.all.mean_normal_j`).
+    #[serde(default)]
+    pub uncertainty: serde_json::Value,
 }
 
 fn hist(h: &LogHistogram) -> Vec<u64> {
@@ -312,9 +332,12 @@ pub fn compute(run: &mut Run, wall_time_s: f64) -> Results {
         restitution: c.restitution,
         sliding_friction: c.sliding_friction,
         rolling_friction: c.rolling_friction,
+        seed: s.run.seed,
+        seeds: Vec::new(),
         settle_s: s.run.settle_s,
         drive_s: drive_time,
         steps,
+        simulated_s: steps as f64 * dt,
         wall_time_s,
         real_time_factor: if wall_time_s > 0.0 { steps as f64 * dt / wall_time_s } else { 0.0 },
         collisions: CollisionSummary {
@@ -331,23 +354,51 @@ pub fn compute(run: &mut Run, wall_time_s: f64) -> Results {
         ledger,
         distributions,
         maps,
+        granular_temperature_m2_s2: 0.0,
+        steady_state: Default::default(),
+        uncertainty: serde_json::Value::Object(Default::default()),
+    }
+}
+
+/// `value ± half-width unit (± relative %)` for the value at `path`, or `value unit` without
+/// an interval.
+pub fn with_interval(r: &Results, path: &str, value: f64, unit: &str) -> String {
+    match crate::window::half_width(r, path) {
+        Some(h) if value != 0.0 => format!("{value:.4e} ± {h:.2e} {unit} (±{:.1} %)", 100.0 * h / value.abs()),
+        Some(h) => format!("{value:.4e} ± {h:.2e} {unit}"),
+        None => format!("{value:.4e} {unit}"),
     }
 }
 
 /// The printed summary of a run.
 pub fn summary(r: &Results) -> String {
     let c = &r.collisions;
+    let pm = |path: &str, value: f64, unit: &str| with_interval(r, path, value, unit);
+    let ss = &r.steady_state;
+    let window = format!(
+        "  window            {a:.3}–{b:.3} s ({t:.3} s, {rev:.1} revolutions of the {drive:.3} s driven from {d:.3} s){st}\n",
+        a = ss.start_s,
+        b = ss.end_s,
+        t = ss.window_s,
+        rev = ss.revolutions,
+        drive = r.drive_s,
+        d = ss.drive_start_s,
+        st = if ss.stationary { ", stationary".to_string() } else { format!("\n  WARNING           not a steady state: {}", ss.note) },
+    );
     format!(
         "{name}: {balls} balls of {d} mm, fill {fr:.3}, {rpm} rpm, {set} (e = {e}, μ_s = {mu}, μ_r = {mur})
-  driven {t:.3} s ({steps} steps in {wall:.1} s wall, {rtf:.3}× real time)
+  simulated         {sim:.3} s (settle {settle:.3} s + ramp + drive) in {steps} steps, {wall:.1} s wall, {rtf:.3}× real time
+{window}  values over the window, ± the half-width of the 95 % interval (batch means of whole revolutions):
   collisions        ball–ball {bb}, ball–wall {bw}
-  Ē_n per collision {en:.4e} J   (Eq. 20)
-  Ē_t per collision {et:.4e} J   (Eq. 21; with sliding work {ets:.4e} J)
-  f_coll            {f:.1} 1/s, f_coll/n_ball {fb:.2} 1/s
-  P_n, P_t          {pn:.4e} W, {pt:.4e} W   P_t/P_n = {ratio:.3}
-  dissipated        {pd:.4e} W in all channels (sliding {ps:.3e} W, rolling {pr:.3e} W)
-  drive power       {pw:.4e} W (F·v_jar), Ω·T_z = {wt:.4e} W, mean torque {tq:.4e} N m
-  energy balance    W_jar {wj:.4e} J, residual {res:.3e} J ({rel:.2e} of W_jar)
+  Ē_n per collision {en}   (Eq. 20)
+  Ē_t per collision {et}   (Eq. 21)
+  Ē_t with sliding  {ets}
+  f_coll            {f}, f_coll/n_ball {fb}
+  P_n, P_t          {pn}, {pt}   P_t/P_n = {ratio:.3}
+  dissipated        {pd} in all channels (sliding {ps:.3e} W, rolling {pr:.3e} W)
+  drive power       {pw} (F·v_jar), Ω·T_z = {wt:.4e} W, mean torque {tq:.4e} N m
+  granular temp.    {th} (whole charge)
+  energy balance    W_jar {wj}, residual {res:.3e} J ({rel:.2e} of W_jar)
 ",
         name = r.scenario,
         balls = r.balls,
@@ -358,27 +409,29 @@ pub fn summary(r: &Results) -> String {
         e = r.restitution,
         mu = r.sliding_friction,
         mur = r.rolling_friction,
-        t = r.drive_s,
+        sim = r.simulated_s,
+        settle = r.settle_s,
         steps = r.steps,
         wall = r.wall_time_s,
         rtf = r.real_time_factor,
         bb = c.ball_ball.count,
         bw = c.ball_wall.count,
-        en = c.all.mean_normal_j,
-        et = c.all.mean_tangential_j,
-        ets = r.mean_tangential_with_sliding_j,
-        f = c.frequency_hz,
-        fb = c.frequency_per_ball_hz,
-        pn = r.power.normal_w,
-        pt = r.power.tangential_w,
+        en = pm("collisions.all.mean_normal_j", c.all.mean_normal_j, "J"),
+        et = pm("collisions.all.mean_tangential_j", c.all.mean_tangential_j, "J"),
+        ets = pm("mean_tangential_with_sliding_j", r.mean_tangential_with_sliding_j, "J"),
+        f = pm("collisions.frequency_hz", c.frequency_hz, "1/s"),
+        fb = pm("collisions.frequency_per_ball_hz", c.frequency_per_ball_hz, "1/s"),
+        pn = pm("power.normal_w", r.power.normal_w, "W"),
+        pt = pm("power.tangential_w", r.power.tangential_w, "W"),
         ratio = r.power.ratio_t_n,
-        pd = r.power.total_dissipated_w,
+        pd = pm("power.total_dissipated_w", r.power.total_dissipated_w, "W"),
         ps = r.power.sliding_w,
         pr = r.power.rolling_w,
-        pw = r.drive.mean_power_w,
+        pw = pm("drive.mean_power_w", r.drive.mean_power_w, "W"),
         wt = r.drive.omega_torque_w,
         tq = r.drive.mean_torque_n_m,
-        wj = r.ledger.jar_work_j,
+        th = pm("granular_temperature_m2_s2", r.granular_temperature_m2_s2, "m²/s²"),
+        wj = pm("ledger.jar_work_j", r.ledger.jar_work_j, "J"),
         res = r.ledger.residual_j,
         rel = r.ledger.residual_relative,
     )

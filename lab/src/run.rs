@@ -80,10 +80,25 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
     let ckpt_every = opts.checkpoint_every_s.map(|t| ((t / dt).round() as u64).max(1));
     let ckpt_path = out_dir.join("checkpoint.bin");
     let mut next_ckpt = ckpt_every.map(|k| (run.world.step_count() / k + 1) * k);
+    if opts.vtk.is_some() && opts.vtk_every == 0 {
+        return Err(LabError::Other("--vtk-every 0: expected at least 1 step between frames".into()));
+    }
     let vtk_every = opts.vtk_every.max(1);
     let mut next_vtk = opts.vtk.as_ref().map(|_| (run.world.step_count() / vtk_every + 1) * vtk_every);
+    let frame_s = vtk_every as f64 * dt;
     if let Some(dir) = &opts.vtk {
+        let frames = (run.total_steps().saturating_sub(run.world.step_count())) / vtk_every + 1;
+        let bytes = frames * crate::vtk::frame_bytes(run.world.balls().len);
+        // Said even with --quiet: it is about the disk.
+        eprintln!(
+            "VTK: {frames} frames ({} files) of about {:.1} kB each, {:.1} MB in total, into {}",
+            2 * frames,
+            crate::vtk::frame_bytes(run.world.balls().len) as f64 / 1e3,
+            bytes as f64 / 1e6,
+            dir.display()
+        );
         crate::vtk::write_frame(dir, &run, run.world.step_count() / vtk_every)?;
+        crate::vtk::write_collections(dir, run.world.step_count() / vtk_every, frame_s)?;
     }
 
     let total = run.total_steps();
@@ -127,6 +142,9 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
             if now >= c {
                 series.flush()?;
                 checkpoint::save(&ckpt_path, &mut run, lab_state(&series, next_series))?;
+                if let Some(dir) = &opts.vtk {
+                    crate::vtk::write_collections(dir, now / vtk_every, frame_s)?;
+                }
                 next_ckpt = Some(c + k);
             }
         }
@@ -157,6 +175,9 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
         }
     }
     series.flush()?;
+    if let Some(dir) = &opts.vtk {
+        crate::vtk::write_collections(dir, run.world.step_count() / vtk_every, frame_s)?;
+    }
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
@@ -170,7 +191,8 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
     if ckpt_every.is_some() {
         checkpoint::save(&ckpt_path, &mut run, lab_state(&series, next_series))?;
     }
-    let res = results::compute(&mut run, started.elapsed().as_secs_f64());
+    let mut res = results::compute(&mut run, started.elapsed().as_secs_f64());
+    crate::window::apply(&mut res, &crate::window::Table::read(&series_path)?, &run.scenario)?;
     let json = serde_json::to_string_pretty(&res).map_err(|e| LabError::Other(e.to_string()))?;
     write_atomic(&out_dir.join("results.json"), json.as_bytes())?;
     if run.scenario.output.plots {
@@ -179,6 +201,10 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
     if !opts.quiet {
         print!("{}", results::summary(&res));
         println!("  wrote {}", out_dir.join("results.json").display());
+        println!("        {} (one row per {} s: ledger, collisions, drive, cumulative since driving started)", series_path.display(), run.scenario.output.series_every_s);
+        if run.scenario.output.plots {
+            println!("        {}/*.png, *.svg", out_dir.join("plots").display());
+        }
     }
     Ok(Outcome { results: Some(res), out_dir, state_hash, steps })
 }
@@ -232,4 +258,145 @@ fn progress_bar(quiet: bool, total: u64, at: u64) -> Option<indicatif::ProgressB
     );
     b.set_position(at);
     Some(b)
+}
+
+/// `millstone run SCENARIO --seeds N`: the scenario with seeds seed, seed + 1, … (independent
+/// packings), run in parallel on up to `jobs` threads, each in `OUT/seed-<seed>/`, then pooled
+/// into `OUT/results.json`: every headline value the mean over the seeds, its uncertainty the
+/// 95 % interval of that mean across seeds (t with N − 1 degrees of freedom).
+pub fn run_seeds(scenario_path: &Path, seeds: usize, jobs: usize, opts: &RunOptions) -> Result<Results, LabError> {
+    if seeds < 2 {
+        return Err(LabError::Other(format!("--seeds {seeds}: expected at least 2 (one seed is a plain run)")));
+    }
+    let base = Scenario::load(scenario_path)?;
+    let out_dir = opts.out.clone().unwrap_or_else(|| base.output_dir());
+    let mut paths = Vec::new();
+    for k in 0..seeds as u64 {
+        let mut s = base.clone();
+        s.run.seed = base.run.seed + k;
+        let dir = out_dir.join(format!("seed-{}", s.run.seed));
+        std::fs::create_dir_all(&dir).map_err(crate::error::io(&dir))?;
+        let p = dir.join("scenario.toml");
+        write_atomic(&p, s.to_toml().as_bytes())?;
+        paths.push((p, dir));
+    }
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let done: std::sync::Mutex<Vec<Option<Result<Results, LabError>>>> = std::sync::Mutex::new((0..seeds).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.clamp(1, seeds) {
+            std::thread::Builder::new()
+                .stack_size(512 << 20)
+                .spawn_scoped(scope, || loop {
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    if k >= seeds {
+                        break;
+                    }
+                    let (p, dir) = &paths[k];
+                    let o = RunOptions { out: Some(dir.clone()), quiet: true, progress: None, ..opts.clone() };
+                    let r = run(Some(p), &o).map(|o| o.results.expect("a finished run has results"));
+                    if !opts.quiet {
+                        match &r {
+                            Ok(r) => eprintln!("seed {}: done, Ē_n {:.4e} J ({})", base.run.seed + k as u64, r.collisions.all.mean_normal_j, dir.display()),
+                            Err(e) => eprintln!("seed {}: {e}", base.run.seed + k as u64),
+                        }
+                    }
+                    done.lock().unwrap()[k] = Some(r);
+                })
+                .expect("spawn a seed's thread");
+        }
+    });
+    let mut all = Vec::new();
+    for r in done.into_inner().unwrap() {
+        all.push(r.expect("every seed ran")?);
+    }
+    let pooled = pool(&all)?;
+    let json = serde_json::to_string_pretty(&pooled).map_err(|e| LabError::Other(e.to_string()))?;
+    write_atomic(&out_dir.join("results.json"), json.as_bytes())?;
+    if !opts.quiet {
+        print!("{}", results::summary(&pooled));
+        println!("  wrote {} (pooled over {seeds} seeds; each seed's own run in {}/seed-*/)", out_dir.join("results.json").display(), out_dir.display());
+    }
+    Ok(pooled)
+}
+
+/// Pools the results of independent runs of one scenario (different seeds): headline values
+/// are the means over the runs and their uncertainty the across-run 95 % interval; counts,
+/// histograms and map samples are summed, maps averaged over the runs.
+pub fn pool(runs: &[Results]) -> Result<Results, LabError> {
+    use crate::window::{get, set, HEADLINE};
+    let values: Vec<serde_json::Value> = runs.iter().map(|r| serde_json::to_value(r).map_err(|e| LabError::Other(e.to_string()))).collect::<Result<_, _>>()?;
+    let mut v = values[0].clone();
+    let mut unc = serde_json::Value::Object(Default::default());
+    for path in HEADLINE {
+        let xs: Vec<f64> = values.iter().filter_map(|r| get(r, path)).collect();
+        if xs.len() == runs.len() {
+            if let Some(i) = crate::stats::independent_interval(&xs) {
+                set(&mut v, path, serde_json::Value::from(i.value));
+                set(&mut unc, path, serde_json::Value::from(i.half_width));
+            }
+        }
+    }
+    let mut p: Results = serde_json::from_value(v).map_err(|e| LabError::Other(e.to_string()))?;
+    let n = runs.len() as f64;
+    for k in [&mut p.collisions.ball_ball, &mut p.collisions.ball_wall, &mut p.collisions.all] {
+        k.count = 0;
+    }
+    p.steps = 0;
+    p.wall_time_s = 0.0;
+    p.simulated_s = 0.0;
+    let d = &mut p.distributions;
+    for h in [&mut d.ball_ball_normal, &mut d.ball_ball_tangential, &mut d.ball_wall_normal, &mut d.ball_wall_tangential] {
+        h.iter_mut().for_each(|c| *c = 0);
+    }
+    p.maps.samples = 0;
+    for row in p.maps.occupancy.iter_mut() {
+        row.iter_mut().for_each(|c| *c = 0.0);
+    }
+    let mut theta_n = vec![vec![0usize; p.maps.nx]; p.maps.ny];
+    let mut theta = vec![vec![0.0; p.maps.nx]; p.maps.ny];
+    for r in runs {
+        p.collisions.ball_ball.count += r.collisions.ball_ball.count;
+        p.collisions.ball_wall.count += r.collisions.ball_wall.count;
+        p.collisions.all.count += r.collisions.all.count;
+        p.steps += r.steps;
+        p.wall_time_s += r.wall_time_s;
+        p.simulated_s += r.simulated_s;
+        let (a, b) = (&mut p.distributions, &r.distributions);
+        for (h, g) in [
+            (&mut a.ball_ball_normal, &b.ball_ball_normal),
+            (&mut a.ball_ball_tangential, &b.ball_ball_tangential),
+            (&mut a.ball_wall_normal, &b.ball_wall_normal),
+            (&mut a.ball_wall_tangential, &b.ball_wall_tangential),
+        ] {
+            h.iter_mut().zip(g).for_each(|(x, y)| *x += y);
+        }
+        p.maps.samples += r.maps.samples;
+        for (row, (o, t)) in r.maps.occupancy.iter().zip(&r.maps.granular_temperature).enumerate() {
+            for col in 0..o.len() {
+                p.maps.occupancy[row][col] += o[col] / n;
+                if let Some(x) = t[col] {
+                    theta[row][col] += x;
+                    theta_n[row][col] += 1;
+                }
+            }
+        }
+    }
+    p.maps.granular_temperature = theta.iter().zip(&theta_n).map(|(t, c)| t.iter().zip(c).map(|(x, &k)| if k > 0 { Some(x / k as f64) } else { None }).collect()).collect();
+    p.real_time_factor = if p.wall_time_s > 0.0 { p.simulated_s / p.wall_time_s } else { 0.0 };
+    p.uncertainty = unc;
+    p.seeds = runs.iter().map(|r| r.seed).collect();
+    let ss = &mut p.steady_state;
+    ss.stationary = runs.iter().all(|r| r.steady_state.stationary);
+    ss.start_s = runs.iter().map(|r| r.steady_state.start_s).fold(f64::NAN, f64::max);
+    ss.revolutions = runs.iter().map(|r| r.steady_state.revolutions).sum();
+    ss.window_s = runs.iter().map(|r| r.steady_state.window_s).sum();
+    ss.method = format!(
+        "{} independent packings (seeds); each value the mean of the seeds' window values, its interval t_{{{}}} s/√{} across seeds; each seed's window as in its own results.json",
+        runs.len(),
+        runs.len() - 1,
+        runs.len()
+    );
+    let bad: Vec<String> = runs.iter().filter(|r| !r.steady_state.stationary).map(|r| format!("seed {}: {}", r.seed, r.steady_state.note)).collect();
+    ss.note = if bad.is_empty() { "start_s is the latest of the seeds' starts; window_s, revolutions, counts, steps and wall time are summed over the seeds, drive_s is one seed's".into() } else { bad.join("; ") };
+    Ok(p)
 }

@@ -219,10 +219,10 @@ impl Scenario {
         check(file, "balls.diameter_m", b.diameter_m, b.diameter_m > 0.0, "finite and > 0")?;
         match (b.fill_ratio, b.count) {
             (Some(_), Some(_)) => return Err(invalid(file, "balls.count", b.count.unwrap(), "either `fill_ratio` or `count`, not both")),
-            (None, None) => return Err(invalid(file, "balls", "no fill_ratio or count", "`fill_ratio` (0 < f_r ≤ 0.74) or `count`")),
-            (Some(f), None) => check(file, "balls.fill_ratio", f, f > 0.0 && f <= 0.74, "in (0, 0.74]")?,
+            (None, None) => return Err(invalid(file, "balls", "no fill_ratio or count", "`fill_ratio` (0 < f_r, as many balls as the jar's fill lattice holds) or `count`")),
+            (Some(f), None) => check(file, "balls.fill_ratio", f, f > 0.0 && f < 1.0, "in (0, 1), and as many balls as the jar's fill lattice holds")?,
             (None, Some(n)) => {
-                if n == 0 || n > crate::sim::MAX_BALLS {
+                if n == 0 {
                     return Err(invalid(file, "balls.count", n, &format!("in 1..={}", crate::sim::MAX_BALLS)));
                 }
             }
@@ -252,9 +252,48 @@ impl Scenario {
         }
         let o = &self.output;
         check(file, "output.series_every_s", o.series_every_s, o.series_every_s > 0.0, "finite and > 0")?;
+        if o.grid_every_steps == 0 {
+            return Err(invalid(file, "output.grid_every_steps", 0, "at least 1 (steps between samples of the occupancy and temperature maps)"));
+        }
+        self.check_placeable(file)?;
         // The kernel checks the rest (time step against the Rayleigh and Hertz times, fit).
         let cfg = self.world_config();
         cfg.check_time_step(0.5 * b.diameter_m).map_err(|e| invalid(file, "run.dt_s", r.dt_s, &e.to_string()))?;
+        Ok(())
+    }
+
+    /// The charge must have balls, fit the lab's world and fit the jar's fill lattice (the
+    /// documented fill range is the one that can be placed: this check).
+    fn check_placeable(&self, file: &Path) -> Result<(), LabError> {
+        let b = &self.balls;
+        let n = self.ball_count();
+        let key = if b.count.is_some() { "balls.count" } else { "balls.fill_ratio" };
+        let value = b.fill_ratio.map(|f| f.to_string()).unwrap_or_else(|| n.to_string());
+        if n == 0 {
+            return Err(invalid(
+                file,
+                key,
+                &value,
+                &format!("at least one ball: fill_ratio × jar volume / ball volume rounds to 0 balls of {} mm", b.diameter_m * 1e3),
+            ));
+        }
+        if n > crate::sim::MAX_BALLS {
+            return Err(invalid(file, key, &value, &format!("at most {} balls (this one gives {n})", crate::sim::MAX_BALLS)));
+        }
+        let cfg = self.world_config();
+        let placed = millstone_kernel::fill::place_lattice(&cfg.jar, 0.5 * b.diameter_m, n, self.run.seed, cfg.gravity, |_| Ok(()));
+        if let Err(millstone_kernel::ConfigError::FillDoesNotFit { requested, sites }) = placed {
+            let most = match b.fill_ratio {
+                Some(f) => format!(" (fill_ratio ≤ {:.3})", f * sites as f64 / requested as f64),
+                None => String::new(),
+            };
+            return Err(invalid(
+                file,
+                key,
+                &value,
+                &format!("a charge the jar's fill lattice can hold: {requested} balls of {} mm requested, at most {sites} fit{most}", b.diameter_m * 1e3),
+            ));
+        }
         Ok(())
     }
 

@@ -8,7 +8,79 @@ use std::path::{Path, PathBuf};
 
 pub const HEADER: &str = "t_s,phase,omega_rad_s,kinetic_j,potential_j,elastic_j,jar_work_j,\
 normal_damping_j,tangential_damping_j,sliding_j,rolling_j,spring_term_j,residual_j,\
-collisions_ball_ball,collisions_ball_wall,drive_power_w,torque_drive_z_n_m\n";
+collisions_ball_ball,collisions_ball_wall,drive_power_w,torque_drive_z_n_m";
+
+/// Columns after [`HEADER`]'s, cumulative since driving started unless said otherwise: the sums
+/// the per-collision statistics, the ledger by kind and the drive statistics are made of, so
+/// that the statistics of any window of the drive are differences of two rows (what the
+/// steady-state window and its intervals are computed from, `crate::window`).
+pub const EXTRA: [&str; 35] = [
+    "ball_ball_sum_normal_j",
+    "ball_ball_sum_normal_sq_j2",
+    "ball_ball_sum_tangential_j",
+    "ball_ball_sum_tangential_sq_j2",
+    "ball_ball_sum_sliding_j",
+    "ball_ball_sum_rolling_j",
+    "ball_ball_sum_duration_steps",
+    "ball_wall_sum_normal_j",
+    "ball_wall_sum_normal_sq_j2",
+    "ball_wall_sum_tangential_j",
+    "ball_wall_sum_tangential_sq_j2",
+    "ball_wall_sum_sliding_j",
+    "ball_wall_sum_rolling_j",
+    "ball_wall_sum_duration_steps",
+    "ball_ball_normal_damping_j",
+    "ball_ball_tangential_damping_j",
+    "ball_ball_sliding_j",
+    "ball_ball_rolling_j",
+    "ball_ball_cohesion_j",
+    "ball_ball_spring_term_j",
+    "ball_wall_normal_damping_j",
+    "ball_wall_tangential_damping_j",
+    "ball_wall_sliding_j",
+    "ball_wall_rolling_j",
+    "ball_wall_cohesion_j",
+    "ball_wall_spring_term_j",
+    "drag_j",
+    "drive_time_s",
+    "drive_energy_j",
+    "drive_torque_z_dt_n_m_s",
+    "drive_omega_torque_dt_j",
+    "eq24_torque_z_dt_n_m_s",
+    "eq24_omega_torque_dt_j",
+    "drive_angle_rad",
+    // Instantaneous: θ of the whole charge, ⅓(⟨|v|²⟩ − |⟨v⟩|²) over all balls [m²/s²].
+    "granular_temperature_m2_s2",
+];
+
+/// The header line.
+pub fn header() -> String {
+    let mut h = HEADER.to_string();
+    for n in EXTRA {
+        h.push(',');
+        h.push_str(n);
+    }
+    h.push('\n');
+    h
+}
+
+/// θ of the whole charge: ⅓(⟨|v|²⟩ − |⟨v⟩|²) over all balls [m²/s²] (Eq. 26 with the jar as
+/// one cell; the jar's own velocity cancels).
+pub fn charge_temperature(w: &LabWorld) -> f64 {
+    let b = w.balls();
+    if b.len == 0 {
+        return 0.0;
+    }
+    let (mut sum, mut sum2) = (millstone_kernel::math::Vec3::ZERO, 0.0);
+    for i in 0..b.len {
+        let v = b.velocity.get(i);
+        sum += v;
+        sum2 += v.norm2();
+    }
+    let inv = 1.0 / b.len as f64;
+    let t = (sum2 * inv - (sum * inv).norm2()) / 3.0;
+    t.max(0.0)
+}
 
 pub struct Series {
     path: PathBuf,
@@ -27,8 +99,9 @@ impl Series {
         let mut s = match keep {
             None => {
                 let mut f = std::fs::File::create(path).map_err(io(path))?;
-                f.write_all(HEADER.as_bytes()).map_err(io(path))?;
-                Series { path: path.to_path_buf(), file: f, len: HEADER.len() as u64, last_energy: 0.0, last_time: 0.0 }
+                let h = header();
+                f.write_all(h.as_bytes()).map_err(io(path))?;
+                Series { path: path.to_path_buf(), file: f, len: h.len() as u64, last_energy: 0.0, last_time: 0.0 }
             }
             Some(n) => {
                 let f = std::fs::OpenOptions::new().read(true).write(true).open(path).map_err(io(path))?;
@@ -85,8 +158,8 @@ impl Series {
         let l = *w.ledger();
         let t = l.total;
         let sum = |f: fn(&millstone_kernel::ledger::Channels) -> f64| f(&t.ball_ball) + f(&t.ball_wall);
-        let line = format!(
-            "{:.9},{},{:.6},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3e},{},{},{:.6e},{:.6e}\n",
+        let mut line = format!(
+            "{:.9},{},{:.6},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3e},{},{},{:.6e},{:.6e}",
             w.time(),
             match phase {
                 Phase::Settle => "settle",
@@ -109,6 +182,24 @@ impl Series {
             power,
             torque
         );
+        use std::fmt::Write as _;
+        let mut push = |x: f64| {
+            let _ = write!(line, ",{x:.12e}");
+        };
+        for k in [&c.ball_ball, &c.ball_wall] {
+            for x in [k.sum_normal, k.sum_normal_sq, k.sum_tangential, k.sum_tangential_sq, k.sum_sliding, k.sum_rolling, k.sum_duration_steps as f64] {
+                push(x);
+            }
+        }
+        for ch in [&t.ball_ball, &t.ball_wall] {
+            for x in [ch.normal_damping, ch.tangential_damping, ch.sliding, ch.rolling, ch.cohesion, ch.spring_term] {
+                push(x);
+            }
+        }
+        for x in [t.drag, d.time, d.energy, d.torque_drive_z_dt, d.omega_torque_drive_dt, d.torque_eq24_z_dt, d.omega_torque_eq24_dt, d.angle, charge_temperature(w)] {
+            push(x);
+        }
+        line.push('\n');
         self.file.write_all(line.as_bytes()).map_err(io(&self.path))?;
         self.len += line.len() as u64;
         Ok(())

@@ -1,11 +1,32 @@
 //! ParaView output: every k steps, the balls as a legacy-VTK polydata file (points with radius,
 //! velocity and angular velocity) and the jar's walls as a triangulated surface at its
-//! current position. Open `balls_*.vtk` and `jar_*.vtk` as file series in ParaView.
+//! current position. `balls.pvd` and `jar.pvd` collect the frames with their simulated times:
+//! open those in ParaView for one time series each.
 
 use crate::error::{io, LabError};
 use crate::sim::Run;
 use std::fmt::Write as _;
 use std::path::Path;
+
+/// About how many bytes one frame (balls and jar) of `balls` balls takes.
+pub fn frame_bytes(balls: usize) -> u64 {
+    // Per ball: a position and two vectors (3 × 17 characters each), a radius, a vertex line.
+    9_000 + balls as u64 * 185
+}
+
+/// Rewrites `balls.pvd` and `jar.pvd` in `dir` listing frames 0..=`last`, frame k at
+/// k `frame_s` of simulated time (written at the start, at each checkpoint and at the end).
+pub fn write_collections(dir: &Path, last: u64, frame_s: f64) -> Result<(), LabError> {
+    for kind in ["balls", "jar"] {
+        let mut x = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n");
+        for k in 0..=last {
+            let _ = writeln!(x, "    <DataSet timestep=\"{:.9}\" part=\"0\" file=\"{kind}_{k:06}.vtk\"/>", k as f64 * frame_s);
+        }
+        x.push_str("  </Collection>\n</VTKFile>\n");
+        crate::fsutil::write_atomic(&dir.join(format!("{kind}.pvd")), x.as_bytes())?;
+    }
+    Ok(())
+}
 
 pub fn write_frame(dir: &Path, run: &Run, frame: u64) -> Result<(), LabError> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;

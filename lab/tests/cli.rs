@@ -37,7 +37,8 @@ fn bad_scenario_is_an_error_naming_file_and_key() {
 
 /// `millstone launch` starts every process of a launch file and stops them all on Ctrl-C
 /// (SIGINT), exiting 0. (Plain processes here: the bridge's own tests launch the DDS set inside
-/// a private network namespace.)
+/// a private network namespace.) Only with `--features launch`.
+#[cfg(feature = "launch")]
 #[test]
 fn launch_starts_and_stops_a_process_set() {
     let dir = common::tmp("cli_launch");
@@ -69,6 +70,17 @@ fn launch_starts_and_stops_a_process_set() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("set.toml"));
 }
 
+/// The default build has no ROS 2 / iceoryx2 stack: `millstone launch` says which launcher to
+/// use instead of failing obscurely.
+#[cfg(not(feature = "launch"))]
+#[test]
+fn launch_without_the_feature_names_the_bridge_launcher() {
+    let o = Command::new(env!("CARGO_BIN_EXE_millstone")).args(["launch", "launch_configs/closed_loop.toml"]).output().unwrap();
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("millstone-launch") && e.contains("--features launch") && e.contains("closed_loop.toml"), "{e}");
+}
+
 /// `--vtk DIR` writes ParaView (legacy VTK) frames of the balls and the jar every k steps.
 #[test]
 fn vtk_frames() {
@@ -94,4 +106,61 @@ fn vtk_frames() {
     assert!(text.contains("POINTS 24 double") && text.contains("VECTORS velocity double"));
     let jar = std::fs::read_to_string(vtk.join(balls[1].replace("balls_", "jar_"))).unwrap();
     assert!(jar.contains("POLYGONS"));
+    // The run said how much it would write, before writing it.
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains(&format!("VTK: {} frames", balls.len())) && e.contains("MB in total"), "{e}");
+    // ParaView collections: one entry per frame, in order, with its simulated time.
+    for kind in ["balls", "jar"] {
+        let pvd = std::fs::read_to_string(vtk.join(format!("{kind}.pvd"))).unwrap();
+        assert!(pvd.contains("type=\"Collection\""));
+        assert_eq!(pvd.matches("<DataSet ").count(), balls.len(), "{pvd}");
+        assert!(pvd.contains(&format!("timestep=\"{:.9}\" part=\"0\" file=\"{kind}_000001.vtk\"", 2000.0 * 9.5e-7)), "{pvd}");
+    }
+    // The estimate is the size written, within 25 %.
+    let written: u64 = std::fs::read_dir(&vtk).unwrap().map(|e| e.unwrap()).filter(|e| e.file_name().to_string_lossy().ends_with(".vtk")).map(|e| e.metadata().unwrap().len()).sum();
+    let estimate = balls.len() as u64 * millstone_lab::vtk::frame_bytes(24);
+    assert!((written as f64 / estimate as f64 - 1.0).abs() < 0.25, "{written} written, {estimate} estimated");
+    // `--vtk-every 0` wrote a file per step: refused.
+    let o = Command::new(env!("CARGO_BIN_EXE_millstone")).arg("run").arg(&scen).arg("--vtk").arg(dir.join("vtk0")).args(["--vtk-every", "0", "--quiet"]).output().unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--vtk-every 0"));
+    assert!(!dir.join("vtk0").exists());
+}
+
+/// `--seeds N`: N packings in parallel, each in its own folder, pooled: values the means of the
+/// seeds, intervals t_{N-1} s/√N across them; the summary says what it covers.
+#[test]
+fn seeds_are_pooled_with_intervals_across_them() {
+    let dir = common::tmp("cli_seeds");
+    let scen = common::short_scenario(&dir, "seeds", 0.005, 0.05);
+    let out = dir.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_millstone")).arg("run").arg(&scen).arg("--out").arg(&out).args(["--seeds", "3", "--jobs", "2"]).output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    let read = |p: std::path::PathBuf| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
+    let pooled = read(out.join("results.json"));
+    assert_eq!(pooled["seeds"], serde_json::json!([3, 4, 5]));
+    let xs: Vec<f64> = (3..6).map(|k| read(out.join(format!("seed-{k}/results.json")))["collisions"]["all"]["mean_normal_j"].as_f64().unwrap()).collect();
+    assert!(xs[0] != xs[1], "seeds must give different packings");
+    let m = xs.iter().sum::<f64>() / 3.0;
+    let sd = (xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 2.0).sqrt();
+    let got = pooled["collisions"]["all"]["mean_normal_j"].as_f64().unwrap();
+    assert!((got - m).abs() < 1e-12 * m);
+    let h = pooled["uncertainty"]["collisions"]["all"]["mean_normal_j"].as_f64().unwrap();
+    assert!((h - 4.303 * sd / 3f64.sqrt()).abs() < 1e-3 * h, "{h}");
+    assert!(stdout.contains("Ē_n per collision") && stdout.contains(" ± "), "{stdout}");
+}
+
+/// The summary names the whole run's steps and time as such, the window separately, and
+/// every file it wrote.
+#[test]
+fn summary_says_what_it_covers() {
+    let dir = common::tmp("cli_summary");
+    let scen = common::short_scenario(&dir, "summary", 0.005, 0.05);
+    let o = Command::new(env!("CARGO_BIN_EXE_millstone")).arg("run").arg(&scen).arg("--out").arg(dir.join("out")).output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success());
+    for key in ["settle 0.005 s + ramp + drive", "window ", "series.csv", "results.json"] {
+        assert!(stdout.contains(key), "summary lacks {key}:\n{stdout}");
+    }
 }

@@ -37,3 +37,17 @@ plots = false
 pub fn big<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> T {
     millstone_lab::sim::with_big_stack(f)
 }
+
+/// xorshift64* and Box–Muller: reproducible normal deviates without a dependency.
+pub struct Rng(pub u64);
+impl Rng {
+    pub fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        ((self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    pub fn normal(&mut self) -> f64 {
+        (-2.0 * self.uniform().ln()).sqrt() * (2.0 * std::f64::consts::PI * self.uniform()).cos()
+    }
+}

@@ -49,6 +49,49 @@ fn verify_measures_what_is_achieved() {
         assert!(v.reference_mean_normal_j > 0.0 && v.predicted_mean_normal_j > 0.0);
         assert!(v.deviation_normal.is_finite() && v.deviation_f_per_ball.is_finite());
         assert!((v.drive_s - 0.1).abs() < 1e-5);
+        // The reference's measured window: at most the drive, at least its second half.
+        assert!(v.window_s <= 0.1 + 1e-5 && v.window_s >= 0.05 - 1e-5, "{}", v.window_s);
+        // Each difference carries its interval, and the report prints "x ± h %".
+        let h = v.deviation_normal_half_width.expect("an interval");
+        assert!(h > 0.0 && h.is_finite());
+        assert!(v.deviation_f_per_ball_half_width.is_some());
+        let text = millstone_lab::predict::percent(v.deviation_normal, Some(h));
+        assert!(text.contains(" ± "), "{text}");
         assert!(dir.join("predicted/results.json").exists());
     });
+}
+
+fn cli(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_millstone")).args(args).output().unwrap()
+}
+
+/// What a new user hit: a bad value on the command line blamed the reference file, a negative
+/// one was read as a flag, a diameter that leaves no balls said "0 balls" and exited 0, and a
+/// second prediction replaced the first without a word.
+#[test]
+fn command_line_values_are_checked_as_such() {
+    let dir = common::tmp("predict_cli");
+    let reference = concat!(env!("CARGO_MANIFEST_DIR"), "/../launch_configs/reference.toml");
+    let out = dir.to_str().unwrap();
+    for (value, expect) in [("nan", "--diameter-m"), ("-0.005", "--diameter-m"), ("0", "--diameter-m")] {
+        let o = cli(&["predict", reference, "--diameter-m", value, "--out", out]);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{value}: {e}");
+        assert!(e.contains("<command line>") && e.contains(expect) && e.to_lowercase().contains(value), "{value}: {e}");
+    }
+    // A value that is a number but gives an impossible scenario: the error says it is the
+    // predicted scenario from this change, not the reference file.
+    for value in ["1e-6", "0.06"] {
+        let o = cli(&["predict", reference, "--diameter-m", value, "--out", out]);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{value}: {e}");
+        let given: f64 = value.parse().unwrap();
+        assert!(e.contains("the predicted scenario") && e.contains(&format!("--diameter-m {given}")), "{value}: {e}");
+    }
+    let o = cli(&["predict", reference, "--diameter-m", "0.005", "--out", out]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("replacing"));
+    let o = cli(&["predict", reference, "--diameter-m", "0.006", "--out", out]);
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("replacing the earlier prediction"), "{}", String::from_utf8_lossy(&o.stderr));
 }

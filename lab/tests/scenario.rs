@@ -67,3 +67,22 @@ fn wrong_keys_units_and_values() {
     let e = err("name = \n");
     assert!(e.contains("bad.toml") && e.contains("line 1"), "{e}");
 }
+
+/// What a new user hit: balls too large for the fill ratio gave a run with zero balls; a fill
+/// ratio inside the old documented range (0.74) could not be placed; `grid_every_steps = 0`
+/// gave empty maps. All three are errors naming the key, and the placeable fill is stated.
+#[test]
+fn unplaceable_charges_and_empty_maps_are_refused() {
+    let e = err(&GOOD.replace("diameter_m = 0.010", "diameter_m = 0.060").replace("fill_ratio = 0.10", "fill_ratio = 0.05"));
+    assert!(e.contains("bad.toml") && e.contains("balls.fill_ratio") && e.contains("0 balls"), "{e}");
+    let e = err(&GOOD.replace("fill_ratio = 0.10", "fill_ratio = 0.74"));
+    assert!(e.contains("bad.toml") && e.contains("balls.fill_ratio") && e.contains("at most"), "{e}");
+    // The bound it states is placeable, and just above it is not.
+    let most: f64 = e.split("fill_ratio ≤ ").nth(1).unwrap().split(')').next().unwrap().parse().unwrap();
+    assert!(most > 0.3 && most < 0.74, "{most}");
+    assert!(Scenario::parse(&GOOD.replace("fill_ratio = 0.10", &format!("fill_ratio = {}", most - 0.002)), Path::new("ok.toml")).is_ok());
+    let e = err(&GOOD.replace("fill_ratio = 0.10", "count = 2000"));
+    assert!(e.contains("balls.count") && e.contains("at most 1024"), "{e}");
+    let e = err(&format!("{GOOD}[output]\ngrid_every_steps = 0\n"));
+    assert!(e.contains("bad.toml") && e.contains("output.grid_every_steps"), "{e}");
+}
