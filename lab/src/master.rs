@@ -20,25 +20,40 @@ fn nan_from_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
-/// Mean and sample standard deviation over configurations.
+/// Mean and sample standard deviation over configurations, and the half-width of the 95 %
+/// interval of the mean from the cases' own intervals, √(Σ h_i²) / n (NaN when a case has
+/// none): the statistical uncertainty of the point, where `std` is the spread of the
+/// configurations the master curve collapses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stat {
     #[serde(deserialize_with = "nan_from_null")]
     pub mean: f64,
     #[serde(deserialize_with = "nan_from_null")]
     pub std: f64,
+    #[serde(default = "nan", deserialize_with = "nan_from_null")]
+    pub half_width: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 impl Stat {
     pub fn of(v: &[f64]) -> Stat {
-        let v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+        Stat::with_intervals(v, &vec![f64::NAN; v.len()])
+    }
+
+    /// `v` with the half-widths `h` of each value's 95 % interval.
+    pub fn with_intervals(v: &[f64], h: &[f64]) -> Stat {
+        let (v, h): (Vec<f64>, Vec<f64>) = v.iter().zip(h).filter(|(x, _)| x.is_finite()).map(|(x, h)| (*x, *h)).unzip();
         if v.is_empty() {
-            return Stat { mean: f64::NAN, std: f64::NAN };
+            return Stat { mean: f64::NAN, std: f64::NAN, half_width: f64::NAN };
         }
         let n = v.len() as f64;
         let mean = v.iter().sum::<f64>() / n;
         let std = if v.len() > 1 { (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() } else { 0.0 };
-        Stat { mean, std }
+        let half_width = h.iter().map(|h| h * h).sum::<f64>().sqrt() / n;
+        Stat { mean, std, half_width }
     }
 }
 
@@ -99,35 +114,43 @@ fn curves(set: &str, eps: f64, cases: &[(&Results, f64)]) -> MasterCurves {
     let points: Vec<MasterPoint> = by_fill
         .values()
         .map(|rs| {
-            let col = |f: &dyn Fn(&Results) -> f64| -> Vec<f64> { rs.iter().map(|(r, w)| f(r) * w).collect() };
+            // The value at `path` of each case (× its weight) and its interval's half-width.
+            let stat = |path: &str| -> Stat {
+                let v: Vec<f64> = rs.iter().map(|(r, w)| crate::window::get(&serde_json::to_value(r).unwrap_or_default(), path).unwrap_or(f64::NAN) * w).collect();
+                let h: Vec<f64> = rs.iter().map(|(r, w)| crate::window::half_width(r, path).unwrap_or(f64::NAN) * w).collect();
+                Stat::with_intervals(&v, &h)
+            };
             MasterPoint {
                 fill_ratio: rs[0].0.fill_ratio,
                 configurations: rs.len(),
-                p_spec_normal: Stat::of(&col(&|r| r.master.p_spec_normal)),
-                p_spec_tangential: Stat::of(&col(&|r| r.master.p_spec_tangential)),
-                p_spec_tangential_with_sliding: Stat::of(&col(&|r| r.master.p_spec_tangential_with_sliding)),
-                f_spec: Stat::of(&col(&|r| r.master.f_spec)),
-                ratio_t_n: Stat::of(
+                p_spec_normal: stat("master.p_spec_normal"),
+                p_spec_tangential: stat("master.p_spec_tangential"),
+                p_spec_tangential_with_sliding: stat("master.p_spec_tangential_with_sliding"),
+                f_spec: stat("master.f_spec"),
+                ratio_t_n: Stat::with_intervals(
                     &rs.iter()
                         .map(|(r, _)| if r.master.p_spec_normal > 0.0 { r.master.p_spec_tangential / r.master.p_spec_normal } else { f64::NAN })
                         .collect::<Vec<_>>(),
+                    &rs.iter().map(|(r, _)| crate::window::half_width(r, "power.ratio_t_n").unwrap_or(f64::NAN)).collect::<Vec<_>>(),
                 ),
             }
         })
         .collect();
-    let fit = |f: &dyn Fn(&MasterPoint) -> f64| {
-        let pts: Vec<(f64, f64)> = points.iter().map(|p| (p.fill_ratio, f(p))).collect();
-        PolyFit::fit(&pts, FIT_DEGREE, true)
+    // Weighted by each point's own uncertainty (σ = half-width / 1.96) when every case has an
+    // interval; unweighted otherwise.
+    let fit = |f: &dyn Fn(&MasterPoint) -> Stat| {
+        let pts: Vec<(f64, f64, f64)> = points.iter().map(|p| (p.fill_ratio, f(p).mean, f(p).half_width / 1.96)).collect();
+        PolyFit::fit_weighted(&pts, FIT_DEGREE, true)
     };
     MasterCurves {
         set: set.to_string(),
         effective_restitution: eps,
         fits: Fits {
-            p_spec_normal: fit(&|p| p.p_spec_normal.mean),
-            p_spec_tangential: fit(&|p| p.p_spec_tangential.mean),
-            p_spec_tangential_with_sliding: fit(&|p| p.p_spec_tangential_with_sliding.mean),
-            f_spec: fit(&|p| p.f_spec.mean),
-            ratio_t_n: fit(&|p| p.ratio_t_n.mean),
+            p_spec_normal: fit(&|p| p.p_spec_normal),
+            p_spec_tangential: fit(&|p| p.p_spec_tangential),
+            p_spec_tangential_with_sliding: fit(&|p| p.p_spec_tangential_with_sliding),
+            f_spec: fit(&|p| p.f_spec),
+            ratio_t_n: fit(&|p| p.ratio_t_n),
         },
         points,
     }
@@ -175,17 +198,24 @@ pub fn write(out: &Path, m: &Master) -> Result<(), LabError> {
     write_atomic(&out.join("master.json"), json.as_bytes())?;
     let mut md = format!("# Master curves\n\n{}\n\n", m.note);
     for c in m.sets.iter().chain(std::iter::once(&m.universal)) {
-        md += &format!("## {} (ε = {:.4})\n\n", c.set, c.effective_restitution);
-        md += "| f_r | configs | P_spec,n | ± | P_spec,t (Eq. 18) | ± | P_spec,t + sliding | ± | f_spec | ± | P_t/P_n | ± |\n";
-        md += "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-        let mut csv = String::from("fill_ratio,configurations,p_spec_n,p_spec_n_std,p_spec_t,p_spec_t_std,p_spec_t_sliding,p_spec_t_sliding_std,f_spec,f_spec_std,ratio_t_n,ratio_t_n_std\n");
+        if c.effective_restitution.is_finite() {
+            md += &format!("## {} (ε = {:.4})\n\n", c.set, c.effective_restitution);
+        } else {
+            md += &format!("## {} (every set, each value × (1 − ε)^½ with its own ε)\n\n", c.set);
+        }
+        md += "Each value: mean over the configurations; s: their standard deviation; ±: half-width of the 95 % interval of the mean \
+               from the cases' own intervals.\n\n";
+        md += "| f_r | configs | P_spec,n | s | ± | P_spec,t (Eq. 18) | s | ± | P_spec,t + sliding | s | ± | f_spec | s | ± | P_t/P_n | s | ± |\n";
+        md += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        let mut csv = String::from("fill_ratio,configurations,p_spec_n,p_spec_n_std,p_spec_n_hw95,p_spec_t,p_spec_t_std,p_spec_t_hw95,p_spec_t_sliding,p_spec_t_sliding_std,p_spec_t_sliding_hw95,f_spec,f_spec_std,f_spec_hw95,ratio_t_n,ratio_t_n_std,ratio_t_n_hw95\n");
         for p in &c.points {
             let s = [p.p_spec_normal, p.p_spec_tangential, p.p_spec_tangential_with_sliding, p.f_spec, p.ratio_t_n];
             md += &format!("| {:.2} | {} |", p.fill_ratio, p.configurations);
             csv += &format!("{},{}", p.fill_ratio, p.configurations);
+            let cell = |x: f64, f: &dyn Fn(f64) -> String| if x.is_finite() { f(x) } else { "–".into() };
             for v in s {
-                md += &format!(" {:.4e} | {:.2e} |", v.mean, v.std);
-                csv += &format!(",{:.6e},{:.6e}", v.mean, v.std);
+                md += &format!(" {} | {} | {} |", cell(v.mean, &|x| format!("{x:.4e}")), cell(v.std, &|x| format!("{x:.2e}")), cell(v.half_width, &|x| format!("{x:.2e}")));
+                csv += &format!(",{:.6e},{:.6e},{:.6e}", v.mean, v.std, v.half_width);
             }
             md += "\n";
             csv += "\n";
@@ -199,7 +229,7 @@ pub fn write(out: &Path, m: &Master) -> Result<(), LabError> {
             ("P_t/P_n", &c.fits.ratio_t_n),
         ] {
             if let Some(f) = f {
-                md += &format!("- {name}: c = {:?}, R² = {:.4} on f_r ∈ [{}, {}]\n", f.coefficients.iter().map(|c| format!("{c:.4e}")).collect::<Vec<_>>(), f.r_squared, f.x_min, f.x_max);
+                md += &format!("- {name}: {}\n", f.describe());
             }
         }
         md += "\n";
@@ -221,7 +251,9 @@ pub fn write(out: &Path, m: &Master) -> Result<(), LabError> {
                 curves.push(Curve {
                     name: c.set.clone(),
                     points: c.points.iter().map(|p| (p.fill_ratio, get(p).mean)).collect(),
-                    errors: Some(c.points.iter().map(|p| get(p).std).collect()),
+                    // Error bars: the 95 % interval of each point where the cases have one,
+                    // else the spread of the configurations.
+                    errors: Some(c.points.iter().map(|p| if get(p).half_width.is_finite() { get(p).half_width } else { get(p).std }).collect()),
                 });
                 if let Some(f) = fit(&c.fits) {
                     let n = 60;
