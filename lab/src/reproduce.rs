@@ -243,9 +243,10 @@ pub fn report(c: &Collected, m: &Master, size: Size) -> String {
         }
     }
     s += &rpm_exceptions(c, &size);
-    s += "\n## Where the energy goes (all cases)\n\nOver each case's steady-state window. W_jar − dissipated is what the charge stored \
-          (ΔE_kin + ΔE_pot + ΔE_el, ± its 95 % interval): in a steady state it is zero within the interval.\n\n\
-          | case | window [s] | W_jar [J] | dissipated [J] | stored [J] | normal damping | tangential damping | sliding | rolling | residual / W_jar |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    s += "\n## Where the energy goes (all cases)\n\nOver each case's steady-state window. W_jar + E_spring = stored + dissipated + residual, with \
+          E_spring the energy the tangential spring creates when its stiffness changes (a source, its own ledger term) and stored = \
+          ΔE_kin + ΔE_pot + ΔE_el (± its 95 % interval): in a steady state it is zero within the interval.\n\n\
+          | case | window [s] | W_jar [J] | E_spring [J] | dissipated [J] | stored [J] | normal damping | tangential damping | sliding | rolling | residual / W_jar |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
     for r in &c.cases {
         let l = &r.ledger;
         let f = |x: f64| if x.is_finite() { format!("{x:.0} %") } else { "-".into() };
@@ -255,12 +256,13 @@ pub fn report(c: &Collected, m: &Master, size: Size) -> String {
         let hs = (h("ledger.delta_kinetic_j") + h("ledger.delta_potential_j") + h("ledger.delta_elastic_j")).sqrt();
         let ss = &r.steady_state;
         s += &format!(
-            "| {} | {:.2}–{:.2}{} | {} | {} | {stored:+.2e} ± {hs:.1e} | {} | {} | {} | {} | {:.1e} |\n",
+            "| {} | {:.2}–{:.2}{} | {} | {} | {} | {stored:+.2e} ± {hs:.1e} | {} | {} | {} | {} | {:.1e} |\n",
             r.scenario,
             ss.start_s,
             ss.end_s,
             if ss.stationary { "" } else { " (not stationary)" },
             pm(r, "ledger.jar_work_j", l.jar_work_j),
+            pm(r, "ledger.spring_term_j", l.spring_term_j),
             pm(r, "ledger.dissipated_j", l.dissipated_j),
             f(sh.normal_damping),
             f(sh.tangential_damping),
