@@ -60,6 +60,9 @@ pub struct Curve {
     pub errors: Option<Vec<f64>>,
 }
 
+/// Curves with at most this many points get a marker per point.
+pub const MARKERS_UP_TO: usize = 40;
+
 /// An x–y plot, written as `<base>.png` and `<base>.svg`.
 pub struct XyPlot<'a> {
     pub title: &'a str,
@@ -114,6 +117,26 @@ impl XyPlot<'_> {
         (pad(xs, self.log_x), pad(ys, self.log_y))
     }
 
+    /// The corner of the plot (a third of each axis) with the fewest points: where the legend
+    /// hides the least data.
+    fn emptiest_corner(&self, ((x0, x1), (y0, y1)): ((f64, f64), (f64, f64))) -> SeriesLabelPosition {
+        let frac = |v: f64, a: f64, b: f64, log: bool| if log { (v.ln() - a.ln()) / (b.ln() - a.ln()) } else { (v - a) / (b - a) };
+        let mut counts = [0usize; 4]; // upper left, upper right, lower left, lower right
+        for c in &self.curves {
+            for &(x, y) in &c.points {
+                let (u, v) = (frac(x, x0, x1, self.log_x), frac(y, y0, y1, self.log_y));
+                let (left, right, top, bottom) = (u < 0.4, u > 0.6, v > 0.6, v < 0.4);
+                for (k, hit) in [left && top, right && top, left && bottom, right && bottom].into_iter().enumerate() {
+                    if hit {
+                        counts[k] += 1;
+                    }
+                }
+            }
+        }
+        let best = (0..4).min_by_key(|&k| counts[k]).unwrap_or(1);
+        [SeriesLabelPosition::UpperLeft, SeriesLabelPosition::UpperRight, SeriesLabelPosition::LowerLeft, SeriesLabelPosition::LowerRight][best].clone()
+    }
+
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
         root.fill(&WHITE).map_err(e)?;
@@ -142,7 +165,10 @@ impl XyPlot<'_> {
                         .map_err(e)?
                         .label(c.name.clone())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-                    chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled()))).map_err(e)?;
+                    // Markers only where points are few enough to be data, not a dense series.
+                    if pts.len() <= MARKERS_UP_TO {
+                        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled()))).map_err(e)?;
+                    }
                     if let Some(errs) = &c.errors {
                         for (&(x, y), &s) in c.points.iter().zip(errs) {
                             if s > 0.0 && x.is_finite() && y.is_finite() {
@@ -154,6 +180,7 @@ impl XyPlot<'_> {
                 }
                 chart
                     .configure_series_labels()
+                    .position(self.emptiest_corner(((x0, x1), (y0, y1))))
                     .background_style(WHITE.mix(0.8))
                     .border_style(BLACK)
                     .label_font(("sans-serif", 14))
@@ -265,45 +292,61 @@ pub fn run_plots(out: &Path, r: &Results) -> Result<(), LabError> {
         unit: "m²/s²",
     }
     .write(&dir.join("granular_temperature"))?;
-    // Time series from the CSV.
+    // Time series from the CSV: the drive only, time from the start of driving.
     let series = out.join("series.csv");
-    if let Ok(text) = std::fs::read_to_string(&series) {
-        let mut t = Vec::new();
-        let mut cols: Vec<Vec<f64>> = vec![Vec::new(); 6];
-        for line in text.lines().skip(1) {
-            let f: Vec<&str> = line.split(',').collect();
-            if f.len() < 17 {
-                continue;
-            }
-            let num = |k: usize| f[k].parse::<f64>().unwrap_or(f64::NAN);
-            t.push(num(0));
-            for (c, k) in [6usize, 7, 8, 9, 10, 15].iter().enumerate() {
-                cols[c].push(num(*k));
-            }
+    if let Ok(table) = crate::window::Table::read(&series) {
+        let rows = table.drive_rows();
+        let col = |name: &str| -> Vec<f64> { table.col(name).map(|c| rows.iter().map(|&i| c[i]).collect()).unwrap_or_default() };
+        let t0 = r.steady_state.drive_start_s;
+        let t: Vec<f64> = col("t_s").iter().map(|t| t - t0).collect();
+        let curve = |name: &str, y: Vec<f64>| Curve { name: name.into(), points: t.iter().copied().zip(y).collect(), errors: None };
+        let mut curves = vec![curve("jar work W_jar", col("jar_work_j"))];
+        for (name, key) in [("normal damping", "normal_damping_j"), ("tangential damping", "tangential_damping_j"), ("sliding", "sliding_j"), ("rolling", "rolling_j")] {
+            curves.push(curve(name, col(key)));
         }
-        let names = ["jar work", "normal damping", "tangential damping", "sliding", "rolling"];
+        curves.push(curve("residual W_jar − ΔE − ΣE_diss + E_spring", col("residual_j")));
         XyPlot {
             title: "Energy ledger, cumulative since driving started",
-            x_label: "t [s]",
+            x_label: "time since driving started [s]",
             y_label: "energy [J]",
             log_x: false,
             log_y: false,
-            curves: names
-                .iter()
-                .enumerate()
-                .map(|(c, n)| Curve { name: n.to_string(), points: t.iter().copied().zip(cols[c].iter().copied()).collect(), errors: None })
-                .collect(),
+            curves,
         }
         .write(&dir.join("ledger_series"))?;
-        XyPlot {
-            title: "Drive power F·v_jar (interval means)",
-            x_label: "t [s]",
-            y_label: "power [W]",
-            log_x: false,
-            log_y: false,
-            curves: vec![Curve { name: "drive power".into(), points: t.iter().copied().zip(cols[5].iter().copied()).collect(), errors: None }],
+        // Drive power: one point per revolution (the mean over it), the window's mean and its
+        // 95 % interval.
+        let rev = ((60.0 / r.rpm.max(1e-9) / table_step(&t)).round() as usize).max(1);
+        let (e, dt) = (col("drive_energy_j"), col("drive_time_s"));
+        let mut pts = Vec::new();
+        let mut k = rev;
+        while k <= e.len() && k >= 1 {
+            let (e0, d0) = if k == rev { (0.0, 0.0) } else { (e[k - rev - 1], dt[k - rev - 1]) };
+            if dt[k - 1] > d0 {
+                pts.push((0.5 * (t[k - 1] + if k == rev { 0.0 } else { t[k - rev - 1] }), (e[k - 1] - e0) / (dt[k - 1] - d0)));
+            }
+            k += rev;
         }
-        .write(&dir.join("drive_power"))?;
+        let ss = &r.steady_state;
+        let (a, b) = (ss.start_s - t0, ss.end_s - t0);
+        let m = r.drive.mean_power_w;
+        let mut curves = vec![Curve { name: "drive power, mean over each revolution".into(), points: pts, errors: None }];
+        curves.push(Curve { name: format!("mean over the window {a:.2}–{b:.2} s"), points: vec![(a, m), (b, m)], errors: None });
+        if let Some(h) = crate::window::half_width(r, "drive.mean_power_w") {
+            curves.push(Curve { name: format!("95 % interval (± {h:.2} W)"), points: vec![(a, m + h), (b, m + h), (b, m - h), (a, m - h), (a, m + h)], errors: None });
+        }
+        XyPlot { title: "Drive power F·v_jar", x_label: "time since driving started [s]", y_label: "power [W]", log_x: false, log_y: false, curves }
+            .write(&dir.join("drive_power"))?;
     }
     Ok(())
+}
+
+/// The spacing of a series' time column [s] (its median step; 1 ms if it has none).
+fn table_step(t: &[f64]) -> f64 {
+    let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).collect();
+    if d.is_empty() {
+        return 1e-3;
+    }
+    d.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    d[d.len() / 2]
 }
