@@ -9,8 +9,9 @@ use millstone_kernel::{Coefficients, ConfigError, Drag, WorldConfig};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-/// Air at 20 °C and 1 atm: the density and viscosity the `air_drag` candidate keeps fixed
-/// while it fits the drag coefficient.
+/// Air at 20 °C and 1 atm: the density the `air_drag` candidate keeps fixed while it fits the
+/// quadratic (C_d) and the linear (Stokes, 6π μ R) coefficient; still air's viscosity, for
+/// comparison with the fitted μ.
 pub const AIR_DENSITY_KG_M3: f64 = 1.204;
 pub const AIR_VISCOSITY_PA_S: f64 = 1.81e-5;
 
@@ -81,7 +82,9 @@ pub enum Extension {
     Adhesion { work_of_adhesion_j_m2: f64 },
     /// Viscous film ([`LubricatedHertz`]), μ_f [Pa s] at critical Stokes number St_c.
     Lubrication { film_viscosity_pa_s: f64, critical_stokes: f64 },
-    /// The kernel's air drag ([`Drag`]), drag coefficient C_d with air's density and viscosity.
+    /// The kernel's air drag ([`Drag`]), F = −(6π μ R + ½ ρ C_d π R² |v|) v: the quadratic
+    /// coefficient C_d with air's density and the linear one through an effective viscosity μ,
+    /// both free.
     AirDrag { drag_coefficient: f64, air_density_kg_m3: f64, air_viscosity_pa_s: f64 },
 }
 
@@ -107,7 +110,7 @@ impl ModelSpec {
             Cause::AirDrag => Extension::AirDrag {
                 drag_coefficient: value,
                 air_density_kg_m3: AIR_DENSITY_KG_M3,
-                air_viscosity_pa_s: AIR_VISCOSITY_PA_S,
+                air_viscosity_pa_s: 0.0,
             },
             _ => Extension::None,
         };
@@ -158,6 +161,7 @@ impl ModelSpec {
             (Param::WorkOfAdhesion, Extension::Adhesion { work_of_adhesion_j_m2 }) => work_of_adhesion_j_m2,
             (Param::FilmViscosity, Extension::Lubrication { film_viscosity_pa_s, .. }) => film_viscosity_pa_s,
             (Param::DragCoefficient, Extension::AirDrag { drag_coefficient, .. }) => drag_coefficient,
+            (Param::AirViscosity, Extension::AirDrag { air_viscosity_pa_s, .. }) => air_viscosity_pa_s,
             _ => f64::NAN,
         }
     }
@@ -174,6 +178,7 @@ impl ModelSpec {
             (Param::WorkOfAdhesion, Extension::Adhesion { work_of_adhesion_j_m2 }) => *work_of_adhesion_j_m2 = v,
             (Param::FilmViscosity, Extension::Lubrication { film_viscosity_pa_s, .. }) => *film_viscosity_pa_s = v,
             (Param::DragCoefficient, Extension::AirDrag { drag_coefficient, .. }) => *drag_coefficient = v,
+            (Param::AirViscosity, Extension::AirDrag { air_viscosity_pa_s, .. }) => *air_viscosity_pa_s = v,
             _ => {}
         }
     }
@@ -219,9 +224,23 @@ pub enum Param {
     WorkOfAdhesion,
     FilmViscosity,
     DragCoefficient,
+    /// The linear drag's effective viscosity μ (F = −6π μ R v).
+    AirViscosity,
 }
 
 impl Param {
+    pub const ALL: [Param; 9] = [
+        Param::Restitution,
+        Param::SlidingFriction,
+        Param::RollingFriction,
+        Param::DissipativeConstant,
+        Param::RollingViscosity,
+        Param::WorkOfAdhesion,
+        Param::FilmViscosity,
+        Param::DragCoefficient,
+        Param::AirViscosity,
+    ];
+
     /// The report's key (unit in the name).
     pub fn key(self) -> &'static str {
         match self {
@@ -233,6 +252,7 @@ impl Param {
             Param::WorkOfAdhesion => "work_of_adhesion_j_m2",
             Param::FilmViscosity => "film_viscosity_pa_s",
             Param::DragCoefficient => "drag_coefficient",
+            Param::AirViscosity => "air_viscosity_pa_s",
         }
     }
 
@@ -247,6 +267,7 @@ impl Param {
             Param::WorkOfAdhesion => 50.0,
             Param::FilmViscosity => 0.05,
             Param::DragCoefficient => 2.0,
+            Param::AirViscosity => 0.002,
         }
     }
 
@@ -261,6 +282,7 @@ impl Param {
             Param::WorkOfAdhesion => (0.0, 1e5),
             Param::FilmViscosity => (0.0, 100.0),
             Param::DragCoefficient => (0.0, 5000.0),
+            Param::AirViscosity => (0.0, 10.0),
         }
     }
 
@@ -272,20 +294,22 @@ impl Param {
             Param::WorkOfAdhesion => &[30.0, 100.0, 250.0, 500.0, 1000.0, 2500.0],
             Param::FilmViscosity => &[0.02, 0.06, 0.15, 0.3, 0.6, 1.5],
             Param::DragCoefficient => &[1.0, 4.0, 12.0, 35.0, 100.0, 300.0],
+            Param::AirViscosity => &[3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 0.1],
             _ => &[],
         }
     }
 }
 
-/// The extension parameter of a cause (none for `misfit`).
-pub fn extension_param(cause: Cause) -> Option<Param> {
+/// The extension parameters of a cause (none for `misfit`): air drag has a quadratic and a
+/// linear coefficient, each free (either alone, or both, is a physical form).
+pub fn extension_params(cause: Cause) -> Vec<Param> {
     match cause {
-        Cause::RestitutionVelocity => Some(Param::DissipativeConstant),
-        Cause::RollingViscous => Some(Param::RollingViscosity),
-        Cause::Adhesion => Some(Param::WorkOfAdhesion),
-        Cause::Lubrication => Some(Param::FilmViscosity),
-        Cause::AirDrag => Some(Param::DragCoefficient),
-        _ => None,
+        Cause::RestitutionVelocity => vec![Param::DissipativeConstant],
+        Cause::RollingViscous => vec![Param::RollingViscosity],
+        Cause::Adhesion => vec![Param::WorkOfAdhesion],
+        Cause::Lubrication => vec![Param::FilmViscosity],
+        Cause::AirDrag => vec![Param::DragCoefficient, Param::AirViscosity],
+        _ => vec![],
     }
 }
 

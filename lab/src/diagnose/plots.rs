@@ -1,5 +1,7 @@
 //! Plots of a diagnosis (PNG and SVG): per run the measured height against the baseline and
-//! the extended model, the residuals of both, and a rig summary — restitution against impact
+//! the extended model, on the plate also the horizontal coordinates x and y (an oblique run's
+//! discrepancy is in x), the residuals of both, frames the data checks dropped (outliers) in
+//! their own colour, and a rig summary — restitution against impact
 //! speed for drops, turning-point height against swing number for the wall release.
 
 use super::error::DiagnoseError;
@@ -7,7 +9,7 @@ use super::experiment::Rig;
 use super::model::ModelSpec;
 use super::report::Report;
 use super::signatures;
-use super::Context;
+use super::fit::Context;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -48,6 +50,7 @@ pub struct Series {
 const MEASURED: RGBColor = RGBColor(40, 40, 40);
 const BASELINE: RGBColor = RGBColor(214, 39, 40);
 const EXTENDED: RGBColor = RGBColor(31, 119, 180);
+const DROPPED: RGBColor = RGBColor(255, 127, 14);
 
 /// Writes `<base>.png` and `<base>.svg`.
 pub fn chart(base: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<(), DiagnoseError> {
@@ -147,6 +150,38 @@ pub(crate) fn write_all(dir: &Path, ctx: &Context, report: &Report, base: &Model
                 Series { name: "measured".into(), points: run.t.iter().zip(&run.pos).map(|(t, p)| (*t, height(p))).collect(), dots: 1, color: MEASURED },
             ],
         )?;
+        // Frames the data checks set aside, where they were measured.
+        let dropped: Vec<(f64, [f64; 3])> =
+            report.data_issues.iter().filter(|d| d.run == run.id && d.kind == "outliers").flat_map(|d| d.points.iter().copied()).collect();
+        if !dropped.is_empty() {
+            chart(
+                &dir.join(format!("run{}_outliers", run.id)),
+                &format!("run {}: height, with the {} outlier frame(s) dropped by the data checks", run.id, dropped.len()),
+                "t [s]",
+                "height [mm]",
+                &[
+                    Series { name: "measured (kept)".into(), points: run.t.iter().zip(&run.pos).map(|(t, p)| (*t, height(p))).collect(), dots: 1, color: MEASURED },
+                    Series { name: "outliers (dropped)".into(), points: dropped.iter().map(|(t, p)| (*t, height(p))).collect(), dots: 4, color: DROPPED },
+                ],
+            )?;
+        }
+        if exp.rig == Rig::Plate {
+            // What moves on the plate besides the height: the horizontal coordinates.
+            for (axis, name) in [(0usize, "x"), (1, "y")] {
+                let coord = |p: &[f64; 3]| 1e3 * p[axis];
+                chart(
+                    &dir.join(format!("run{}_{name}", run.id)),
+                    &format!("run {}{held}: {name} of the ball centre", run.id),
+                    "t [s]",
+                    &format!("{name} [mm]"),
+                    &[
+                        Series { name: "baseline".into(), points: b.dense_t.iter().zip(&b.dense).map(|(t, p)| (*t, coord(p))).collect(), dots: 0, color: BASELINE },
+                        Series { name: ext_name.clone(), points: x.dense_t.iter().zip(&x.dense).map(|(t, p)| (*t, coord(p))).collect(), dots: 0, color: EXTENDED },
+                        Series { name: "measured".into(), points: run.t.iter().zip(&run.pos).map(|(t, p)| (*t, coord(p))).collect(), dots: 1, color: MEASURED },
+                    ],
+                )?;
+            }
+        }
         let res = |s: &[[f64; 3]]| -> Vec<(f64, f64)> {
             run.t.iter().zip(&run.pos).zip(s).map(|((t, m), s)| (*t, 1e3 * ((0..3).map(|a| (m[a] - s[a]).powi(2)).sum::<f64>()).sqrt())).collect()
         };

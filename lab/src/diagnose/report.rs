@@ -2,6 +2,8 @@
 //! `candidates`), with further fields: the noise estimate, the test, the signatures, the
 //! parameters' uncertainties, information criteria, the held-out split, timings.
 
+use super::data::DataIssue;
+use super::select::Selection;
 use super::signatures::Signature;
 use super::stats::{NoiseEstimate, VarianceTest};
 use serde::Serialize;
@@ -55,7 +57,7 @@ pub struct CandidateReport {
     pub statistical_uncertainties: BTreeMap<String, f64>,
     pub numerical_uncertainties: BTreeMap<String, f64>,
     pub fixed: BTreeMap<String, f64>,
-    /// Akaike weight among the eligible candidates (0 if not eligible or not fitted).
+    /// The selection's confidence for the winner, 0 for the others.
     pub score: f64,
     /// χ² of the fit runs, its number of residuals, the number of fitted parameters.
     pub fit_chi2: Option<f64>,
@@ -64,10 +66,17 @@ pub struct CandidateReport {
     /// AIC = χ² + 2k, BIC = χ² + k ln N on the fit runs (σ known from the noise estimate).
     pub aic: Option<f64>,
     pub bic: Option<f64>,
-    /// p of the likelihood-ratio test against its nested reduction (`misfit`).
-    pub nested_p_value: Option<f64>,
+    /// Parameters of new physics beyond the lab's coefficients (misfit: 0).
+    pub added_parameters: usize,
+    /// Integrated autocorrelation time of its fit residuals (the covariance is inflated by it).
+    pub autocorrelation_time: Option<f64>,
+    /// A cause of its own (its added parameters distinguishable from zero).
     pub eligible: bool,
+    /// Within the held-out uncertainty of the best candidate.
+    pub tied_with_best: bool,
     pub note: String,
+    /// Starts of the multi-start fit.
+    pub starts: usize,
     pub evaluations: usize,
     pub wall_time_s: f64,
 }
@@ -98,17 +107,21 @@ pub struct Report {
     /// "consistent" | "discrepancy".
     pub verdict: String,
     pub cause: String,
-    /// How sure the named cause is, in [0, 1] (docs/diagnose.md): the Akaike weight of the
-    /// named candidate, halved when the held-out runs prefer another, times the fraction of the
-    /// baseline's excess variance it removes when its held-out residual is still significant;
-    /// for `none` from the test's p; for `unexplained` the fraction of the excess the best
-    /// candidate leaves.
+    /// How sure the named cause is, in [0, 1] (docs/diagnose.md): the selection's Φ of its
+    /// smallest margin, times the fraction of the baseline's excess variance it removes when its
+    /// held-out residual is still significant; for `none` from the test's p (or, for a
+    /// significant excess within the tolerance, 1 − excess/tolerance); for `unexplained` the
+    /// fraction of the excess the best candidate leaves.
     pub confidence: f64,
     pub evidence: String,
     pub extended: ExtendedReport,
     /// 1 − extended.heldout_rmse / baseline.heldout_rmse.
     pub gain: f64,
     pub candidates: Vec<CandidateReport>,
+    /// How the candidates were compared and which won (docs/diagnose.md, "Selection").
+    pub selection: Selection,
+    /// Problems of the data, found and handled before the verdict (empty: none found).
+    pub data_issues: Vec<DataIssue>,
     pub signatures: Vec<Signature>,
     pub noise: NoiseEstimate,
     pub split: Split,

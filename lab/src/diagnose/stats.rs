@@ -116,7 +116,7 @@ local fit, pooled over axes and runs; σ = 1.4826 × median |r| (median absolute
 kinks are outliers it ignores); dof of σ² = 0.367 N / (1 + 2 Σ ρ_k²) for the MAD of N overlapping residuals";
 
 /// Local-quadratic residuals of one coordinate series, normalised to unit variance per σ².
-fn local_residuals(t: &[f64], x: &[f64], out: &mut Vec<f64>) {
+pub(crate) fn local_residuals(t: &[f64], x: &[f64], out: &mut Vec<f64>) {
     let n = t.len();
     if n < 5 {
         return;
@@ -213,6 +213,10 @@ pub struct VarianceTest {
     pub chi2: f64,
     /// Number of residual components.
     pub dof: f64,
+    /// Integrated autocorrelation time of the residuals along the runs (1: independent).
+    pub autocorrelation_time: f64,
+    /// dof / τ: the number of independent residuals they are worth.
+    pub effective_dof: f64,
     /// F = χ²/dof.
     pub variance_ratio: f64,
     pub z: f64,
@@ -220,24 +224,94 @@ pub struct VarianceTest {
     pub alpha: f64,
     /// σ_tot = √(σ_noise² + σ_numerical²) [m].
     pub sigma_total_m: f64,
+    /// RMS per coordinate beyond the noise, σ_tot √(max(0, F − 1)) [m].
+    pub excess_rms_m: f64,
+    /// The model-form tolerance the excess is compared with [m].
+    pub tolerance_m: f64,
+    /// p < α.
+    pub significant: bool,
+    /// Not a discrepancy: not significant, or an excess within the tolerance.
     pub consistent: bool,
 }
 
 pub const TEST_NAME: &str = "variance ratio F = Σr²/(N σ_tot²) of the residual against the noise estimated from the data, \
-σ_tot² = σ_noise² + σ_numerical²; one-sided test on ln F ~ N(0, 2/N + 2/ν_noise); discrepancy when p < α";
+σ_tot² = σ_noise² + σ_numerical²; one-sided test on ln F ~ N(0, 2τ/N + 2/ν_noise) with τ the residuals' integrated \
+autocorrelation time along the runs; discrepancy when p < α and the excess σ_tot √(F − 1) exceeds the model-form tolerance";
 
 /// Significance level of every test `diagnose` makes.
 pub const ALPHA: f64 = 1e-3;
 
-pub fn variance_test(sum_sq_m2: f64, n: usize, noise: &NoiseEstimate, numerical_m: f64) -> VarianceTest {
+/// The test of `n` residual components with sum of squares `sum_sq_m2` whose integrated
+/// autocorrelation time is `tau` (1 for independent frames): ln F has variance 2 τ/N + 2/ν_σ.
+/// The excess is σ_tot √(max(0, F − 1)), the RMS per coordinate the residual has beyond the
+/// noise; `consistent` when the excess is not significant (p ≥ α) or not larger than the
+/// model-form tolerance.
+pub fn variance_test(sum_sq_m2: f64, n: usize, tau: f64, noise: &NoiseEstimate, numerical_m: f64, tolerance_m: f64) -> VarianceTest {
     let s2 = noise.sigma_m * noise.sigma_m + numerical_m * numerical_m;
     let chi2 = sum_sq_m2 / s2;
     let dof = n as f64;
     let f = chi2 / dof.max(1.0);
-    let var = 2.0 / dof.max(1.0) + 2.0 / noise.dof.max(1.0);
+    let tau = tau.max(1.0);
+    let var = 2.0 * tau / dof.max(1.0) + 2.0 / noise.dof.max(1.0);
     let z = f.ln() / var.sqrt();
     let p = normal_upper_tail(z);
-    VarianceTest { name: TEST_NAME, chi2, dof, variance_ratio: f, z, p_value: p, alpha: ALPHA, sigma_total_m: s2.sqrt(), consistent: p >= ALPHA }
+    let excess = s2.sqrt() * (f - 1.0).max(0.0).sqrt();
+    VarianceTest {
+        name: TEST_NAME,
+        chi2,
+        dof,
+        autocorrelation_time: tau,
+        effective_dof: dof / tau,
+        variance_ratio: f,
+        z,
+        p_value: p,
+        alpha: ALPHA,
+        sigma_total_m: s2.sqrt(),
+        excess_rms_m: excess,
+        tolerance_m,
+        significant: p < ALPHA,
+        consistent: p >= ALPHA || excess <= tolerance_m,
+    }
+}
+
+/// A p-value as text: "p = 3.1e-5", or "p < 1e-300" where the tail underflows.
+pub fn format_p(p: f64) -> String {
+    if p < 1e-300 { "p < 1e-300".into() } else { format!("p = {p:.2e}") }
+}
+
+/// Integrated autocorrelation time τ = 1 + 2 Σ_k ρ_k of an evenly sampled series (ρ_k summed
+/// while positive, Geyer's initial positive sequence; k < n/2). Independent samples give 1; a
+/// series of n correlated samples carries as much information as n/τ independent ones.
+pub fn autocorrelation_time(x: &[f64]) -> f64 {
+    let n = x.len();
+    if n < 8 {
+        return 1.0;
+    }
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let c0: f64 = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
+    if !(c0 > 0.0) {
+        return 1.0;
+    }
+    let mut tau = 1.0;
+    for k in 1..n / 2 {
+        let ck: f64 = (0..n - k).map(|i| (x[i] - mean) * (x[i + k] - mean)).sum::<f64>() / n as f64;
+        let rho = ck / c0;
+        if rho <= 0.0 {
+            break;
+        }
+        tau += 2.0 * rho;
+    }
+    tau
+}
+
+/// τ pooled over several series, weighted by their lengths (the effective sample size of all
+/// of them is Σ n / τ).
+pub fn pooled_autocorrelation_time(series: &[Vec<f64>]) -> f64 {
+    let n: usize = series.iter().map(|s| s.len()).sum();
+    if n == 0 {
+        return 1.0;
+    }
+    series.iter().map(|s| s.len() as f64 * autocorrelation_time(s)).sum::<f64>() / n as f64
 }
 
 #[cfg(test)]

@@ -1,0 +1,363 @@
+//! Stage 5: fitting one candidate of the cause vocabulary on the fit runs — starts from a
+//! coarse scan (several, multi-start), Levenberg–Marquardt within physical bounds from each,
+//! the best kept; parameters the data cannot determine, or that end at a bound, are held at the
+//! lab's value and named; uncertainties from the covariance inflated by the residuals'
+//! autocorrelation time (correlated frames along a trajectory are worth fewer independent ones)
+//! and the simulation's own error.
+
+use super::error::DiagnoseError;
+use super::experiment::Experiment;
+use super::lm;
+use super::measured::Measured;
+use super::model::{extension_params, refitted_coefficients, Cause, ModelSpec, Param};
+use super::rig::{self, SimSettings};
+use super::stats;
+use std::path::Path;
+use std::time::Instant;
+
+/// Everything the fits need, shared by the workers.
+pub(crate) struct Context<'a> {
+    pub exp: &'a Experiment,
+    pub exp_file: &'a Path,
+    pub meas: &'a Measured,
+    pub settings: SimSettings,
+    /// σ_tot [m] that residuals are divided by.
+    pub sigma_total: f64,
+    pub fit_runs: Vec<usize>,
+    pub heldout_runs: Vec<usize>,
+    /// Residuals of frames up to this time only [s] (the fits' continuation in the horizon).
+    pub t_limit: f64,
+}
+
+impl Context<'_> {
+    /// Simulated frames of run k under a model.
+    pub fn frames(&self, model: &ModelSpec, k: usize) -> Result<Vec<[f64; 3]>, DiagnoseError> {
+        Ok(rig::simulate(self.exp, model, k, &self.meas.runs[k].t, self.settings, None, self.exp_file)?.at_frames)
+    }
+
+    /// Measured minus simulated centre [m], per frame of run k.
+    pub fn res(&self, sim: &[[f64; 3]], k: usize) -> Vec<[f64; 3]> {
+        self.meas.runs[k].pos.iter().zip(sim).map(|(m, s)| std::array::from_fn(|a| m[a] - s[a])).collect()
+    }
+
+    /// Normalised residuals of the fit runs (frames up to `t_limit`), run by run, frame by
+    /// frame, x y z.
+    pub fn residuals(&self, model: &ModelSpec) -> Result<Vec<f64>, DiagnoseError> {
+        let mut r = Vec::new();
+        for &k in &self.fit_runs {
+            let run = &self.meas.runs[k];
+            let n = run.t.partition_point(|&t| t <= self.t_limit);
+            let sim = rig::simulate(self.exp, model, k, &run.t[..n], self.settings, None, self.exp_file)?.at_frames;
+            for (m, s) in run.pos[..n].iter().zip(&sim) {
+                for a in 0..3 {
+                    r.push((m[a] - s[a]) / self.sigma_total);
+                }
+            }
+        }
+        Ok(r)
+    }
+
+    /// The residual vector of [`Self::residuals`] split into one series per run and axis.
+    pub fn series(&self, r: &[f64]) -> Vec<Vec<f64>> {
+        let mut out = vec![];
+        let mut at = 0;
+        for &k in &self.fit_runs {
+            let n = self.meas.runs[k].t.partition_point(|&t| t <= self.t_limit);
+            for a in 0..3 {
+                out.push((0..n).filter_map(|i| r.get(at + 3 * i + a).copied()).collect());
+            }
+            at += 3 * n;
+        }
+        out
+    }
+
+    pub fn n_frames(&self, runs: &[usize]) -> usize {
+        runs.iter().map(|&k| self.meas.runs[k].t.len()).sum()
+    }
+}
+
+/// One candidate's fit.
+#[derive(Clone, Debug)]
+pub(crate) struct Fitted {
+    pub cause: Cause,
+    pub model: ModelSpec,
+    pub params: Vec<Param>,
+    /// Total standard errors √(σ_stat² + σ_num²).
+    pub sigma: Vec<f64>,
+    /// From the fit's covariance (JᵀJ)⁻¹ × max(1, χ²/ν) × τ.
+    pub sigma_stat: Vec<f64>,
+    /// The simulation's own error (refit at dt/2).
+    pub sigma_num: Vec<f64>,
+    /// Parameters held at the lab's value, and why.
+    pub fixed: Vec<(Param, f64, &'static str)>,
+    /// Autocorrelation time of the fit residuals at the solution.
+    pub tau: f64,
+    pub fit_chi2: f64,
+    pub fit_sse: f64,
+    pub heldout_sse: f64,
+    /// Measured minus simulated centre of every held-out frame, one vector per held-out run.
+    pub heldout_res: Vec<Vec<[f64; 3]>>,
+    pub starts: usize,
+    pub evaluations: usize,
+    pub wall_time_s: f64,
+    pub status: String,
+}
+
+impl Fitted {
+    /// New physics it adds: the extension parameters it fitted (misfit: none).
+    pub fn added_parameters(&self) -> usize {
+        self.params.iter().filter(|p| extension_params(self.cause).contains(p)).count()
+    }
+}
+
+/// A candidate that could not be fitted (its parameter has no effect in this rig, or the fit
+/// failed).
+#[derive(Clone, Debug)]
+pub(crate) struct Skipped {
+    pub cause: Cause,
+    pub note: String,
+    pub evaluations: usize,
+    pub wall_time_s: f64,
+}
+
+/// Counts simulations.
+struct Counter(usize);
+
+/// Fits one candidate on the fit runs. `from` is the fitted `misfit`: every extension also
+/// starts from its coefficients, so a candidate that nests `misfit` starts no worse than it.
+pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, from: Option<&Fitted>) -> Result<Result<Fitted, Skipped>, DiagnoseError> {
+    let t0 = Instant::now();
+    let lab = ModelSpec::baseline(ctx.exp.baseline());
+    let mut n = Counter(0);
+    let chi2_of = |m: &ModelSpec, n: &mut Counter| -> Result<f64, DiagnoseError> {
+        n.0 += 1;
+        Ok(ctx.residuals(m)?.iter().map(|v| v * v).sum())
+    };
+    let exts = extension_params(cause);
+    // Coefficients the candidate does not refit stay at the lab's values.
+    let mut coeffs = from.map(|f| f.model.coefficients).unwrap_or(lab.coefficients);
+    if !refitted_coefficients(cause).contains(&Param::Restitution) {
+        coeffs.restitution = lab.coefficients.restitution;
+    }
+    let at_zero = ModelSpec::with(coeffs, cause, 0.0);
+    // Starts: for misfit, the lab's values and a coordinate scan of each coefficient; for an
+    // extension, the two best values of a scan of each extension parameter (others at 0).
+    let mut scanned: Vec<(f64, ModelSpec)> = vec![];
+    if exts.is_empty() {
+        let mut m = lab;
+        let mut best = chi2_of(&m, &mut n)?;
+        scanned.push((best, m));
+        for &p in &refitted_coefficients(cause) {
+            let (lo, hi) = p.bounds();
+            for f in [0.6, 0.8, 1.25, 1.6] {
+                let mut t = m;
+                t.set(p, (lab.get(p) * f).clamp(lo, hi));
+                let c = chi2_of(&t, &mut n)?;
+                if c < best {
+                    best = c;
+                    m = t;
+                }
+            }
+        }
+        scanned.push((best, m));
+    } else {
+        for &p in &exts {
+            let mut local = vec![];
+            let zero: &[f64] = if cause == Cause::RestitutionVelocity { &[] } else { &[0.0] };
+            for &v in zero.iter().chain(p.scan()) {
+                let mut m = at_zero;
+                m.set(p, v);
+                local.push((chi2_of(&m, &mut n)?, m));
+            }
+            local.sort_by(|a, b| a.0.total_cmp(&b.0));
+            scanned.extend(local.into_iter().take(2));
+        }
+    }
+    scanned.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut starts: Vec<ModelSpec> = vec![];
+    for (_, m) in scanned {
+        if !starts.contains(&m) && starts.len() < 2 {
+            starts.push(m);
+        }
+    }
+    let start = starts[0];
+    // Identifiability: the standalone standard error of each parameter at the best start, from a
+    // forward difference of one scale (5 % of the value if larger); a parameter the data cannot
+    // determine to 0.3 of its scale is held at the lab's value.
+    let mut params: Vec<Param> = refitted_coefficients(cause);
+    params.extend(exts.iter().copied());
+    let r0 = ctx.residuals(&start)?;
+    n.0 += 1;
+    let mut kept = vec![];
+    let mut fixed: Vec<(Param, f64, &'static str)> = vec![];
+    for &p in &params {
+        let v = start.get(p);
+        let (lo, hi) = p.bounds();
+        let mut h = (0.05 * v.abs()).max(p.scale());
+        if v + h > hi {
+            h = -h;
+        }
+        let mut m = start;
+        m.set(p, (v + h).clamp(lo, hi));
+        let r1 = ctx.residuals(&m)?;
+        n.0 += 1;
+        let norm = (r0.iter().zip(&r1).map(|(a, b)| (b - a).powi(2)).sum::<f64>()).sqrt() * p.scale() / h.abs();
+        let sigma_u = if norm > 0.0 { 1.0 / norm } else { f64::INFINITY };
+        if sigma_u < 0.3 {
+            kept.push(p);
+        } else {
+            fixed.push((p, lab_value(&lab, p), "not determined by these runs"));
+        }
+    }
+    let skip = |note: String, n: &Counter| Ok(Err(Skipped { cause, note, evaluations: n.0, wall_time_s: t0.elapsed().as_secs_f64() }));
+    if !exts.is_empty() && !exts.iter().any(|p| kept.contains(p)) {
+        let keys: Vec<&str> = exts.iter().map(|p| p.key()).collect();
+        return skip(format!("not identifiable in this rig: `{}` has no measurable effect on these runs", keys.join("`, `")), &n);
+    }
+    if kept.is_empty() {
+        return skip("no parameter is identifiable in this rig".into(), &n);
+    }
+    let hold = |m: &mut ModelSpec, fixed: &[(Param, f64, &'static str)]| {
+        for (p, v, _) in fixed {
+            m.set(*p, *v);
+        }
+    };
+    // Multi-start: the fit from each start, the lowest χ² kept.
+    let mut best: Option<(lm::LmFit, ModelSpec)> = None;
+    for s in &starts {
+        let mut s = *s;
+        hold(&mut s, &fixed);
+        let f = fit_from(ctx, &s, &kept, &mut n)?;
+        if best.as_ref().map(|(b, _)| f.chi2 < b.chi2).unwrap_or(true) {
+            best = Some((f, s));
+        }
+    }
+    let (mut fit, mut base) = best.expect("at least one start");
+    // A parameter that ends at a bound is held at the lab's value, and the rest refitted (an
+    // extension's lower bound 0 is its absence, judged by the selection, not a bound problem).
+    loop {
+        let at: Vec<Param> = kept
+            .iter()
+            .zip(&fit.theta)
+            .filter(|(p, v)| {
+                let (lo, hi) = p.bounds();
+                let ext_zero = exts.contains(p) && lo == 0.0 && (**v - lo).abs() < 1e-3 * p.scale();
+                !ext_zero && ((**v - lo).abs() < 1e-3 * p.scale() || (hi - **v).abs() < 1e-3 * p.scale())
+            })
+            .map(|(p, _)| *p)
+            .collect();
+        if at.is_empty() {
+            break;
+        }
+        for p in &at {
+            fixed.push((*p, lab_value(&lab, *p), "ran to its bound"));
+        }
+        let theta: Vec<(Param, f64)> = kept.iter().copied().zip(fit.theta.iter().copied()).filter(|(p, _)| !at.contains(p)).collect();
+        kept.retain(|p| !at.contains(p));
+        if !exts.is_empty() && !exts.iter().any(|p| kept.contains(p)) {
+            return skip("its extension parameter ran to its bound: no physical value explains the runs".into(), &n);
+        }
+        if kept.is_empty() {
+            return skip("every parameter ran to a bound".into(), &n);
+        }
+        for (p, v) in theta {
+            base.set(p, v);
+        }
+        hold(&mut base, &fixed);
+        fit = fit_from(ctx, &base, &kept, &mut n)?;
+    }
+    let model = set_all(&base, &kept, &fit.theta);
+    // The residuals' autocorrelation time at the solution inflates the covariance.
+    let tau = stats::pooled_autocorrelation_time(&ctx.series(&fit.residuals));
+    // The simulation's own error in the parameters: refit at dt/2 from this solution; twice
+    // the shift is the error (first-order Richardson: the distance to the dt → 0 limit is twice
+    // the dt → dt/2 step). NOTE: the kernel starts and ends a contact on the step grid, so each
+    // impact's restitution carries an error of O(dt) that depends on where the first touch falls
+    // between steps; the χ² surface is rough on that scale, and a linearised (Gauss–Newton)
+    // estimate of the shift misses it by an order of magnitude — the refit does not.
+    let half = Context { settings: SimSettings { dt: 0.5 * ctx.settings.dt, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
+    let (scale, lower, upper) = box_of(&kept);
+    let half_opt = lm::LmOptions { max_iterations: 6, ..lm::LmOptions::default() };
+    let refit = lm::fit(|theta: &[f64]| half.residuals(&set_all(&base, &kept, theta)), &fit.theta, &scale, &lower, &upper, &half_opt)?;
+    n.0 += 2 * refit.evaluations;
+    let sigma_num: Vec<f64> = fit.theta.iter().zip(&refit.theta).map(|(a, b)| 2.0 * (a - b).abs()).collect();
+    let mut fit_sse = 0.0;
+    for &k in &ctx.fit_runs {
+        fit_sse += sse(&ctx.res(&ctx.frames(&model, k)?, k));
+    }
+    let mut heldout_res = vec![];
+    for &k in &ctx.heldout_runs {
+        heldout_res.push(ctx.res(&ctx.frames(&model, k)?, k));
+    }
+    let heldout_sse = heldout_res.iter().map(|r| sse(r)).sum();
+    n.0 += 1;
+    let sigma_stat: Vec<f64> = fit.sigma.iter().map(|s| s * tau.max(1.0).sqrt()).collect();
+    let sigma = sigma_stat.iter().zip(&sigma_num).map(|(a, b)| (a * a + b * b).sqrt()).collect();
+    Ok(Ok(Fitted {
+        cause,
+        model,
+        params: kept,
+        sigma,
+        sigma_stat,
+        sigma_num,
+        fixed,
+        tau,
+        fit_chi2: fit.chi2,
+        fit_sse,
+        heldout_sse,
+        heldout_res,
+        starts: starts.len(),
+        evaluations: n.0,
+        wall_time_s: t0.elapsed().as_secs_f64(),
+        status: fit.status.to_string(),
+    }))
+}
+
+/// Σ |r|² [m²].
+pub(crate) fn sse(r: &[[f64; 3]]) -> f64 {
+    r.iter().map(|p| p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sum()
+}
+
+/// Squared distance per frame [m²].
+pub(crate) fn d2(r: &[Vec<[f64; 3]>]) -> Vec<Vec<f64>> {
+    r.iter().map(|v| v.iter().map(|p| p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).collect()).collect()
+}
+
+/// One series per run and axis, in units of `sigma`.
+pub(crate) fn axis_series(r: &[Vec<[f64; 3]>], sigma: f64) -> Vec<Vec<f64>> {
+    r.iter().flat_map(|v| (0..3).map(move |a| v.iter().map(|p| p[a] / sigma).collect::<Vec<f64>>())).collect()
+}
+
+/// The lab's value of a parameter (0 for an extension: its absence).
+fn lab_value(lab: &ModelSpec, p: Param) -> f64 {
+    let v = lab.get(p);
+    if v.is_nan() { 0.0 } else { v }
+}
+
+fn set_all(base: &ModelSpec, params: &[Param], theta: &[f64]) -> ModelSpec {
+    let mut m = *base;
+    for (p, v) in params.iter().zip(theta) {
+        m.set(*p, *v);
+    }
+    m
+}
+
+fn box_of(params: &[Param]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    (params.iter().map(|p| p.scale()).collect(), params.iter().map(|p| p.bounds().0).collect(), params.iter().map(|p| p.bounds().1).collect())
+}
+
+/// LM from `start` over `params`, with a continuation in the horizon: the first 40 % of the
+/// runs' time first (oscillation phases have not yet drifted apart, so the start is inside the
+/// basin of the minimum), then all of it from there.
+fn fit_from(ctx: &Context, start: &ModelSpec, params: &[Param], n: &mut Counter) -> Result<lm::LmFit, DiagnoseError> {
+    let theta0: Vec<f64> = params.iter().map(|&p| start.get(p)).collect();
+    let (scale, lower, upper) = box_of(params);
+    let t_last = ctx.fit_runs.iter().map(|&k| ctx.meas.runs[k].t.last().copied().unwrap_or(0.0)).fold(0.0, f64::max);
+    let early = Context { t_limit: 0.4 * t_last, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
+    let pre_opt = lm::LmOptions { max_iterations: 8, ..lm::LmOptions::default() };
+    let pre = lm::fit(|theta: &[f64]| early.residuals(&set_all(start, params, theta)), &theta0, &scale, &lower, &upper, &pre_opt)?;
+    n.0 += pre.evaluations;
+    let fit = lm::fit(|theta: &[f64]| ctx.residuals(&set_all(start, params, theta)), &pre.theta, &scale, &lower, &upper, &lm::LmOptions::default())?;
+    n.0 += fit.evaluations;
+    Ok(fit)
+}

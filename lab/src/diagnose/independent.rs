@@ -1,0 +1,367 @@
+//! Drop tests made by an independent code (not millstone's kernel), for the tests: a ball
+//! dropped onto a plate, flights integrated with RK4 (gravity and air drag with a free linear
+//! and quadratic coefficient), each impact integrated with RK4 at 10 ns in its own 1-D contact
+//! law. Nothing here calls the kernel's step; only the frames leave the module. The Rust twin
+//! of `docs/examples/thornton_drops/make_data.py`, extended with the effects the tests hide.
+//!
+//! Contact laws (overlap a ≥ 0, rate u = ȧ, K = 4/3 E* √R, m the ball's mass):
+//!
+//! - [`Contact::Hertz`]: F = K a^{3/2} + 2√(5/6) |β(e)| √(m 2E*√(R a)) u, the paper's law
+//!   (constant restitution e), written and integrated here independently;
+//! - [`Contact::Hooke`]: F = k a + c u with k and c chosen so that the restitution is e at any
+//!   speed and the contact lasts as long as Hertz's at `v_match` — a code with a linear
+//!   spring: the same restitution, a different contact (the model-form difference of a control);
+//! - [`Contact::Thornton`]: Thornton's (1997) elastic–perfectly plastic law with limiting
+//!   pressure p_y, e ∝ v^{−1/4} well above the yield speed (see make_data.py);
+//! - [`Contact::Adhesive`]: Hertz with restitution e, and at separation the ball pays the
+//!   energy `energy_j` of breaking an adhesive neck (v_out² → v_out² − 2ΔE/m; it stays below);
+//! - [`Contact::Film`]: Hertz with restitution e_dry, the rebound scaled by the viscous film's
+//!   (1 − St_c/St), St = m v / (6π μ_f R²) (Davis, Serayssol & Hinch 1986; 0 below St_c).
+
+use super::experiment::Experiment;
+use super::measured::{Measured, RunFrames};
+use super::synth::{Camera, Gauss};
+use std::f64::consts::PI;
+use std::path::PathBuf;
+
+/// The contact law of the independent code.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Contact {
+    Hertz { restitution: f64 },
+    Hooke { restitution: f64, v_match_m_s: f64 },
+    Thornton { yield_pressure_pa: f64 },
+    Adhesive { restitution: f64, energy_j: f64 },
+    Film { dry_restitution: f64, viscosity_pa_s: f64, critical_stokes: f64 },
+}
+
+/// Drag on the ball in flight: F = −(b + c |v|) v.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Drag {
+    /// Linear coefficient b [kg/s] (still air: 6π μ R = 1.7e-6 for a 10 mm ball).
+    pub linear_kg_s: f64,
+    /// Quadratic coefficient c [kg/m] (½ ρ C_d π R²).
+    pub quadratic_kg_m: f64,
+}
+
+/// The physics of the independent code.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Physics {
+    pub contact: Contact,
+    pub drag: Drag,
+}
+
+/// Ball and plate as the experiment declares them.
+#[derive(Clone, Copy, Debug)]
+struct Ball {
+    r: f64,
+    m: f64,
+    e_eff: f64,
+    g: f64,
+}
+
+impl Ball {
+    fn of(exp: &Experiment) -> Ball {
+        let (b, w) = (&exp.ball, &exp.wall);
+        let e_eff = 1.0 / ((1.0 - b.poisson_ratio.powi(2)) / b.youngs_modulus_pa + (1.0 - w.poisson_ratio.powi(2)) / w.youngs_modulus_pa);
+        Ball { r: exp.radius(), m: exp.mass(), e_eff, g: -exp.gravity_m_s2[2] }
+    }
+    fn k(&self) -> f64 {
+        4.0 / 3.0 * self.e_eff * self.r.sqrt()
+    }
+}
+
+fn beta(e: f64) -> f64 {
+    if e >= 1.0 {
+        return 0.0;
+    }
+    let l = e.ln();
+    (l / (l * l + PI * PI).sqrt()).abs()
+}
+
+/// One impact at speed `v_in` > 0: the rebound speed, the contact's duration and its overlap
+/// every µs (so the camera sees the contact).
+pub fn impact(exp: &Experiment, contact: &Contact, v_in: f64) -> (f64, f64, Vec<f64>) {
+    impact_of(&Ball::of(exp), contact, v_in)
+}
+
+fn impact_of(b: &Ball, contact: &Contact, v_in: f64) -> (f64, f64, Vec<f64>) {
+    let k = b.k();
+    let hertz_damped = |e: f64| {
+        let d = 2.0 * (5.0f64 / 6.0).sqrt() * beta(e);
+        move |a: f64, u: f64| {
+            let a = a.max(0.0);
+            k * a.powf(1.5) + d * (b.m * 2.0 * b.e_eff * (b.r * a).sqrt()).sqrt() * u
+        }
+    };
+    match *contact {
+        Contact::Hertz { restitution } => integrate(b, v_in, &mut |a, u, _| hertz_damped(restitution)(a, u), 0.0),
+        Contact::Adhesive { restitution, energy_j } => {
+            let (v, tc, tr) = integrate(b, v_in, &mut |a, u, _| hertz_damped(restitution)(a, u), 0.0);
+            let v2 = v * v - 2.0 * energy_j / b.m;
+            (if v2 > 0.0 { v2.sqrt() } else { 0.0 }, tc, tr)
+        }
+        Contact::Film { dry_restitution, viscosity_pa_s, critical_stokes } => {
+            let (v, tc, tr) = integrate(b, v_in, &mut |a, u, _| hertz_damped(dry_restitution)(a, u), 0.0);
+            let st = b.m * v_in / (6.0 * PI * viscosity_pa_s * b.r * b.r);
+            (if st > critical_stokes { v * (1.0 - critical_stokes / st) } else { 0.0 }, tc, tr)
+        }
+        Contact::Hooke { restitution, v_match_m_s } => {
+            // Hertz contact time at v (elastic): 2.868 (m²/(R E*² v))^{1/5}; a linear spring with
+            // damping ratio ζ lasts π/ω_d with e = exp(−ζπ/√(1−ζ²)).
+            let tc = 2.868 * (b.m * b.m / (b.r * b.e_eff * b.e_eff * v_match_m_s)).powf(0.2);
+            let z = beta(restitution);
+            let wd = PI / tc;
+            let w0 = wd / (1.0 - z * z).sqrt();
+            let (kl, c) = (b.m * w0 * w0, 2.0 * z * b.m * w0);
+            integrate(b, v_in, &mut |a, u, _| kl * a + c * u, 0.0)
+        }
+        Contact::Thornton { yield_pressure_pa: py } => {
+            let ay = b.r * (PI * py / (2.0 * b.e_eff)).powi(2);
+            let fy = k * ay.powf(1.5);
+            // Unloading branch (R_p, a_p), set at maximum compression; it ends at the permanent
+            // deformation a_p, not at 0.
+            let unloading: std::cell::Cell<Option<(f64, f64)>> = std::cell::Cell::new(None);
+            let loading = |a: f64| if a <= ay { k * a.max(0.0).powf(1.5) } else { fy + PI * py * b.r * (a - ay) };
+            let mut force = |a: f64, _u: f64, turned: bool| -> f64 {
+                if turned && unloading.get().is_none() {
+                    let fmax = loading(a);
+                    unloading.set(Some(if a > ay {
+                        let rp = 4.0 * b.e_eff / (3.0 * fmax) * ((2.0 * fmax + fy) / (2.0 * PI * py)).powf(1.5);
+                        (rp, a - (3.0 * fmax / (4.0 * b.e_eff * rp.sqrt())).powf(2.0 / 3.0))
+                    } else {
+                        (b.r, 0.0)
+                    }));
+                }
+                match unloading.get() {
+                    None => loading(a),
+                    Some((rp, ap)) => 4.0 / 3.0 * b.e_eff * rp.sqrt() * (a - ap).max(0.0).powf(1.5),
+                }
+            };
+            integrate_until(b, v_in, &mut force, &mut || unloading.get().map(|(_, ap)| ap).unwrap_or(0.0))
+        }
+    }
+}
+
+/// Thornton's closed form of the restitution at impact speed v (make_data.py; 1 below yield).
+pub fn thornton_restitution(exp: &Experiment, yield_pressure_pa: f64, v: f64) -> f64 {
+    let b = Ball::of(exp);
+    let ay = b.r * (PI * yield_pressure_pa / (2.0 * b.e_eff)).powi(2);
+    let vy = (2.0 * (0.4 * b.k() * ay.powf(2.5)) / b.m).sqrt();
+    if v <= vy {
+        return 1.0;
+    }
+    let x = vy / v;
+    (6.0 * 3f64.sqrt() / 5.0).sqrt() * (1.0 - x * x / 6.0).sqrt() * (x / (x + 2.0 * (6.0 / 5.0 - x * x / 5.0).sqrt())).powf(0.25)
+}
+
+fn integrate(b: &Ball, v_in: f64, f: &mut dyn FnMut(f64, f64, bool) -> f64, end: f64) -> (f64, f64, Vec<f64>) {
+    integrate_until(b, v_in, f, &mut || end)
+}
+
+/// RK4 on (a, u), u' = g·0 − F/m (gravity is negligible within 100 µs but kept), 10 ns steps;
+/// `f(a, u, turned)`, `turned` once the overlap has passed its maximum; ends when a returns to
+/// `end()` while separating.
+fn integrate_until(b: &Ball, v_in: f64, f: &mut dyn FnMut(f64, f64, bool) -> f64, end: &mut dyn FnMut() -> f64) -> (f64, f64, Vec<f64>) {
+    let h = 1e-8;
+    let (mut a, mut u, mut t) = (0.0f64, v_in, 0.0f64);
+    let mut turned = false;
+    let mut trace = vec![];
+    let mut next_sample = 0.0;
+    loop {
+        if t >= next_sample {
+            trace.push(a);
+            next_sample += 1e-6;
+        }
+        let acc = |a: f64, u: f64, f: &mut dyn FnMut(f64, f64, bool) -> f64| b.g - f(a, u, turned) / b.m;
+        let (k1a, k1u) = (u, acc(a, u, f));
+        let (k2a, k2u) = (u + 0.5 * h * k1u, acc(a + 0.5 * h * k1a, u + 0.5 * h * k1u, f));
+        let (k3a, k3u) = (u + 0.5 * h * k2u, acc(a + 0.5 * h * k2a, u + 0.5 * h * k2u, f));
+        let (k4a, k4u) = (u + h * k3u, acc(a + h * k3a, u + h * k3u, f));
+        let a1 = a + h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a);
+        let u1 = u + h / 6.0 * (k1u + 2.0 * k2u + 2.0 * k3u + k4u);
+        t += h;
+        if !turned && u1 <= 0.0 {
+            turned = true;
+            f(a1, 0.0, true);
+        }
+        let e = end();
+        if turned && a1 <= e {
+            let s = (a - e) / (a - a1).max(1e-300);
+            return (-(u + s * (u1 - u)), t - h + s * h, trace);
+        }
+        a = a1;
+        u = u1;
+        if t > 1e-2 {
+            return (0.0, t, trace);
+        }
+    }
+}
+
+/// The trajectory of one drop (height of the centre) at `times`, from rest at `z0`.
+fn drop_heights(b: &Ball, p: &Physics, z0: f64, v0: f64, times: &[f64]) -> Vec<f64> {
+    // Dense samples (t, z), then linear interpolation at the frames.
+    let mut ts = vec![0.0];
+    let mut zs = vec![z0];
+    let t_end = times.last().copied().unwrap_or(0.0);
+    let (mut t, mut z, mut v) = (0.0f64, z0, v0);
+    let h = 1e-5;
+    let acc = |v: f64| -b.g - (p.drag.linear_kg_s + p.drag.quadratic_kg_m * v.abs()) * v / b.m;
+    'outer: while t < t_end {
+        // Flight (RK4) until z = R falling.
+        loop {
+            let (k1z, k1v) = (v, acc(v));
+            let (k2z, k2v) = (v + 0.5 * h * k1v, acc(v + 0.5 * h * k1v));
+            let (k3z, k3v) = (v + 0.5 * h * k2v, acc(v + 0.5 * h * k2v));
+            let (k4z, k4v) = (v + h * k3v, acc(v + h * k3v));
+            let z1 = z + h / 6.0 * (k1z + 2.0 * k2z + 2.0 * k3z + k4z);
+            let v1 = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+            if z1 <= b.r && v1 < 0.0 {
+                // Touch: cubic Hermite between (z, v) and (z1, v1), solved for z = R by bisection.
+                let (mut lo, mut hi) = (0.0, 1.0);
+                let herm = |s: f64| {
+                    let (s2, s3) = (s * s, s * s * s);
+                    (2.0 * s3 - 3.0 * s2 + 1.0) * z + (s3 - 2.0 * s2 + s) * h * v + (-2.0 * s3 + 3.0 * s2) * z1 + (s3 - s2) * h * v1
+                };
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    if herm(mid) > b.r { lo = mid } else { hi = mid }
+                }
+                t += lo * h;
+                v = v + lo * (v1 - v);
+                z = b.r;
+                ts.push(t);
+                zs.push(z);
+                break;
+            }
+            t += h;
+            z = z1;
+            v = v1;
+            ts.push(t);
+            zs.push(z);
+            if t >= t_end {
+                break 'outer;
+            }
+        }
+        let v_in = -v;
+        if v_in < 2e-3 {
+            break;
+        }
+        let (v_out, tc, trace) = impact_of(b, &p.contact, v_in);
+        for (i, a) in trace.iter().enumerate() {
+            ts.push(t + i as f64 * 1e-6);
+            zs.push(b.r - a);
+        }
+        t += tc;
+        z = b.r;
+        v = v_out;
+        ts.push(t);
+        zs.push(z);
+        if v_out < 2e-3 {
+            break;
+        }
+    }
+    times
+        .iter()
+        .map(|&tf| {
+            let j = ts.partition_point(|&x| x <= tf);
+            if j == 0 {
+                zs[0]
+            } else if j >= ts.len() {
+                // At rest on the plate (or the run's end).
+                if v.abs() < 2e-3 { b.r } else { *zs.last().unwrap() }
+            } else {
+                let (t0, t1) = (ts[j - 1], ts[j]);
+                let f = if t1 > t0 { (tf - t0) / (t1 - t0) } else { 1.0 };
+                zs[j - 1] + f * (zs[j] - zs[j - 1])
+            }
+        })
+        .collect()
+}
+
+/// Records every run of a drop experiment (`rig = "plate"`, vertical gravity, balls starting
+/// above the plate with a vertical velocity) under `physics`, like [`super::synth::record`].
+pub fn record(exp: &Experiment, physics: &Physics, cam: &Camera) -> Measured {
+    let b = Ball::of(exp);
+    let mut g = Gauss::new(cam.seed);
+    let mut runs = vec![];
+    for run in &exp.runs {
+        let n = (run.duration_s / cam.frame_dt_s).floor() as usize;
+        let kept: Vec<f64> =
+            (0..=n).map(|i| i as f64 * cam.frame_dt_s).enumerate().filter(|(i, _)| *i == 0 || g.uniform() >= cam.drop_fraction).map(|(_, t)| t).collect();
+        let z = drop_heights(&b, physics, run.position_m[2], run.velocity_m_s[2], &kept);
+        let pos = z
+            .iter()
+            .map(|z| [run.position_m[0] + cam.noise_m * g.next(), run.position_m[1] + cam.noise_m * g.next(), z + cam.noise_m * g.next()])
+            .collect::<Vec<_>>();
+        runs.push(RunFrames { id: run.id, lines: vec![0; kept.len()], t: kept, pos });
+    }
+    Measured { file: PathBuf::from("<independent>"), runs }
+}
+
+/// The restitution a lab calibrates by Eq. (19), e = √(h_bounce/h_drop), from one drop from
+/// height `h` onto the plate under `contact` (no drag).
+pub fn eq19_restitution(exp: &Experiment, contact: &Contact, h: f64) -> f64 {
+    let b = Ball::of(exp);
+    let v_in = (2.0 * b.g * h).sqrt();
+    let (v_out, _, _) = impact_of(&b, contact, v_in);
+    v_out / v_in
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnose::synth::drop_experiment;
+    use millstone_kernel::Coefficients;
+
+    fn exp() -> Experiment {
+        drop_experiment("t", Coefficients::CALIBRATED, &[0.1], 0.5)
+    }
+
+    /// The integrated restitution of each law against its closed form (without gravity, which
+    /// the closed forms leave out: it changes e by g t_c / v, 0.6 % at 0.3 m/s).
+    #[test]
+    fn restitution_of_each_law_against_theory() {
+        let e = exp();
+        let b = Ball { g: 0.0, ..Ball::of(&e) };
+        let impact = |_: &Experiment, c: &Contact, v: f64| impact_of(&b, c, v);
+        for v in [0.3, 1.0, 2.4] {
+            for c in [Contact::Hertz { restitution: 0.3 }, Contact::Hooke { restitution: 0.3, v_match_m_s: 1.5 }] {
+                let (vo, _, _) = impact(&e, &c, v);
+                assert!((vo / v / 0.3 - 1.0).abs() < 0.01, "{c:?} at {v}: e = {}", vo / v);
+            }
+            let py = 1.8e7;
+            let (vo, _, _) = impact(&e, &Contact::Thornton { yield_pressure_pa: py }, v);
+            let th = thornton_restitution(&e, py, v);
+            assert!((vo / v / th - 1.0).abs() < 0.01, "Thornton at {v}: {} vs closed form {th}", vo / v);
+            let ea = 1e-4;
+            let (vo, _, _) = impact(&e, &Contact::Adhesive { restitution: 0.5, energy_j: ea }, v);
+            let want = ((0.5 * v).powi(2) - 2.0 * ea / b.m).max(0.0).sqrt();
+            assert!((vo - want).abs() < 0.01 * v, "adhesive at {v}: {vo} vs {want}");
+            let (mu, stc) = (0.2, 10.0);
+            let (vo, _, _) = impact(&e, &Contact::Film { dry_restitution: 0.6, viscosity_pa_s: mu, critical_stokes: stc }, v);
+            let st = b.m * v / (6.0 * PI * mu * b.r * b.r);
+            let want = if st > stc { 0.6 * v * (1.0 - stc / st) } else { 0.0 };
+            assert!((vo - want).abs() < 0.01 * v, "film at {v}: {vo} vs {want}");
+        }
+        // The linear spring lasts as long as Hertz at the matching speed.
+        let (_, th, _) = impact(&e, &Contact::Hertz { restitution: 0.99 }, 1.5);
+        let (_, tl, _) = impact(&e, &Contact::Hooke { restitution: 0.99, v_match_m_s: 1.5 }, 1.5);
+        assert!((th / tl - 1.0).abs() < 0.02, "Hertz {th} s, Hooke {tl} s");
+    }
+
+    /// Free fall with linear drag against the closed form z(t) = z0 − (g/λ) t + (g/λ²)(1 − e^{−λt}).
+    #[test]
+    fn flight_with_linear_drag_against_theory() {
+        let e = exp();
+        let b = Ball::of(&e);
+        let lin = 5e-3;
+        let p = Physics { contact: Contact::Hertz { restitution: 0.3 }, drag: Drag { linear_kg_s: lin, quadratic_kg_m: 0.0 } };
+        let times: Vec<f64> = (0..100).map(|i| i as f64 * 1e-3).collect();
+        let z = drop_heights(&b, &p, 0.5, 0.0, &times);
+        let l = lin / b.m;
+        for (t, z) in times.iter().zip(&z) {
+            let want = 0.5 - b.g / l * t + b.g / (l * l) * (1.0 - (-l * t).exp());
+            assert!((z - want).abs() < 1e-9, "t = {t}: {z} vs {want}");
+        }
+    }
+}
