@@ -474,7 +474,7 @@ fn decide(
         let removed = excess(&wt) <= 0.1 * excess(&base.hold_test).max(1e-12) || wt.consistent;
         let mut conf = sel.confidence;
         evidence.push_str(&format!(
-            "The baseline misses the data: F = {:.2} ({} < α = {ALPHA}, autocorrelation time {:.1}), an excess of {:.3} mm RMS per \
+            "The baseline misses the data: F = {:.2} ({}, α = {ALPHA}, autocorrelation time {:.1}), an excess of {:.3} mm RMS per \
              coordinate over {:.3} mm of noise (tolerance {:.3} mm); baseline held-out RMSE {:.3} mm. ",
             test.variance_ratio,
             format_p(test.p_value),
