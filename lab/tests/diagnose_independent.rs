@@ -144,10 +144,10 @@ fn linear_air_drag() {
     assert!((mu / want - 1.0).abs() < 0.1, "μ {mu} vs {want}");
 }
 
-/// An adhesive neck costing 2e-5 J per separation (sticking speed 0.1 m/s), e = 0.5: adhesion.
+/// An adhesive neck costing 1e-4 J per separation (sticking speed 0.22 m/s), e = 0.5: adhesion.
 #[test]
 fn adhesion() {
-    let r = contact_effect("adhesion", Contact::Adhesive { restitution: 0.5, energy_j: 2e-5 }, 36);
+    let r = contact_effect("adhesion", Contact::Adhesive { restitution: 0.5, energy_j: 1e-4 }, 36);
     named(&r, "adhesion");
 }
 

@@ -7,8 +7,8 @@
 
 use super::{
     AdhesiveHertz, CohesionLaw, CohesionOutput, Composite, ConstantTorque, Hertz, Kinematics, LubricatedHertz,
-    MindlinHistory, NoCohesion, NormalLaw, NormalOutput, RollingLaw, RollingOutput, TangentialLaw, TangentialOutput,
-    ViscoelasticHertz, ViscousRolling,
+    MindlinHistory, NoCohesion, NormalLaw, NormalOutput, PlasticHertz, RollingLaw, RollingOutput, TangentialLaw,
+    TangentialOutput, ViscoelasticHertz, ViscousRolling,
 };
 use crate::law::mindlin::TangentialHistory;
 use crate::law::Separation;
@@ -40,6 +40,8 @@ pub enum NormalModel {
     Lubricated(LubricatedHertz),
     /// Hertz with JKR adhesion hysteresis (`adhesion`).
     Adhesive(AdhesiveHertz),
+    /// Thornton's elastic–perfectly plastic contact (`restitution_velocity`, plastic form).
+    Plastic(PlasticHertz),
 }
 
 impl NormalLaw for NormalModel {
@@ -51,6 +53,7 @@ impl NormalLaw for NormalModel {
             NormalModel::Viscoelastic(l) => l.force(&mut (), k),
             NormalModel::Lubricated(l) => l.force(h, k),
             NormalModel::Adhesive(l) => l.force(h, k),
+            NormalModel::Plastic(l) => l.force(h, k),
         }
     }
 }

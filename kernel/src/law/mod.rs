@@ -26,6 +26,7 @@ pub mod dynamic;
 pub mod hertz;
 pub mod lubrication;
 pub mod mindlin;
+pub mod plastic;
 pub mod rolling;
 pub mod rolling_viscous;
 pub mod viscoelastic;
@@ -37,6 +38,7 @@ pub use mindlin::MindlinHistory;
 pub use rolling::ConstantTorque;
 pub use adhesion::AdhesiveHertz;
 pub use lubrication::LubricatedHertz;
+pub use plastic::PlasticHertz;
 pub use rolling_viscous::ViscousRolling;
 pub use viscoelastic::ViscoelasticHertz;
 

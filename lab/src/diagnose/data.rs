@@ -307,9 +307,12 @@ fn time_offset(
     if !(tau.abs() > OFFSET_SIGMAS * sig_tau && tau.abs() >= OFFSET_MIN_S) {
         return Ok(None);
     }
-    // Consistent with the noise once shifted: within 4 standard deviations of χ²/ν = 1.
-    let applied = chi2_at <= 1.0 + 4.0 * (2.0 / nu).sqrt() + 0.1;
-    Ok(Some(Offset { tau, sigma: sig_tau, frames: n, chi2_at, chi2_zero, applied }))
+    // Consistent with the noise once shifted (within 4 standard deviations of χ²/ν = 1): else the
+    // flight's shape differs (air drag, a wrong gravity), which is physics, not the clock.
+    if chi2_at > 1.0 + 4.0 * (2.0 / nu).sqrt() + 0.1 {
+        return Ok(None);
+    }
+    Ok(Some(Offset { tau, sigma: sig_tau, frames: n, chi2_at, chi2_zero, applied: true }))
 }
 
 /// Stretches without frames longer than [`GAP_FRAMES`] typical intervals.

@@ -9,7 +9,7 @@ use super::error::DiagnoseError;
 use super::experiment::Experiment;
 use super::lm;
 use super::measured::Measured;
-use super::model::{extension_params, refitted_coefficients, Cause, ModelSpec, Param};
+use super::model::{extension_params_of, refitted_coefficients, Cause, Extension, ModelSpec, Param};
 use super::rig::{self, SimSettings};
 use super::stats;
 use std::path::Path;
@@ -106,7 +106,7 @@ pub(crate) struct Fitted {
 impl Fitted {
     /// New physics it adds: the extension parameters it fitted (misfit: none).
     pub fn added_parameters(&self) -> usize {
-        self.params.iter().filter(|p| extension_params(self.cause).contains(p)).count()
+        self.params.iter().filter(|p| extension_params_of(&self.model.extension).contains(p)).count()
     }
 }
 
@@ -123,9 +123,10 @@ pub(crate) struct Skipped {
 /// Counts simulations.
 struct Counter(usize);
 
-/// Fits one candidate on the fit runs. `from` is the fitted `misfit`: every extension also
-/// starts from its coefficients, so a candidate that nests `misfit` starts no worse than it.
-pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, from: Option<&Fitted>) -> Result<Result<Fitted, Skipped>, DiagnoseError> {
+/// Fits one candidate on the fit runs, in the form `form` (the extension's variant; its values
+/// are ignored). `from` is the fitted `misfit`: every extension also starts from its
+/// coefficients, so a candidate that nests `misfit` starts no worse than it.
+pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>) -> Result<Result<Fitted, Skipped>, DiagnoseError> {
     let t0 = Instant::now();
     let lab = ModelSpec::baseline(ctx.exp.baseline());
     let mut n = Counter(0);
@@ -133,13 +134,16 @@ pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, from: Option<&Fitted>) 
         n.0 += 1;
         Ok(ctx.residuals(m)?.iter().map(|v| v * v).sum())
     };
-    let exts = extension_params(cause);
+    let exts = extension_params_of(&form);
     // Coefficients the candidate does not refit stay at the lab's values.
     let mut coeffs = from.map(|f| f.model.coefficients).unwrap_or(lab.coefficients);
     if !refitted_coefficients(cause).contains(&Param::Restitution) {
         coeffs.restitution = lab.coefficients.restitution;
     }
-    let at_zero = ModelSpec::with(coeffs, cause, 0.0);
+    let mut at_zero = ModelSpec { coefficients: coeffs, extension: form };
+    for p in &exts {
+        at_zero.set(*p, 0.0);
+    }
     // Starts: for misfit, the lab's values and a coordinate scan of each coefficient; for an
     // extension, the two best values of a scan of each extension parameter (others at 0).
     let mut scanned: Vec<(f64, ModelSpec)> = vec![];
@@ -163,6 +167,7 @@ pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, from: Option<&Fitted>) 
     } else {
         for &p in &exts {
             let mut local = vec![];
+            // 0 is the extension's absence for the nested ones, not for a restitution law.
             let zero: &[f64] = if cause == Cause::RestitutionVelocity { &[] } else { &[0.0] };
             for &v in zero.iter().chain(p.scan()) {
                 let mut m = at_zero;
@@ -183,7 +188,9 @@ pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, from: Option<&Fitted>) 
     let start = starts[0];
     // Identifiability: the standalone standard error of each parameter at the best start, from a
     // forward difference of one scale (5 % of the value if larger); a parameter the data cannot
-    // determine to 0.3 of its scale is held at the lab's value.
+    // determine to 0.3 of its scale (an extension's: of max(scale, value)) is held at the lab's
+    // value (relative to the value: a drag coefficient of 35 in the slow jar rig is determined to a few units, not to
+    // the 0.6 of a drop's scale).
     let mut params: Vec<Param> = refitted_coefficients(cause);
     params.extend(exts.iter().copied());
     let r0 = ctx.residuals(&start)?;
@@ -203,7 +210,8 @@ pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, from: Option<&Fitted>) 
         n.0 += 1;
         let norm = (r0.iter().zip(&r1).map(|(a, b)| (b - a).powi(2)).sum::<f64>()).sqrt() * p.scale() / h.abs();
         let sigma_u = if norm > 0.0 { 1.0 / norm } else { f64::INFINITY };
-        if sigma_u < 0.3 {
+        let reference = if exts.contains(&p) { p.scale().max(v.abs()) } else { p.scale() };
+        if sigma_u * p.scale() < 0.3 * reference {
             kept.push(p);
         } else {
             fixed.push((p, lab_value(&lab, p), "not determined by these runs"));
@@ -266,9 +274,34 @@ pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, from: Option<&Fitted>) 
         hold(&mut base, &fixed);
         fit = fit_from(ctx, &base, &kept, &mut n)?;
     }
-    let model = set_all(&base, &kept, &fit.theta);
     // The residuals' autocorrelation time at the solution inflates the covariance.
-    let tau = stats::pooled_autocorrelation_time(&ctx.series(&fit.residuals));
+    let mut tau = stats::pooled_autocorrelation_time(&ctx.series(&fit.residuals));
+    // A candidate with several extension parameters (air drag: linear and quadratic) takes the
+    // simpler form when one of them is indistinguishable from zero: it is held at 0 and the
+    // rest refitted.
+    if exts.len() > 1 {
+        let zero: Vec<Param> = kept
+            .iter()
+            .zip(fit.theta.iter().zip(&fit.sigma))
+            .filter(|(p, (v, s))| exts.contains(p) && !(v.abs() > super::select::ZERO_SIGMAS * *s * tau.max(1.0).sqrt()))
+            .map(|(p, _)| *p)
+            .collect();
+        let live = exts.iter().filter(|p| kept.contains(p) && !zero.contains(p)).count();
+        if !zero.is_empty() && live > 0 {
+            let theta: Vec<(Param, f64)> = kept.iter().copied().zip(fit.theta.iter().copied()).filter(|(p, _)| !zero.contains(p)).collect();
+            kept.retain(|p| !zero.contains(p));
+            for p in &zero {
+                fixed.push((*p, 0.0, "indistinguishable from zero (the simpler form)"));
+            }
+            for (p, v) in theta {
+                base.set(p, v);
+            }
+            hold(&mut base, &fixed);
+            fit = fit_from(ctx, &base, &kept, &mut n)?;
+            tau = stats::pooled_autocorrelation_time(&ctx.series(&fit.residuals));
+        }
+    }
+    let model = set_all(&base, &kept, &fit.theta);
     // The simulation's own error in the parameters: refit at dt/2 from this solution; twice
     // the shift is the error (first-order Richardson: the distance to the dt → 0 limit is twice
     // the dt → dt/2 step). NOTE: the kernel starts and ends a contact on the step grid, so each

@@ -307,6 +307,114 @@ pub fn eq19_restitution(exp: &Experiment, contact: &Contact, h: f64) -> f64 {
     v_out / v_in
 }
 
+// ------------------------------------------------------------------------------ jar rig
+
+/// The physics of the independent code's jar rig: a ball in the mid plane of the stadium
+/// (x along the straight walls, y across; gravity in that plane), Hertz normal force with the
+/// paper's constant-restitution dashpot (as [`Contact::Hertz`]), a Mindlin-type tangential spring
+/// k_t = 8 G* √(R δ) capped by Coulomb's μ_s F_el, a constant rolling torque μ_r R F_el against
+/// the rolling, and drag in flight; integrated by symplectic Euler at 0.2 µs (2.5 % of the
+/// shortest contact's period), never the kernel's step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JarPhysics {
+    pub restitution: f64,
+    pub sliding_friction: f64,
+    pub rolling_friction: f64,
+    pub drag: Drag,
+}
+
+/// The ball's centre at `times` for one run of a jar experiment (2-D in x, y; z stays at its start).
+fn jar_positions(exp: &Experiment, p: &JarPhysics, k: usize, times: &[f64]) -> Vec<[f64; 3]> {
+    let b = Ball::of(exp);
+    let jar = exp.stadium();
+    let (half, re) = (0.5 * jar.straight_length_m, jar.end_radius_m);
+    let run = &exp.runs[k];
+    let (bw, ww) = (&exp.ball, &exp.wall);
+    let g_of = |e: f64, nu: f64| e / (2.0 * (1.0 + nu));
+    let g_eff = 1.0 / ((2.0 - bw.poisson_ratio) / g_of(bw.youngs_modulus_pa, bw.poisson_ratio) + (2.0 - ww.poisson_ratio) / g_of(ww.youngs_modulus_pa, ww.poisson_ratio));
+    let inertia = 0.4 * b.m * b.r * b.r;
+    let k = b.k();
+    let damp = 2.0 * (5.0f64 / 6.0).sqrt() * beta(p.restitution);
+    let grav = [exp.gravity_m_s2[0], exp.gravity_m_s2[1]];
+    let (mut x, mut v) = ([run.position_m[0], run.position_m[1]], [run.velocity_m_s[0], run.velocity_m_s[1]]);
+    let mut w = run.angular_velocity_rad_s[2];
+    let mut xi = 0.0f64; // tangential spring [m]
+    let mut touching = false;
+    let dt = 2e-7;
+    let mut out = Vec::with_capacity(times.len());
+    let mut t = 0.0;
+    for &tf in times {
+        while t < tf {
+            // Nearest wall: the straight walls for |x| ≤ L/2, the end circles beyond.
+            let (d, n) = if x[0].abs() <= half {
+                let s = if x[1] >= 0.0 { 1.0 } else { -1.0 };
+                (x[1].abs(), [0.0, s])
+            } else {
+                let c = [half * x[0].signum(), 0.0];
+                let rel = [x[0] - c[0], x[1] - c[1]];
+                let l = (rel[0] * rel[0] + rel[1] * rel[1]).sqrt().max(1e-300);
+                (l, [rel[0] / l, rel[1] / l])
+            };
+            let delta = d + b.r - re;
+            let mut f = [0.0, 0.0];
+            let mut torque = 0.0;
+            if delta > 0.0 {
+                let vn = v[0] * n[0] + v[1] * n[1]; // > 0: into the wall
+                let tan = [-n[1], n[0]];
+                let vt = v[0] * tan[0] + v[1] * tan[1] + w * b.r; // contact point's slip along tan
+                let f_el = k * delta.powf(1.5);
+                let fn_ = f_el + damp * (b.m * 2.0 * b.e_eff * (b.r * delta).sqrt()).sqrt() * vn;
+                if !touching {
+                    xi = 0.0;
+                    touching = true;
+                }
+                let kt = 8.0 * g_eff * (b.r * delta).sqrt();
+                xi += vt * dt;
+                let cap = p.sliding_friction * f_el;
+                if kt * xi.abs() > cap {
+                    xi = cap / kt * xi.signum();
+                }
+                let ft = -kt * xi;
+                f = [-fn_ * n[0] + ft * tan[0], -fn_ * n[1] + ft * tan[1]];
+                // The friction force at the contact point (centre + R n) turns the ball: τ_z = R (n × F_t)_z = R ft.
+                torque = b.r * ft;
+                // Constant rolling torque against the rolling, smoothed over |ω| < 0.1 rad/s.
+                let roll = p.rolling_friction * b.r * f_el;
+                torque -= roll * (w / 0.1).clamp(-1.0, 1.0);
+            } else {
+                touching = false;
+            }
+            let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+            let cd = p.drag.linear_kg_s + p.drag.quadratic_kg_m * speed;
+            for c in 0..2 {
+                v[c] += dt * (grav[c] + (f[c] - cd * v[c]) / b.m);
+                x[c] += dt * v[c];
+            }
+            w += dt * torque / inertia;
+            t += dt;
+        }
+        out.push([x[0], x[1], run.position_m[2]]);
+    }
+    out
+}
+
+/// Records every run of a jar experiment under `physics`, like [`record`].
+pub fn record_jar(exp: &Experiment, physics: &JarPhysics, cam: &Camera) -> Measured {
+    let mut g = Gauss::new(cam.seed);
+    let mut runs = vec![];
+    for (k, run) in exp.runs.iter().enumerate() {
+        let n = (run.duration_s / cam.frame_dt_s).floor() as usize;
+        let kept: Vec<f64> =
+            (0..=n).map(|i| i as f64 * cam.frame_dt_s).enumerate().filter(|(i, _)| *i == 0 || g.uniform() >= cam.drop_fraction).map(|(_, t)| t).collect();
+        let pos = jar_positions(exp, physics, k, &kept)
+            .iter()
+            .map(|p| [p[0] + cam.noise_m * g.next(), p[1] + cam.noise_m * g.next(), p[2] + cam.noise_m * g.next()])
+            .collect();
+        runs.push(RunFrames { id: run.id, lines: vec![0; kept.len()], t: kept, pos });
+    }
+    Measured { file: PathBuf::from("<independent jar>"), runs }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -363,5 +471,29 @@ mod tests {
             let want = 0.5 - b.g / l * t + b.g / (l * l) * (1.0 - (-l * t).exp());
             assert!((z - want).abs() < 1e-9, "t = {t}: {z} vs {want}");
         }
+    }
+
+    /// The jar code against theory: a ball released from rest at 1 mm above the bottom of the end
+    /// circle rolls without slipping (μ_s large, μ_r = 0), a pendulum of length R_e − r with the
+    /// rolling factor 7/5: period 2π √(7 (R_e − r) / (5 g)) at small amplitude.
+    #[test]
+    fn jar_rolling_pendulum_period() {
+        use crate::diagnose::synth::wall_release_experiment;
+        let mut e = wall_release_experiment("p", Coefficients::CALIBRATED, &[(0.0, 1.0)], 1.0);
+        let jar = e.stadium();
+        let (half, re, r) = (0.5 * jar.straight_length_m, jar.end_radius_m, e.radius());
+        let l = re - r;
+        // Start on the end circle at angle 0.1 rad from its bottom (gravity −x: bottom at x = −half − l).
+        let th: f64 = 0.1;
+        e.runs[0].position_m = [-half - l * th.cos(), l * th.sin(), 0.0];
+        let p = JarPhysics { restitution: 0.3, sliding_friction: 5.0, rolling_friction: 0.0, drag: Drag::default() };
+        let times: Vec<f64> = (0..4000).map(|i| i as f64 * 2.5e-4).collect();
+        let pos = jar_positions(&e, &p, 0, &times);
+        // Zero crossings of y (through the bottom).
+        let cross: Vec<f64> = (1..pos.len()).filter(|&i| pos[i - 1][1] > 0.0 && pos[i][1] <= 0.0).map(|i| times[i]).collect();
+        assert!(cross.len() >= 3, "{cross:?}");
+        let period = (cross[cross.len() - 1] - cross[0]) / (cross.len() - 1) as f64;
+        let want = std::f64::consts::TAU * (7.0 * l / (5.0 * 9.81)).sqrt();
+        assert!((period / want - 1.0).abs() < 0.01, "period {period} vs {want}");
     }
 }

@@ -43,7 +43,7 @@ pub use report::Report;
 
 use crate::error::LabError;
 use fit::{axis_series, fit_candidate, sse, Context, Fitted, Skipped};
-use model::{extension_params, refitted_coefficients};
+use model::{extension_params_of, refitted_coefficients};
 use report::*;
 use rig::SimSettings;
 use stats::{format_p, NoiseEstimate, VarianceTest, ALPHA};
@@ -246,7 +246,7 @@ pub fn diagnose(exp: &Experiment, exp_file: &Path, raw: &Measured, opts: &Option
     ));
     let sigs = signatures_stage(exp, meas, &num.baseline, noise.sigma_m);
     let (fitted, skipped) = candidates_stage(&ctx, threads, &say)?;
-    let sel = select::select(&fitted);
+    let sel = select::select(&fitted, noise.sigma_m);
     let decision = decide(&ctx, &base, &fitted, &sel, &sigs, &noise, num.error_m, opts.tolerance_m, &checked.issues)?;
     let report = build_report(&ctx, &base, &num, &noise, &fitted, &skipped, sel, decision, sigs, checked.issues.clone(), threads, opts.tolerance_m, t0);
     write_outputs(&ctx, &report, opts)?;
@@ -378,11 +378,35 @@ fn signatures_stage(exp: &Experiment, meas: &Measured, baseline: &[Vec<[f64; 3]>
 
 /// Stage 6: every candidate, misfit first, then the extensions in parallel, starting from its fit.
 fn candidates_stage(ctx: &Context, threads: usize, say: &dyn Fn(String)) -> Result<(Vec<Fitted>, Vec<Skipped>), DiagnoseError> {
-    let first = fit_candidate(ctx, Cause::Misfit, None)?;
+    let first = fit_candidate(ctx, Cause::Misfit, Extension::None, None)?;
     let from = first.as_ref().ok().cloned();
-    let rest: Vec<Cause> = Cause::CANDIDATES.iter().copied().filter(|&c| c != Cause::Misfit).collect();
+    // Every form of every extension; `restitution_velocity` has two (viscoelastic, plastic), of
+    // which the one with the lower fit χ² (same number of parameters) stands for the cause.
+    let forms: Vec<(Cause, Extension)> = Cause::CANDIDATES
+        .iter()
+        .filter(|&&c| c != Cause::Misfit)
+        .map(|&c| (c, ModelSpec::with(ModelSpec::baseline(ctx.exp.baseline()).coefficients, c, 0.0).extension))
+        .chain([(Cause::RestitutionVelocity, Extension::RestitutionPlastic { yield_pressure_pa: 1e7 })])
+        .collect();
     let mut results = vec![Ok(first)];
-    results.extend(par_map(&rest, threads, |&c| fit_candidate(ctx, c, from.as_ref())));
+    let mut by_form = par_map(&forms, threads, |&(c, f)| fit_candidate(ctx, c, f, from.as_ref()));
+    let plastic = by_form.pop().expect("the plastic form")?;
+    let viscoelastic_at = forms.iter().position(|(c, _)| *c == Cause::RestitutionVelocity).expect("restitution_velocity");
+    let viscoelastic = std::mem::replace(&mut by_form[viscoelastic_at], Ok(Err(Skipped { cause: Cause::RestitutionVelocity, note: String::new(), evaluations: 0, wall_time_s: 0.0 })))?;
+    by_form[viscoelastic_at] = Ok(match (viscoelastic, plastic) {
+        (Ok(mut v), Ok(mut p)) => {
+            let (vc, pc) = (v.fit_chi2, p.fit_chi2);
+            let (mut w, other) = if pc < vc { (p.clone(), "viscoelastic") } else { (v.clone(), "plastic") };
+            w.status = format!("{}; form {} (fit χ² {:.1}; the {other} form {:.1})", w.status, form_name(&w.model.extension), vc.min(pc), vc.max(pc));
+            w.evaluations = v.evaluations + p.evaluations;
+            w.wall_time_s = v.wall_time_s + p.wall_time_s;
+            let _ = (&mut v, &mut p);
+            Ok(w)
+        }
+        (Ok(v), Err(_)) | (Err(_), Ok(v)) => Ok(v),
+        (Err(s), Err(_)) => Err(s),
+    });
+    results.extend(by_form);
     let n_hold = ctx.n_frames(&ctx.heldout_runs);
     let mut fitted = vec![];
     let mut skipped = vec![];
@@ -409,6 +433,14 @@ fn candidates_stage(ctx: &Context, threads: usize, say: &dyn Fn(String)) -> Resu
         }
     }
     Ok((fitted, skipped))
+}
+
+fn form_name(e: &Extension) -> &'static str {
+    match e {
+        Extension::RestitutionPlastic { .. } => "plastic (Thornton)",
+        Extension::RestitutionVelocity { .. } => "viscoelastic",
+        _ => "",
+    }
 }
 
 /// The verdict: the named cause, its confidence, the extended model, the evidence.
@@ -663,7 +695,7 @@ fn build_report(
             let k = f.params.len() as f64;
             let mut note = f.status.clone();
             if st.and_then(|s| s.reduces_to).is_some() {
-                let keys: Vec<&str> = extension_params(c).iter().map(|p| p.key()).collect();
+                let keys: Vec<&str> = extension_params_of(&f.model.extension).iter().map(|p| p.key()).collect();
                 note.push_str(&format!("; reduces to misfit: `{}` within {} σ of zero", keys.join("`, `"), select::ZERO_SIGMAS));
             }
             for (q, _, why) in &f.fixed {
@@ -787,6 +819,9 @@ fn write_outputs(ctx: &Context, report: &Report, opts: &Options) -> Result<(), D
 fn extended_model(report: &Report, base: &ModelSpec) -> ModelSpec {
     let Some(cause) = Cause::from_word(&report.extended.cause) else { return *base };
     let mut m = ModelSpec::with(base.coefficients, cause, 0.0);
+    if report.extended.parameters.contains_key(Param::YieldPressure.key()) {
+        m.extension = Extension::RestitutionPlastic { yield_pressure_pa: 1e7 };
+    }
     for (k, v) in report.extended.parameters.iter().chain(&report.extended.fixed) {
         if let Some(p) = Param::ALL.iter().find(|p| p.key() == k) {
             m.set(*p, *v);

@@ -4,7 +4,7 @@
 
 use millstone_kernel::law::dynamic::{NormalModel, RollingModel};
 use millstone_kernel::law::lubrication::CRITICAL_STOKES_DEFAULT;
-use millstone_kernel::law::{AdhesiveHertz, DynLaw, Laws, LubricatedHertz, ViscoelasticHertz, ViscousRolling};
+use millstone_kernel::law::{AdhesiveHertz, DynLaw, Laws, LubricatedHertz, PlasticHertz, ViscoelasticHertz, ViscousRolling};
 use millstone_kernel::{Coefficients, ConfigError, Drag, WorldConfig};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -76,6 +76,9 @@ pub enum Extension {
     /// Viscoelastic Hertz ([`ViscoelasticHertz`]), dissipative constant A [s]; replaces the
     /// constant-restitution dashpot of the normal force.
     RestitutionVelocity { dissipative_constant_s: f64 },
+    /// Thornton's elastic–perfectly plastic contact ([`PlasticHertz`]), limiting pressure p_y
+    /// [Pa]: the plastic form of `restitution_velocity` (e ∝ v^−1/4 above yield).
+    RestitutionPlastic { yield_pressure_pa: f64 },
     /// Viscous rolling torque ([`ViscousRolling`]), η_r [s/m], on top of μ_r.
     RollingViscous { viscosity_s_m: f64 },
     /// JKR adhesion hysteresis ([`AdhesiveHertz`]), work of adhesion w [J/m²].
@@ -126,6 +129,7 @@ impl ModelSpec {
                 Extension::RestitutionVelocity { dissipative_constant_s } => {
                     l.normal = NormalModel::Viscoelastic(ViscoelasticHertz::from_props(p, dissipative_constant_s))
                 }
+                Extension::RestitutionPlastic { yield_pressure_pa } => l.normal = NormalModel::Plastic(PlasticHertz::from_props(p, yield_pressure_pa)),
                 Extension::RollingViscous { viscosity_s_m } => l.rolling = RollingModel::Viscous(ViscousRolling::from_props(p, viscosity_s_m)),
                 Extension::Adhesion { work_of_adhesion_j_m2 } => {
                     l.normal = NormalModel::Adhesive(AdhesiveHertz::from_props(p, work_of_adhesion_j_m2))
@@ -157,6 +161,7 @@ impl ModelSpec {
             (Param::SlidingFriction, _) => c.sliding_friction,
             (Param::RollingFriction, _) => c.rolling_friction,
             (Param::DissipativeConstant, Extension::RestitutionVelocity { dissipative_constant_s }) => dissipative_constant_s,
+            (Param::YieldPressure, Extension::RestitutionPlastic { yield_pressure_pa }) => yield_pressure_pa,
             (Param::RollingViscosity, Extension::RollingViscous { viscosity_s_m }) => viscosity_s_m,
             (Param::WorkOfAdhesion, Extension::Adhesion { work_of_adhesion_j_m2 }) => work_of_adhesion_j_m2,
             (Param::FilmViscosity, Extension::Lubrication { film_viscosity_pa_s, .. }) => film_viscosity_pa_s,
@@ -174,6 +179,7 @@ impl ModelSpec {
             (Param::SlidingFriction, _) => c.sliding_friction = v,
             (Param::RollingFriction, _) => c.rolling_friction = v,
             (Param::DissipativeConstant, Extension::RestitutionVelocity { dissipative_constant_s }) => *dissipative_constant_s = v,
+            (Param::YieldPressure, Extension::RestitutionPlastic { yield_pressure_pa }) => *yield_pressure_pa = v,
             (Param::RollingViscosity, Extension::RollingViscous { viscosity_s_m }) => *viscosity_s_m = v,
             (Param::WorkOfAdhesion, Extension::Adhesion { work_of_adhesion_j_m2 }) => *work_of_adhesion_j_m2 = v,
             (Param::FilmViscosity, Extension::Lubrication { film_viscosity_pa_s, .. }) => *film_viscosity_pa_s = v,
@@ -193,6 +199,7 @@ impl ModelSpec {
             Extension::RestitutionVelocity { dissipative_constant_s } => {
                 m.normal = Some(NormalSection::Viscoelastic { dissipative_constant_s })
             }
+            Extension::RestitutionPlastic { yield_pressure_pa } => m.normal = Some(NormalSection::Plastic { yield_pressure_pa }),
             Extension::RollingViscous { viscosity_s_m } => m.rolling = Some(RollingSection::Viscous { viscosity_s_m }),
             Extension::Adhesion { work_of_adhesion_j_m2 } => m.normal = Some(NormalSection::Adhesive { work_of_adhesion_j_m2 }),
             Extension::Lubrication { film_viscosity_pa_s, critical_stokes } => {
@@ -226,10 +233,12 @@ pub enum Param {
     DragCoefficient,
     /// The linear drag's effective viscosity μ (F = −6π μ R v).
     AirViscosity,
+    /// Thornton's limiting contact pressure p_y.
+    YieldPressure,
 }
 
 impl Param {
-    pub const ALL: [Param; 9] = [
+    pub const ALL: [Param; 10] = [
         Param::Restitution,
         Param::SlidingFriction,
         Param::RollingFriction,
@@ -239,6 +248,7 @@ impl Param {
         Param::FilmViscosity,
         Param::DragCoefficient,
         Param::AirViscosity,
+        Param::YieldPressure,
     ];
 
     /// The report's key (unit in the name).
@@ -253,6 +263,7 @@ impl Param {
             Param::FilmViscosity => "film_viscosity_pa_s",
             Param::DragCoefficient => "drag_coefficient",
             Param::AirViscosity => "air_viscosity_pa_s",
+            Param::YieldPressure => "yield_pressure_pa",
         }
     }
 
@@ -268,6 +279,7 @@ impl Param {
             Param::FilmViscosity => 0.05,
             Param::DragCoefficient => 2.0,
             Param::AirViscosity => 0.002,
+            Param::YieldPressure => 1e6,
         }
     }
 
@@ -283,6 +295,7 @@ impl Param {
             Param::FilmViscosity => (0.0, 100.0),
             Param::DragCoefficient => (0.0, 5000.0),
             Param::AirViscosity => (0.0, 10.0),
+            Param::YieldPressure => (1e5, 1e9),
         }
     }
 
@@ -295,13 +308,28 @@ impl Param {
             Param::FilmViscosity => &[0.02, 0.06, 0.15, 0.3, 0.6, 1.5],
             Param::DragCoefficient => &[1.0, 4.0, 12.0, 35.0, 100.0, 300.0],
             Param::AirViscosity => &[3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 0.1],
+            Param::YieldPressure => &[3e6, 6e6, 1.2e7, 2.5e7, 5e7, 1e8],
             _ => &[],
         }
     }
 }
 
-/// The extension parameters of a cause (none for `misfit`): air drag has a quadratic and a
-/// linear coefficient, each free (either alone, or both, is a physical form).
+/// The parameters of an extension (its own, beyond the lab's coefficients).
+pub fn extension_params_of(e: &Extension) -> Vec<Param> {
+    match e {
+        Extension::RestitutionPlastic { .. } => vec![Param::YieldPressure],
+        Extension::RestitutionVelocity { .. } => vec![Param::DissipativeConstant],
+        Extension::RollingViscous { .. } => vec![Param::RollingViscosity],
+        Extension::Adhesion { .. } => vec![Param::WorkOfAdhesion],
+        Extension::Lubrication { .. } => vec![Param::FilmViscosity],
+        Extension::AirDrag { .. } => vec![Param::DragCoefficient, Param::AirViscosity],
+        Extension::None => vec![],
+    }
+}
+
+/// The extension parameters of a cause in its first form (none for `misfit`): air drag has a
+/// quadratic and a linear coefficient, each free (either alone, or both, is a physical form);
+/// `restitution_velocity` has a second, plastic form ([`Extension::RestitutionPlastic`]).
 pub fn extension_params(cause: Cause) -> Vec<Param> {
     match cause {
         Cause::RestitutionVelocity => vec![Param::DissipativeConstant],
@@ -347,7 +375,7 @@ pub struct FragmentCoefficients {
 /// left out keeps the paper's law.
 ///
 /// ```toml
-/// [model.normal]            # law = "hertz" | "viscoelastic" | "lubricated" | "adhesive"
+/// [model.normal]            # law = "hertz" | "viscoelastic" | "plastic" | "lubricated" | "adhesive"
 /// law = "viscoelastic"
 /// dissipative_constant_s = 3.1e-5
 /// [model.rolling]           # law = "constant" | "viscous"
@@ -376,6 +404,8 @@ pub enum NormalSection {
     Hertz,
     /// [`ViscoelasticHertz`].
     Viscoelastic { dissipative_constant_s: f64 },
+    /// [`PlasticHertz`] (Thornton's elastic–perfectly plastic contact).
+    Plastic { yield_pressure_pa: f64 },
     /// [`LubricatedHertz`] (dry restitution from `[coefficients]`).
     Lubricated { film_viscosity_pa_s: f64, critical_stokes: f64 },
     /// [`AdhesiveHertz`] (restitution from `[coefficients]`).
@@ -407,6 +437,7 @@ impl ModelSection {
         };
         match self.normal {
             Some(NormalSection::Viscoelastic { dissipative_constant_s: a }) => bad("normal.dissipative_constant_s", a, a >= 0.0, "finite and >= 0")?,
+            Some(NormalSection::Plastic { yield_pressure_pa: y }) => bad("normal.yield_pressure_pa", y, y > 0.0, "finite and > 0")?,
             Some(NormalSection::Lubricated { film_viscosity_pa_s: m, critical_stokes: s }) => {
                 bad("normal.film_viscosity_pa_s", m, m >= 0.0, "finite and >= 0")?;
                 bad("normal.critical_stokes", s, s > 0.0, "finite and > 0")?;
@@ -434,6 +465,7 @@ impl ModelSection {
                 Some(NormalSection::Viscoelastic { dissipative_constant_s }) => {
                     l.normal = NormalModel::Viscoelastic(ViscoelasticHertz::from_props(p, dissipative_constant_s))
                 }
+                Some(NormalSection::Plastic { yield_pressure_pa }) => l.normal = NormalModel::Plastic(PlasticHertz::from_props(p, yield_pressure_pa)),
                 Some(NormalSection::Lubricated { film_viscosity_pa_s, critical_stokes }) => {
                     l.normal = NormalModel::Lubricated(LubricatedHertz::from_props(p, film_viscosity_pa_s, critical_stokes))
                 }

@@ -5,7 +5,8 @@
 //!    with A ≈ 0 is an elastic contact and is left out the same way.
 //! 2. The held-out error decides first: the mean squared distance of the held-out frames, and
 //!    for each candidate the standard error of its difference to the best one (paired over the
-//!    frames, with the autocorrelation time of the paired difference along the runs).
+//!    frames: the tracking noise's share, and the scatter between held-out runs when there are
+//!    three or more; see [`paired`]).
 //! 3. Every candidate within [`TIE_Z`] standard errors of the best ties with it; among the tied
 //!    the fewest added parameters win (`misfit` adds none, an extension the parameters it fits
 //!    beyond the lab's coefficients), then the lower held-out error.
@@ -14,7 +15,7 @@
 //! comparisons that decided the winner holds.
 
 use super::fit::{d2, Fitted};
-use super::model::{extension_params, Cause};
+use super::model::{extension_params_of, Cause, Param};
 use super::stats;
 use serde::Serialize;
 
@@ -22,7 +23,7 @@ pub const ZERO_SIGMAS: f64 = 3.0;
 pub const TIE_Z: f64 = 1.96;
 
 pub const RULE: &str = "held-out mean squared error first; candidates within 1.96 standard errors of the best (paired over the held-out \
-frames, with their autocorrelation time) tie, and among the tied the fewest added parameters win (misfit adds none), then the lower \
+frames: the tracking noise's share and, with 3 or more held-out runs, the scatter between runs) tie, and among the tied the fewest added parameters win (misfit adds none), then the lower \
 held-out error; a candidate whose added parameters are all within 3 σ of zero reduces to misfit";
 
 /// One candidate in the selection.
@@ -54,24 +55,53 @@ pub struct Selection {
 
 /// Whether every added parameter of `f` is indistinguishable from zero.
 pub(crate) fn reduces(f: &Fitted) -> bool {
-    let ext = extension_params(f.cause);
+    // A plastic law's p_y → ∞ is an elastic contact, not an absence: it does not reduce.
+    let ext: Vec<Param> = extension_params_of(&f.model.extension).into_iter().filter(|p| *p != Param::YieldPressure).collect();
     if ext.is_empty() {
         return false;
     }
     f.params.iter().zip(&f.sigma).filter(|(p, _)| ext.contains(p)).all(|(p, s)| !(f.model.get(*p).abs() > ZERO_SIGMAS * s))
 }
 
-/// Mean and standard error of a paired difference per frame, over runs.
-fn paired(a: &[Vec<f64>], b: &[Vec<f64>]) -> (f64, f64) {
-    let d: Vec<Vec<f64>> = a.iter().zip(b).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p - q).collect()).collect();
-    let n: usize = d.iter().map(|v| v.len()).sum();
-    if n < 2 {
+/// Mean and standard error of the held-out MSE difference of candidates a and b (per frame
+/// |m − s_a|² − |m − s_b|², over runs). Two parts: the tracking noise ε in the held-out frames
+/// enters the difference as 2 (s_b − s_a)·ε, white, so its standard error is
+/// 2 σ √Σ|s_a − s_b|² / n; and, with three or more held-out runs, the scatter of the per-run mean
+/// differences between runs (which trajectory was held out), sd / √runs.
+///
+/// NOTE: an effective sample size from the autocorrelation of the per-frame difference was
+/// tried first. A systematic difference along one trajectory (a phase that drifts) is one
+/// effective sample, so with one held-out run it declared 0.34 mm and 5.1 mm of held-out RMSE a
+/// tie: the correlated-residual treatment belongs to the fits' parameter intervals and the test
+/// (where the frames are the sample), not to which of two predictions of the same frames is closer.
+fn paired(a: &[Vec<[f64; 3]>], b: &[Vec<[f64; 3]>], sigma: f64) -> (f64, f64) {
+    let (mut sum, mut sep2, mut n) = (0.0, 0.0, 0usize);
+    let mut per_run = vec![];
+    for (ra, rb) in a.iter().zip(b) {
+        let mut s_run = 0.0;
+        for (p, q) in ra.iter().zip(rb) {
+            let d = (0..3).map(|c| p[c] * p[c] - q[c] * q[c]).sum::<f64>();
+            // s_b − s_a = r_a − r_b (r = m − s).
+            sep2 += (0..3).map(|c| (p[c] - q[c]).powi(2)).sum::<f64>();
+            sum += d;
+            s_run += d;
+        }
+        n += ra.len();
+        per_run.push(s_run / ra.len().max(1) as f64);
+    }
+    if n == 0 {
         return (0.0, 0.0);
     }
-    let mean = d.iter().flatten().sum::<f64>() / n as f64;
-    let var = d.iter().flatten().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
-    let tau = stats::pooled_autocorrelation_time(&d);
-    (mean, (var * tau / n as f64).sqrt())
+    let mean = sum / n as f64;
+    let se_noise2 = 4.0 * sigma * sigma * sep2 / (n as f64 * n as f64);
+    let k = per_run.len();
+    let se_runs2 = if k >= 3 {
+        let m = per_run.iter().sum::<f64>() / k as f64;
+        per_run.iter().map(|v| (v - m).powi(2)).sum::<f64>() / ((k - 1) * k) as f64
+    } else {
+        0.0
+    };
+    (mean, (se_noise2 + se_runs2).sqrt())
 }
 
 fn mse(d: &[Vec<f64>]) -> f64 {
@@ -79,7 +109,8 @@ fn mse(d: &[Vec<f64>]) -> f64 {
     d.iter().flatten().sum::<f64>() / n.max(1) as f64
 }
 
-pub(crate) fn select(fitted: &[Fitted]) -> Selection {
+/// `sigma` is the tracking noise per coordinate [m].
+pub(crate) fn select(fitted: &[Fitted], sigma: f64) -> Selection {
     let mut standings: Vec<Standing> = fitted
         .iter()
         .map(|f| Standing {
@@ -96,7 +127,7 @@ pub(crate) fn select(fitted: &[Fitted]) -> Selection {
         return Selection { rule: RULE, standings, best_heldout: None, tied: vec![], winner: None, confidence: 0.0, text: "no candidate could be fitted".into() };
     };
     for &i in &eligible {
-        let (d, se) = paired(&d2(&fitted[i].heldout_res), &d2(&fitted[best].heldout_res));
+        let (d, se) = paired(&fitted[i].heldout_res, &fitted[best].heldout_res, sigma);
         standings[i].se_vs_best_m2 = se;
         standings[i].tied_with_best = i == best || d <= TIE_Z * se;
     }
@@ -114,7 +145,7 @@ pub(crate) fn select(fitted: &[Fitted]) -> Selection {
         if i == winner {
             continue;
         }
-        let (d, se) = paired(&d2(&fitted[i].heldout_res), &d2(&fitted[winner].heldout_res));
+        let (d, se) = paired(&fitted[i].heldout_res, &fitted[winner].heldout_res, sigma);
         let z = if se > 0.0 { d / se } else { f64::INFINITY };
         let o = &standings[i];
         // A simpler (or as simple) candidate had to be beaten beyond the tie; a more complex

@@ -1,0 +1,60 @@
+//! Coverage of the stated uncertainties: over synthetic data sets with a known truth, made by
+//! the independent integrator with a model-form difference (a linear contact spring: its
+//! restitution is exact at every speed, its contact time differs from Hertz's), the 95 %
+//! interval of the refitted restitution (1.96 × the reported σ) must cover the truth in at least
+//! 85 % of them. The truth is drawn per set from [0.36, 0.46] with the lab's e at 0.3, so every
+//! set is a `misfit`.
+//!
+//! `coverage_twenty_sets` (ignored: `-- --ignored`) is the requirement's 20 sets; the default
+//! `coverage_small` runs 6 smaller sets (two drops of 0.3 s) and asserts at least 5 covered.
+
+mod diagnose_support;
+use diagnose_support::*;
+use millstone_kernel::Coefficients;
+use millstone_lab::diagnose::independent::{self, Contact, Drag, Physics};
+use millstone_lab::diagnose::{diagnose_files, synth, Options};
+
+/// (covered, sets); prints every set.
+fn coverage(sets: u64, heights: &[f64], duration_s: f64) -> (usize, usize) {
+    let mut covered = 0;
+    for seed in 0..sets {
+        let truth = draw(500 + seed, 0.36, 0.46);
+        let exp = synth::drop_experiment("coverage", Coefficients { restitution: 0.3, ..Coefficients::CALIBRATED }, heights, duration_s);
+        let physics = Physics { contact: Contact::Hooke { restitution: truth, v_match_m_s: 1.5 }, drag: Drag::default() };
+        let meas = independent::record(&exp, &physics, &camera(600 + seed, 1e-3));
+        let dir = tmp(&format!("coverage{seed}"));
+        let (e, m) = synth::write_files(&dir, &exp, &meas).unwrap();
+        let r = diagnose_files(&e, &m, &Options::default()).unwrap();
+        let (v, s) = match (r.extended.parameters.get("restitution"), r.extended.uncertainties.get("restitution")) {
+            (Some(v), Some(s)) => (*v, *s),
+            _ => {
+                println!("set {seed}: cause {} without a refitted restitution", r.cause);
+                continue;
+            }
+        };
+        let ok = (v - truth).abs() <= 1.96 * s;
+        covered += ok as usize;
+        let tau = r.candidates.iter().find(|c| c.cause == r.cause).and_then(|c| c.autocorrelation_time).unwrap_or(f64::NAN);
+        println!(
+            "set {seed}: cause {}, e = {v:.4} ± {s:.4} (τ {tau:.1}), truth {truth:.4}: error {:.2} σ {}",
+            r.cause,
+            (v - truth).abs() / s,
+            if ok { "covered" } else { "NOT covered" }
+        );
+    }
+    println!("covered {covered} of {sets}");
+    (covered, sets as usize)
+}
+
+#[test]
+fn coverage_small() {
+    let (c, n) = coverage(6, &[0.1, 0.2], 0.3);
+    assert!(c >= 5, "the 95 % intervals covered the truth in {c} of {n} sets");
+}
+
+#[test]
+#[ignore]
+fn coverage_twenty_sets() {
+    let (c, n) = coverage(20, &[0.08, 0.15, 0.25], 0.45);
+    assert!(c as f64 >= 0.85 * n as f64, "the 95 % intervals covered the truth in {c} of {n} sets");
+}
