@@ -1,7 +1,7 @@
 //! Long versions of the hidden-effect tests (`cargo test --release -p millstone-lab --test
 //! diagnose_long -- --ignored`): six drops of 0.7 s from 5–30 cm and three seeds per cause, the
 //! wall release at 2.5 s with `none`, `misfit` (both frictions off) and `rolling_viscous`, and
-//! the README's worked example. Same assertions and tolerances as `diagnose_causes`.
+//! the README's worked example (now the plastic form). Same assertions and tolerances as `diagnose_causes`.
 
 mod diagnose_support;
 use diagnose_support::*;
@@ -85,7 +85,9 @@ fn worked_example_thornton() {
     assert_eq!(r.verdict, "discrepancy");
     assert_eq!(r.cause, "restitution_velocity");
     assert!(r.gain > 0.75, "gain {}", r.gain);
-    // The stated limit: the viscoelastic law does not capture all of the plastic e(v).
-    assert!(!r.extended.heldout_test.as_ref().unwrap().consistent);
-    assert!(r.confidence > 0.9 && r.confidence < 1.0, "confidence {}", r.confidence);
+    // The plastic form stands for the cause, with the script's limiting pressure 1.8e7 Pa, and
+    // leaves nothing significant on the held-out runs (the viscoelastic form did).
+    let py = r.extended.parameters.get("yield_pressure_pa").copied().unwrap_or(f64::NAN);
+    assert!((py / 1.8e7 - 1.0).abs() < 0.05, "p_y {py}");
+    assert!(r.extended.heldout_test.as_ref().unwrap().consistent, "{}", r.evidence);
 }

@@ -128,13 +128,44 @@ struct Counter(usize);
 /// coefficients, so a candidate that nests `misfit` starts no worse than it.
 pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>) -> Result<Result<Fitted, Skipped>, DiagnoseError> {
     let t0 = Instant::now();
+    let mut excluded: Vec<Param> = vec![];
+    let mut evaluations = 0;
+    loop {
+        let f = fit_form(ctx, cause, form, from, &excluded)?;
+        let Ok(mut f) = f else { return Ok(f) };
+        evaluations += f.evaluations;
+        // A candidate with several extension parameters (air drag: quadratic and linear) takes
+        // the simpler form when some of them are indistinguishable from zero and others are not:
+        // those are held at 0 and the rest refitted.
+        let exts = extension_params_of(&form);
+        let zero: Vec<Param> = f
+            .params
+            .iter()
+            .zip(&f.sigma)
+            .filter(|(p, s)| exts.contains(p) && !(f.model.get(**p).abs() > super::select::ZERO_SIGMAS * **s))
+            .map(|(p, _)| *p)
+            .collect();
+        let live = f.params.iter().filter(|p| exts.contains(p) && !zero.contains(p)).count();
+        if exts.len() > 1 && !zero.is_empty() && live > 0 {
+            excluded.extend(zero);
+            continue;
+        }
+        f.evaluations = evaluations;
+        f.wall_time_s = t0.elapsed().as_secs_f64();
+        return Ok(Ok(f));
+    }
+}
+
+/// One fit of [`fit_candidate`], with the extension parameters `excluded` held at 0.
+fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>, excluded: &[Param]) -> Result<Result<Fitted, Skipped>, DiagnoseError> {
+    let t0 = Instant::now();
     let lab = ModelSpec::baseline(ctx.exp.baseline());
     let mut n = Counter(0);
     let chi2_of = |m: &ModelSpec, n: &mut Counter| -> Result<f64, DiagnoseError> {
         n.0 += 1;
         Ok(ctx.residuals(m)?.iter().map(|v| v * v).sum())
     };
-    let exts = extension_params_of(&form);
+    let exts: Vec<Param> = extension_params_of(&form).into_iter().filter(|p| !excluded.contains(p)).collect();
     // Coefficients the candidate does not refit stay at the lab's values.
     let mut coeffs = from.map(|f| f.model.coefficients).unwrap_or(lab.coefficients);
     if !refitted_coefficients(cause).contains(&Param::Restitution) {
@@ -196,7 +227,7 @@ pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, form: Extension, from: 
     let r0 = ctx.residuals(&start)?;
     n.0 += 1;
     let mut kept = vec![];
-    let mut fixed: Vec<(Param, f64, &'static str)> = vec![];
+    let mut fixed: Vec<(Param, f64, &'static str)> = excluded.iter().map(|&p| (p, 0.0, "indistinguishable from zero (the simpler form)")).collect();
     for &p in &params {
         let v = start.get(p);
         let (lo, hi) = p.bounds();
@@ -275,32 +306,7 @@ pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, form: Extension, from: 
         fit = fit_from(ctx, &base, &kept, &mut n)?;
     }
     // The residuals' autocorrelation time at the solution inflates the covariance.
-    let mut tau = stats::pooled_autocorrelation_time(&ctx.series(&fit.residuals));
-    // A candidate with several extension parameters (air drag: linear and quadratic) takes the
-    // simpler form when one of them is indistinguishable from zero: it is held at 0 and the
-    // rest refitted.
-    if exts.len() > 1 {
-        let zero: Vec<Param> = kept
-            .iter()
-            .zip(fit.theta.iter().zip(&fit.sigma))
-            .filter(|(p, (v, s))| exts.contains(p) && !(v.abs() > super::select::ZERO_SIGMAS * *s * tau.max(1.0).sqrt()))
-            .map(|(p, _)| *p)
-            .collect();
-        let live = exts.iter().filter(|p| kept.contains(p) && !zero.contains(p)).count();
-        if !zero.is_empty() && live > 0 {
-            let theta: Vec<(Param, f64)> = kept.iter().copied().zip(fit.theta.iter().copied()).filter(|(p, _)| !zero.contains(p)).collect();
-            kept.retain(|p| !zero.contains(p));
-            for p in &zero {
-                fixed.push((*p, 0.0, "indistinguishable from zero (the simpler form)"));
-            }
-            for (p, v) in theta {
-                base.set(p, v);
-            }
-            hold(&mut base, &fixed);
-            fit = fit_from(ctx, &base, &kept, &mut n)?;
-            tau = stats::pooled_autocorrelation_time(&ctx.series(&fit.residuals));
-        }
-    }
+    let tau = stats::pooled_autocorrelation_time(&ctx.series(&fit.residuals));
     let model = set_all(&base, &kept, &fit.theta);
     // The simulation's own error in the parameters: refit at dt/2 from this solution; twice
     // the shift is the error (first-order Richardson: the distance to the dt → 0 limit is twice

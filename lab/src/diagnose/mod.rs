@@ -599,14 +599,21 @@ fn derived(exp: &Experiment, m: &ModelSpec) -> BTreeMap<String, f64> {
         d.insert("critical_stokes".into(), critical_stokes);
         d.insert("critical_impact_speed_m_s".into(), critical_stokes * 6.0 * std::f64::consts::PI * film_viscosity_pa_s * r * r / exp.mass());
     }
+    let y = millstone_kernel::material::effective_youngs(
+        &millstone_kernel::Material { youngs_modulus_pa: exp.ball.youngs_modulus_pa, poisson_ratio: exp.ball.poisson_ratio, density_kg_m3: 1.0 },
+        &millstone_kernel::Material { youngs_modulus_pa: exp.wall.youngs_modulus_pa, poisson_ratio: exp.wall.poisson_ratio, density_kg_m3: 1.0 },
+    );
     if let Extension::Adhesion { work_of_adhesion_j_m2 } = m.extension {
-        let y = millstone_kernel::material::effective_youngs(
-            &millstone_kernel::Material { youngs_modulus_pa: exp.ball.youngs_modulus_pa, poisson_ratio: exp.ball.poisson_ratio, density_kg_m3: 1.0 },
-            &millstone_kernel::Material { youngs_modulus_pa: exp.wall.youngs_modulus_pa, poisson_ratio: exp.wall.poisson_ratio, density_kg_m3: 1.0 },
-        );
         let de = millstone_kernel::law::adhesion::jkr_hysteresis_energy(work_of_adhesion_j_m2, exp.radius(), y);
         d.insert("jkr_hysteresis_energy_j".into(), de);
         d.insert("sticking_speed_m_s".into(), (2.0 * de / exp.mass()).sqrt());
+    }
+    if let Extension::RestitutionPlastic { yield_pressure_pa } = m.extension {
+        let law = millstone_kernel::law::PlasticHertz::new(y, yield_pressure_pa);
+        d.insert("yield_speed_m_s".into(), law.yield_speed(exp.mass(), exp.radius()));
+        for v in [0.3, 1.0, 2.0] {
+            d.insert(format!("restitution_at_{v}_m_s"), millstone_kernel::law::plastic::thornton_restitution(&law, exp.mass(), exp.radius(), v));
+        }
     }
     if let Extension::AirDrag { air_density_kg_m3, air_viscosity_pa_s, drag_coefficient } = m.extension {
         let r = exp.radius();
