@@ -328,6 +328,21 @@ mod tests {
         assert!((chi2_upper_tail(1100.0, 1000.0) / 0.014614 - 1.0).abs() < 1e-3);
     }
 
+    /// An underflowed tail is printed as a bound, not as `p = 0.00e0`; τ of white noise is ≈ 1
+    /// and of a slowly varying series large.
+    #[test]
+    fn p_text_and_autocorrelation_time() {
+        assert_eq!(format_p(0.0), "p < 1e-300");
+        assert_eq!(format_p(normal_upper_tail(60.0)), "p < 1e-300");
+        assert_eq!(format_p(3.1e-5), "p = 3.10e-5");
+        let mut g = millstone_kernel::rng::SplitMix64(3);
+        let white: Vec<f64> = (0..4000).map(|_| g.next_f64() - 0.5).collect();
+        let tau = autocorrelation_time(&white);
+        assert!((tau - 1.0).abs() < 0.2, "white noise τ = {tau}");
+        let slow: Vec<f64> = (0..4000).map(|i| (i as f64 / 300.0).sin()).collect();
+        assert!(autocorrelation_time(&slow) > 50.0);
+    }
+
     #[test]
     fn noise_of_a_parabola_with_gaps() {
         let mut rng = millstone_kernel::rng::SplitMix64(7);
