@@ -27,6 +27,7 @@ pub mod hertz;
 pub mod lanes;
 pub mod lubrication;
 pub mod mindlin;
+pub mod plastic;
 pub mod rolling;
 pub mod rolling_viscous;
 pub mod viscoelastic;
@@ -38,6 +39,7 @@ pub use mindlin::MindlinHistory;
 pub use rolling::ConstantTorque;
 pub use adhesion::AdhesiveHertz;
 pub use lubrication::LubricatedHertz;
+pub use plastic::PlasticHertz;
 pub use rolling_viscous::ViscousRolling;
 pub use viscoelastic::ViscoelasticHertz;
 
