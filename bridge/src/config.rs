@@ -21,6 +21,9 @@ pub enum ConfigError {
     /// A value outside its domain.
     #[error("{file}: {key} = {value}: expected {expected}")]
     Invalid { file: PathBuf, key: String, value: String, expected: String },
+    /// A `--ros-args` rule or the environment (the message names the rule and the value).
+    #[error("{0}")]
+    RosArgs(String),
 }
 
 /// The whole file.
@@ -113,11 +116,14 @@ pub struct Ros {
     pub enabled: bool,
     /// The node's fully qualified name and the namespace of its topics (`/mill/jar_pose`).
     pub namespace: String,
-    /// DDS domain (ROS_DOMAIN_ID), 0–232.
-    pub domain_id: u16,
-    /// `header.frame_id` of everything published (the lab frame).
-    pub frame_id: String,
+    /// DDS domain, 0–232; unset: `ROS_DOMAIN_ID`, else 0 (as ROS 2).
+    pub domain_id: Option<u16>,
+    /// tf2 frame names.
+    pub frames: Frames,
     pub rates_hz: Rates,
+    /// Topic remaps from `--ros-args -r from:=to` (not a TOML key).
+    #[serde(skip)]
+    pub remaps: Vec<(String, String)>,
 }
 
 impl Default for Ros {
@@ -125,10 +131,30 @@ impl Default for Ros {
         Ros {
             enabled: true,
             namespace: "/mill".into(),
-            domain_id: 0,
-            frame_id: "mill".into(),
+            domain_id: None,
+            frames: Frames::default(),
             rates_hz: Rates::default(),
+            remaps: Vec::new(),
         }
+    }
+}
+
+/// The tf2 frames: `world` → `orbit_centre` (static) → `jar` (moves on the orbit, does not
+/// turn). The kernel's coordinates are the `world` frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Frames {
+    /// The kernel's coordinates: ball positions (`balls`, `ball_states`) are in this frame.
+    pub world: String,
+    /// The orbit's centre (fixed in `world`): `jar_pose` is in this frame.
+    pub orbit_centre: String,
+    /// The jar's centre, axes parallel to `world`: the jar outline marker is in this frame.
+    pub jar: String,
+}
+
+impl Default for Frames {
+    fn default() -> Self {
+        Frames { world: "world".into(), orbit_centre: "orbit_centre".into(), jar: "jar".into() }
     }
 }
 
@@ -141,11 +167,26 @@ pub struct Rates {
     pub balls: f64,
     pub ball_states: f64,
     pub dissipation: f64,
+    /// `/tf` (orbit_centre → jar); `/tf_static` is sent once, latched.
+    pub tf: f64,
+    /// `joint_states` (sensor_msgs/JointState of the orbit joint).
+    pub joint_states: f64,
+    /// `/diagnostics` (real-time factor, lag, ...).
+    pub diagnostics: f64,
 }
 
 impl Default for Rates {
     fn default() -> Self {
-        Rates { clock: 50.0, jar_pose: 30.0, balls: 10.0, ball_states: 5.0, dissipation: 5.0 }
+        Rates {
+            clock: 50.0,
+            jar_pose: 30.0,
+            balls: 10.0,
+            ball_states: 5.0,
+            dissipation: 5.0,
+            tf: 30.0,
+            joint_states: 30.0,
+            diagnostics: 1.0,
+        }
     }
 }
 
@@ -253,15 +294,34 @@ impl BridgeConfig {
                 "an absolute ROS name like \"/mill\" (letters, digits, _; no trailing /)",
             ));
         }
-        if ros.domain_id > 232 {
-            return Err(bad("ros.domain_id", &ros.domain_id, "a DDS domain id in 0..=232"));
+        if let Some(d) = ros.domain_id
+            && d > 232
+        {
+            return Err(bad("ros.domain_id", &d, "a DDS domain id in 0..=232"));
         }
+        for (key, f) in [
+            ("ros.frames.world", &ros.frames.world),
+            ("ros.frames.orbit_centre", &ros.frames.orbit_centre),
+            ("ros.frames.jar", &ros.frames.jar),
+        ] {
+            if f.is_empty() || f.starts_with('/') || f.chars().any(|c| c.is_whitespace()) {
+                return Err(bad(key, &format!("{f:?}"), "a tf2 frame name like \"jar\" (no leading /, no spaces)"));
+            }
+        }
+        let fr = &ros.frames;
+        if fr.world == fr.orbit_centre || fr.world == fr.jar || fr.orbit_centre == fr.jar {
+            return Err(bad("ros.frames", &format!("{fr:?}"), "three different frame names"));
+        }
+        let r = &ros.rates_hz;
         for (key, v) in [
-            ("ros.rates_hz.clock", ros.rates_hz.clock),
-            ("ros.rates_hz.jar_pose", ros.rates_hz.jar_pose),
-            ("ros.rates_hz.balls", ros.rates_hz.balls),
-            ("ros.rates_hz.ball_states", ros.rates_hz.ball_states),
-            ("ros.rates_hz.dissipation", ros.rates_hz.dissipation),
+            ("ros.rates_hz.clock", r.clock),
+            ("ros.rates_hz.jar_pose", r.jar_pose),
+            ("ros.rates_hz.balls", r.balls),
+            ("ros.rates_hz.ball_states", r.ball_states),
+            ("ros.rates_hz.dissipation", r.dissipation),
+            ("ros.rates_hz.tf", r.tf),
+            ("ros.rates_hz.joint_states", r.joint_states),
+            ("ros.rates_hz.diagnostics", r.diagnostics),
         ] {
             if !(v.is_finite() && (0.0..=1000.0).contains(&v)) {
                 return Err(bad(key, &v, "a rate in Hz in [0, 1000] (0: off)"));
@@ -302,6 +362,55 @@ impl BridgeConfig {
         }
     }
 
+    /// Applies `--ros-args`: the node's name and namespace, topic remaps, and parameters
+    /// (`rpm` sets the initial setpoint; the read-only ones and unknown names are refused,
+    /// naming the rule). Returns notes for the log (e.g. a `use_sim_time` that has no effect).
+    pub fn apply_ros_args(&mut self, args: &crate::rosargs::RosArgs) -> Result<Vec<String>, ConfigError> {
+        let err = |m: String| ConfigError::RosArgs(m);
+        let fqn = args.node_name(&self.ros.namespace);
+        if ros_client_name(&fqn).is_none() {
+            return Err(err(format!("--ros-args: the node name {fqn:?} is not a valid ROS name")));
+        }
+        self.ros.namespace = fqn.clone();
+        self.ros.remaps.extend(args.remaps.iter().cloned());
+        let max_rpm = WorldConfig::default().max_rpm;
+        let mut notes = Vec::new();
+        for p in args.params_for(&fqn).map_err(|e| err(e.to_string()))? {
+            match p.name.as_str() {
+                "rpm" => match p.value.as_f64() {
+                    Some(v) if v.is_finite() && (0.0..=max_rpm).contains(&v) => self.scenario.rpm = v,
+                    _ => {
+                        return Err(err(format!(
+                            "{}: rpm = {}: expected a number in [0, {max_rpm}]",
+                            p.origin, p.value
+                        )));
+                    }
+                },
+                "use_sim_time" => match p.value {
+                    crate::rosargs::ParamValue::Bool(_) => notes.push(format!(
+                        "{}: accepted; the bridge is the source of /clock, its own stamps are simulated time",
+                        p.origin
+                    )),
+                    _ => return Err(err(format!("{}: use_sim_time = {}: expected true or false", p.origin, p.value))),
+                },
+                name if READ_ONLY_PARAMETERS.contains(&name) => {
+                    return Err(err(format!(
+                        "{}: parameter {name} is read-only (fixed for a run; it comes from the configuration file's [scenario])",
+                        p.origin
+                    )));
+                }
+                name => {
+                    return Err(err(format!(
+                        "{}: node {fqn} has no parameter {name:?} (it has: rpm, use_sim_time; read-only: {})",
+                        p.origin,
+                        READ_ONLY_PARAMETERS.join(", ")
+                    )));
+                }
+            }
+        }
+        Ok(notes)
+    }
+
     /// FNV-1a hash of what determines the simulation (the scenario and the dissipation
     /// window), from their canonical JSON: equal hashes, same run for the same commands.
     pub fn scenario_hash(&self) -> u64 {
@@ -309,6 +418,9 @@ impl BridgeConfig {
         fnv1a(canon.as_bytes())
     }
 }
+
+/// The node's read-only parameters (what the scenario fixes for a run).
+pub const READ_ONLY_PARAMETERS: [&str; 5] = ["scenario", "dt_s", "ball_count", "ball_diameter_m", "coefficients"];
 
 /// (node namespace, node base name) of an absolute namespace like `/mill` or `/lab/mill`.
 pub fn ros_client_name(namespace: &str) -> Option<(String, String)> {
@@ -397,8 +509,39 @@ mod tests {
     fn scenario_hash_ignores_ros_settings_but_not_physics() {
         let a = parse(MINIMAL).unwrap();
         let b = parse(&format!("{MINIMAL}[ros]\ndomain_id = 7\n")).unwrap();
+        assert_eq!(b.ros.domain_id, Some(7));
+        assert_eq!(a.ros.domain_id, None);
         let c = parse(&MINIMAL.replace("seed", "x").replace("rpm = 600", "rpm = 601")).unwrap();
         assert_eq!(a.scenario_hash(), b.scenario_hash());
         assert_ne!(a.scenario_hash(), c.scenario_hash());
+    }
+
+    #[test]
+    fn ros_args_rename_the_node_and_set_rpm_or_say_why_not() {
+        use crate::rosargs::RosArgs;
+        let args = |s: &str| RosArgs::parse(&s.split_whitespace().map(String::from).collect::<Vec<_>>()).unwrap();
+        let mut c = parse(MINIMAL).unwrap();
+        let notes = c.apply_ros_args(&args("-r __ns:=/left -p rpm:=900 -p use_sim_time:=true")).unwrap();
+        assert_eq!((c.ros.namespace.as_str(), c.scenario.rpm), ("/left/mill", 900.0));
+        assert_eq!(notes.len(), 1);
+        for (a, want) in [
+            ("-p rpm:=2500", "-p rpm:=2500: rpm = 2500: expected a number in [0, 2000]"),
+            ("-p rpm:=fast", "expected a number"),
+            ("-p dt_s:=1e-6", "-p dt_s:=1e-6: parameter dt_s is read-only"),
+            ("-p rmp:=3", "has no parameter \"rmp\""),
+        ] {
+            let e = parse(MINIMAL).unwrap().apply_ros_args(&args(a)).unwrap_err().to_string();
+            assert!(e.contains(want), "{a}: {e}");
+        }
+    }
+
+    #[test]
+    fn frames_are_named_and_distinct() {
+        let c = parse(MINIMAL).unwrap();
+        assert_eq!((c.ros.frames.world.as_str(), c.ros.frames.jar.as_str()), ("world", "jar"));
+        let e = parse(&format!("{MINIMAL}[ros.frames]\njar = \"world\"\n")).unwrap_err().to_string();
+        assert!(e.contains("ros.frames") && e.contains("three different"), "{e}");
+        let e = parse(&format!("{MINIMAL}[ros.frames]\njar = \"/jar\"\n")).unwrap_err().to_string();
+        assert!(e.contains("ros.frames.jar = \"/jar\""), "{e}");
     }
 }

@@ -21,8 +21,10 @@ pub enum Quantity {
     /// Sum of all dissipation channels (ledger), `p_dissipated` [W].
     PDissipated,
     /// Tangential damping power of the ended collisions, `p_t` [W].
+    #[value(name = "p-t")]
     PT,
     /// Normal damping power of the ended collisions, `p_n` [W].
+    #[value(name = "p-n")]
     PN,
 }
 
@@ -262,5 +264,14 @@ mod tests {
         std::fs::write(&p, "[[step]]\nat = 0.0\nrpm = 600\n").unwrap();
         assert!(Profile::load(&p).unwrap_err().contains("unknown field `at`"));
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn quantity_names_are_the_documented_ones() {
+        use clap::ValueEnum;
+        let names: Vec<String> =
+            Quantity::value_variants().iter().map(|q| q.to_possible_value().unwrap().get_name().to_string()).collect();
+        assert_eq!(names, ["p-dissipated", "p-t", "p-n"]);
+        assert_eq!(Quantity::from_str("p-t", false), Ok(Quantity::PT));
     }
 }

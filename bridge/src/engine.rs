@@ -181,6 +181,17 @@ pub struct Engine {
     base_step: u64,
 }
 
+/// The number of balls a configuration asks for (`ball_count`, or Table 4's rule for
+/// `fill_ratio`).
+pub fn ball_count(cfg: &BridgeConfig) -> usize {
+    let s = &cfg.scenario;
+    match (s.ball_count, s.fill_ratio) {
+        (Some(n), _) => n,
+        (None, Some(f)) => ball_count_for_fill(f, WorldConfig::default().jar.volume(), s.ball_diameter_m),
+        (None, None) => 0,
+    }
+}
+
 impl Engine {
     /// Builds and fills the world and sets the initial rpm. Call on a thread with a stack of
     /// at least [`STACK_BYTES`].
@@ -188,11 +199,7 @@ impl Engine {
         let s = &cfg.scenario;
         let wc = WorldConfig { dt: s.dt_s, ..WorldConfig::default() };
         let laws = wc.paper_laws(s.coefficients.coefficients())?;
-        let count = match (s.ball_count, s.fill_ratio) {
-            (Some(n), _) => n,
-            (None, Some(f)) => ball_count_for_fill(f, wc.jar.volume(), s.ball_diameter_m),
-            (None, None) => 0,
-        };
+        let count = ball_count(cfg);
         if count > N_BALLS {
             return Err(BuildError::TooManyBalls { count, capacity: N_BALLS });
         }

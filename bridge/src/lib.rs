@@ -14,6 +14,8 @@ pub mod controller;
 pub mod engine;
 pub mod files;
 pub mod launch;
+pub mod pace;
 pub mod ros;
+pub mod rosargs;
 pub mod runtime;
 pub mod shm;

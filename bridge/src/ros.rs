@@ -2,33 +2,52 @@
 //!
 //! The kernel thread hands it small [`RosOut`] items through a bounded channel (never
 //! blocking: when the ROS side falls behind, the kernel drops the item and counts it); this
-//! thread turns them into messages and publishes them. Commands (`cmd/rpm`, the `rpm`
-//! parameter) go the other way as [`Command`]s, applied by the kernel at its next step
-//! boundary.
+//! thread turns them into messages and publishes them, so serialising and sending never
+//! costs the kernel a step. Commands (`cmd/rpm`, the `rpm` parameter) go the other way as
+//! [`Command`]s, applied by the kernel at its next tick boundary.
 //!
-//! Topics (namespace `/mill` by default): `/clock` (rosgraph_msgs/Clock), `jar_pose`
-//! (geometry_msgs/PoseStamped), `balls` (visualization_msgs/MarkerArray: the jar outline and a
-//! SPHERE_LIST of the balls), `ball_states` (millstone_msgs/BallStates), `dissipation`
-//! (millstone_msgs/Dissipation); subscribed: `cmd/rpm` (std_msgs/Float64). The node itself is
-//! named by the namespace (`/mill`), so `ros2 param set /mill rpm 900` reaches it.
+//! Names (see [`crate::rosargs`]): the node is the configured namespace (`/mill`), changed
+//! by `--ros-args -r __ns:=… -r __node:=…`; its topics are private (`~/jar_pose` =
+//! `/mill/jar_pose`), except `clock`, `tf`, `tf_static` (relative: `/clock`, `/tf` for the
+//! default node). `-r from:=to` remaps any of them.
+//!
+//! | topic | type |
+//! | --- | --- |
+//! | `clock` | rosgraph_msgs/Clock (simulated time) |
+//! | `tf_static`, `tf` | tf2_msgs/TFMessage: world → orbit_centre (latched), orbit_centre → jar |
+//! | `~/jar_pose` | geometry_msgs/PoseStamped (frame world) |
+//! | `~/joint_states` | sensor_msgs/JointState: the orbit joint (angle, Ω, drive torque) |
+//! | `~/rpm_setpoint` | std_msgs/Float64, latched: the setpoint after each applied command |
+//! | `~/balls` | visualization_msgs/MarkerArray: jar outline (frame jar), balls (frame world) |
+//! | `~/ball_states` | millstone_msgs/BallStates |
+//! | `~/dissipation` | millstone_msgs/Dissipation (each window once) |
+//! | `/diagnostics` | diagnostic_msgs/DiagnosticArray: real-time factor, lag, step, … |
+//! | `/rosout` | rcl_interfaces/Log: refused commands, lag warnings |
+//! | `~/cmd/rpm` (subscribed) | std_msgs/Float64 |
 
 use std::pin::pin;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, mpsc};
+use std::sync::{Arc, Mutex, mpsc};
 
 use futures::StreamExt;
 use millstone_msgs::ros::{
-    BallStates, Clock, ColorRGBA, Dissipation, Float64, Header, Marker, MarkerArray, Point, Pose, PoseStamped,
-    Quaternion, RosType, Vector3, sim_time,
+    BallStates, Clock, ColorRGBA, DiagnosticArray, DiagnosticStatus, Dissipation, Float64, Header, JointState,
+    KeyValue, Marker, MarkerArray, Point, Pose, PoseStamped, Quaternion, RosType, TFMessage, Transform,
+    TransformStamped, Vector3, sim_time,
 };
 use millstone_msgs::shm::DissipationWindow;
+use ros2_client::log::LogLevel;
+use ros2_client::parameters::{NumericRange, ParameterDescriptor, ParameterType};
+use ros2_client::qos::{Durability, History};
 use ros2_client::{
-    Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher, QosProfile,
+    Context, ContextOptions, MessageTypeName, Name, Node, NodeLoggingHandle, NodeName, NodeOptions, ParameterValue,
+    Publisher, QosProfile, RosoutRaw,
 };
 use serde::Serialize;
 
 use crate::cmdlog::Source;
-use crate::config::{BridgeConfig, ros_client_name};
+use crate::config::{BridgeConfig, READ_ONLY_PARAMETERS, ros_client_name};
+use crate::rosargs::{remapped, split_fqn};
 
 /// What the kernel thread asks the ROS thread to publish.
 pub enum RosOut {
@@ -39,14 +58,73 @@ pub enum RosOut {
         time_s: f64,
         position: [f64; 3],
     },
+    /// orbit_centre → jar on `tf` (`jar` is the jar's position relative to the orbit centre).
+    Tf {
+        time_s: f64,
+        jar: [f64; 3],
+    },
+    /// world → orbit_centre on `tf_static` (sent once, latched).
+    TfStatic {
+        orbit_centre: [f64; 3],
+    },
+    /// The orbit joint: phase [rad], Ω [rad/s], mean drive torque about the orbit centre
+    /// since the previous message [N m].
+    Joint {
+        time_s: f64,
+        angle_rad: f64,
+        omega_rad_s: f64,
+        torque_n_m: f64,
+    },
     Balls(Box<BallSnapshot>),
     BallStates(Box<BallSnapshot>),
     Dissipation(DissipationWindow),
-    /// A command from another source (topic, iceoryx2) was applied: mirror it in the `rpm`
-    /// parameter so that `ros2 param get` tells the truth.
+    /// A command was applied (or the run started): publish the setpoint on `rpm_setpoint`,
+    /// and, unless it came by parameter, mirror it in the `rpm` parameter so that
+    /// `ros2 param get` tells the truth.
     Setpoint {
         rpm: f64,
+        from_parameter: bool,
     },
+    Diagnostics(Box<Health>),
+    /// A line for `/rosout` (and the kernel thread has already printed it).
+    Log {
+        level: Level,
+        text: String,
+    },
+}
+
+/// `/rosout` levels the bridge uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    Info,
+    Warn,
+    Error,
+}
+
+/// How the run is doing, for `/diagnostics`.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Health {
+    pub step: u64,
+    pub time_s: f64,
+    pub wall_s: f64,
+    pub balls: usize,
+    pub realtime: bool,
+    pub real_time_factor: f64,
+    pub real_time_factor_last_second: f64,
+    pub lag_s: f64,
+    pub max_lag_s: f64,
+    pub lag_growth_s_per_s: f64,
+    /// Behind real time by more than [`crate::pace::WARN_LAG_S`].
+    pub behind: bool,
+    pub ledger_residual_j: f64,
+    pub ledger_jar_work_j: f64,
+    pub commands_applied: u64,
+    /// Refused by the kernel's check (topic, iceoryx2); the parameter refusals are added on
+    /// the ROS side.
+    pub commands_refused: u64,
+    pub items_dropped: u64,
+    pub rpm: f64,
+    pub rpm_setpoint: f64,
 }
 
 /// The balls at one step (copied out of the kernel).
@@ -98,106 +176,292 @@ fn param_rpm(value: &ParameterValue) -> Result<f64, String> {
 
 fn qos_default() -> QosProfile {
     // ROS 2's default profile: reliable, volatile, keep last 10.
-    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 })
+    QosProfile::publisher_default().history(History::KeepLast { depth: 10 })
 }
 
-fn topic_of<T: RosType>(
-    node: &mut Node,
-    ns: &str,
-    name: &str,
-    qos: &QosProfile,
-) -> Result<ros2_client::dds::rustdds::Topic, String> {
-    let (ns, base) = match name.rsplit_once('/') {
-        Some((sub, base)) => (format!("{}/{sub}", ns.trim_end_matches('/')), base.to_string()),
-        None => (ns.to_string(), name.to_string()),
-    };
-    let n = Name::new(&ns, &base).map_err(|e| format!("topic name {ns}/{base}: {e:?}"))?;
-    node.create_topic(&n, MessageTypeName::new(T::PACKAGE, T::NAME), qos)
-        .map_err(|e| format!("topic {ns}/{base}: {e:?}"))
+/// Latched: reliable, transient local, keep last 1 (what tf2's static broadcaster uses).
+fn qos_latched() -> QosProfile {
+    QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 })
+}
+
+/// Creates topics by their ROS names, resolved for the node and remapped; remembers which
+/// remap rules were used, so that a rule that matches nothing can be reported.
+struct Topics<'a> {
+    fqn: String,
+    remaps: &'a [(String, String)],
+    used: Vec<bool>,
+    names: Vec<String>,
+}
+
+impl<'a> Topics<'a> {
+    fn new(fqn: &str, remaps: &'a [(String, String)]) -> Topics<'a> {
+        Topics { fqn: fqn.to_string(), remaps, used: vec![false; remaps.len()], names: Vec::new() }
+    }
+
+    fn topic<T: RosType>(
+        &mut self,
+        node: &mut Node,
+        name: &str,
+        qos: &QosProfile,
+    ) -> Result<ros2_client::dds::rustdds::Topic, String> {
+        let (full, rule) = remapped(name, &self.fqn, self.remaps);
+        if let Some(i) = rule {
+            self.used[i] = true;
+        }
+        let (ns, base) = split_fqn(&full);
+        let n = Name::new(&ns, &base).map_err(|e| format!("topic name {full}: {e:?}"))?;
+        self.names.push(full.clone());
+        node.create_topic(&n, MessageTypeName::new(T::PACKAGE, T::NAME), qos).map_err(|e| format!("topic {full}: {e:?}"))
+    }
+
+    fn unused_remaps(&self) -> Vec<String> {
+        self.remaps.iter().zip(&self.used).filter(|(_, u)| !**u).map(|((f, t), _)| format!("{f}:={t}")).collect()
+    }
 }
 
 struct Pubs {
     clock: Publisher<Clock>,
+    tf: Publisher<TFMessage>,
+    tf_static: Publisher<TFMessage>,
     jar_pose: Publisher<PoseStamped>,
+    joint_states: Publisher<JointState>,
+    rpm_setpoint: Publisher<Float64>,
     balls: Publisher<MarkerArray>,
     ball_states: Publisher<BallStates>,
     dissipation: Publisher<Dissipation>,
+    diagnostics: Publisher<DiagnosticArray>,
+}
+
+/// The read-only parameters and their values.
+fn read_only_values(cfg: &BridgeConfig, balls: usize, scenario: &str) -> Vec<(&'static str, ParameterValue)> {
+    let s = &cfg.scenario;
+    let values = [
+        ParameterValue::String(scenario.to_string()),
+        ParameterValue::Double(s.dt_s),
+        ParameterValue::Integer(balls as i64),
+        ParameterValue::Double(s.ball_diameter_m),
+        ParameterValue::String(format!("{:?}", s.coefficients).to_lowercase()),
+    ];
+    READ_ONLY_PARAMETERS.into_iter().zip(values).collect()
+}
+
+/// Where the ROS thread's own log lines go once the node exists (the parameter validator
+/// runs inside the node and is made before it).
+type SharedLogger = Arc<Mutex<Option<NodeLoggingHandle>>>;
+
+fn rosout(log: &impl RosoutRaw, level: Level, text: &str) {
+    let lvl = match level {
+        Level::Info => LogLevel::Info,
+        Level::Warn => LogLevel::Warn,
+        Level::Error => LogLevel::Error,
+    };
+    log.rosout_raw(ros2_client::builtin_interfaces::Time::now(), lvl, log.base_name(), text, file!(), "millstone-bridge", line!());
+}
+
+/// The node's options: parameters (`rpm` writable, checked like a kernel command; the
+/// read-only ones refused), `/rosout` on.
+fn node_options(
+    cfg: &BridgeConfig,
+    read_only: Vec<(&'static str, ParameterValue)>,
+    commands: mpsc::Sender<Command>,
+    stats: Arc<RosStats>,
+    armed: Arc<AtomicBool>,
+    logger: SharedLogger,
+) -> NodeOptions {
+    let max_rpm = millstone_kernel::WorldConfig::default().max_rpm;
+    let node_name = cfg.ros.namespace.clone();
+    let st = stats.clone();
+    let describe = |name: &str, description: &str, read_only: bool, range: NumericRange| ParameterDescriptor {
+        name: name.into(),
+        param_type: ParameterType::NotSet, // the current value's type is reported
+        description: description.into(),
+        additional_constraints: String::new(),
+        read_only,
+        dynamic_typing: false,
+        range,
+    };
+    let mut options = NodeOptions::new()
+        .enable_rosout(true)
+        .declare_parameter("rpm", ParameterValue::Double(cfg.scenario.rpm))
+        .describe_parameter(ParameterDescriptor {
+            dynamic_typing: true,
+            additional_constraints: "integers are taken as doubles; applied at the kernel's next 64-step tick \
+                                     through its ramp; NaN, infinite and out-of-range values are refused"
+                .into(),
+            ..describe(
+                "rpm",
+                "setpoint of the jar's orbital speed [rpm]; mirrors commands that came by cmd/rpm or shared memory",
+                false,
+                NumericRange::FloatingPointRange { from_value: 0.0, to_value: max_rpm, step: 0.0 },
+            )
+        });
+    let what = |name: &str| match name {
+        "scenario" => "name of the scenario (the configuration file's stem)",
+        "dt_s" => "the kernel's time step [s]",
+        "ball_count" => "number of balls",
+        "ball_diameter_m" => "ball diameter [m]",
+        _ => "coefficient set of Table 2 (standard or calibrated)",
+    };
+    for (name, value) in &read_only {
+        options = options
+            .declare_parameter(name, value.clone())
+            .describe_parameter(describe(name, what(name), true, NumericRange::NotSpecified));
+    }
+    options
+        // Dynamic typing, so that `ros2 param set /mill rpm 900` (an integer) is taken;
+        // the validator still refuses every other name and every non-number. The
+        // read-only parameters are refused by the parameter store (their descriptors).
+        .allow_undeclared_parameters(true)
+        .parameter_validator(Box::new(move |name, value| {
+            let r = if name == "rpm" {
+                param_rpm(value).and_then(|v| check_rpm(v, max_rpm)).map(|_| ())
+            } else if name == "use_sim_time" || READ_ONLY_PARAMETERS.contains(&name) {
+                Ok(())
+            } else {
+                Err(format!(
+                    "{node_name} has no parameter '{name}' (it has: rpm, use_sim_time; read-only: {})",
+                    READ_ONLY_PARAMETERS.join(", ")
+                ))
+            };
+            if let Err(e) = &r {
+                st.parameter_sets_refused.fetch_add(1, Ordering::Relaxed);
+                let text = format!("refused parameter {name} = {value:?}: {e}");
+                eprintln!("millstone-bridge: {text}");
+                if let Some(l) = logger.lock().unwrap().as_ref() {
+                    rosout(l, Level::Warn, &text);
+                }
+            }
+            r
+        }))
+        .parameter_set_action(Box::new(move |name, value| {
+            if name == "rpm" && armed.load(Ordering::SeqCst) {
+                let rpm = param_rpm(value)?;
+                stats.commands_received.fetch_add(1, Ordering::Relaxed);
+                commands
+                    .send(Command { rpm, source: Source::RosParam, reply: None })
+                    .map_err(|_| "the kernel has stopped".to_string())?;
+            }
+            Ok(())
+        }))
+}
+
+/// The participant, the node and its publishers, and the `cmd/rpm` subscription.
+struct RosNode {
+    node: Node,
+    pubs: Pubs,
+    cmd: ros2_client::Subscription<Float64>,
+    /// Off while the ROS thread itself mirrors a setpoint into the `rpm` parameter.
+    armed: Arc<AtomicBool>,
+    unused_remaps: Vec<String>,
+}
+
+fn open_node(
+    cfg: &BridgeConfig,
+    balls: usize,
+    scenario: &str,
+    commands: &mpsc::Sender<Command>,
+    stats: &Arc<RosStats>,
+    logger: &SharedLogger,
+) -> Result<RosNode, String> {
+    let ros = &cfg.ros;
+    let domain = ros.domain_id.unwrap_or(0);
+    let (parent, base) = ros_client_name(&ros.namespace).ok_or("bad namespace")?;
+    let ctx = Context::with_options(ContextOptions::new().domain_id(domain))
+        .map_err(|e| format!("DDS participant on domain {domain}: {e:?}"))?;
+    let armed = Arc::new(AtomicBool::new(false));
+    let options = node_options(
+        cfg,
+        read_only_values(cfg, balls, scenario),
+        commands.clone(),
+        stats.clone(),
+        armed.clone(),
+        logger.clone(),
+    );
+    let nn = NodeName::new(&parent, &base).map_err(|e| format!("node name {parent}/{base}: {e:?}"))?;
+    let mut node = ctx.new_node(nn, options).map_err(|e| format!("ROS node {}: {e}", ros.namespace))?;
+    let (q, latched) = (qos_default(), qos_latched());
+    let mut t = Topics::new(&ros.namespace, &ros.remaps);
+    let topics = [
+        t.topic::<Clock>(&mut node, "clock", &q)?,
+        t.topic::<TFMessage>(&mut node, "tf", &q)?,
+        t.topic::<TFMessage>(&mut node, "tf_static", &latched)?,
+        t.topic::<PoseStamped>(&mut node, "~/jar_pose", &q)?,
+        t.topic::<JointState>(&mut node, "~/joint_states", &q)?,
+        t.topic::<Float64>(&mut node, "~/rpm_setpoint", &latched)?,
+        t.topic::<MarkerArray>(&mut node, "~/balls", &q)?,
+        t.topic::<BallStates>(&mut node, "~/ball_states", &q)?,
+        t.topic::<Dissipation>(&mut node, "~/dissipation", &q)?,
+        t.topic::<DiagnosticArray>(&mut node, "/diagnostics", &q)?,
+        t.topic::<Float64>(&mut node, "~/cmd/rpm", &q)?,
+    ];
+    let mk = |e: ros2_client::CreateError| format!("publisher: {e:?}");
+    let [clock, tf, tf_static, jar_pose, joint_states, rpm_setpoint, balls, ball_states, dissipation, diagnostics, cmd] =
+        topics;
+    let pubs = Pubs {
+        clock: node.create_publisher(&clock, None).map_err(mk)?,
+        tf: node.create_publisher(&tf, None).map_err(mk)?,
+        tf_static: node.create_publisher(&tf_static, Some(latched.clone())).map_err(mk)?,
+        jar_pose: node.create_publisher(&jar_pose, None).map_err(mk)?,
+        joint_states: node.create_publisher(&joint_states, None).map_err(mk)?,
+        rpm_setpoint: node.create_publisher(&rpm_setpoint, Some(latched)).map_err(mk)?,
+        balls: node.create_publisher(&balls, None).map_err(mk)?,
+        ball_states: node.create_publisher(&ball_states, None).map_err(mk)?,
+        dissipation: node.create_publisher(&dissipation, None).map_err(mk)?,
+        diagnostics: node.create_publisher(&diagnostics, None).map_err(mk)?,
+    };
+    let cmd = node.create_subscription::<Float64>(&cmd, Some(q)).map_err(|e| format!("subscription cmd/rpm: {e:?}"))?;
+    Ok(RosNode { node, pubs, cmd, armed, unused_remaps: t.unused_remaps() })
+}
+
+/// Forwards `cmd/rpm` messages to the kernel until it stops.
+async fn command_intake(sub: ros2_client::Subscription<Float64>, tx: mpsc::Sender<Command>, stats: Arc<RosStats>) {
+    let mut stream = pin!(sub.async_stream());
+    while let Some(r) = stream.next().await {
+        match r {
+            Ok((msg, _info)) => {
+                stats.commands_received.fetch_add(1, Ordering::Relaxed);
+                if tx.send(Command { rpm: msg.data, source: Source::RosTopic, reply: None }).is_err() {
+                    break;
+                }
+            }
+            Err(e) => eprintln!("millstone-bridge: cmd/rpm: {e:?}"),
+        }
+    }
+}
+
+/// What the ROS thread was started with.
+pub struct RosSetup {
+    pub cfg: BridgeConfig,
+    /// Ball count (a read-only parameter; the kernel knows it only once the world is built).
+    pub balls: usize,
+    /// The scenario's name (the configuration file's stem), a read-only parameter.
+    pub scenario: String,
 }
 
 /// Runs the ROS side until `out` is closed. Reports node creation on `ready` first.
 pub fn run(
-    cfg: BridgeConfig,
+    setup: RosSetup,
     out: async_channel::Receiver<RosOut>,
     commands: mpsc::Sender<Command>,
     stats: Arc<RosStats>,
     ready: mpsc::Sender<Result<String, String>>,
 ) {
-    let setup = || -> Result<(Node, Pubs, ros2_client::Subscription<Float64>, Arc<AtomicBool>), String> {
-        let ros = &cfg.ros;
-        let (parent, base) = ros_client_name(&ros.namespace).ok_or("bad namespace")?;
-        let ctx = Context::with_options(ContextOptions::new().domain_id(ros.domain_id))
-            .map_err(|e| format!("DDS participant on domain {}: {e:?}", ros.domain_id))?;
-        let max_rpm = millstone_kernel::WorldConfig::default().max_rpm;
-        let armed = Arc::new(AtomicBool::new(false));
-        let (armed2, tx, st, st2) = (armed.clone(), commands.clone(), stats.clone(), stats.clone());
-        let node_name = ros.namespace.clone();
-        let options = NodeOptions::new()
-            .enable_rosout(true)
-            .declare_parameter("rpm", ParameterValue::Double(cfg.scenario.rpm))
-            // Dynamic typing, so that `ros2 param set /mill rpm 900` (an integer) is taken;
-            // the validator still refuses every other name and every non-number.
-            .allow_undeclared_parameters(true)
-            .parameter_validator(Box::new(move |name, value| {
-                let r = if name == "rpm" {
-                    param_rpm(value).and_then(|v| check_rpm(v, max_rpm)).map(|_| ())
-                } else {
-                    Err(format!("{node_name} has no parameter '{name}' (it has: rpm, use_sim_time)"))
-                };
-                if r.is_err() {
-                    st.parameter_sets_refused.fetch_add(1, Ordering::Relaxed);
-                }
-                r
-            }))
-            .parameter_set_action(Box::new(move |name, value| {
-                if name == "rpm" && armed2.load(Ordering::SeqCst) {
-                    let rpm = param_rpm(value)?;
-                    st2.commands_received.fetch_add(1, Ordering::Relaxed);
-                    tx.send(Command { rpm, source: Source::RosParam, reply: None })
-                        .map_err(|_| "the kernel has stopped".to_string())?;
-                }
-                Ok(())
-            }));
-        let nn = NodeName::new(&parent, &base).map_err(|e| format!("node name {parent}/{base}: {e:?}"))?;
-        let mut node = ctx.new_node(nn, options).map_err(|e| format!("ROS node {}: {e}", ros.namespace))?;
-        let q = qos_default();
-        let ns = ros.namespace.as_str();
-        let mk = |e: ros2_client::CreateError| format!("publisher: {e:?}");
-        let t_clock = topic_of::<Clock>(&mut node, "/", "clock", &q)?;
-        let t_pose = topic_of::<PoseStamped>(&mut node, ns, "jar_pose", &q)?;
-        let t_balls = topic_of::<MarkerArray>(&mut node, ns, "balls", &q)?;
-        let t_states = topic_of::<BallStates>(&mut node, ns, "ball_states", &q)?;
-        let t_diss = topic_of::<Dissipation>(&mut node, ns, "dissipation", &q)?;
-        let t_cmd = topic_of::<Float64>(&mut node, ns, "cmd/rpm", &q)?;
-        let pubs = Pubs {
-            clock: node.create_publisher(&t_clock, None).map_err(mk)?,
-            jar_pose: node.create_publisher(&t_pose, None).map_err(mk)?,
-            balls: node.create_publisher(&t_balls, None).map_err(mk)?,
-            ball_states: node.create_publisher(&t_states, None).map_err(mk)?,
-            dissipation: node.create_publisher(&t_diss, None).map_err(mk)?,
-        };
-        let sub = node
-            .create_subscription::<Float64>(&t_cmd, Some(q.clone()))
-            .map_err(|e| format!("subscription cmd/rpm: {e:?}"))?;
-        Ok((node, pubs, sub, armed))
-    };
-    let (mut node, pubs, sub, armed) = match setup() {
+    let logger: SharedLogger = Arc::new(Mutex::new(None));
+    let ros = match open_node(&setup.cfg, setup.balls, &setup.scenario, &commands, &stats, &logger) {
         Ok(x) => x,
         Err(e) => {
             let _ = ready.send(Err(e));
             return;
         }
     };
+    let RosNode { mut node, pubs, cmd, armed, unused_remaps } = ros;
+    *logger.lock().unwrap() = Some(node.logging_handle());
     armed.store(true, Ordering::SeqCst);
+    for r in unused_remaps {
+        let text = format!("--ros-args -r {r}: matches none of the node's topics (nothing remapped)");
+        eprintln!("millstone-bridge: {text}");
+        rosout(&node, Level::Warn, &text);
+    }
     let _ = ready.send(Ok(node.fully_qualified_name()));
 
     let ex = smol::LocalExecutor::new();
@@ -205,61 +469,145 @@ pub fn run(
         Ok(s) => ex.spawn(s.spin()).detach(),
         Err(e) => eprintln!("millstone-bridge: ROS spinner: {e:?} (parameter services unavailable)"),
     }
-    let tx = commands.clone();
-    let st = stats.clone();
-    ex.spawn(async move {
-        let mut stream = pin!(sub.async_stream());
-        while let Some(r) = stream.next().await {
-            match r {
-                Ok((msg, _info)) => {
-                    st.commands_received.fetch_add(1, Ordering::Relaxed);
-                    if tx.send(Command { rpm: msg.data, source: Source::RosTopic, reply: None }).is_err() {
-                        break;
-                    }
-                }
-                Err(e) => eprintln!("millstone-bridge: cmd/rpm: {e:?}"),
-            }
-        }
-    })
-    .detach();
-
-    let frame = cfg.ros.frame_id.clone();
+    ex.spawn(command_intake(cmd, commands.clone(), stats.clone())).detach();
+    let out_ctx = Publishing { cfg: &setup.cfg, pubs: &pubs, stats: &stats, armed: &armed };
     smol::block_on(ex.run(async {
         while let Ok(item) = out.recv().await {
-            let ok = match item {
-                RosOut::Clock { time_s } => pubs.clock.publish(Clock { clock: sim_time(time_s) }).is_ok(),
-                RosOut::JarPose { time_s, position } => pubs
-                    .jar_pose
-                    .publish(PoseStamped {
-                        header: header(time_s, &frame),
-                        pose: Pose {
-                            position: Point { x: position[0], y: position[1], z: position[2] },
-                            orientation: Quaternion::default(),
-                        },
-                    })
-                    .is_ok(),
-                RosOut::Balls(s) => pubs.balls.publish(marker_array(&s, &frame, &cfg)).is_ok(),
-                RosOut::BallStates(s) => pubs.ball_states.publish(ball_states(&s, &frame)).is_ok(),
-                RosOut::Dissipation(w) => pubs.dissipation.publish(Dissipation::from_window(&w, &frame)).is_ok(),
-                RosOut::Setpoint { rpm } => {
-                    // Not a new command: the set action must not send it back to the kernel.
-                    armed.store(false, Ordering::SeqCst);
-                    let r = node.set_parameter("rpm", ParameterValue::Double(rpm));
-                    armed.store(true, Ordering::SeqCst);
-                    if let Err(e) = r {
-                        eprintln!("millstone-bridge: mirroring rpm {rpm} in the parameter: {e}");
-                    }
-                    continue;
-                }
-            };
-            if ok {
-                stats.published.fetch_add(1, Ordering::Relaxed);
-            } else {
-                stats.publish_errors.fetch_add(1, Ordering::Relaxed);
-            }
+            out_ctx.publish(&node, item);
         }
     }));
     node.stop_spinner();
+}
+
+/// Turns [`RosOut`] items into messages.
+struct Publishing<'a> {
+    cfg: &'a BridgeConfig,
+    pubs: &'a Pubs,
+    stats: &'a RosStats,
+    armed: &'a AtomicBool,
+}
+
+impl Publishing<'_> {
+    fn publish(&self, node: &Node, item: RosOut) {
+        let (p, f) = (self.pubs, &self.cfg.ros.frames);
+        let ok = match item {
+            RosOut::Clock { time_s } => p.clock.publish(Clock { clock: sim_time(time_s) }).is_ok(),
+            RosOut::JarPose { time_s, position } => p
+                .jar_pose
+                .publish(PoseStamped {
+                    header: header(time_s, &f.world),
+                    pose: Pose { position: point(&position), orientation: Quaternion::default() },
+                })
+                .is_ok(),
+            RosOut::Tf { time_s, jar } => p.tf.publish(tf(time_s, &f.orbit_centre, &f.jar, jar)).is_ok(),
+            RosOut::TfStatic { orbit_centre } => {
+                p.tf_static.publish(tf(0.0, &f.world, &f.orbit_centre, orbit_centre)).is_ok()
+            }
+            RosOut::Joint { time_s, angle_rad, omega_rad_s, torque_n_m } => p
+                .joint_states
+                .publish(JointState {
+                    header: header(time_s, &f.orbit_centre),
+                    name: vec!["orbit".into()],
+                    position: vec![angle_rad],
+                    velocity: vec![omega_rad_s],
+                    effort: vec![torque_n_m],
+                })
+                .is_ok(),
+            RosOut::Balls(s) => p.balls.publish(marker_array(&s, f)).is_ok(),
+            RosOut::BallStates(s) => p.ball_states.publish(ball_states(&s, &f.world)).is_ok(),
+            RosOut::Dissipation(w) => p.dissipation.publish(Dissipation::from_window(&w, &f.world)).is_ok(),
+            RosOut::Setpoint { rpm, from_parameter } => {
+                if !from_parameter {
+                    // Not a new command: the set action must not send it back to the kernel.
+                    self.armed.store(false, Ordering::SeqCst);
+                    let r = node.set_parameter("rpm", ParameterValue::Double(rpm));
+                    self.armed.store(true, Ordering::SeqCst);
+                    if let Err(e) = r {
+                        eprintln!("millstone-bridge: mirroring rpm {rpm} in the parameter: {e}");
+                    }
+                }
+                p.rpm_setpoint.publish(Float64 { data: rpm }).is_ok()
+            }
+            RosOut::Diagnostics(h) => {
+                let refused_params = self.stats.parameter_sets_refused.load(Ordering::Relaxed);
+                p.diagnostics.publish(diagnostics(&h, refused_params, &self.cfg.ros.namespace)).is_ok()
+            }
+            RosOut::Log { level, text } => {
+                rosout(node, level, &text);
+                true
+            }
+        };
+        let counter = if ok { &self.stats.published } else { &self.stats.publish_errors };
+        counter.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+fn point(a: &[f64; 3]) -> Point {
+    Point { x: a[0], y: a[1], z: a[2] }
+}
+
+fn tf(time_s: f64, parent: &str, child: &str, t: [f64; 3]) -> TFMessage {
+    TFMessage {
+        transforms: vec![TransformStamped {
+            header: header(time_s, parent),
+            child_frame_id: child.into(),
+            transform: Transform {
+                translation: Vector3 { x: t[0], y: t[1], z: t[2] },
+                // The jar translates on its orbit without turning.
+                rotation: Quaternion::default(),
+            },
+        }],
+    }
+}
+
+/// `/diagnostics`: one status for the node, WARN while it is behind real time.
+fn diagnostics(h: &Health, refused_params: u64, node: &str) -> DiagnosticArray {
+    let (level, message) = if h.behind {
+        (
+            DiagnosticStatus::WARN,
+            format!(
+                "behind real time: lag {:.3} s, real-time factor {:.3} (last second {:.3})",
+                h.lag_s, h.real_time_factor, h.real_time_factor_last_second
+            ),
+        )
+    } else if h.realtime {
+        (DiagnosticStatus::OK, format!("holding real time (lag {:.3} s)", h.lag_s))
+    } else {
+        (DiagnosticStatus::OK, format!("free-running at real-time factor {:.3}", h.real_time_factor))
+    };
+    let kv = |k: &str, v: String| KeyValue { key: k.into(), value: v };
+    let values = vec![
+        kv("real_time_factor", format!("{}", h.real_time_factor)),
+        kv("real_time_factor_last_second", format!("{}", h.real_time_factor_last_second)),
+        kv("lag_s", format!("{}", h.lag_s)),
+        kv("max_lag_s", format!("{}", h.max_lag_s)),
+        kv("lag_growth_s_per_s", format!("{}", h.lag_growth_s_per_s)),
+        kv("realtime", format!("{}", h.realtime)),
+        kv("step", format!("{}", h.step)),
+        kv("time_s", format!("{}", h.time_s)),
+        kv("wall_s", format!("{}", h.wall_s)),
+        kv("balls", format!("{}", h.balls)),
+        kv("ledger_residual_j", format!("{}", h.ledger_residual_j)),
+        kv(
+            "ledger_residual_relative",
+            format!("{}", if h.ledger_jar_work_j.abs() > 0.0 { h.ledger_residual_j / h.ledger_jar_work_j } else { 0.0 }),
+        ),
+        kv("rpm", format!("{}", h.rpm)),
+        kv("rpm_setpoint", format!("{}", h.rpm_setpoint)),
+        kv("commands_applied", format!("{}", h.commands_applied)),
+        kv("commands_refused", format!("{}", h.commands_refused + refused_params)),
+        kv("ros_items_dropped", format!("{}", h.items_dropped)),
+    ];
+    DiagnosticArray {
+        header: Header { stamp: ros2_client::builtin_interfaces::Time::now(), frame_id: String::new() },
+        status: vec![DiagnosticStatus {
+            level,
+            name: format!("millstone-bridge: {node}"),
+            message,
+            hardware_id: node.to_string(),
+            values,
+        }],
+    }
 }
 
 fn header(time_s: f64, frame: &str) -> Header {
@@ -278,13 +626,12 @@ fn ball_states(s: &BallSnapshot, frame: &str) -> BallStates {
     }
 }
 
-/// The jar's outline (both flat faces, a LINE_LIST in the jar's frame) and the balls (one
-/// SPHERE_LIST, scale = ball diameter), so RViz shows the mill with fixed frame `frame_id`.
-fn marker_array(s: &BallSnapshot, frame: &str, _cfg: &BridgeConfig) -> MarkerArray {
-    let h = header(s.time_s, frame);
+/// The jar's outline (both flat faces, a LINE_LIST in the `jar` frame, following tf) and the
+/// balls (one SPHERE_LIST in the `world` frame, scale = ball diameter).
+fn marker_array(s: &BallSnapshot, f: &crate::config::Frames) -> MarkerArray {
     let jar = millstone_kernel::Stadium::EMAX_125ML;
-    let mut outline = Marker::new(h.clone(), "jar", 0, Marker::LINE_LIST);
-    outline.pose.position = Point { x: s.jar_position[0], y: s.jar_position[1], z: s.jar_position[2] };
+    let mut outline = Marker::new(header(s.time_s, &f.jar), "jar", 0, Marker::LINE_LIST);
+    outline.frame_locked = true;
     outline.scale = Vector3 { x: 0.0005, y: 0.0, z: 0.0 };
     outline.color = ColorRGBA { r: 0.6, g: 0.6, b: 0.7, a: 1.0 };
     let (half, r) = (0.5 * jar.straight_length_m, jar.end_radius_m);
@@ -306,7 +653,7 @@ fn marker_array(s: &BallSnapshot, frame: &str, _cfg: &BridgeConfig) -> MarkerArr
             outline.points.push(Point { x: w[1].0, y: w[1].1, z });
         }
     }
-    let mut balls = Marker::new(h, "balls", 1, Marker::SPHERE_LIST);
+    let mut balls = Marker::new(header(s.time_s, &f.world), "balls", 1, Marker::SPHERE_LIST);
     let d = 2.0 * s.radius.first().copied().unwrap_or(0.005);
     balls.scale = Vector3 { x: d, y: d, z: d };
     balls.color = ColorRGBA { r: 0.75, g: 0.75, b: 0.78, a: 1.0 };

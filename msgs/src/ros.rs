@@ -92,6 +92,68 @@ pub struct PoseStamped {
     pub pose: Pose,
 }
 
+/// geometry_msgs/msg/Transform.msg
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Transform {
+    pub translation: Vector3,
+    pub rotation: Quaternion,
+}
+
+/// geometry_msgs/msg/TransformStamped.msg
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TransformStamped {
+    pub header: Header,
+    pub child_frame_id: String,
+    pub transform: Transform,
+}
+
+/// tf2_msgs/msg/TFMessage.msg (on `/tf` and `/tf_static`)
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TFMessage {
+    pub transforms: Vec<TransformStamped>,
+}
+
+/// sensor_msgs/msg/JointState.msg
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointState {
+    pub header: Header,
+    pub name: Vec<String>,
+    pub position: Vec<f64>,
+    pub velocity: Vec<f64>,
+    pub effort: Vec<f64>,
+}
+
+/// diagnostic_msgs/msg/KeyValue.msg
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct KeyValue {
+    pub key: String,
+    pub value: String,
+}
+
+/// diagnostic_msgs/msg/DiagnosticStatus.msg
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticStatus {
+    pub level: u8,
+    pub name: String,
+    pub message: String,
+    pub hardware_id: String,
+    pub values: Vec<KeyValue>,
+}
+
+impl DiagnosticStatus {
+    pub const OK: u8 = 0;
+    pub const WARN: u8 = 1;
+    pub const ERROR: u8 = 2;
+    pub const STALE: u8 = 3;
+}
+
+/// diagnostic_msgs/msg/DiagnosticArray.msg
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticArray {
+    pub header: Header,
+    pub status: Vec<DiagnosticStatus>,
+}
+
 /// rosgraph_msgs/msg/Clock.msg
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Clock {
@@ -280,6 +342,13 @@ ros_type!(Quaternion, "geometry_msgs", "Quaternion");
 ros_type!(Pose, "geometry_msgs", "Pose");
 ros_type!(PoseStamped, "geometry_msgs", "PoseStamped");
 ros_type!(Clock, "rosgraph_msgs", "Clock");
+ros_type!(Transform, "geometry_msgs", "Transform");
+ros_type!(TransformStamped, "geometry_msgs", "TransformStamped");
+ros_type!(TFMessage, "tf2_msgs", "TFMessage");
+ros_type!(JointState, "sensor_msgs", "JointState");
+ros_type!(KeyValue, "diagnostic_msgs", "KeyValue");
+ros_type!(DiagnosticStatus, "diagnostic_msgs", "DiagnosticStatus");
+ros_type!(DiagnosticArray, "diagnostic_msgs", "DiagnosticArray");
 ros_type!(Marker, "visualization_msgs", "Marker");
 ros_type!(MarkerArray, "visualization_msgs", "MarkerArray");
 ros_type!(BallStates, "millstone_msgs", "BallStates");

@@ -1,5 +1,7 @@
 //! `millstone-bridge CONFIG` — run the kernel and publish it over ROS 2 and iceoryx2.
 //! `millstone-bridge --replay LOG` — re-run a logged run and compare the state hash.
+//! `millstone-bridge CONFIG --ros-args -r __ns:=/left -p rpm:=900 …` — ROS 2's command line
+//! (see `millstone_bridge::rosargs`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -9,13 +11,17 @@ use std::sync::atomic::AtomicBool;
 use clap::Parser;
 use millstone_bridge::cmdlog::{CommandLog, Replay, parse_hash};
 use millstone_bridge::engine::on_big_stack;
+use millstone_bridge::rosargs::{RosArgs, split_args};
 use millstone_bridge::runtime::{self, Options};
 
 #[derive(Parser, Debug)]
 #[command(
     name = "millstone-bridge",
     version,
-    about = "Run the millstone kernel and publish it over ROS 2 and iceoryx2"
+    about = "Run the millstone kernel and publish it over ROS 2 and iceoryx2",
+    after_help = "ROS 2 arguments follow --ros-args (until --): -r __ns:=/NS, -r __node:=NAME, \
+-r FROM:=TO (topic remap), -p rpm:=VALUE, --params-file FILE (ROS 2 parameter YAML). \
+ROS_DOMAIN_ID is used when the configuration sets no ros.domain_id."
 )]
 struct Cli {
     /// Bridge configuration (TOML), e.g. launch_configs/bridge.toml.
@@ -42,7 +48,15 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let (own, ros) = split_args(std::env::args());
+    let ros_args = match ros.as_deref().map(RosArgs::parse).transpose() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("millstone-bridge: error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let cli = Cli::parse_from(own);
     if let Some(log) = cli.replay {
         return replay(log, cli.steps);
     }
@@ -60,6 +74,7 @@ fn main() -> ExitCode {
         realtime: cli.realtime.then_some(true),
         duration_s: cli.duration,
         status_every_s: cli.status_every,
+        ros_args,
     };
     match runtime::run(cli.config.as_ref().unwrap(), &opts, stop) {
         Ok(_) => ExitCode::SUCCESS,

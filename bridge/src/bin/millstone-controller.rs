@@ -5,7 +5,7 @@
 //! millstone-controller --profile launch_configs/profile.toml                  # scheduled rpm
 //! ```
 //!
-//! Subscribes `<ns>/dissipation` (and `/clock` for a profile), publishes `<ns>/cmd/rpm`
+//! Subscribes `<ns>/dissipation` (and the bridge's `clock`, `/clock` for `/mill`, for a profile), publishes `<ns>/cmd/rpm`
 //! (std_msgs/Float64). Prints one JSON line per decision on stdout. Stops on SIGINT/SIGTERM,
 //! after `--duration` wall seconds, or with `--exit-when-settled N` once N fresh windows in a
 //! row were within `--tolerance` of the target.
@@ -98,7 +98,9 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
     };
     let t_diss = topic(&mut node, ns, "dissipation", Dissipation::PACKAGE, Dissipation::NAME)?;
     let t_cmd = topic(&mut node, &format!("{ns}/cmd"), "rpm", Float64::PACKAGE, Float64::NAME)?;
-    let t_clock = topic(&mut node, "/", "clock", Clock::PACKAGE, Clock::NAME)?;
+    // The bridge's clock is `clock` relative to its namespace: /clock for /mill, /lab/clock for /lab/mill.
+    let (clock_ns, _) = millstone_bridge::rosargs::split_fqn(ns);
+    let t_clock = topic(&mut node, &clock_ns, "clock", Clock::PACKAGE, Clock::NAME)?;
     let diss = node.create_subscription::<Dissipation>(&t_diss, Some(qos.clone())).map_err(|e| format!("{e:?}"))?;
     let clock = node.create_subscription::<Clock>(&t_clock, None).map_err(|e| format!("{e:?}"))?;
     let cmd = node.create_publisher::<Float64>(&t_cmd, None).map_err(|e| format!("{e:?}"))?;

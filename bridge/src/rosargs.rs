@@ -1,0 +1,475 @@
+//! The ROS 2 command line (`--ros-args … [--]`) and environment (`ROS_DOMAIN_ID`), as `rcl`
+//! reads them: `-r __ns:=/ns`, `-r __node:=name`, topic remaps `-r from:=to`, `-p name:=value`
+//! (the value typed as YAML: `900` an integer, `900.0` a double, `true` a bool) and
+//! `--params-file FILE` (the ROS 2 parameter YAML: `<node>: {ros__parameters: {…}}`, with node
+//! keys `/**`, the fully qualified name, the base name, or `/**/base`; nested namespaces
+//! allowed). Later rules win, in the order given, as in `rcl`.
+//!
+//! Names follow ROS 2: `~/x` is private (under the node's name), `x` relative (under its
+//! namespace), `/x` absolute. The bridge's own topics are private (`~/jar_pose`, …) except
+//! `clock`, `tf` and `tf_static`, which are relative, so the default node `/mill` publishes
+//! `/clock` and `/tf`, and `-r __ns:=/left` moves them to `/left/clock` and `/left/tf`: two
+//! bridges in two namespaces share a domain without mixing.
+
+use std::path::{Path, PathBuf};
+
+use yaml_rust2::{Yaml, YamlLoader};
+
+/// A parameter value as given on the command line or in a parameters file.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamValue {
+    Bool(bool),
+    Integer(i64),
+    Double(f64),
+    String(String),
+    /// Arrays and maps (no parameter of the bridge takes one).
+    Other(String),
+}
+
+impl std::fmt::Display for ParamValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ParamValue::Bool(b) => write!(f, "{b}"),
+            ParamValue::Integer(i) => write!(f, "{i}"),
+            ParamValue::Double(d) => write!(f, "{d:?}"),
+            ParamValue::String(s) => write!(f, "{s:?}"),
+            ParamValue::Other(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+impl ParamValue {
+    fn from_yaml(y: &Yaml) -> ParamValue {
+        match y {
+            Yaml::Boolean(b) => ParamValue::Bool(*b),
+            Yaml::Integer(i) => ParamValue::Integer(*i),
+            Yaml::Real(s) => s.parse::<f64>().map(ParamValue::Double).unwrap_or_else(|_| ParamValue::String(s.clone())),
+            Yaml::String(s) => ParamValue::String(s.clone()),
+            other => ParamValue::Other(format!("{other:?}")),
+        }
+    }
+
+    /// `-p name:=VALUE`: VALUE read as a YAML scalar, like `rcl` does.
+    fn parse(text: &str) -> ParamValue {
+        match YamlLoader::load_from_str(text) {
+            Ok(docs) if docs.len() == 1 => ParamValue::from_yaml(&docs[0]),
+            _ => ParamValue::String(text.to_string()),
+        }
+    }
+
+    /// A number (integer or double) as f64.
+    pub fn as_f64(&self) -> Option<f64> {
+        match self {
+            ParamValue::Integer(i) => Some(*i as f64),
+            ParamValue::Double(d) => Some(*d),
+            _ => None,
+        }
+    }
+}
+
+/// One parameter assignment and where it came from (for error messages).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamSet {
+    pub name: String,
+    pub value: ParamValue,
+    /// `-p rpm:=900` or `params.yaml: /mill.ros__parameters.rpm`.
+    pub origin: String,
+}
+
+/// What `--ros-args` said.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RosArgs {
+    /// `-r __ns:=/ns`
+    pub namespace: Option<String>,
+    /// `-r __node:=name` (or `__name`)
+    pub node: Option<String>,
+    /// `-r from:=to`, in order.
+    pub remaps: Vec<(String, String)>,
+    /// `-p` rules, each at its position among the parameter files.
+    params: Vec<ParamRule>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum ParamRule {
+    One(ParamSet),
+    File(PathBuf),
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RosArgsError {
+    #[error("--ros-args: {0}")]
+    Usage(String),
+    #[error("{file}: {message}")]
+    ParamsFile { file: PathBuf, message: String },
+}
+
+fn usage(s: String) -> RosArgsError {
+    RosArgsError::Usage(s)
+}
+
+/// Splits a command line into (the program's own arguments, the ROS arguments): every
+/// `--ros-args` opens a ROS block, `--` closes it. Returns `None` for the ROS part when there
+/// was no `--ros-args`.
+pub fn split_args(args: impl IntoIterator<Item = String>) -> (Vec<String>, Option<Vec<String>>) {
+    let (mut own, mut ros) = (Vec::new(), None::<Vec<String>>);
+    let mut in_ros = false;
+    for a in args {
+        if a == "--ros-args" {
+            in_ros = true;
+            ros.get_or_insert_with(Vec::new);
+        } else if in_ros && a == "--" {
+            in_ros = false;
+        } else if in_ros {
+            ros.as_mut().unwrap().push(a);
+        } else {
+            own.push(a);
+        }
+    }
+    (own, ros)
+}
+
+impl RosArgs {
+    /// Parses the arguments of the `--ros-args` blocks (without the `--ros-args` itself).
+    pub fn parse(args: &[String]) -> Result<RosArgs, RosArgsError> {
+        let mut r = RosArgs::default();
+        let mut it = args.iter();
+        while let Some(flag) = it.next() {
+            let mut value = |what: &str| {
+                it.next().cloned().ok_or_else(|| usage(format!("{flag} needs {what}")))
+            };
+            match flag.as_str() {
+                "-r" | "--remap" => {
+                    let rule = value("a rule FROM:=TO")?;
+                    let (from, to) = rule
+                        .split_once(":=")
+                        .ok_or_else(|| usage(format!("-r {rule}: expected FROM:=TO, e.g. -r __ns:=/left")))?;
+                    if from.contains(':') {
+                        return Err(usage(format!(
+                            "-r {rule}: node-specific remaps (node:from:=to) are not supported; give from:=to"
+                        )));
+                    }
+                    match from {
+                        "__ns" => {
+                            if !valid_namespace(to) {
+                                return Err(usage(format!(
+                                    "-r __ns:={to}: expected an absolute namespace like /left (letters, digits, _)"
+                                )));
+                            }
+                            r.namespace = Some(to.trim_end_matches('/').to_string());
+                        }
+                        "__node" | "__name" => {
+                            if !valid_token(to) {
+                                return Err(usage(format!(
+                                    "-r {from}:={to}: expected a node name (letters, digits, _; not starting with a digit)"
+                                )));
+                            }
+                            r.node = Some(to.to_string());
+                        }
+                        _ if from.starts_with("__") => {
+                            return Err(usage(format!("-r {rule}: unknown special rule {from} (known: __ns, __node)")));
+                        }
+                        _ => {
+                            for n in [from, to] {
+                                if !valid_name(n) {
+                                    return Err(usage(format!(
+                                        "-r {rule}: {n:?} is not a ROS topic name (~/x, x or /x; letters, digits, _, /)"
+                                    )));
+                                }
+                            }
+                            r.remaps.push((from.to_string(), to.to_string()));
+                        }
+                    }
+                }
+                "-p" | "--param" => {
+                    let rule = value("a rule NAME:=VALUE")?;
+                    let (name, v) = rule
+                        .split_once(":=")
+                        .ok_or_else(|| usage(format!("-p {rule}: expected NAME:=VALUE, e.g. -p rpm:=900.0")))?;
+                    if name.is_empty() {
+                        return Err(usage(format!("-p {rule}: empty parameter name")));
+                    }
+                    r.params.push(ParamRule::One(ParamSet {
+                        name: name.to_string(),
+                        value: ParamValue::parse(v),
+                        origin: format!("-p {rule}"),
+                    }));
+                }
+                "--params-file" => r.params.push(ParamRule::File(PathBuf::from(value("a file")?))),
+                other => {
+                    return Err(usage(format!(
+                        "unsupported argument {other:?} (supported: -r/--remap, -p/--param, --params-file)"
+                    )));
+                }
+            }
+        }
+        Ok(r)
+    }
+
+    /// The node's fully qualified name after `__ns` and `__node`, given the configured one.
+    pub fn node_name(&self, configured: &str) -> String {
+        let (ns, base) = split_fqn(configured);
+        let ns = self.namespace.clone().unwrap_or(ns);
+        let base = self.node.clone().unwrap_or(base);
+        join(&ns, &base)
+    }
+
+    /// The parameter assignments for the node `fqn`, in order (files read here).
+    pub fn params_for(&self, fqn: &str) -> Result<Vec<ParamSet>, RosArgsError> {
+        let mut out = Vec::new();
+        for rule in &self.params {
+            match rule {
+                ParamRule::One(p) => out.push(p.clone()),
+                ParamRule::File(f) => out.extend(params_file(f, fqn)?),
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Reads the parameters a ROS 2 parameters file gives the node `fqn`.
+pub fn params_file(file: &Path, fqn: &str) -> Result<Vec<ParamSet>, RosArgsError> {
+    let bad = |message: String| RosArgsError::ParamsFile { file: file.to_path_buf(), message };
+    let text = std::fs::read_to_string(file).map_err(|e| bad(format!("cannot read: {e}")))?;
+    let docs = YamlLoader::load_from_str(&text).map_err(|e| bad(format!("not YAML: {e}")))?;
+    let mut out = Vec::new();
+    for doc in &docs {
+        let Yaml::Hash(top) = doc else {
+            return Err(bad("expected a map of node names, e.g. \"/mill: {ros__parameters: {rpm: 900.0}}\"".into()));
+        };
+        walk_nodes(top, String::new(), fqn, file, &mut out).map_err(bad)?;
+    }
+    Ok(out)
+}
+
+fn walk_nodes(
+    map: &yaml_rust2::yaml::Hash,
+    prefix: String,
+    fqn: &str,
+    file: &Path,
+    out: &mut Vec<ParamSet>,
+) -> Result<(), String> {
+    for (k, v) in map {
+        let Yaml::String(key) = k else {
+            return Err(format!("key {k:?} under {prefix:?}: expected a node or namespace name"));
+        };
+        if key == "ros__parameters" {
+            let Yaml::Hash(params) = v else {
+                return Err(format!("{prefix}.ros__parameters: expected a map of parameter names to values"));
+            };
+            if node_key_matches(&prefix, fqn) {
+                flatten_params(params, "", &prefix, file, out)?;
+            }
+            continue;
+        }
+        let Yaml::Hash(inner) = v else {
+            return Err(format!("{}: expected ros__parameters or a nested node name", join_key(&prefix, key)));
+        };
+        walk_nodes(inner, join_key(&prefix, key), fqn, file, out)?;
+    }
+    Ok(())
+}
+
+fn flatten_params(
+    map: &yaml_rust2::yaml::Hash,
+    prefix: &str,
+    node_key: &str,
+    file: &Path,
+    out: &mut Vec<ParamSet>,
+) -> Result<(), String> {
+    for (k, v) in map {
+        let name = match k {
+            Yaml::String(s) => s.clone(),
+            other => format!("{other:?}"),
+        };
+        let name = if prefix.is_empty() { name } else { format!("{prefix}.{name}") };
+        match v {
+            // Nested maps are dotted parameter names (a.b: 1 is parameter "a.b").
+            Yaml::Hash(inner) => flatten_params(inner, &name, node_key, file, out)?,
+            _ => out.push(ParamSet {
+                name: name.clone(),
+                value: ParamValue::from_yaml(v),
+                origin: format!("{}: {node_key}.ros__parameters.{name}", file.display()),
+            }),
+        }
+    }
+    Ok(())
+}
+
+fn join_key(prefix: &str, key: &str) -> String {
+    if prefix.is_empty() { key.to_string() } else { format!("{}/{}", prefix.trim_end_matches('/'), key.trim_start_matches('/')) }
+}
+
+/// Does a parameters-file node key (`/**`, `/ns/node`, `node`, `/**/node`) name `fqn`?
+fn node_key_matches(key: &str, fqn: &str) -> bool {
+    let key = key.trim_end_matches('/');
+    let base = fqn.rsplit('/').next().unwrap_or(fqn);
+    match key {
+        "/**" | "**" => true,
+        k if k == fqn => true,
+        k if !k.starts_with('/') && !k.contains('/') => k == base,
+        k => {
+            if let Some(rest) = k.strip_prefix("/**/") {
+                fqn.ends_with(&format!("/{rest}"))
+            } else {
+                false
+            }
+        }
+    }
+}
+
+/// Resolves a ROS name for the node `fqn`: `~/x` → `fqn/x`, `/x` → `/x`, `x` → `<ns>/x`.
+pub fn resolve(name: &str, fqn: &str) -> String {
+    if let Some(rest) = name.strip_prefix("~/") {
+        format!("{}/{rest}", fqn.trim_end_matches('/'))
+    } else if name == "~" {
+        fqn.to_string()
+    } else if name.starts_with('/') {
+        name.to_string()
+    } else {
+        let (ns, _) = split_fqn(fqn);
+        format!("{}/{name}", ns.trim_end_matches('/'))
+    }
+}
+
+/// The name a topic is published under: `name` resolved, then remapped by the first rule
+/// whose resolved `from` equals it (resolved `to`). Also returns the index of that rule.
+pub fn remapped(name: &str, fqn: &str, remaps: &[(String, String)]) -> (String, Option<usize>) {
+    let resolved = resolve(name, fqn);
+    for (i, (from, to)) in remaps.iter().enumerate() {
+        if resolve(from, fqn) == resolved {
+            return (resolve(to, fqn), Some(i));
+        }
+    }
+    (resolved, None)
+}
+
+/// (namespace, base name) of a fully qualified node name: `/lab/mill` → (`/lab`, `mill`).
+pub fn split_fqn(fqn: &str) -> (String, String) {
+    match fqn.rsplit_once('/') {
+        Some(("", b)) => ("/".into(), b.into()),
+        Some((ns, b)) => (ns.into(), b.into()),
+        None => ("/".into(), fqn.into()),
+    }
+}
+
+fn join(ns: &str, base: &str) -> String {
+    format!("{}/{base}", ns.trim_end_matches('/'))
+}
+
+fn valid_token(t: &str) -> bool {
+    !t.is_empty()
+        && t.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && t.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && !t.contains("__")
+}
+
+fn valid_namespace(ns: &str) -> bool {
+    ns == "/" || (ns.starts_with('/') && ns.trim_end_matches('/')[1..].split('/').all(valid_token))
+}
+
+fn valid_name(n: &str) -> bool {
+    let body = n.strip_prefix("~/").or_else(|| n.strip_prefix('/')).unwrap_or(n);
+    !body.is_empty() && body.split('/').all(valid_token)
+}
+
+/// The DDS domain: the configuration's `ros.domain_id` if set, else `ROS_DOMAIN_ID` (unset or
+/// empty: 0), as ROS 2 does.
+pub fn domain_id(configured: Option<u16>, env: Option<&str>) -> Result<u16, String> {
+    if let Some(d) = configured {
+        return Ok(d);
+    }
+    match env.map(str::trim) {
+        None | Some("") => Ok(0),
+        Some(v) => match v.parse::<u16>() {
+            Ok(d) if d <= 232 => Ok(d),
+            _ => Err(format!("ROS_DOMAIN_ID = {v:?}: expected a DDS domain id in 0..=232")),
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(s: &str) -> Vec<String> {
+        s.split_whitespace().map(String::from).collect()
+    }
+
+    #[test]
+    fn splits_ros_blocks_from_the_programs_arguments() {
+        let (own, ros) =
+            split_args(args("bridge.toml --realtime --ros-args -r __ns:=/left -- --duration 1 --ros-args -p rpm:=9"));
+        assert_eq!(own, args("bridge.toml --realtime --duration 1"));
+        assert_eq!(ros.unwrap(), args("-r __ns:=/left -p rpm:=9"));
+        assert_eq!(split_args(args("a b")).1, None);
+    }
+
+    #[test]
+    fn names_remaps_and_typed_params() {
+        let r = RosArgs::parse(&args("-r __ns:=/left -r __node:=m2 -r ~/jar_pose:=/pose -p rpm:=900 -p x:=9.5 -p b:=true"))
+            .unwrap();
+        let fqn = r.node_name("/mill");
+        assert_eq!(fqn, "/left/m2");
+        assert_eq!(r.node_name("/lab/mill"), "/left/m2");
+        assert_eq!(RosArgs::default().node_name("/lab/mill"), "/lab/mill");
+        assert_eq!(remapped("~/jar_pose", &fqn, &r.remaps), ("/pose".to_string(), Some(0)));
+        assert_eq!(remapped("~/balls", &fqn, &r.remaps), ("/left/m2/balls".to_string(), None));
+        assert_eq!(remapped("clock", &fqn, &r.remaps).0, "/left/clock");
+        assert_eq!(remapped("clock", "/mill", &[]).0, "/clock");
+        let p = r.params_for(&fqn).unwrap();
+        let vals: Vec<_> = p.iter().map(|p| (p.name.as_str(), p.value.clone())).collect();
+        assert_eq!(
+            vals,
+            vec![("rpm", ParamValue::Integer(900)), ("x", ParamValue::Double(9.5)), ("b", ParamValue::Bool(true))]
+        );
+    }
+
+    #[test]
+    fn bad_arguments_say_what_was_expected() {
+        for (a, want) in [
+            ("-r __ns:=left", "absolute namespace"),
+            ("-r jar_pose", "FROM:=TO"),
+            ("-p rpm", "NAME:=VALUE"),
+            ("-r __node:=2x", "node name"),
+            ("--enclave /x", "unsupported argument"),
+            ("-r", "needs a rule"),
+            ("-r a-b:=c", "not a ROS topic name"),
+        ] {
+            let e = RosArgs::parse(&args(a)).unwrap_err().to_string();
+            assert!(e.contains(want), "{a}: {e}");
+        }
+    }
+
+    #[test]
+    fn params_file_picks_the_nodes_sections_in_order() {
+        let dir = std::env::temp_dir().join(format!("millstone-rosargs-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("p.yaml");
+        std::fs::write(
+            &f,
+            "/**:\n  ros__parameters:\n    rpm: 100.0\n/left/mill:\n  ros__parameters:\n    rpm: 800\n\
+             /right/mill:\n  ros__parameters:\n    rpm: 5.0\n/left:\n  mill:\n    ros__parameters:\n      a:\n        b: x\n\
+             mill:\n  ros__parameters:\n    c: 1\n",
+        )
+        .unwrap();
+        let r = RosArgs::parse(&["-p".into(), "rpm:=1.5".into(), "--params-file".into(), f.display().to_string()]).unwrap();
+        let p = r.params_for("/left/mill").unwrap();
+        let got: Vec<_> = p.iter().map(|p| format!("{}={}", p.name, p.value)).collect();
+        assert_eq!(got, ["rpm=1.5", "rpm=100.0", "rpm=800", "a.b=\"x\"", "c=1"]);
+        assert!(p[2].origin.contains("/left/mill.ros__parameters.rpm"), "{}", p[2].origin);
+        std::fs::write(&f, "- 1\n- 2\n").unwrap();
+        let e = params_file(&f, "/mill").unwrap_err().to_string();
+        assert!(e.starts_with(&f.display().to_string()) && e.contains("map of node names"), "{e}");
+        let e = params_file(&dir.join("missing.yaml"), "/mill").unwrap_err().to_string();
+        assert!(e.contains("missing.yaml: cannot read"), "{e}");
+    }
+
+    #[test]
+    fn domain_from_config_else_environment() {
+        assert_eq!(domain_id(Some(3), Some("9")), Ok(3));
+        assert_eq!(domain_id(None, Some("9")), Ok(9));
+        assert_eq!(domain_id(None, None), Ok(0));
+        assert_eq!(domain_id(None, Some("")), Ok(0));
+        assert!(domain_id(None, Some("300")).unwrap_err().contains("ROS_DOMAIN_ID = \"300\""));
+    }
+}
