@@ -157,7 +157,7 @@ kill -INT $B; wait $B; echo $? > bridge.rc
                 assert_eq!(&w[name], v, "dissipation.{name} at step {s}");
             }
         }
-        assert_eq!(w["frame_id"], "mill");
+        assert_eq!(w["frame_id"], "world");
     }
     // Ball states: ball 0's full state at the message's step, and the stamp is that step's time.
     for b in &states {
@@ -175,7 +175,7 @@ kill -INT $B; wait $B; echo $? > bridge.rc
         let want = expected[s].0;
         let have = [p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap(), p["z"].as_f64().unwrap()];
         assert_eq!(have.map(f64::to_bits), want.map(f64::to_bits), "jar pose at step {s}");
-        assert_eq!(p["frame_id"], "mill");
+        assert_eq!(p["frame_id"], "world");
     }
 }
 

@@ -45,6 +45,14 @@ fn header() -> Header {
     Header { stamp: Time::ZERO, frame_id: String::new() }
 }
 
+fn transform_stamped() -> TransformStamped {
+    TransformStamped { header: header(), child_frame_id: String::new(), transform: Transform::default() }
+}
+
+fn diagnostic_status() -> DiagnosticStatus {
+    DiagnosticStatus { level: 0, name: String::new(), message: String::new(), hardware_id: String::new(), values: vec![] }
+}
+
 #[test]
 fn ros_structs_match_the_kilted_interface_files() {
     let share = peers().join("venv/share");
@@ -69,6 +77,21 @@ fn ros_structs_match_the_kilted_interface_files() {
         ("visualization_msgs/msg/MeshFile.msg", struct_fields(&MeshFile::default())),
         ("sensor_msgs/msg/CompressedImage.msg", struct_fields(&marker.texture)),
         ("builtin_interfaces/msg/Time.msg", struct_fields(&Time::ZERO)),
+        ("geometry_msgs/msg/Transform.msg", struct_fields(&Transform::default())),
+        ("geometry_msgs/msg/TransformStamped.msg", struct_fields(&transform_stamped())),
+        (
+            "sensor_msgs/msg/JointState.msg",
+            struct_fields(&JointState {
+                header: h.clone(),
+                name: vec![],
+                position: vec![],
+                velocity: vec![],
+                effort: vec![],
+            }),
+        ),
+        ("diagnostic_msgs/msg/KeyValue.msg", struct_fields(&KeyValue { key: String::new(), value: String::new() })),
+        ("diagnostic_msgs/msg/DiagnosticStatus.msg", struct_fields(&diagnostic_status())),
+        ("diagnostic_msgs/msg/DiagnosticArray.msg", struct_fields(&DiagnosticArray { header: h.clone(), status: vec![] })),
         ("builtin_interfaces/msg/Duration.msg", struct_fields(&Duration::zero())),
     ];
     for (file, ours) in cases {
@@ -90,4 +113,13 @@ fn millstone_msgs_match_their_interface_files() {
         angular_velocity: vec![],
     };
     assert_eq!(struct_fields(&b), msg_fields(&dir.join("BallStates.msg")));
+}
+
+#[test]
+fn tf2_msgs_match_the_interface_file_we_build() {
+    // msgs/ros/tf2_msgs is built with colcon (setup.sh); its definition is ROS 2's.
+    let file = repo().join("msgs/ros/tf2_msgs/msg/TFMessage.msg");
+    assert_eq!(struct_fields(&TFMessage { transforms: vec![transform_stamped()] }), msg_fields(&file));
+    let built = peers().join("ws/install/tf2_msgs/share/tf2_msgs/msg/TFMessage.msg");
+    assert_eq!(msg_fields(&built), msg_fields(&file), "the colcon-built tf2_msgs is ours");
 }
