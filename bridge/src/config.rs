@@ -121,6 +121,8 @@ pub struct Ros {
     /// tf2 frame names.
     pub frames: Frames,
     pub rates_hz: Rates,
+    /// QoS per topic (`[ros.qos.ball_states] reliability = "reliable"`), see [`QOS_TOPICS`].
+    pub qos: std::collections::BTreeMap<String, QosKeys>,
     /// Topic remaps from `--ros-args -r from:=to` (not a TOML key).
     #[serde(skip)]
     pub remaps: Vec<(String, String)>,
@@ -134,6 +136,7 @@ impl Default for Ros {
             domain_id: None,
             frames: Frames::default(),
             rates_hz: Rates::default(),
+            qos: Default::default(),
             remaps: Vec::new(),
         }
     }
@@ -157,6 +160,64 @@ impl Default for Frames {
         Frames { world: "world".into(), orbit_centre: "orbit_centre".into(), jar: "jar".into() }
     }
 }
+
+/// DDS reliability of a topic.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QosReliability {
+    Reliable,
+    BestEffort,
+}
+
+/// DDS durability of a topic.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QosDurability {
+    Volatile,
+    TransientLocal,
+}
+
+/// One topic's QoS in the file: every key optional, the topic's default for the rest.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QosKeys {
+    pub reliability: Option<QosReliability>,
+    pub durability: Option<QosDurability>,
+    /// Keep-last depth, 1 to 10 000.
+    pub depth: Option<u32>,
+}
+
+/// A topic's QoS (keep last `depth`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Qos {
+    pub reliability: QosReliability,
+    pub durability: QosDurability,
+    pub depth: u32,
+}
+
+/// The topics whose QoS `[ros.qos.<topic>]` sets, with their defaults: ROS's default profile
+/// (reliable, volatile, keep last 10), ROS's sensor-data profile for `ball_states` (best
+/// effort, volatile, keep last 5), latched (reliable, transient local, keep last 1) for
+/// `tf_static` and `rpm_setpoint`, keep last 100 for `tf`. `cmd_rpm` is the subscription.
+pub const QOS_TOPICS: [(&str, Qos); 11] = {
+    use QosDurability::*;
+    use QosReliability::*;
+    const DEFAULT: Qos = Qos { reliability: Reliable, durability: Volatile, depth: 10 };
+    const LATCHED: Qos = Qos { reliability: Reliable, durability: TransientLocal, depth: 1 };
+    [
+        ("clock", DEFAULT),
+        ("tf", Qos { depth: 100, ..DEFAULT }),
+        ("tf_static", LATCHED),
+        ("jar_pose", DEFAULT),
+        ("joint_states", DEFAULT),
+        ("rpm_setpoint", LATCHED),
+        ("balls", DEFAULT),
+        ("ball_states", Qos { reliability: BestEffort, durability: Volatile, depth: 5 }),
+        ("dissipation", DEFAULT),
+        ("diagnostics", DEFAULT),
+        ("cmd_rpm", DEFAULT),
+    ]
+};
 
 /// Wall-clock publishing rates [Hz]; 0 turns a topic off.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -327,6 +388,17 @@ impl BridgeConfig {
                 return Err(bad(key, &v, "a rate in Hz in [0, 1000] (0: off)"));
             }
         }
+        for (topic, k) in &ros.qos {
+            if !QOS_TOPICS.iter().any(|(t, _)| t == topic) {
+                let known: Vec<&str> = QOS_TOPICS.iter().map(|(t, _)| *t).collect();
+                return Err(bad(&format!("ros.qos.{topic}"), &"(a table)", &format!("one of the topics {}", known.join(", "))));
+            }
+            if let Some(d) = k.depth
+                && !(1..=10_000).contains(&d)
+            {
+                return Err(bad(&format!("ros.qos.{topic}.depth"), &d, "a keep-last depth in 1..=10000"));
+            }
+        }
         let d = &self.dissipation;
         if !(d.window_s.is_finite() && d.window_s > 0.0) {
             return Err(bad("dissipation.window_s", &d.window_s, "seconds > 0"));
@@ -346,6 +418,19 @@ impl BridgeConfig {
             return Err(bad("shm.service_prefix", &format!("{p:?}"), "a service name prefix like \"millstone/mill\""));
         }
         Ok(())
+    }
+
+    /// The QoS of one of [`QOS_TOPICS`]: its default, with what `[ros.qos.<topic>]` sets.
+    pub fn qos(&self, topic: &str) -> Qos {
+        let base = QOS_TOPICS.iter().find(|(t, _)| *t == topic).map(|(_, q)| *q).expect("a known topic");
+        match self.ros.qos.get(topic) {
+            None => base,
+            Some(k) => Qos {
+                reliability: k.reliability.unwrap_or(base.reliability),
+                durability: k.durability.unwrap_or(base.durability),
+                depth: k.depth.unwrap_or(base.depth),
+            },
+        }
     }
 
     /// Steps between two samples of the dissipation window.
@@ -543,5 +628,21 @@ mod tests {
         assert!(e.contains("ros.frames") && e.contains("three different"), "{e}");
         let e = parse(&format!("{MINIMAL}[ros.frames]\njar = \"/jar\"\n")).unwrap_err().to_string();
         assert!(e.contains("ros.frames.jar = \"/jar\""), "{e}");
+    }
+
+    #[test]
+    fn qos_per_topic_with_defaults_and_clear_errors() {
+        let c = parse(MINIMAL).unwrap();
+        assert_eq!(c.qos("ball_states"), Qos { reliability: QosReliability::BestEffort, durability: QosDurability::Volatile, depth: 5 });
+        assert_eq!(c.qos("tf_static").durability, QosDurability::TransientLocal);
+        assert_eq!(c.qos("jar_pose").depth, 10);
+        let c = parse(&format!("{MINIMAL}[ros.qos.ball_states]\nreliability = \"reliable\"\ndepth = 2\n")).unwrap();
+        assert_eq!(c.qos("ball_states"), Qos { reliability: QosReliability::Reliable, durability: QosDurability::Volatile, depth: 2 });
+        let e = parse(&format!("{MINIMAL}[ros.qos.jar_poses]\ndepth = 2\n")).unwrap_err().to_string();
+        assert!(e.contains("ros.qos.jar_poses") && e.contains("jar_pose, joint_states"), "{e}");
+        let e = parse(&format!("{MINIMAL}[ros.qos.clock]\ndepth = 0\n")).unwrap_err().to_string();
+        assert!(e.contains("ros.qos.clock.depth = 0"), "{e}");
+        let e = parse(&format!("{MINIMAL}[ros.qos.clock]\nreliability = \"sometimes\"\n")).unwrap_err().to_string();
+        assert!(e.contains("sometimes") && e.contains("best_effort"), "{e}");
     }
 }

@@ -174,14 +174,18 @@ fn param_rpm(value: &ParameterValue) -> Result<f64, String> {
     }
 }
 
-fn qos_default() -> QosProfile {
-    // ROS 2's default profile: reliable, volatile, keep last 10.
-    QosProfile::publisher_default().history(History::KeepLast { depth: 10 })
-}
-
-/// Latched: reliable, transient local, keep last 1 (what tf2's static broadcaster uses).
-fn qos_latched() -> QosProfile {
-    QosProfile::publisher_default().durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 })
+/// A topic's QoS from the configuration ([`crate::config::QOS_TOPICS`] and `[ros.qos]`).
+fn profile(q: crate::config::Qos) -> QosProfile {
+    use crate::config::{QosDurability, QosReliability};
+    let p = QosProfile::publisher_default().history(History::KeepLast { depth: q.depth as usize });
+    let p = match q.reliability {
+        QosReliability::Reliable => p,
+        QosReliability::BestEffort => p.reliability_best_effort(),
+    };
+    match q.durability {
+        QosDurability::Volatile => p.durability(Durability::Volatile),
+        QosDurability::TransientLocal => p.durability(Durability::TransientLocal),
+    }
 }
 
 /// Creates topics by their ROS names, resolved for the node and remapped; remembers which
@@ -379,37 +383,31 @@ fn open_node(
     );
     let nn = NodeName::new(&parent, &base).map_err(|e| format!("node name {parent}/{base}: {e:?}"))?;
     let mut node = ctx.new_node(nn, options).map_err(|e| format!("ROS node {}: {e}", ros.namespace))?;
-    let (q, latched) = (qos_default(), qos_latched());
+    let q = |topic: &str| profile(cfg.qos(topic));
     let mut t = Topics::new(&ros.namespace, &ros.remaps);
-    let topics = [
-        t.topic::<Clock>(&mut node, "clock", &q)?,
-        t.topic::<TFMessage>(&mut node, "tf", &q)?,
-        t.topic::<TFMessage>(&mut node, "tf_static", &latched)?,
-        t.topic::<PoseStamped>(&mut node, "~/jar_pose", &q)?,
-        t.topic::<JointState>(&mut node, "~/joint_states", &q)?,
-        t.topic::<Float64>(&mut node, "~/rpm_setpoint", &latched)?,
-        t.topic::<MarkerArray>(&mut node, "~/balls", &q)?,
-        t.topic::<BallStates>(&mut node, "~/ball_states", &q)?,
-        t.topic::<Dissipation>(&mut node, "~/dissipation", &q)?,
-        t.topic::<DiagnosticArray>(&mut node, "/diagnostics", &q)?,
-        t.topic::<Float64>(&mut node, "~/cmd/rpm", &q)?,
-    ];
     let mk = |e: ros2_client::CreateError| format!("publisher: {e:?}");
-    let [clock, tf, tf_static, jar_pose, joint_states, rpm_setpoint, balls, ball_states, dissipation, diagnostics, cmd] =
-        topics;
+    macro_rules! publisher {
+        ($ty:ty, $name:literal, $key:literal) => {{
+            let topic = t.topic::<$ty>(&mut node, $name, &q($key))?;
+            node.create_publisher::<$ty>(&topic, Some(q($key))).map_err(mk)?
+        }};
+    }
     let pubs = Pubs {
-        clock: node.create_publisher(&clock, None).map_err(mk)?,
-        tf: node.create_publisher(&tf, None).map_err(mk)?,
-        tf_static: node.create_publisher(&tf_static, Some(latched.clone())).map_err(mk)?,
-        jar_pose: node.create_publisher(&jar_pose, None).map_err(mk)?,
-        joint_states: node.create_publisher(&joint_states, None).map_err(mk)?,
-        rpm_setpoint: node.create_publisher(&rpm_setpoint, Some(latched)).map_err(mk)?,
-        balls: node.create_publisher(&balls, None).map_err(mk)?,
-        ball_states: node.create_publisher(&ball_states, None).map_err(mk)?,
-        dissipation: node.create_publisher(&dissipation, None).map_err(mk)?,
-        diagnostics: node.create_publisher(&diagnostics, None).map_err(mk)?,
+        clock: publisher!(Clock, "clock", "clock"),
+        tf: publisher!(TFMessage, "tf", "tf"),
+        tf_static: publisher!(TFMessage, "tf_static", "tf_static"),
+        jar_pose: publisher!(PoseStamped, "~/jar_pose", "jar_pose"),
+        joint_states: publisher!(JointState, "~/joint_states", "joint_states"),
+        rpm_setpoint: publisher!(Float64, "~/rpm_setpoint", "rpm_setpoint"),
+        balls: publisher!(MarkerArray, "~/balls", "balls"),
+        ball_states: publisher!(BallStates, "~/ball_states", "ball_states"),
+        dissipation: publisher!(Dissipation, "~/dissipation", "dissipation"),
+        diagnostics: publisher!(DiagnosticArray, "/diagnostics", "diagnostics"),
     };
-    let cmd = node.create_subscription::<Float64>(&cmd, Some(q)).map_err(|e| format!("subscription cmd/rpm: {e:?}"))?;
+    let cmd_topic = t.topic::<Float64>(&mut node, "~/cmd/rpm", &q("cmd_rpm"))?;
+    let cmd = node
+        .create_subscription::<Float64>(&cmd_topic, Some(q("cmd_rpm")))
+        .map_err(|e| format!("subscription cmd/rpm: {e:?}"))?;
     Ok(RosNode { node, pubs, cmd, armed, unused_remaps: t.unused_remaps() })
 }
 

@@ -93,6 +93,13 @@ kill -INT $B; wait $B; echo $? > bridge.rc
     assert!(clock.iter().all(|e| e["type"] == "rosgraph_msgs/msg/Clock"), "{clock:?}");
     assert_eq!(peer["graph"]["/clock"], serde_json::json!(["rosgraph_msgs/msg/Clock"]));
 
+    // QoS: ball_states is best effort (sensor data, the default of [ros.qos]): a sensor-data
+    // reader gets it; a reliable reader is incompatible, gets nothing and is told RELIABILITY.
+    assert!(peer["ball_states_sensor"].as_u64().unwrap() > 3, "{}", peer["ball_states_sensor"]);
+    assert_eq!(peer["ball_states_reliable"], 0);
+    let inc = peer["incompatible"].as_array().unwrap();
+    assert!(!inc.is_empty() && inc.iter().all(|e| e["last_policy_kind"] == "RELIABILITY"), "{inc:?}");
+
     // Parameters: rpm described with its range; the scenario's are read-only and refuse a set.
     let d: HashMap<String, Value> =
         peer["describe"].as_array().unwrap().iter().map(|d| (d["name"].as_str().unwrap().to_string(), d.clone())).collect();

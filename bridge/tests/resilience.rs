@@ -41,13 +41,14 @@ from rosgraph_msgs.msg import Clock
 from geometry_msgs.msg import PoseStamped
 from visualization_msgs.msg import MarkerArray
 from millstone_msgs.msg import BallStates, Dissipation
+from rclpy.qos import qos_profile_sensor_data
 rclpy.init()
 n = Node("resilience_listener")
 def cb(name):
     return lambda m: print(name, flush=True)
 for ty, t in [(Clock, "/clock"), (PoseStamped, "/mill/jar_pose"), (MarkerArray, "/mill/balls"),
               (BallStates, "/mill/ball_states"), (Dissipation, "/mill/dissipation")]:
-    n.create_subscription(ty, t, cb(t), 10)
+    n.create_subscription(ty, t, cb(t), qos_profile_sensor_data if ty is BallStates else 10)
 rclpy.spin(n)
 "#;
 

@@ -20,10 +20,14 @@ from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import Log, Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, SetParameters
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.qos import DurabilityPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from tf2_msgs.msg import TFMessage
+
+# Our interface package, built with colcon by setup.sh.
+from millstone_msgs.msg import BallStates
 
 
 def ns_of(stamp):
@@ -82,6 +86,23 @@ def main():
     node.create_subscription(Float64, f"{node_fqn}/rpm_setpoint", lambda m: res["setpoints"].append(m.data), latched)
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
     node.create_subscription(Log, "/rosout", on_log, rosout_qos)
+    # QoS: ball_states is best effort (sensor data). A reliable reader is incompatible: it gets
+    # nothing and an incompatible-QoS event naming RELIABILITY; a sensor-data reader gets data.
+    res["ball_states_sensor"], res["ball_states_reliable"], res["incompatible"] = 0, 0, []
+
+    def on_incompatible(e):
+        res["incompatible"].append({"total_count": e.total_count,
+                                    "last_policy_kind": QoSPolicyKind(e.last_policy_kind).name})
+
+    def count(key):
+        def f(_m):
+            res[key] += 1
+        return f
+
+    node.create_subscription(BallStates, f"{node_fqn}/ball_states", count("ball_states_sensor"), qos_profile_sensor_data)
+    node.create_subscription(BallStates, f"{node_fqn}/ball_states", count("ball_states_reliable"),
+                             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
+                             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=on_incompatible))
     cmd = node.create_publisher(Float64, f"{node_fqn}/cmd/rpm", 10)
     describe = node.create_client(DescribeParameters, f"{node_fqn}/describe_parameters")
     setp = node.create_client(SetParameters, f"{node_fqn}/set_parameters")

@@ -17,6 +17,7 @@ from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import Float64
 
 # Our interface package, built with colcon by setup.sh (source <cache>/env.sh).
@@ -55,7 +56,8 @@ def main():
 
     node.create_subscription(PoseStamped, f"{ns}/jar_pose", on_pose, 10)
     node.create_subscription(Dissipation, f"{ns}/dissipation", on_window, 10)
-    node.create_subscription(BallStates, f"{ns}/ball_states", on_states, 10)
+    # ball_states is published with ROS's sensor-data QoS (best effort, keep last 5).
+    node.create_subscription(BallStates, f"{ns}/ball_states", on_states, qos_profile_sensor_data)
     cmd = node.create_publisher(Float64, f"{ns}/cmd/rpm", 10)
     setp = node.create_client(SetParameters, f"{ns}/set_parameters")
     getp = node.create_client(GetParameters, f"{ns}/get_parameters")
