@@ -4,7 +4,15 @@
 //! energy ∝ v², impact rate ∝ v), so the controller corrects multiplicatively in that law:
 //! rpm ← rpm · (P_target / P)^(g/3). Far from the target (|error| > `coarse`), g = 1: one
 //! step lands near the target; close to it, g = `fine_gain` (< 1) so that window noise does
-//! not make the speed wander; inside `deadband` nothing changes. Each decision uses a *fresh*
+//! not make the speed wander.
+//!
+//! **Dead band from the windows' own scatter.** Near the target the loop acts on the mean of
+//! the n fresh windows held at the current setpoint, and only when its error exceeds
+//! max(`deadband`, `sigmas` · σ/√n), with σ the relative scatter of single windows, pooled over
+//! the windows of the last few setpoints (each relative to its setpoint's mean). So noisy
+//! windows make the loop wait for more of them instead of chasing the noise, and quiet ones let
+//! it act at once. Until σ is known (fewer than 3 degrees of freedom) a fine correction needs 3
+//! windows at the setpoint. Coarse errors are corrected at once. Each decision uses a *fresh*
 //! window: one that starts after the last command took full effect (the setpoint was applied
 //! and the ramp reached it) and after the window the previous decision used, so no window is
 //! counted twice and none mixes two speeds.
@@ -53,6 +61,8 @@ pub struct LoopConfig {
     pub fine_gain: f64,
     /// Largest change of rpm per decision (factor).
     pub max_step: f64,
+    /// The dead band is at least this many standard errors of the held windows' mean.
+    pub sigmas: f64,
 }
 
 impl Default for LoopConfig {
@@ -66,6 +76,7 @@ impl Default for LoopConfig {
             coarse: 0.15,
             fine_gain: 0.3,
             max_step: 1.5,
+            sigmas: 3.0,
         }
     }
 }
@@ -79,9 +90,16 @@ pub struct Decision {
     pub target: f64,
     pub error: f64,
     pub rpm_setpoint: f64,
+    /// Fresh windows held at this setpoint (their mean is what `error` is of, near the target).
+    pub windows_held: usize,
+    /// The dead band this decision used (relative).
+    pub deadband: f64,
     /// The new setpoint to send, if any.
     pub command: Option<f64>,
 }
+
+/// Setpoints whose windows the scatter estimate pools.
+const SCATTER_GROUPS: usize = 4;
 
 /// The loop's memory between windows.
 #[derive(Clone, Debug, Default)]
@@ -91,11 +109,26 @@ pub struct ClosedLoop {
     pending: Option<f64>,
     /// Windows must start at or after this step.
     fresh_from: u64,
+    /// Measured values of the fresh windows, one group per setpoint (the last is the current).
+    groups: std::collections::VecDeque<Vec<f64>>,
 }
 
 impl ClosedLoop {
     pub fn new(cfg: LoopConfig) -> Self {
-        ClosedLoop { cfg, pending: None, fresh_from: 0 }
+        ClosedLoop { cfg, pending: None, fresh_from: 0, groups: Default::default() }
+    }
+
+    /// Relative scatter of one window and its degrees of freedom, pooled over the groups.
+    pub fn scatter(&self) -> (f64, usize) {
+        let (mut ss, mut dof) = (0.0, 0usize);
+        for g in self.groups.iter().filter(|g| g.len() >= 2) {
+            let m = g.iter().sum::<f64>() / g.len() as f64;
+            if m > 0.0 {
+                ss += g.iter().map(|x| (x / m - 1.0).powi(2)).sum::<f64>();
+                dof += g.len() - 1;
+            }
+        }
+        (if dof > 0 { (ss / dof as f64).sqrt() } else { f64::NAN }, dof)
     }
 
     /// Looks at one dissipation message; returns a decision if the window was fresh.
@@ -114,14 +147,32 @@ impl ClosedLoop {
         }
         self.fresh_from = w.step_end;
         let measured = self.cfg.quantity.of(w);
+        if self.groups.is_empty() {
+            self.groups.push_back(Vec::new());
+        }
+        self.groups.back_mut().unwrap().push(measured);
         let c = &self.cfg;
-        let error = if c.target > 0.0 { measured / c.target - 1.0 } else { 0.0 };
+        let held = self.groups.back().unwrap();
+        let n = held.len();
+        let mean = held.iter().sum::<f64>() / n as f64;
+        let error_of = |x: f64| if c.target > 0.0 { x / c.target - 1.0 } else { 0.0 };
+        let (sigma, dof) = self.scatter();
+        // Far off: this window alone decides. Near: the mean of the held windows, against a
+        // dead band of its own standard error.
+        let (error, deadband, value) = if error_of(measured).abs() > c.coarse && error_of(mean).abs() > c.coarse {
+            (error_of(measured), c.deadband, measured)
+        } else if dof < 3 && n < 3 {
+            (error_of(mean), f64::INFINITY, mean)
+        } else {
+            let se = if dof >= 3 { sigma / (n as f64).sqrt() } else { 0.0 };
+            (error_of(mean), c.deadband.max(c.sigmas * se), mean)
+        };
         let base = w.rpm_setpoint;
         let mut command = None;
-        if error.abs() > c.deadband {
-            let ratio = if measured > 0.0 {
+        if error.abs() > deadband {
+            let ratio = if value > 0.0 {
                 let g = if error.abs() > c.coarse { 1.0 } else { c.fine_gain };
-                (c.target / measured).powf(g / 3.0)
+                (c.target / value).powf(g / 3.0)
             } else {
                 c.max_step
             };
@@ -130,15 +181,21 @@ impl ClosedLoop {
             if (new - base).abs() > 1e-6 {
                 command = Some(new);
                 self.pending = Some(new);
+                self.groups.push_back(Vec::new());
+                while self.groups.len() > SCATTER_GROUPS {
+                    self.groups.pop_front();
+                }
             }
         }
         Some(Decision {
             step_end: w.step_end,
             time_end: w.time_start + w.window,
             measured,
-            target: c.target,
+            target: self.cfg.target,
             error,
             rpm_setpoint: base,
+            windows_held: n,
+            deadband,
             command,
         })
     }
@@ -273,5 +330,54 @@ mod tests {
             Quantity::value_variants().iter().map(|q| q.to_possible_value().unwrap().get_name().to_string()).collect();
         assert_eq!(names, ["p-dissipated", "p-t", "p-n"]);
         assert_eq!(Quantity::from_str("p-t", false), Ok(Quantity::PT));
+    }
+
+    /// A cubic plant whose windows scatter by `noise` (relative, Gaussian, fixed seed): the
+    /// loop settles and then sends at most one command per 10 windows.
+    fn noisy_run(noise: f64, cfg: LoopConfig, windows: usize) -> (Vec<usize>, f64) {
+        let plant = |rpm: f64| 10.0 * (rpm / 800.0f64).powi(3);
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut gauss = move || {
+            let (u, v) = (uniform().max(1e-300), uniform());
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        };
+        let mut c = ClosedLoop::new(LoopConfig { target: 10.0, ..cfg });
+        let (mut rpm, mut step) = (600.0, 0u64);
+        let mut commands = Vec::new();
+        for k in 0..windows {
+            let p = plant(rpm) * (1.0 + noise * gauss());
+            let d = c.on_window(&window(step, step + 100, p, rpm, rpm)).expect("a fresh window");
+            step += 100;
+            if let Some(new) = d.command {
+                commands.push(k);
+                rpm = new;
+                assert!(c.on_window(&window(step, step + 10, 0.0, rpm, rpm)).is_none());
+                step += 10;
+            }
+        }
+        (commands, rpm)
+    }
+
+    #[test]
+    fn dead_band_scales_with_the_windows_scatter_so_the_loop_does_not_chatter() {
+        for noise in [0.02, 0.08, 0.15] {
+            let (commands, rpm) = noisy_run(noise, LoopConfig::default(), 300);
+            // Settled after 50 windows: at most one command per 10 windows from then on.
+            let late = commands.iter().filter(|&&k| k >= 50).count();
+            assert!(late <= 25, "noise {noise}: {late} commands in 250 settled windows: {commands:?}");
+            // And it holds the target: P ∝ rpm³, so rpm within the noise's reach of 800.
+            assert!((rpm / 800.0 - 1.0).abs() < 0.02 + noise / 3.0, "noise {noise}: rpm {rpm}");
+        }
+        // The old fixed 3 % dead band on single windows chatters at 8 % noise (this is what
+        // the scaling is for): with sigmas = 0 and no averaging benefit it sends far more.
+        let (fixed, _) = noisy_run(0.08, LoopConfig { sigmas: 0.0, ..LoopConfig::default() }, 300);
+        let late = fixed.iter().filter(|&&k| k >= 50).count();
+        assert!(late > 25, "a fixed dead band sent only {late} commands");
     }
 }

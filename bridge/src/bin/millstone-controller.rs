@@ -42,9 +42,13 @@ struct Cli {
     rpm_min: f64,
     #[arg(long, default_value_t = 2000.0)]
     rpm_max: f64,
-    /// Relative error inside which the loop leaves the rpm alone.
+    /// Least relative error the loop acts on; the dead band also grows with the windows'
+    /// measured scatter (--sigmas standard errors of the held windows' mean).
     #[arg(long, default_value_t = 0.03)]
     deadband: f64,
+    /// Dead band in standard errors of the mean of the windows held at the setpoint.
+    #[arg(long, default_value_t = 3.0)]
+    sigmas: f64,
     /// Gain of corrections near the target (1: full cubic-law correction).
     #[arg(long, default_value_t = 0.3)]
     fine_gain: f64,
@@ -126,6 +130,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
         rpm_max: cli.rpm_max,
         deadband: cli.deadband,
         fine_gain: cli.fine_gain,
+        sigmas: cli.sigmas,
         ..LoopConfig::default()
     });
     let mut settled = 0u32;
