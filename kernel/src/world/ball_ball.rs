@@ -111,10 +111,14 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let (o_lo, o_hi) = o.split_at_mut(split);
         let (sc_lo, sc_hi) = self.pair_scratch.split_at_mut(split.div_ceil(LANES));
         let balls = &*b;
-        fork.join(
-            || pair_laws(law, balls, &pc, lo, h_lo, 0, o_lo, sc_lo, dt),
-            || pair_laws(law, balls, &pc, hi, h_hi, s_cut, o_hi, sc_hi, dt),
-        );
+        if hi.is_empty() {
+            pair_laws(law, balls, &pc, lo, h_lo, 0, o_lo, sc_lo, dt);
+        } else {
+            fork.join(
+                || pair_laws(law, balls, &pc, lo, h_lo, 0, o_lo, sc_lo, dt),
+                || pair_laws(law, balls, &pc, hi, h_hi, s_cut, o_hi, sc_hi, dt),
+            );
+        }
         // Scatter in contact order: every ball receives its additions in the same order,
         // whatever the split.
         for (a, &s) in touching.iter().enumerate() {
