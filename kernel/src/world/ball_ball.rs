@@ -1,30 +1,19 @@
 //! Ball–ball contacts: the neighbour list rebuild, the narrow phase and the laws.
 
+use super::lanes_io::{gather, scratch_x4};
 use super::World;
 use crate::collisions::CollisionAccumulator;
-use crate::contacts::{key_i, key_j};
+use crate::contacts::{key_i, key_j, PairTable, ScratchX4};
 use crate::detect;
 use crate::error::StepError;
 use crate::law::lanes::{arr4, f4, neg, KinematicsX4, F4, LANES, V4};
-use crate::contacts::{PairTable, ScratchX4};
 use crate::law::ContactLaw;
+use crate::ledger::Channels;
 use crate::math::Vec3;
 use crate::parallel::{Fork, MIN_CONTACTS_TO_SPLIT};
-use crate::state::Balls;
-use crate::ledger::Channels;
 use crate::profile::{Stage, StageTimer};
-use super::ledger_pass::scratch_x4;
-use crate::state::Axes;
+use crate::state::Balls;
 
-/// Entries i_0 … i_3 of three per-axis arrays, in lanes.
-#[inline(always)]
-pub(super) fn gather<const N: usize>(a: &Axes<N>, i: [usize; LANES]) -> V4 {
-    V4 {
-        x: f4(|l| a.x[i[l]]),
-        y: f4(|l| a.y[i[l]]),
-        z: f4(|l| a.z[i[l]]),
-    }
-}
 
 impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     pub(super) fn rebuild(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {

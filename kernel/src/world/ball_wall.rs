@@ -2,8 +2,7 @@
 //! of every wall, then the exact test of the rest), and the laws on the open contacts, four side
 //! by side, with the jar's force and torque.
 
-use super::ball_ball::gather;
-use super::ledger_pass::scratch_x4;
+use super::lanes_io::{gather, scratch_x4};
 use super::World;
 use crate::collisions::CollisionAccumulator;
 use crate::error::StepError;

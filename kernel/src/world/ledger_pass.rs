@@ -1,11 +1,11 @@
 //! The ledger pass after the kick: every open contact's dissipation at the mid-step velocities,
 //! into the ledger's channels and the contact's collision accumulator.
 
+use super::lanes_io::gather;
 use super::World;
 use crate::collisions::CollisionAccumulator;
-use super::ball_ball::gather;
 use crate::contacts::{key_i, key_j, ScratchX4};
-use crate::law::lanes::{arr4, neg, ContactOutputX4, F4, LANES, V4};
+use crate::law::lanes::{arr4, neg, F4, LANES, V4};
 use crate::law::ContactLaw;
 use crate::ledger::{Channels, Flows};
 use crate::math::Vec3;
@@ -59,21 +59,6 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             }
             a += live;
         }
-    }
-}
-
-/// What the ledger pass needs of four contacts: geometry, and the dissipative forces and
-/// torques they applied.
-#[inline(always)]
-pub(super) fn scratch_x4(out: &ContactOutputX4, normal: V4, lever_i: F4, lever_j: F4) -> ScratchX4 {
-    ScratchX4 {
-        normal,
-        lever_i,
-        lever_j,
-        f_damp_n: out.normal.f_damping,
-        f_damp_t: out.tangential.damping,
-        torque_i: out.rolling.torque_i,
-        torque_j: out.rolling.torque_j,
     }
 }
 

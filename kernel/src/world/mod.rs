@@ -10,6 +10,7 @@ mod ball_ball;
 mod ball_wall;
 pub mod config;
 mod integrate;
+mod lanes_io;
 mod ledger_pass;
 mod snapshot;
 pub mod stats;
