@@ -52,7 +52,6 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let law = &self.laws.ball_ball;
         let b = &mut self.balls;
         let t = &mut self.pairs[self.current];
-        let mut open = 0u64;
         // Narrow phase: which candidate pairs overlap (a tight loop), ending the collisions of
         // those that separated.
         timer.enter(Stage::NarrowPhase);
@@ -123,8 +122,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             ch.spring_term += out.spring_term;
             t.collision[s].sliding += out.slip;
         }
-        open += n_touch as u64;
-        self.counters.open_ball_ball = open;
+        self.counters.open_ball_ball = n_touch as u64;
     }
 }
 
