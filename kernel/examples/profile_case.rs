@@ -27,21 +27,42 @@ fn main() {
                 eprintln!("profile_case: unknown case {tag:?} (a, b, c, lc, d)");
                 std::process::exit(2);
             };
-            let mut w = common::driven_cached(case, tag);
-            if let Some(f) = std::env::var("SKIN").ok().and_then(|s| s.parse().ok()) {
-                w.set_skin_fraction(f).unwrap();
-            }
             let threads = std::env::var("THREADS").ok().and_then(|s| s.parse::<usize>().ok()).unwrap_or(1);
-            let t = Instant::now();
-            if threads > 1 {
-                w.run_with(steps, &Pool).unwrap();
-            } else {
-                w.run(steps).unwrap();
+            let reps = std::env::var("REPS").ok().and_then(|s| s.parse::<usize>().ok()).unwrap_or(1).max(1);
+            let skin: Option<f64> = std::env::var("SKIN").ok().and_then(|s| s.parse().ok());
+            // Blocks of 50 steps, each run `reps` times from the same state (the trajectory is
+            // the same bits every time): the best of the repetitions of each block, summed, is
+            // robust to other processes taking the core on a shared machine.
+            let block = 50u64.min(steps.max(1));
+            let n_blocks = steps.div_ceil(block) as usize;
+            let mut best = vec![f64::INFINITY; n_blocks];
+            let mut total = 0.0;
+            let mut last = None;
+            for _ in 0..reps {
+                let mut w = common::driven_cached(case, tag);
+                if let Some(f) = skin {
+                    w.set_skin_fraction(f).unwrap();
+                }
+                let t = Instant::now();
+                for (k, b) in best.iter_mut().enumerate() {
+                    let m = block.min(steps - k as u64 * block);
+                    let tb = Instant::now();
+                    if threads > 1 {
+                        w.run_with(m, &Pool).unwrap();
+                    } else {
+                        w.run(m).unwrap();
+                    }
+                    *b = b.min(tb.elapsed().as_secs_f64());
+                }
+                total += t.elapsed().as_secs_f64();
+                last = Some(w);
             }
-            let us = t.elapsed().as_secs_f64() * 1e6 / steps as f64;
+            let w = last.unwrap();
+            let us = total * 1e6 / (reps as u64 * steps) as f64;
+            let us_best = best.iter().sum::<f64>() * 1e6 / steps as f64;
             let k = w.counters();
             println!(
-                "{}: {us:.3} µs/step over {steps} steps (contacts {} + {}, pairs {})",
+                "{}: {us:.3} µs/step over {steps} steps x {reps} (best of each 50-step block: {us_best:.3}; contacts {} + {}, pairs {})",
                 case.name, k.open_ball_ball, k.open_ball_wall, k.candidate_pairs
             );
         })

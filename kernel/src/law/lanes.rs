@@ -81,7 +81,7 @@ impl V4 {
     }
     #[inline(always)]
     pub fn lane(&self, l: usize) -> Vec3 {
-        Vec3::new(self.x.to_array()[l], self.y.to_array()[l], self.z.to_array()[l])
+        Vec3::new(self.x.as_array_ref()[l], self.y.as_array_ref()[l], self.z.as_array_ref()[l])
     }
     #[inline(always)]
     pub fn lanes(&self) -> [Vec3; 4] {

@@ -12,7 +12,7 @@ use crate::ledger::Channels;
 use crate::math::Vec3;
 use crate::parallel::{Fork, MIN_CONTACTS_TO_SPLIT};
 use crate::profile::{Stage, StageTimer};
-use crate::state::Balls;
+use crate::state::{Axes, Balls};
 
 
 impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
@@ -53,7 +53,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let b = &mut self.balls;
         let t = &mut self.pairs[self.current];
         // Narrow phase: which candidate pairs overlap (a tight loop), ending the collisions of
-        // those that separated.
+        // those that separated. (A branch-free loop, touching slots from the front and ended
+        // ones from the back of the list, was measured slower: 3.5 against 2.8 ns per pair.)
         timer.enter(Stage::NarrowPhase);
         let mut n_touch = 0usize;
         for s in 0..t.len {
@@ -84,44 +85,43 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 t.collision[s] = CollisionAccumulator { start_step: step_no, ..CollisionAccumulator::default() };
             }
         }
-        // Contact laws over the overlapping pairs, in key order, four side by side; in two
-        // halves (cut at a chunk boundary) when the host brings a second thread.
+        // Contact laws over the overlapping pairs, in key order, four side by side, in blocks
+        // (kinematics, then laws, then the scatter of each block); in two halves (cut at a
+        // chunk boundary) when the host brings a second thread.
         timer.enter(Stage::BallBallLaws);
         let split = if n_touch >= MIN_CONTACTS_TO_SPLIT { (n_touch / 2) / LANES * LANES } else { n_touch };
         let touching = &self.active_pairs[..n_touch];
-        let (lo, hi) = touching.split_at(split);
-        // History slots of the two halves are disjoint and ordered (the list is in key order).
-        let s_cut = if split < n_touch { hi[0] as usize } else { t.len };
-        let PairTable { key, history, r_eff, m_eff, i_eff, .. } = t;
-        let (h_lo, h_hi) = history.split_at_mut(s_cut);
+        let PairTable { key, history, collision, r_eff, m_eff, i_eff, .. } = t;
         let pc = PairConstants { key, r_eff, m_eff, i_eff };
-        let o = &mut self.pair_out;
-        let (o_lo, o_hi) = o.split_at_mut(split);
-        let (sc_lo, sc_hi) = self.pair_scratch.split_at_mut(split.div_ceil(LANES));
-        let balls = &*b;
-        if hi.is_empty() {
-            pair_laws(law, balls, &pc, lo, h_lo, 0, o_lo, sc_lo, dt);
+        let Balls { position, velocity, angular_velocity, radius, force, torque, .. } = b;
+        let state = BallsIn { position, velocity, angular_velocity, radius };
+        let mut sums = Sums { elastic: *elastic, sliding: ch.sliding, spring_term: ch.spring_term };
+        if split == n_touch {
+            // One thread: each block's results go straight to the balls.
+            let mut scatter = Scatter { key: pc.key, touching, force, torque, collision, sums: &mut sums };
+            pair_laws(law, &state, &pc, touching, &mut history[..], 0, &mut self.pair_scratch, dt, |a0, out| scatter.block(a0, out));
         } else {
+            // Two halves into per-contact buffers (disjoint slices), then one scatter in contact
+            // order: every ball receives its additions in the same order as on one thread.
+            let (lo, hi) = touching.split_at(split);
+            // History slots of the two halves are disjoint and ordered (the list is in key order).
+            let s_cut = hi[0] as usize;
+            let (h_lo, h_hi) = history.split_at_mut(s_cut);
+            let (o_lo, o_hi) = self.pair_out.split_at_mut(split);
+            let (sc_lo, sc_hi) = self.pair_scratch.split_at_mut(split.div_ceil(LANES));
+            let (state, pc) = (&state, &pc);
             fork.join(
-                || pair_laws(law, balls, &pc, lo, h_lo, 0, o_lo, sc_lo, dt),
-                || pair_laws(law, balls, &pc, hi, h_hi, s_cut, o_hi, sc_hi, dt),
+                || pair_laws(law, state, pc, lo, h_lo, 0, sc_lo, dt, |a0, out| keep(o_lo, a0, out)),
+                || pair_laws(law, state, pc, hi, h_hi, s_cut, sc_hi, dt, |a0, out| keep(o_hi, a0, out)),
             );
+            let mut scatter = Scatter { key: pc.key, touching, force, torque, collision, sums: &mut sums };
+            for (a, out) in self.pair_out[..n_touch].iter().enumerate() {
+                scatter.one(a, out);
+            }
         }
-        // Scatter in contact order: every ball receives its additions in the same order,
-        // whatever the split.
-        for (a, &s) in touching.iter().enumerate() {
-            let (s, k) = (s as usize, t.key[s as usize]);
-            let (i, j) = (key_i(k), key_j(k));
-            let out = &self.pair_out[a];
-            b.force.add(i, out.force);
-            b.force.sub(j, out.force);
-            b.torque.add(i, out.torque_i);
-            b.torque.add(j, out.torque_j);
-            *elastic += out.stored;
-            ch.sliding += out.slip;
-            ch.spring_term += out.spring_term;
-            t.collision[s].sliding += out.slip;
-        }
+        *elastic = sums.elastic;
+        ch.sliding = sums.sliding;
+        ch.spring_term = sums.spring_term;
         self.counters.open_ball_ball = n_touch as u64;
     }
 }
@@ -140,6 +140,31 @@ pub struct PairOut {
     pub spring_term: f64,
 }
 
+/// [`PairOut`] of four contacts, in lanes (what the law pass leaves the scatter of its block).
+#[derive(Clone, Copy, Debug, Default)]
+struct PairOutX4 {
+    force: V4,
+    torque_i: V4,
+    torque_j: V4,
+    stored: F4,
+    slip: F4,
+    spring_term: F4,
+}
+
+impl PairOutX4 {
+    #[inline(always)]
+    fn lane(&self, l: usize) -> PairOut {
+        PairOut {
+            force: self.force.lane(l),
+            torque_i: self.torque_i.lane(l),
+            torque_j: self.torque_j.lane(l),
+            stored: self.stored.as_array_ref()[l],
+            slip: self.slip.as_array_ref()[l],
+            spring_term: self.spring_term.as_array_ref()[l],
+        }
+    }
+}
+
 /// The pair table's read-only columns.
 struct PairConstants<'a, const C: usize> {
     key: &'a [u32; C],
@@ -148,76 +173,171 @@ struct PairConstants<'a, const C: usize> {
     i_eff: &'a [f64; C],
 }
 
-/// Laws of the open contacts `touching` (pair-table slots, in key order), four side by side:
-/// histories in `history` (the table's slots from `s0` on), results in `out` and `scratch`
-/// (one entry per contact, one chunk per four).
+/// The ball state the laws read (the forces and torques they write are the scatter's).
+struct BallsIn<'a, const N: usize> {
+    position: &'a Axes<N>,
+    velocity: &'a Axes<N>,
+    angular_velocity: &'a Axes<N>,
+    radius: &'a [f64; N],
+}
+
+/// The step's sums over the open pairs: stored elastic energy, slip and spring terms [J].
+struct Sums {
+    elastic: f64,
+    sliding: f64,
+    spring_term: f64,
+}
+
+/// The scatter of the pair laws' results to the balls, in contact order.
+struct Scatter<'a, const N: usize, const C: usize> {
+    key: &'a [u32; C],
+    touching: &'a [u32],
+    force: &'a mut Axes<N>,
+    torque: &'a mut Axes<N>,
+    collision: &'a mut [CollisionAccumulator; C],
+    sums: &'a mut Sums,
+}
+
+impl<const N: usize, const C: usize> Scatter<'_, N, C> {
+    /// Contact a (index into `touching`).
+    #[inline(always)]
+    fn one(&mut self, a: usize, out: &PairOut) {
+        let s = self.touching[a] as usize;
+        let k = self.key[s];
+        let (i, j) = (key_i(k), key_j(k));
+        self.force.add(i, out.force);
+        self.force.sub(j, out.force);
+        self.torque.add(i, out.torque_i);
+        self.torque.add(j, out.torque_j);
+        self.sums.elastic += out.stored;
+        self.sums.sliding += out.slip;
+        self.sums.spring_term += out.spring_term;
+        self.collision[s].sliding += out.slip;
+    }
+
+    /// The contacts of a block, from contact a0 on.
+    #[inline(always)]
+    fn block(&mut self, a0: usize, out: &[PairOutX4]) {
+        let n = self.touching.len();
+        for (c, o) in out.iter().enumerate() {
+            let a = a0 + c * LANES;
+            for l in 0..(n - a).min(LANES) {
+                self.one(a + l, &o.lane(l));
+            }
+        }
+    }
+}
+
+/// The lanes of a block into per-contact buffers from contact a0 on (the two-thread path).
+#[inline(always)]
+fn keep(dst: &mut [PairOut], a0: usize, out: &[PairOutX4]) {
+    let n = dst.len();
+    for (c, o) in out.iter().enumerate() {
+        let a = a0 + c * LANES;
+        for l in 0..(n - a).min(LANES) {
+            dst[a + l] = o.lane(l);
+        }
+    }
+}
+
+/// Chunks of four contacts per block: the kinematics, histories and results of a block stay in
+/// L1 between its passes, and each pass is a short loop whose chunks the core overlaps (one
+/// loop with everything in it keeps a single chunk's chain of square roots and divisions in
+/// flight).
+const BLOCK: usize = 8;
+
+/// Laws of the open contacts `touching` (pair-table slots, in key order), four side by side,
+/// a block at a time: kinematics of the block's chunks, then their laws, then `sink(a0, out)`
+/// with the block's results (a0: the block's first contact). Histories in `history` (the
+/// table's slots from `s0` on), the ledger's scratch in `scratch` (one per chunk).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn pair_laws<L: ContactLaw, const N: usize, const C: usize>(
     law: &L,
-    b: &Balls<N>,
+    b: &BallsIn<'_, N>,
     pc: &PairConstants<'_, C>,
     touching: &[u32],
     history: &mut [L::History],
     s0: usize,
-    out: &mut [PairOut],
     scratch: &mut [ScratchX4],
     dt: f64,
+    mut sink: impl FnMut(usize, &[PairOutX4]),
 ) {
     let inv_dt = 1.0 / dt;
     let n = touching.len();
-    let mut a = 0usize;
-    while a < n {
-        let live = (n - a).min(LANES);
-        // Lanes past the last contact repeat it; their results are dropped.
-        let slot: [usize; LANES] = arr4(|l| touching[a + l.min(live - 1)] as usize);
-        let key = arr4(|l| pc.key[slot[l]]);
-        let (bi, bj) = (arr4(|l| key_i(key[l])), arr4(|l| key_j(key[l])));
-        let p = &b.position;
-        let d = V4 {
-            x: f4(|l| p.x[bi[l]] - p.x[bj[l]]),
-            y: f4(|l| p.y[bi[l]] - p.y[bj[l]]),
-            z: f4(|l| p.z[bi[l]] - p.z[bj[l]]),
-        };
-        let ri = f4(|l| b.radius[bi[l]]);
-        let rj = f4(|l| b.radius[bj[l]]);
-        let vi = gather(&b.velocity, bi);
-        let vj = gather(&b.velocity, bj);
-        let wi = gather(&b.angular_velocity, bi);
-        let wj = gather(&b.angular_velocity, bj);
-        let r2 = d.norm2();
-        let rsum = ri + rj;
-        let r = r2.sqrt();
-        let nrm = d.scale(F4::ONE / r);
-        let v_rel = vi.sub(vj).sub(wi.scale(ri).add(wj.scale(rj)).cross(nrm));
-        let v_n = v_rel.dot(nrm);
-        let kin = KinematicsX4 {
-            delta_n: rsum - r,
-            normal: nrm,
-            v_n,
-            v_t: v_rel.sub(nrm.scale(v_n)),
-            omega_rel: wi.sub(wj),
-            r_eff: f4(|l| pc.r_eff[slot[l]]),
-            m_eff: f4(|l| pc.m_eff[slot[l]]),
-            lever_i: ri,
-            lever_j: rj,
-            inertia_eff: f4(|l| pc.i_eff[slot[l]]),
-            dt,
-            inv_dt,
-        };
-        let mut hist = arr4(|l| history[slot[l] - s0]);
-        let o = law.evaluate_x4(&mut hist, &kin);
-        let f = nrm.scale(o.f_normal()).add(o.tangential.force);
-        let arm = nrm.cross(o.tangential.force);
-        let torque_i = arm.scale(neg(ri)).add(o.rolling.torque_i);
-        let torque_j = arm.scale(neg(rj)).add(o.rolling.torque_j);
-        let (f, torque_i, torque_j) = (f.lanes(), torque_i.lanes(), torque_j.lanes());
-        let (stored, slip, spring) = (o.stored().to_array(), o.tangential.slip.to_array(), o.tangential.spring_term.to_array());
-        scratch[a / LANES] = scratch_x4(&o, nrm, ri, rj);
-        for l in 0..live {
-            history[slot[l] - s0] = hist[l];
-            out[a + l] = PairOut { force: f[l], torque_i: torque_i[l], torque_j: torque_j[l], stored: stored[l], slip: slip[l], spring_term: spring[l] };
+    let n_chunks = n.div_ceil(LANES);
+    let mut kin = [KinematicsX4::default(); BLOCK];
+    let mut hist = [[L::History::default(); LANES]; BLOCK];
+    let mut slots = [[0usize; LANES]; BLOCK];
+    let mut out = [PairOutX4::default(); BLOCK];
+    let mut c0 = 0usize;
+    while c0 < n_chunks {
+        let nb = (n_chunks - c0).min(BLOCK);
+        // Kinematics and histories of the block's chunks.
+        for c in 0..nb {
+            let a = (c0 + c) * LANES;
+            let live = (n - a).min(LANES);
+            // Lanes past the last contact repeat it; their results are dropped.
+            let slot: [usize; LANES] = arr4(|l| touching[a + l.min(live - 1)] as usize);
+            let key = arr4(|l| pc.key[slot[l]]);
+            let (bi, bj) = (arr4(|l| key_i(key[l])), arr4(|l| key_j(key[l])));
+            let p = b.position;
+            let d = V4 {
+                x: f4(|l| p.x[bi[l]] - p.x[bj[l]]),
+                y: f4(|l| p.y[bi[l]] - p.y[bj[l]]),
+                z: f4(|l| p.z[bi[l]] - p.z[bj[l]]),
+            };
+            let ri = f4(|l| b.radius[bi[l]]);
+            let rj = f4(|l| b.radius[bj[l]]);
+            let vi = gather(b.velocity, bi);
+            let vj = gather(b.velocity, bj);
+            let wi = gather(b.angular_velocity, bi);
+            let wj = gather(b.angular_velocity, bj);
+            let r = d.norm2().sqrt();
+            let nrm = d.scale(F4::ONE / r);
+            let v_rel = vi.sub(vj).sub(wi.scale(ri).add(wj.scale(rj)).cross(nrm));
+            let v_n = v_rel.dot(nrm);
+            kin[c] = KinematicsX4 {
+                delta_n: (ri + rj) - r,
+                normal: nrm,
+                v_n,
+                v_t: v_rel.sub(nrm.scale(v_n)),
+                omega_rel: wi.sub(wj),
+                r_eff: f4(|l| pc.r_eff[slot[l]]),
+                m_eff: f4(|l| pc.m_eff[slot[l]]),
+                lever_i: ri,
+                lever_j: rj,
+                inertia_eff: f4(|l| pc.i_eff[slot[l]]),
+                dt,
+                inv_dt,
+            };
+            hist[c] = arr4(|l| history[slot[l] - s0]);
+            slots[c] = slot;
         }
-        a += live;
+        // Laws, and what the scatter and the ledger pass need of them.
+        for c in 0..nb {
+            let k = &kin[c];
+            let o = law.evaluate_x4(&mut hist[c], k);
+            let nrm = k.normal;
+            let f = nrm.scale(o.f_normal()).add(o.tangential.force);
+            let arm = nrm.cross(o.tangential.force);
+            out[c] = PairOutX4 {
+                force: f,
+                torque_i: arm.scale(neg(k.lever_i)).add(o.rolling.torque_i),
+                torque_j: arm.scale(neg(k.lever_j)).add(o.rolling.torque_j),
+                stored: o.stored(),
+                slip: o.tangential.slip,
+                spring_term: o.tangential.spring_term,
+            };
+            scratch[c0 + c] = scratch_x4(&o, nrm, k.lever_i, k.lever_j);
+        }
+        for c in 0..nb {
+            let live = (n - (c0 + c) * LANES).min(LANES);
+            for l in 0..live {
+                history[slots[c][l] - s0] = hist[c][l];
+            }
+        }
+        sink(c0 * LANES, &out[..nb]);
+        c0 += nb;
     }
 }

@@ -170,6 +170,31 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         Ok(())
     }
 
+    /// Profiling aid: runs the contact stages of a step (narrow phase and ball–ball laws, wall
+    /// tests, wall laws, ledger pass) `reps` times each on the current state, telling `timer`
+    /// as each starts and ends. Forces, histories and collision sums accumulate over the
+    /// repetitions, so this spoils the world: call it on a copy. For A/B timing of one stage
+    /// on a fixed set of contacts (the `stage_repeat` example).
+    #[doc(hidden)]
+    #[inline(never)]
+    pub fn repeat_contact_stages(&mut self, reps: u32, timer: &mut impl StageTimer) -> Result<(), StepError> {
+        let step_no = self.step + 1;
+        let u = self.jar_drift_velocity;
+        for _ in 0..reps {
+            let mut flows = Flows::default();
+            let mut elastic = 0.0;
+            self.ball_ball_contacts(step_no, &mut flows.ball_ball, &mut elastic, timer, &Serial);
+            timer.enter(Stage::WallTests);
+            self.wall_tests(step_no, &mut flows.ball_wall)?;
+            let (mut spring, mut damp, mut eq24) = (Vec3::ZERO, Vec3::ZERO, 0.0);
+            self.wall_laws(&mut flows.ball_wall, &mut elastic, &mut spring, &mut damp, &mut eq24, timer);
+            timer.enter(Stage::Ledger);
+            self.ledger_pass(&mut flows, u);
+            timer.exit();
+        }
+        Ok(())
+    }
+
     fn apply_drag(&mut self, u: Vec3) {
         let d = self.cfg.drag;
         let b = &mut self.balls;
