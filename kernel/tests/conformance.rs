@@ -315,3 +315,44 @@ fn lanes_match_scalar_bit_for_bit() {
         }
     }
 }
+
+/// The wall tests' four-lane distances give, in every lane, the bits of the scalar
+/// `WallShape::distances` on that lane's point: random points in and around the jar, and the
+/// seams (x = ±L/2, y = 0, x = 0, z = 0) where the side wall changes piece.
+#[test]
+fn wall_distances_in_lanes_match_scalar() {
+    use millstone_kernel::law::lanes::V4;
+    use millstone_kernel::{Stadium, WallShape};
+    let jar = Stadium::EMAX_125ML;
+    let half = 0.5 * jar.straight_length_m;
+    let mut rng = SplitMix64(7);
+    let mut pick = |k: usize| -> f64 {
+        let u = rng.next_f64();
+        match k % 4 {
+            0 => (u - 0.5) * 0.08,
+            1 => [half, -half, 0.0, -0.0][(u * 4.0) as usize % 4],
+            2 => (u - 0.5) * 1e-9,
+            _ => (u - 0.5) * 0.06,
+        }
+    };
+    let mut checked = 0;
+    for shape in [WallShape::Jar, WallShape::Plate] {
+        for n in 0..4000 {
+            let p: [Vec3; 4] = core::array::from_fn(|l| Vec3::new(pick(n + l), pick(n + 2 * l + 1), pick(3 * n + l)));
+            let lanes = shape.distances_x4(&jar, V4::from_lanes(p));
+            for (l, &pl) in p.iter().enumerate() {
+                let scalar = shape.distances(&jar, pl);
+                for k in 0..3 {
+                    let (d, nrm) = (lanes[k].0.to_array()[l], lanes[k].1.lane(l));
+                    let (ds, ns) = scalar[k];
+                    assert_eq!(d.to_bits(), ds.to_bits(), "{shape:?} slot {k} at {pl:?}: distance {d} vs {ds}");
+                    for (a, b) in [(nrm.x, ns.x), (nrm.y, ns.y), (nrm.z, ns.z)] {
+                        assert_eq!(a.to_bits(), b.to_bits(), "{shape:?} slot {k} at {pl:?}: normal {nrm:?} vs {ns:?}");
+                    }
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(checked, 2 * 4000 * 4 * 3);
+}

@@ -1,5 +1,5 @@
-//! Ball–wall contacts: which balls touch which wall (a branch-free reject of the balls clear
-//! of every wall, then the exact test of the rest), and the laws on the open contacts, four side
+//! Ball–wall contacts: which balls touch which wall (the distances of four balls at a time,
+//! then the bookkeeping of the lanes that touch or had a contact), and the laws on the open contacts, four side
 //! by side, with the jar's force and torque.
 
 use super::lanes_io::{gather, scratch_x4};
@@ -7,6 +7,7 @@ use super::World;
 use crate::collisions::CollisionAccumulator;
 use crate::error::StepError;
 use crate::law::lanes::{arr4, f4, neg, KinematicsX4, F4, LANES, V4};
+use wide::CmpLt;
 use crate::law::ContactLaw;
 use crate::ledger::Channels;
 use crate::math::Vec3;
@@ -14,57 +15,73 @@ use crate::profile::{Stage, StageTimer};
 
 impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     /// Wall tests: fills the open wall contacts of this step (ball then slot order) with their
-    /// overlap and normal, opens new contacts and ends those that separated.
+    /// overlap and normal, opens new contacts and ends those that separated. The distances of
+    /// four balls to the three walls side by side; the bookkeeping only for the lanes that
+    /// touch a wall or had a contact.
     #[inline(never)]
     pub(super) fn wall_tests(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {
         let law = &self.laws.ball_wall;
         let jar = self.cfg.jar;
         let shape = self.cfg.walls;
-        let x_jar = self.jar_position;
+        let x_jar = V4::splat(self.jar_position);
         let b = &self.balls;
         let w = &mut self.walls;
         let n = b.len;
-        // Branch-free: every ball that may touch a wall, or had a wall contact, in index order.
-        let mut n_near = 0usize;
-        let (px, py, pz, rad) = (&b.position.x[..n], &b.position.y[..n], &b.position.z[..n], &b.radius[..n]);
-        let act = &w.active[..n];
-        let near = &mut self.wall_near[..n];
-        for i in 0..n {
-            let p = Vec3::new(px[i] - x_jar.x, py[i] - x_jar.y, pz[i] - x_jar.z);
-            let was_open = act[i][0] | act[i][1] | act[i][2];
-            near[n_near] = i as u32;
-            n_near += (was_open | !shape.surely_clear(&jar, p, rad[i])) as usize;
-        }
         let mut open = 0usize;
-        for &i in &self.wall_near[..n_near] {
-            let i = i as usize;
-            let p = b.position.get(i) - x_jar;
-            let ri = b.radius[i];
-            let walls = shape.distances(&jar, p);
-            for (slot, &(dist, nrm)) in walls.iter().enumerate() {
-                if !(dist < ri) {
-                    if w.active[i][slot] {
-                        w.active[i][slot] = false;
-                        ch.spring_term += law.separate(&w.history[i][slot]).spring_term;
-                        self.collisions.ball_wall.record(&w.collision[i][slot], step_no);
-                        w.history[i][slot] = L::History::default();
-                    }
-                    continue;
-                }
-                let delta = ri - dist;
-                if !(delta < ri) {
-                    return Err(StepError::Escaped { ball: i, step: step_no });
-                }
-                if !w.active[i][slot] {
-                    w.active[i][slot] = true;
-                    w.history[i][slot] = L::History::default();
-                    w.collision[i][slot] = CollisionAccumulator { start_step: step_no, ..CollisionAccumulator::default() };
-                }
-                self.wall_open.as_flattened_mut()[open] = ((i as u32) << 2) | slot as u32;
-                self.wall_delta.as_flattened_mut()[open] = delta;
-                self.wall_normal.as_flattened_mut()[open] = nrm;
-                open += 1;
+        let mut a = 0usize;
+        while a < n {
+            let live = (n - a).min(LANES);
+            // Lanes past the last ball repeat it; they are never booked.
+            let ball: [usize; LANES] = arr4(|l| a + l.min(live - 1));
+            let p = gather(&b.position, ball).sub(x_jar);
+            let r = f4(|l| b.radius[ball[l]]);
+            let walls = shape.distances_x4(&jar, p);
+            let touch = walls.map(|(d, _)| d.cmp_lt(r).move_mask());
+            // Per lane, the slots that touch or had a contact (bit k: slot k).
+            let busy: [i32; LANES] = arr4(|l| {
+                let open_before = &w.active[ball[l]];
+                let t = ((touch[0] >> l) & 1) | ((touch[1] >> l) & 1) << 1 | ((touch[2] >> l) & 1) << 2;
+                t | (open_before[0] as i32) | (open_before[1] as i32) << 1 | (open_before[2] as i32) << 2
+            });
+            if (busy[0] | busy[1] | busy[2] | busy[3]) == 0 {
+                a += live;
+                continue;
             }
+            let dist = walls.map(|(d, _)| d.to_array());
+            let nrm = walls.map(|(_, n)| n.lanes());
+            for l in 0..live {
+                let i = a + l;
+                let ri = b.radius[i];
+                let mut bits = busy[l];
+                while bits != 0 {
+                    let slot = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    let d = dist[slot][l];
+                    if !(d < ri) {
+                        if w.active[i][slot] {
+                            w.active[i][slot] = false;
+                            ch.spring_term += law.separate(&w.history[i][slot]).spring_term;
+                            self.collisions.ball_wall.record(&w.collision[i][slot], step_no);
+                            w.history[i][slot] = L::History::default();
+                        }
+                        continue;
+                    }
+                    let delta = ri - d;
+                    if !(delta < ri) {
+                        return Err(StepError::Escaped { ball: i, step: step_no });
+                    }
+                    if !w.active[i][slot] {
+                        w.active[i][slot] = true;
+                        w.history[i][slot] = L::History::default();
+                        w.collision[i][slot] = CollisionAccumulator { start_step: step_no, ..CollisionAccumulator::default() };
+                    }
+                    self.wall_open.as_flattened_mut()[open] = ((i as u32) << 2) | slot as u32;
+                    self.wall_delta.as_flattened_mut()[open] = delta;
+                    self.wall_normal.as_flattened_mut()[open] = nrm[slot][l];
+                    open += 1;
+                }
+            }
+            a += live;
         }
         self.n_wall_open = open;
         self.counters.open_ball_wall = open as u64;

@@ -66,8 +66,6 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     /// Overlap and normal of the open wall contacts of this step (the wall tests' output).
     wall_delta: [[f64; 3]; N],
     wall_normal: [[Vec3; 3]; N],
-    /// Balls that may touch a wall this step, in index order (the reject's output).
-    wall_near: [u32; N],
     n_wall_open: usize,
     walls: WallTable<L::History, N>,
     /// Drag force on each ball this step [N] (only when drag is on).
@@ -128,7 +126,6 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             wall_scratch: [ScratchX4::default(); N],
             wall_delta: [[0.0; 3]; N],
             wall_normal: [[Vec3::ZERO; 3]; N],
-            wall_near: [0; N],
             n_wall_open: 0,
             walls: WallTable::new(),
             drag_force: Axes::ZERO,
