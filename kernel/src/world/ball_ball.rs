@@ -99,7 +99,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         if split == n_touch {
             // One thread: each block's results go straight to the balls.
             let mut scatter = Scatter { key: pc.key, touching, force, torque, collision, sums: &mut sums };
-            pair_laws(law, &state, &pc, touching, &mut history[..], 0, &mut self.pair_scratch, dt, |a0, out| scatter.block(a0, out));
+            pair_laws(law, &state, &pc, touching, &mut history[..], 0, &mut self.pair_scratch, &mut self.pair_blocks[0], dt, |a0, out| scatter.block(a0, out));
         } else {
             // Two halves into per-contact buffers (disjoint slices), then one scatter in contact
             // order: every ball receives its additions in the same order as on one thread.
@@ -110,9 +110,10 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let (o_lo, o_hi) = self.pair_out.split_at_mut(split);
             let (sc_lo, sc_hi) = self.pair_scratch.split_at_mut(split.div_ceil(LANES));
             let (state, pc) = (&state, &pc);
+            let [blk_lo, blk_hi] = &mut self.pair_blocks;
             fork.join(
-                || pair_laws(law, state, pc, lo, h_lo, 0, sc_lo, dt, |a0, out| keep(o_lo, a0, out)),
-                || pair_laws(law, state, pc, hi, h_hi, s_cut, sc_hi, dt, |a0, out| keep(o_hi, a0, out)),
+                || pair_laws(law, state, pc, lo, h_lo, 0, sc_lo, blk_lo, dt, |a0, out| keep(o_lo, a0, out)),
+                || pair_laws(law, state, pc, hi, h_hi, s_cut, sc_hi, blk_hi, dt, |a0, out| keep(o_hi, a0, out)),
             );
             let mut scatter = Scatter { key: pc.key, touching, force, torque, collision, sums: &mut sums };
             for (a, out) in self.pair_out[..n_touch].iter().enumerate() {
@@ -142,7 +143,7 @@ pub struct PairOut {
 
 /// [`PairOut`] of four contacts, in lanes (what the law pass leaves the scatter of its block).
 #[derive(Clone, Copy, Debug, Default)]
-struct PairOutX4 {
+pub(super) struct PairOutX4 {
     force: V4,
     torque_i: V4,
     torque_j: V4,
@@ -240,6 +241,27 @@ fn keep(dst: &mut [PairOut], a0: usize, out: &[PairOutX4]) {
     }
 }
 
+/// The working buffers of one block of the pair laws (one per thread; in the world, so a step
+/// does not clear them).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct PairBlock<H: Copy> {
+    kin: [KinematicsX4; BLOCK],
+    hist: [[H; LANES]; BLOCK],
+    slots: [[usize; LANES]; BLOCK],
+    out: [PairOutX4; BLOCK],
+}
+
+impl<H: Copy + Default> PairBlock<H> {
+    pub(super) fn new() -> Self {
+        PairBlock {
+            kin: [KinematicsX4::default(); BLOCK],
+            hist: [[H::default(); LANES]; BLOCK],
+            slots: [[0; LANES]; BLOCK],
+            out: [PairOutX4::default(); BLOCK],
+        }
+    }
+}
+
 /// Chunks of four contacts per block: the kinematics, histories and results of a block stay in
 /// L1 between its passes, and each pass is a short loop whose chunks the core overlaps (one
 /// loop with everything in it keeps a single chunk's chain of square roots and divisions in
@@ -260,16 +282,14 @@ fn pair_laws<L: ContactLaw, const N: usize, const C: usize>(
     history: &mut [L::History],
     s0: usize,
     scratch: &mut [ScratchX4],
+    blk: &mut PairBlock<L::History>,
     dt: f64,
     mut sink: impl FnMut(usize, &[PairOutX4]),
 ) {
     let inv_dt = 1.0 / dt;
     let n = touching.len();
     let n_chunks = n.div_ceil(LANES);
-    let mut kin = [KinematicsX4::default(); BLOCK];
-    let mut hist = [[L::History::default(); LANES]; BLOCK];
-    let mut slots = [[0usize; LANES]; BLOCK];
-    let mut out = [PairOutX4::default(); BLOCK];
+    let PairBlock { kin, hist, slots, out } = blk;
     let mut c0 = 0usize;
     while c0 < n_chunks {
         let nb = (n_chunks - c0).min(BLOCK);

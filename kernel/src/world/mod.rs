@@ -57,8 +57,10 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     /// What the ledger pass needs of the open pair `active_pairs[a]`, at a (contiguous, so the
     /// pass after the kick streams through it).
     pair_scratch: [ScratchX4; C],
-    /// What each open pair's law gives the scatter, at a (contact order).
+    /// What each open pair's law gives the scatter, at a (contact order; two threads only).
     pair_out: [ball_ball::PairOut; C],
+    /// The pair laws' block buffers, one per half.
+    pair_blocks: [ball_ball::PairBlock<L::History>; 2],
     /// Open wall contacts of this step, in ball then slot order: (ball << 2) | slot, and what
     /// the ledger pass needs of each (3 per ball at most, stored flat).
     wall_open: [[u32; 3]; N],
@@ -122,6 +124,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             n_active_pairs: 0,
             pair_scratch: [ScratchX4::default(); C],
             pair_out: [ball_ball::PairOut::default(); C],
+            pair_blocks: [ball_ball::PairBlock::new(), ball_ball::PairBlock::new()],
             wall_open: [[0; 3]; N],
             wall_scratch: [ScratchX4::default(); N],
             wall_delta: [[0.0; 3]; N],
