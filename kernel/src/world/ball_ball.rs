@@ -18,7 +18,6 @@ use crate::state::{Axes, Balls};
 impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     pub(super) fn rebuild(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {
         let n = self.balls.len;
-        detect::sort_by_x(&mut self.order[..n], &self.balls.position.x);
         let (old, new) = if self.current == 0 {
             let (a, b) = self.pairs.split_at_mut(1);
             (&a[0], &mut b[0])
@@ -26,7 +25,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let (a, b) = self.pairs.split_at_mut(1);
             (&b[0], &mut a[0])
         };
-        if let Err(needed) = detect::build_pairs(&self.balls, &self.order[..n], self.skin, self.r_max, new) {
+        if let Err(needed) = detect::build_pairs_binned(&self.balls, &mut self.order[..n], &mut self.bins, self.skin, self.r_max, new) {
             return Err(StepError::ContactCapacity { needed, capacity: C, step: step_no });
         }
         let laws = &self.laws;

@@ -22,6 +22,7 @@ pub use stats::{DriveStats, JarProbe, WorkCounters};
 use crate::collisions::CollisionStats;
 use crate::contacts::{PairTable, ScratchX4, WallTable};
 use crate::error::{CommandError, ConfigError, StepError};
+use crate::detect;
 use crate::fill;
 use crate::grid::CellGrid;
 use crate::jar::JarMotion;
@@ -47,6 +48,8 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     /// Positions at the last neighbour build.
     build_position: Axes<N>,
     order: [u32; N],
+    /// The broad phase's grid of cells.
+    bins: detect::Bins<N>,
     skin: f64,
     r_max: f64,
     needs_rebuild: bool,
@@ -115,6 +118,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             jar_drift_velocity: Vec3::ZERO,
             build_position: Axes::ZERO,
             order,
+            bins: detect::Bins::EMPTY,
             skin: 0.0,
             r_max: 0.0,
             needs_rebuild: true,
