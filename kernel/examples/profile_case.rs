@@ -6,6 +6,8 @@
 //! (CASE: a, b, c — the kernel cases — or lc, d — the LIGGGHTS set-up's other cases).
 #[path = "../benches/common/mod.rs"]
 mod common;
+#[path = "../benches/common/spin.rs"]
+mod spin;
 use std::time::Instant;
 
 /// The host's second thread (THREADS=2): rayon's pool.
@@ -28,6 +30,9 @@ fn main() {
                 std::process::exit(2);
             };
             let threads = std::env::var("THREADS").ok().and_then(|s| s.parse::<usize>().ok()).unwrap_or(1);
+            // THREADS=2: rayon's pool; SPIN=1 with it: a spinning second thread.
+            let spin = std::env::var("SPIN").is_ok_and(|v| v == "1");
+            let pair = (threads > 1 && spin).then(spin::SpinPair::new);
             let reps = std::env::var("REPS").ok().and_then(|s| s.parse::<usize>().ok()).unwrap_or(1).max(1);
             let skin: Option<f64> = std::env::var("SKIN").ok().and_then(|s| s.parse().ok());
             // Blocks of 50 steps, each run `reps` times from the same state (the trajectory is
@@ -47,7 +52,9 @@ fn main() {
                 for (k, b) in best.iter_mut().enumerate() {
                     let m = block.min(steps - k as u64 * block);
                     let tb = Instant::now();
-                    if threads > 1 {
+                    if let Some(p) = &pair {
+                        w.run_with(m, p).unwrap();
+                    } else if threads > 1 {
                         w.run_with(m, &Pool).unwrap();
                     } else {
                         w.run(m).unwrap();
