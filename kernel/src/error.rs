@@ -29,6 +29,9 @@ pub enum ConfigError {
     BallDoesNotFit { index: usize, overlaps_ball: Option<usize> },
     /// The requested number of balls cannot be placed without overlap in the jar.
     FillDoesNotFit { requested: usize, sites: usize },
+    /// The mesh wall refuses the balls (beyond the grid's reach, too large for the mesh or for
+    /// a concave crease of a smooth patch).
+    Mesh(crate::mesh::MeshError),
 }
 
 impl fmt::Display for ConfigError {
@@ -66,6 +69,7 @@ impl fmt::Display for ConfigError {
                 f,
                 "{requested} balls do not fit the jar: the densest lattice placement found has {sites} sites"
             ),
+            ConfigError::Mesh(e) => write!(f, "mesh wall: {e}"),
         }
     }
 }
@@ -103,6 +107,8 @@ pub enum StepError {
     ContactCapacity { needed: usize, capacity: usize, step: u64 },
     /// A ball went through a wall (overlap larger than its radius).
     Escaped { ball: usize, step: u64 },
+    /// A ball touches more smooth patches of the mesh wall than it has wall slots.
+    WallContacts { ball: usize, found: usize, capacity: usize, step: u64 },
     /// The world failed before; it must be rebuilt.
     Poisoned,
 }
@@ -120,6 +126,10 @@ impl fmt::Display for StepError {
             StepError::Escaped { ball, step } => {
                 write!(f, "ball {ball} passed through a jar wall at step {step}")
             }
+            StepError::WallContacts { ball, found, capacity, step } => write!(
+                f,
+                "ball {ball} touches {found} smooth patches of the mesh wall at step {step}: at most {capacity} (its wall slots)"
+            ),
             StepError::Poisoned => write!(f, "the world failed in an earlier step and cannot go on"),
         }
     }

@@ -2,7 +2,8 @@
 //! of the raw state after a fixed scene), twice in one process, and across a snapshot.
 
 use millstone_kernel::fill::ball_count_for_fill;
-use millstone_kernel::snapshot::StateVisitor;
+mod common;
+use common::Tape;
 use millstone_kernel::{Coefficients, HertzMindlin, World, WorldConfig};
 
 type Mill = World<64, 1024, HertzMindlin>;
@@ -38,28 +39,6 @@ fn same_run_twice_in_one_process() {
     b.run(30_000).unwrap();
     assert_eq!(a.state_hash(), b.state_hash());
     assert_eq!(a.ledger().total, b.ledger().total);
-}
-
-#[derive(Default)]
-struct Tape {
-    values: Vec<u64>,
-    read: Option<usize>,
-}
-impl StateVisitor for Tape {
-    fn f64(&mut self, x: &mut f64) {
-        let mut b = x.to_bits();
-        self.u64(&mut b);
-        *x = f64::from_bits(b);
-    }
-    fn u64(&mut self, x: &mut u64) {
-        match &mut self.read {
-            None => self.values.push(*x),
-            Some(k) => {
-                *x = self.values[*k];
-                *k += 1;
-            }
-        }
-    }
 }
 
 #[test]

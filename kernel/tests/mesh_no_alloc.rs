@@ -1,7 +1,8 @@
-//! Reading, validating and indexing a mesh and querying contacts allocate nothing.
+//! Reading, validating and indexing a mesh, querying contacts and stepping a world whose wall
+//! is the mesh allocate nothing.
 
-use millstone_kernel::mesh::{MeshContact, MeshOptions, MeshWall};
-use millstone_kernel::Vec3;
+use millstone_kernel::mesh::{HistoryCarry, MeshContact, MeshOptions, MeshWall, WallMesh};
+use millstone_kernel::{Coefficients, HertzMindlin, Vec3, World, WorldConfig};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -48,6 +49,20 @@ fn read_index_and_query_allocate_nothing() {
             let after = ALLOCATIONS.load(Ordering::SeqCst);
             assert!(total > 1000 && ok, "the sweep must touch the walls ({total})");
             assert_eq!(after - before, 0, "the mesh code allocated {} times", after - before);
+            // A world whose wall is the mesh: set, filled, driven, without allocating (the
+            // world's box and the leaked mesh are made before counting).
+            let cfg = WorldConfig::default();
+            let mut world = Box::new(World::<32, 512, HertzMindlin>::new(cfg, cfg.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
+            let wide = MeshOptions::new(0.006);
+            let m: &'static dyn WallMesh = Box::leak(Box::new(MeshWall::<524, 4096, 131072>::from_stl(STL, &wide).unwrap()));
+            let before = ALLOCATIONS.load(Ordering::SeqCst);
+            world.set_mesh(m, HistoryCarry::PerTriangle).unwrap();
+            world.fill(24, 0.01, 3).unwrap();
+            world.set_rpm(600.0).unwrap();
+            world.run(20_000).unwrap();
+            let after = ALLOCATIONS.load(Ordering::SeqCst);
+            assert!(world.collisions().ball_wall.count > 0, "the balls must hit the mesh");
+            assert_eq!(after - before, 0, "the world with a mesh allocated {} times", after - before);
             // The counter works: this allocates.
             let v = vec![1u8; 10];
             assert!(ALLOCATIONS.load(Ordering::SeqCst) > after && v.len() == 10);

@@ -178,7 +178,17 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     /// whose plane is farther than r or whose nearest point is farther than r.
     #[inline]
     pub fn contacts(&self, centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
-        let cand = self.grid.candidates(centre);
+        self.contacts_among(self.grid.candidates(centre), centre, radius, out)
+    }
+
+    /// Like [`MeshWall::contacts`], over the triangles `cand` only (any order, duplicates not
+    /// allowed): the same contacts as [`MeshWall::contacts`] when `cand` holds every triangle
+    /// within `radius` of `centre` (e.g. a list from [`MeshWall::near_triangles`] built within
+    /// `radius + skin` of a point less than `skin` away). The result does not depend on the
+    /// order of `cand` (ties go to the face region, then the lower triangle id), except for the
+    /// order of `out`.
+    #[inline]
+    pub fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
         if cand.is_empty() {
             return 0;
         }
@@ -209,7 +219,7 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             let slot = out[..n].iter().position(|o| o.patch == patch);
             if let Some(k) = slot {
                 let (ko, lb) = (key(&out[k]), dp * dp);
-                if ko < lb - tie || (ko <= lb + tie && out[k].region == Region::Face) {
+                if ko < lb - tie || (ko <= lb + tie && out[k].region == Region::Face && out[k].triangle < t as u32) {
                     continue;
                 }
             }
@@ -253,11 +263,11 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
                     MeshContact { distance: d2, normal: Vec3::ZERO, point: q, triangle: t as u32, patch, region }
                 }
             };
-            // 1. One contact per patch: the nearest (ties: face, then the first in the cell's
-            // order).
+            // 1. One contact per patch: the nearest (ties: face, then the lower triangle id).
             if let Some(k) = slot {
                 let (kc, ko) = (key(&c), key(&out[k]));
-                let nearer = kc < ko - tie || (kc <= ko + tie && c.region == Region::Face && out[k].region != Region::Face);
+                let (cf, of) = (c.region == Region::Face, out[k].region == Region::Face);
+                let nearer = kc < ko - tie || (kc <= ko + tie && (cf & !of || cf == of && c.triangle < out[k].triangle));
                 if nearer {
                     out[k] = c;
                 }
@@ -304,6 +314,29 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             }
         }
         found
+    }
+
+    /// The triangles that may lie within `reach` of `centre` (jar frame), for a per-ball list
+    /// (a Verlet list of the wall): written to `out` in the grid cell's order. A superset of the
+    /// triangles nearer than `reach` (the same lower bounds as the query: plane distance, and
+    /// beyond an edge line √(dp² + s²)); `reach` ≤ the grid's reach. `None` when more than
+    /// `out.len()` qualify (query the grid then).
+    pub fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32]) -> Option<usize> {
+        let m = &self.mesh;
+        let r2 = reach * reach;
+        let mut n = 0usize;
+        for &t in self.grid.candidates(centre) {
+            let pl = &m.plane[t as usize];
+            let dp = pl[0] * centre.x + pl[1] * centre.y + pl[2] * centre.z - pl[3];
+            let ep = &m.edge_planes[t as usize];
+            let s = |k: usize| ep[k][0] * centre.x + ep[k][1] * centre.y + ep[k][2] * centre.z - ep[k][3];
+            let s_max = s(0).max(s(1)).max(s(2)).max(0.0);
+            if dp * dp + s_max * s_max < r2 {
+                *out.get_mut(n)? = t;
+                n += 1;
+            }
+        }
+        Some(n)
     }
 
     /// Whether triangle u contains the edge or vertex of contact c (by welded vertex ids).

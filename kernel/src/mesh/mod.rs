@@ -32,8 +32,49 @@ pub use contact::{HistoryCarry, MeshContact, MeshWall, Region};
 pub use index::TriGrid;
 pub use trimesh::{stadium, TriMesh};
 
-use crate::math::PI;
+use crate::math::{Vec3, PI};
 use core::fmt;
+
+/// What the world needs of a mesh wall, whatever its capacities (implemented by every
+/// [`MeshWall`]): the world holds one as `&'static dyn WallMesh` (see `World::set_mesh`), so a
+/// world's type does not depend on the mesh's capacities.
+pub trait WallMesh: Sync {
+    /// [`MeshWall::contacts`].
+    fn contacts(&self, centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize;
+    /// [`MeshWall::contacts_among`].
+    fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize;
+    /// [`MeshWall::near_triangles`].
+    fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32]) -> Option<usize>;
+    /// The largest ball radius (plus skin) the grid answers for [m].
+    fn reach(&self) -> f64;
+    /// [`MeshWall::contains_ball`].
+    fn contains_ball(&self, p: Vec3, r: f64) -> bool;
+    /// [`MeshWall::check_ball`].
+    fn check_ball(&self, r: f64) -> Result<(), MeshError>;
+}
+
+impl<const T: usize, const G: usize, const R: usize> WallMesh for MeshWall<T, G, R> {
+    #[inline]
+    fn contacts(&self, centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
+        MeshWall::contacts(self, centre, radius, out)
+    }
+    #[inline]
+    fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
+        MeshWall::contacts_among(self, cand, centre, radius, out)
+    }
+    fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32]) -> Option<usize> {
+        MeshWall::near_triangles(self, centre, reach, out)
+    }
+    fn reach(&self) -> f64 {
+        self.grid().reach()
+    }
+    fn contains_ball(&self, p: Vec3, r: f64) -> bool {
+        MeshWall::contains_ball(self, p, r)
+    }
+    fn check_ball(&self, r: f64) -> Result<(), MeshError> {
+        MeshWall::check_ball(self, r)
+    }
+}
 
 /// How a mesh is read and indexed.
 #[derive(Clone, Copy, Debug, PartialEq)]

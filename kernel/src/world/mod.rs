@@ -12,11 +12,13 @@ pub mod config;
 mod integrate;
 mod lanes_io;
 mod ledger_pass;
+mod mesh_walls;
 mod snapshot;
 pub mod stats;
 mod step;
 
 pub use config::{BallInit, Drag, WorldConfig};
+pub use mesh_walls::MESH_LIST;
 pub use stats::{DriveStats, JarProbe, WorkCounters};
 
 use crate::collisions::CollisionStats;
@@ -70,6 +72,8 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     wall_near: [u32; N],
     n_wall_open: usize,
     walls: WallTable<L::History, N>,
+    /// The triangle-mesh wall, if any (it replaces the analytic walls), and its per-ball state.
+    mesh: mesh_walls::MeshWalls<N>,
     /// Drag force on each ball this step [N] (only when drag is on).
     drag_force: Axes<N>,
     /// Mid-step velocities ½(v_before + v_after) of the last kick, for the ledger.
@@ -131,6 +135,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             wall_near: [0; N],
             n_wall_open: 0,
             walls: WallTable::new(),
+            mesh: mesh_walls::MeshWalls::new(),
             drag_force: Axes::ZERO,
             mid_velocity: Axes::ZERO,
             mid_angular_velocity: Axes::ZERO,
@@ -165,7 +170,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             }
         }
         self.cfg.check_time_step(b.radius)?;
-        if !self.cfg.walls.contains_ball(&self.cfg.jar, b.position - self.jar_position, b.radius) {
+        if self.mesh.wall.is_some() {
+            self.mesh.admit(b.position - self.jar_position, b.radius, index)?;
+        } else if !self.cfg.walls.contains_ball(&self.cfg.jar, b.position - self.jar_position, b.radius) {
             return Err(ConfigError::BallDoesNotFit { index, overlaps_ball: None });
         }
         for j in 0..index {

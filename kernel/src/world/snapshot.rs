@@ -100,6 +100,12 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 if w.active[i][slot] {
                     w.history[i][slot].visit(v);
                     w.collision[i][slot].visit(v);
+                    if self.mesh.wall.is_some() {
+                        // The mesh contact's key (patch or triangle); absent for analytic walls.
+                        let mut k = self.mesh.key[i][slot] as u64;
+                        v.u64(&mut k);
+                        self.mesh.key[i][slot] = k as u32;
+                    }
                 } else {
                     w.history[i][slot] = L::History::default();
                 }
@@ -154,6 +160,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             }
         }
         self.build_position = self.balls.position;
+        self.mesh.stale = true;
         self.refresh_stored();
         Ok(())
     }

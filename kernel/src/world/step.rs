@@ -112,7 +112,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         self.n_active_pairs = 0;
         self.ball_ball_contacts(step_no, &mut flows.ball_ball, &mut elastic, timer, fork);
         timer.enter(Stage::WallTests);
-        self.wall_tests(step_no, &mut flows.ball_wall)?;
+        if self.mesh.wall.is_some() {
+            self.wall_tests_mesh(step_no, &mut flows.ball_wall)?;
+        } else {
+            self.wall_tests(step_no, &mut flows.ball_wall)?;
+        }
         self.wall_laws(&mut flows.ball_wall, &mut elastic, &mut wall_spring, &mut wall_damp, &mut torque_eq24, timer);
 
         // Body forces: air drag, relative to the air that moves with the jar.

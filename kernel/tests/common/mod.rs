@@ -136,3 +136,27 @@ fn measure(w: &mut World<8, 64, HertzMindlin>, overlap: impl Fn(&World<8, 64, He
         steps,
     }
 }
+
+/// A snapshot visitor that records every value, then (with `read` set) plays them back.
+#[derive(Default)]
+pub struct Tape {
+    pub values: Vec<u64>,
+    pub read: Option<usize>,
+}
+impl millstone_kernel::snapshot::StateVisitor for Tape {
+    fn f64(&mut self, x: &mut f64) {
+        let mut b = x.to_bits();
+        self.u64(&mut b);
+        *x = f64::from_bits(b);
+    }
+    fn u64(&mut self, x: &mut u64) {
+        match &mut self.read {
+            None => self.values.push(*x),
+            Some(k) => {
+                *x = self.values[*k];
+                *k += 1;
+            }
+        }
+    }
+}
+

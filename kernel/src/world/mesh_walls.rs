@@ -1,0 +1,207 @@
+//! The wall tests of a triangle-mesh wall ([`World::set_mesh`]): which balls touch which smooth
+//! patches of the mesh, written to the same open-contact arrays as the analytic wall's
+//! [`World::wall_tests`], so the wall laws, the ledger pass, the jar's force and Eq. (24) torque
+//! and the collision counting are the analytic wall's, unchanged.
+//!
+//! **Slots.** A ball has three wall slots (the analytic wall's, [`crate::contacts::WallTable`]).
+//! With a mesh, a slot holds one de-duplicated mesh contact (one per smooth patch, module
+//! [`crate::mesh::contact`]) and stores its history key: the patch, or the triangle when the
+//! history is reset per triangle ([`HistoryCarry`]). From one step to the next a contact keeps its
+//! slot (its tangential history and its collision accumulator) while its key is found again; a
+//! key no longer found ends the contact (its collision is counted); a new key takes the lowest
+//! free slot, the new contacts taken in increasing key order. The open contacts of a ball are
+//! emitted in slot order, balls in index order. A ball touching more than three patches at once
+//! is an error ([`StepError::WallContacts`]); the stadium's corners have two.
+//!
+//! **Per-ball triangle lists** (a Verlet list of the wall). Each ball keeps the triangles within
+//! r + s of where it was, in the jar frame, when the list was built, s = min(skin fraction × the
+//! largest radius, the grid's reach − the largest radius); while the ball has moved less than s
+//! (in the jar frame) no other triangle can be within r, so the query reads the list only, and a
+//! ball whose list is empty costs one distance test. The contacts are the same as the grid
+//! query's, bit for bit (the query does not depend on the order or the superset of its
+//! candidates), so the results do not depend on s. A list longer than [`MESH_LIST`] falls back to
+//! the grid's cell for that ball until it is rebuilt.
+
+use super::World;
+use crate::collisions::CollisionAccumulator;
+use crate::error::{ConfigError, StepError};
+use crate::law::ContactLaw;
+use crate::ledger::Channels;
+use crate::math::Vec3;
+use crate::mesh::{HistoryCarry, MeshContact, WallMesh};
+use crate::state::Axes;
+
+/// Triangles a ball's list holds (beyond: the grid's cell is read).
+pub const MESH_LIST: usize = 60;
+/// `len` of a list that overflowed.
+const OVERFLOW: u8 = u8::MAX;
+/// Wall slots per ball.
+const SLOTS: usize = 3;
+
+/// A world's mesh wall and its per-ball state.
+pub(super) struct MeshWalls<const N: usize> {
+    pub(super) wall: Option<&'static dyn WallMesh>,
+    pub(super) carry: HistoryCarry,
+    /// History key of each open wall slot (patch or triangle).
+    pub(super) key: [[u32; SLOTS]; N],
+    list: [[u32; MESH_LIST]; N],
+    len: [u8; N],
+    /// Jar-frame centre at the list's build.
+    built_at: Axes<N>,
+    /// Skin the lists were built with [m]; every list is rebuilt when it changes.
+    skin: f64,
+    /// Every list must be rebuilt (new mesh, new balls, restored state).
+    pub(super) stale: bool,
+    /// Largest radius the mesh has accepted ([`WallMesh::check_ball`]) [m].
+    checked_radius: f64,
+}
+
+impl<const N: usize> MeshWalls<N> {
+    pub(super) fn new() -> Self {
+        MeshWalls {
+            wall: None,
+            carry: HistoryCarry::WithinPatch,
+            key: [[0; SLOTS]; N],
+            list: [[0; MESH_LIST]; N],
+            len: [0; N],
+            built_at: Axes::ZERO,
+            skin: 0.0,
+            stale: true,
+            checked_radius: 0.0,
+        }
+    }
+
+    /// The checks of a new ball (jar-frame centre p, radius r) against the mesh, if there is one.
+    pub(super) fn admit(&mut self, p: Vec3, r: f64, index: usize) -> Result<(), ConfigError> {
+        let Some(m) = self.wall else { return Ok(()) };
+        if r > self.checked_radius {
+            m.check_ball(r).map_err(ConfigError::Mesh)?;
+            self.checked_radius = r;
+        }
+        if !m.contains_ball(p, r) {
+            return Err(ConfigError::BallDoesNotFit { index, overlaps_ball: None });
+        }
+        self.stale = true;
+        Ok(())
+    }
+}
+
+impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
+    /// Replaces the jar's analytic walls by a triangle mesh in the jar frame (it moves with the
+    /// jar); `carry` says whether a contact's tangential history follows it across the triangles
+    /// of a smooth patch or starts again on each triangle. Set it before adding balls (an error
+    /// otherwise). The mesh is shared, never copied: a `&'static` (a `static`, or a leaked box on
+    /// a host). Fill, the occupancy maps and the fill ratio still use the configuration's
+    /// [`crate::Stadium`]; every ball added is checked against the mesh.
+    pub fn set_mesh(&mut self, mesh: &'static dyn WallMesh, carry: HistoryCarry) -> Result<(), ConfigError> {
+        if self.balls.len > 0 {
+            return Err(ConfigError::Invalid {
+                what: "mesh",
+                key: "balls",
+                value: self.balls.len as f64,
+                expected: "0: set the mesh before adding balls",
+            });
+        }
+        self.mesh = MeshWalls::new();
+        self.mesh.wall = Some(mesh);
+        self.mesh.carry = carry;
+        Ok(())
+    }
+
+    /// The mesh wall, if the world has one.
+    pub fn mesh(&self) -> Option<&'static dyn WallMesh> {
+        self.mesh.wall
+    }
+
+    /// Wall tests against the mesh: the open wall contacts of this step (ball then slot order)
+    /// with overlap and normal, as [`World::wall_tests`] does for the analytic walls.
+    #[inline(never)]
+    pub(super) fn wall_tests_mesh(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {
+        let Some(mesh) = self.mesh.wall else { return Ok(()) };
+        let law = &self.laws.ball_wall;
+        let x_jar = self.jar_position;
+        let b = &self.balls;
+        let w = &mut self.walls;
+        let ms = &mut self.mesh;
+        let carry = ms.carry;
+        let n = b.len;
+        let skin = self.skin.min(mesh.reach() - self.r_max).max(0.0);
+        if skin != ms.skin {
+            ms.skin = skin;
+            ms.stale = true;
+        }
+        let stale = ms.stale;
+        ms.stale = false;
+        let mut open = 0usize;
+        let mut out = [MeshContact::NONE; SLOTS + 1];
+        for i in 0..n {
+            let p = b.position.get(i) - x_jar;
+            let ri = b.radius[i];
+            let moved = p - ms.built_at.get(i);
+            if stale || !(moved.norm2() <= skin * skin) {
+                ms.built_at.set(i, p);
+                ms.len[i] = match mesh.near_triangles(p, ri + skin, &mut ms.list[i]) {
+                    Some(k) => k as u8,
+                    None => OVERFLOW,
+                };
+            }
+            let len = ms.len[i];
+            let act = w.active[i];
+            if len == 0 && !(act[0] | act[1] | act[2]) {
+                continue;
+            }
+            let found = if len == OVERFLOW || skin == 0.0 {
+                mesh.contacts(p, ri, &mut out)
+            } else {
+                mesh.contacts_among(&ms.list[i][..len as usize], p, ri, &mut out)
+            };
+            if found > SLOTS {
+                return Err(StepError::WallContacts { ball: i, found, capacity: SLOTS, step: step_no });
+            }
+            let cs = &mut out[..found];
+            cs.sort_unstable_by_key(|c| c.history_key(carry));
+            // Contacts whose key is gone end (their collision is counted).
+            for s in 0..SLOTS {
+                if w.active[i][s] && !cs.iter().any(|c| c.history_key(carry) == ms.key[i][s]) {
+                    w.active[i][s] = false;
+                    ch.spring_term += law.separate(&w.history[i][s]).spring_term;
+                    self.collisions.ball_wall.record(&w.collision[i][s], step_no);
+                    w.history[i][s] = L::History::default();
+                }
+            }
+            // Each contact to its slot: the one holding its key, else the lowest free one.
+            let mut at: [Option<(f64, Vec3)>; SLOTS] = [None; SLOTS];
+            for c in cs.iter() {
+                let delta = ri - c.distance;
+                if !(delta < ri) {
+                    return Err(StepError::Escaped { ball: i, step: step_no });
+                }
+                let k = c.history_key(carry);
+                let s = match (0..SLOTS).find(|&s| w.active[i][s] && ms.key[i][s] == k) {
+                    Some(s) => s,
+                    None => {
+                        // A free slot exists: at most SLOTS contacts, and the gone ones ended.
+                        let s = (0..SLOTS).find(|&s| !w.active[i][s]).unwrap_or(0);
+                        w.active[i][s] = true;
+                        ms.key[i][s] = k;
+                        w.history[i][s] = L::History::default();
+                        w.collision[i][s] = CollisionAccumulator { start_step: step_no, ..CollisionAccumulator::default() };
+                        s
+                    }
+                };
+                at[s] = Some((delta, c.normal));
+            }
+            for (s, a) in at.iter().enumerate() {
+                if let Some((delta, nrm)) = *a {
+                    self.wall_open.as_flattened_mut()[open] = ((i as u32) << 2) | s as u32;
+                    self.wall_delta.as_flattened_mut()[open] = delta;
+                    self.wall_normal.as_flattened_mut()[open] = nrm;
+                    open += 1;
+                }
+            }
+        }
+        self.n_wall_open = open;
+        self.counters.open_ball_wall = open as u64;
+        Ok(())
+    }
+}
