@@ -6,6 +6,7 @@ pub mod error;
 pub mod fit;
 pub mod fsutil;
 pub mod master;
+pub mod mesh;
 pub mod plots;
 pub mod predict;
 pub mod reproduce;

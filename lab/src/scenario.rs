@@ -43,6 +43,22 @@ pub struct JarSection {
     pub amplitude_m: f64,
     /// Largest |dΩ/dt| of the rpm ramp [rad/s²].
     pub ramp_rad_s2: f64,
+    /// A triangle-mesh wall (ASCII or binary STL, jar frame: centred like the stadium, normals
+    /// into the jar) in place of the analytic stadium; relative to the scenario file's folder.
+    /// The stadium's dimensions still give the fill lattice, the maps and the fill volume.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh_file: Option<PathBuf>,
+    /// Metres per file unit (1 for metres, 0.001 for millimetres); default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh_scale: Option<f64>,
+    /// A wall contact's tangential history across the triangles of a smooth patch: "carry"
+    /// (one contact per patch, the default) or "reset" (a new contact on each triangle).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh_history: Option<String>,
+    /// Triangles joined at less than this angle form one smooth patch (one contact) [deg];
+    /// default 20; 0.256 is LIGGGHTS' coplanarity (each facet of a curved wall its own patch).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh_smooth_angle_deg: Option<f64>,
 }
 
 impl Default for JarSection {
@@ -54,6 +70,10 @@ impl Default for JarSection {
             depth_m: s.depth_m,
             amplitude_m: 0.017,
             ramp_rad_s2: 500.0,
+            mesh_file: None,
+            mesh_scale: None,
+            mesh_history: None,
+            mesh_smooth_angle_deg: None,
         }
     }
 }
@@ -202,7 +222,14 @@ impl Scenario {
 
     /// Parses and checks scenario text; `file` names it in errors.
     pub fn parse(text: &str, file: &Path) -> Result<Scenario, LabError> {
-        let s: Scenario = toml::from_str(text).map_err(|e| LabError::Toml { file: file.to_path_buf(), message: e.to_string() })?;
+        let mut s: Scenario = toml::from_str(text).map_err(|e| LabError::Toml { file: file.to_path_buf(), message: e.to_string() })?;
+        // The mesh file: relative to the scenario's folder, kept absolute (the scenario is
+        // written again elsewhere: sweep cases, seeds, checkpoints).
+        if let Some(m) = &s.jar.mesh_file {
+            let joined = file.parent().unwrap_or(Path::new(".")).join(m);
+            let abs = joined.canonicalize().map_err(|e| invalid(file, "jar.mesh_file", format!("\"{}\"", m.display()), &format!("a readable STL file ({}: {e})", joined.display())))?;
+            s.jar.mesh_file = Some(abs);
+        }
         s.validate(file)?;
         Ok(s)
     }
@@ -215,6 +242,7 @@ impl Scenario {
         check(file, "jar.depth_m", j.depth_m, j.depth_m > 0.0, "finite and > 0")?;
         check(file, "jar.amplitude_m", j.amplitude_m, j.amplitude_m >= 0.0, "finite and >= 0")?;
         check(file, "jar.ramp_rad_s2", j.ramp_rad_s2, j.ramp_rad_s2 > 0.0, "finite and > 0")?;
+        crate::mesh::validate(self, file)?;
         let b = &self.balls;
         check(file, "balls.diameter_m", b.diameter_m, b.diameter_m > 0.0, "finite and > 0")?;
         match (b.fill_ratio, b.count) {
@@ -385,8 +413,12 @@ impl Scenario {
         let mut s = self.clone();
         s.output = OutputSection::default();
         s.run.drive_s = 0.0;
-        let text = serde_json::to_string(&s).expect("scenario serialises");
-        fnv1a(text.as_bytes())
+        let mut text = serde_json::to_string(&s).expect("scenario serialises").into_bytes();
+        // The mesh's content, not only its path: an edited STL is another simulation.
+        if let Some(bytes) = s.jar.mesh_file.as_ref().and_then(|p| std::fs::read(p).ok()) {
+            text.extend_from_slice(&bytes);
+        }
+        fnv1a(&text)
     }
 
     /// Fingerprint of what the settling depends on: the scenario without its name, outputs,

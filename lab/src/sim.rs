@@ -59,7 +59,8 @@ impl Run {
         let cfg = scenario.world_config();
         let c = scenario.coefficient_values(file)?;
         let laws = scenario_laws(&scenario, &cfg, c).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?;
-        let world = Box::new(LabWorld::new(cfg, laws).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?);
+        let mut world = Box::new(LabWorld::new(cfg, laws).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?);
+        set_mesh(&mut world, &scenario, file)?;
         let (settle_steps, ramp_steps, drive_steps) = phase_steps(&scenario);
         Ok(Run { scenario, world, settle_steps, ramp_steps, drive_steps })
     }
@@ -138,8 +139,17 @@ pub fn build_world(s: &Scenario, file: &Path) -> Result<Box<LabWorld>, LabError>
     let config_err = |e| LabError::Config { file: file.to_path_buf(), source: e };
     let laws = scenario_laws(s, &cfg, c).map_err(config_err)?;
     let mut w = Box::new(LabWorld::new(cfg, laws).map_err(config_err)?);
+    set_mesh(&mut w, s, file)?;
     w.fill(s.ball_count(), s.balls.diameter_m, s.run.seed).map_err(config_err)?;
     Ok(w)
+}
+
+/// The scenario's mesh wall (`[jar] mesh_file`), if it has one, in place of the stadium's walls.
+fn set_mesh(w: &mut LabWorld, s: &Scenario, file: &Path) -> Result<(), LabError> {
+    if let Some((mesh, carry)) = crate::mesh::load(s, file)? {
+        w.set_mesh(mesh, carry).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?;
+    }
+    Ok(())
 }
 
 /// The scenario's contact laws: its extended model, or the paper's.

@@ -1,0 +1,120 @@
+//! `[jar] mesh_file`: the mesh keys checked with errors naming the file, the key and the value;
+//! the mesh's own errors (an open mesh, a jar in the wrong units, balls too large) surfaced the
+//! same way; a run on the shipped mesh.
+
+mod common;
+use common::{big, tmp};
+use millstone_lab::sim::{build_world, Run};
+use millstone_lab::Scenario;
+use std::path::{Path, PathBuf};
+
+const SHIPPED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../launch_configs/jar_stadium_64.stl");
+
+fn scenario(dir: &Path, jar_extra: &str, diameter: f64) -> PathBuf {
+    let text = format!(
+        r#"name = "m"
+[jar]
+straight_length_m = 0.03108
+end_radius_m = 0.020
+depth_m = 0.050
+amplitude_m = 0.017
+ramp_rad_s2 = 500.0
+{jar_extra}
+[balls]
+diameter_m = {diameter}
+count = 24
+[coefficients]
+set = "calibrated"
+[run]
+rpm = 600.0
+settle_s = 0.01
+drive_s = 0.02
+seed = 3
+[output]
+series_every_s = 0.002
+plots = false
+"#
+    );
+    let p = dir.join("m.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn load_err(p: &Path) -> String {
+    Scenario::load(p).err().expect("must be refused").to_string()
+}
+
+fn build_err(p: &Path) -> String {
+    let p = p.to_path_buf();
+    big(move || {
+        let s = Scenario::load(&p).unwrap();
+        build_world(&s, &p).err().expect("must be refused").to_string()
+    })
+}
+
+#[test]
+fn bad_mesh_keys_name_file_key_and_value() {
+    let d = tmp("mesh_keys");
+    std::fs::copy(SHIPPED, d.join("jar.stl")).unwrap();
+    for (extra, key, value) in [
+        ("mesh_file = \"nowhere.stl\"", "jar.mesh_file", "nowhere.stl"),
+        ("mesh_file = \"jar.stl\"\nmesh_scale = -1.0", "jar.mesh_scale", "-1"),
+        ("mesh_file = \"jar.stl\"\nmesh_scale = 0.0", "jar.mesh_scale", "0"),
+        ("mesh_file = \"jar.stl\"\nmesh_history = \"sometimes\"", "jar.mesh_history", "sometimes"),
+        ("mesh_file = \"jar.stl\"\nmesh_smooth_angle_deg = 200.0", "jar.mesh_smooth_angle_deg", "200"),
+        ("mesh_scale = 0.001", "jar.mesh_scale", "given"),
+        ("mesh_history = \"reset\"", "jar.mesh_history", "given"),
+    ] {
+        let e = load_err(&scenario(&d, extra, 0.01));
+        assert!(e.contains("m.toml") && e.contains(key) && e.contains(value), "expected {key} = {value} in: {e}");
+    }
+    // Relative to the scenario's folder, kept absolute.
+    let s = Scenario::load(&scenario(&d, "mesh_file = \"jar.stl\"\nmesh_history = \"reset\"", 0.01)).unwrap();
+    assert_eq!(s.jar.mesh_file.as_deref(), Some(d.join("jar.stl").canonicalize().unwrap().as_path()));
+}
+
+#[test]
+fn mesh_construction_errors_name_the_key_and_the_triangle() {
+    let d = tmp("mesh_build");
+    let text = std::fs::read_to_string(SHIPPED).unwrap();
+    // An open mesh: the last facet removed.
+    let cut = text[..text.rfind("  facet").unwrap()].to_string() + "endsolid\n";
+    std::fs::write(d.join("open.stl"), cut).unwrap();
+    let e = build_err(&scenario(&d, "mesh_file = \"open.stl\"", 0.01));
+    assert!(e.contains("m.toml") && e.contains("jar.mesh_file") && e.contains("open.stl") && e.contains("open"), "{e}");
+    assert!(e.contains("triangle") && e.contains("line"), "{e}");
+    // Metres read as millimetres: the mesh is 1000 times too small for the stadium.
+    std::fs::copy(SHIPPED, d.join("jar.stl")).unwrap();
+    let e = build_err(&scenario(&d, "mesh_file = \"jar.stl\"\nmesh_scale = 0.001", 0.01));
+    assert!(e.contains("jar.mesh_file") && e.contains("bounds") && e.contains("mesh_scale = 0.001"), "{e}");
+}
+
+#[test]
+fn the_shipped_mesh_scenario_builds_on_the_mesh() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch_configs/reference_mesh.toml");
+    let (balls, mesh) = big(move || {
+        let s = Scenario::load(&p).unwrap();
+        assert!(s.jar.mesh_file.as_ref().unwrap().ends_with("jar_stadium_64.stl"));
+        let w = build_world(&s, &p).unwrap();
+        (w.balls().len, w.mesh().is_some())
+    });
+    assert_eq!((balls, mesh), (24, true));
+}
+
+#[test]
+fn a_run_on_the_shipped_mesh_closes_its_ledger() {
+    let d = tmp("mesh_run");
+    let p = scenario(&d, &format!("mesh_file = \"{SHIPPED}\"\nmesh_history = \"reset\""), 0.01);
+    let (wall, residual, work) = big(move || {
+        let s = Scenario::load(&p).unwrap();
+        let mut run = Run::new(s, &p).unwrap();
+        assert!(run.world.mesh().is_some());
+        let n = run.total_steps();
+        run.advance(n).unwrap();
+        let c = run.world.collisions().ball_wall.count;
+        let l = run.world.ledger();
+        (c, l.residual(), l.total.jar_work)
+    });
+    assert!(wall > 10, "ball-wall collisions {wall}");
+    assert!(work > 0.0 && residual.abs() < 2e-3 * work, "residual {residual:e} of W_jar {work:e} J");
+}
