@@ -61,6 +61,17 @@ pub fn driven(case: &Case) -> Box<Mill> {
 /// bits) and restored from there on later runs, so profiling runs start at once.
 #[allow(dead_code)]
 pub fn driven_cached(case: &Case, tag: &str) -> Box<Mill> {
+    cached(case, tag, false)
+}
+
+/// Like [`driven_mesh`], cached as [`driven_cached`] is (in `/tmp/millstone-profile-<tag>-mesh.bin`).
+#[allow(dead_code)]
+pub fn driven_mesh_cached(case: &Case, tag: &str) -> Box<Mill> {
+    cached(case, tag, true)
+}
+
+#[allow(dead_code)]
+fn cached(case: &Case, tag: &str, mesh: bool) -> Box<Mill> {
     use millstone_kernel::snapshot::StateVisitor;
     struct Save(Vec<u64>);
     impl StateVisitor for Save {
@@ -82,19 +93,49 @@ pub fn driven_cached(case: &Case, tag: &str) -> Box<Mill> {
             self.1 += 1;
         }
     }
-    let path = format!("/tmp/millstone-profile-{tag}.bin");
+    let path = if mesh { format!("/tmp/millstone-profile-{tag}-mesh.bin") } else { format!("/tmp/millstone-profile-{tag}.bin") };
     if let Ok(bytes) = std::fs::read(&path) {
         let vals: Vec<u64> = bytes.chunks(8).map(|c| u64::from_le_bytes(c.try_into().unwrap())).collect();
         let cfg = WorldConfig { grid_every: 100, ..WorldConfig::default() };
         let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(case.coefficients).unwrap()).unwrap());
+        if mesh {
+            w.set_mesh(jar_mesh(case.diameter), millstone_kernel::mesh::HistoryCarry::WithinPatch).unwrap();
+        }
         if w.visit_state(&mut Load(vals, 0)).is_ok() {
             return w;
         }
     }
-    let mut w = driven(case);
+    let mut w = if mesh { driven_mesh(case) } else { driven(case) };
     let mut t = Save(Vec::new());
     w.visit_state(&mut t).unwrap();
     let bytes: Vec<u8> = t.0.iter().flat_map(|v| v.to_le_bytes()).collect();
     std::fs::write(&path, bytes).unwrap();
+    w
+}
+
+/// The shipped stadium mesh (64 segments per semicircle, 524 triangles), indexed for balls of
+/// `diameter` with the per-ball lists' skin (0.2 R), leaked: the world holds it as `&'static`.
+#[allow(dead_code)]
+pub fn jar_mesh(diameter: f64) -> &'static dyn millstone_kernel::mesh::WallMesh {
+    use millstone_kernel::mesh::{MeshOptions, MeshWall};
+    let opts = MeshOptions::new(0.6 * diameter);
+    let stl = include_bytes!("../../../launch_configs/jar_stadium_64.stl");
+    Box::leak(Box::new(MeshWall::<524, 4096, 131072>::from_stl(stl, &opts).unwrap()))
+}
+
+/// Like [`driven`], with the jar's walls the shipped mesh (history carried within a patch).
+#[allow(dead_code)]
+pub fn driven_mesh(case: &Case) -> Box<Mill> {
+    use millstone_kernel::mesh::HistoryCarry;
+    let cfg = WorldConfig { grid_every: 100, ..WorldConfig::default() };
+    let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(case.coefficients).unwrap()).unwrap());
+    w.set_mesh(jar_mesh(case.diameter), HistoryCarry::WithinPatch).unwrap();
+    let n = ball_count_for_fill(case.fill_ratio, TABLE4_JAR_VOLUME_M3, case.diameter);
+    w.fill(n, case.diameter, 1).unwrap();
+    w.run((0.2 / cfg.dt) as u64).unwrap();
+    w.set_rpm(case.rpm).unwrap();
+    let ramp = millstone_kernel::rpm_to_rad_s(case.rpm) / cfg.max_angular_acceleration_rad_s2;
+    w.run(((ramp + 0.2) / cfg.dt) as u64).unwrap();
+    w.reset_statistics();
     w
 }

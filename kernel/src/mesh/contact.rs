@@ -178,7 +178,7 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     /// whose plane is farther than r or whose nearest point is farther than r.
     #[inline]
     pub fn contacts(&self, centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
-        self.contacts_among(self.grid.candidates(centre), centre, radius, out)
+        self.query::<true>(self.grid.candidates(centre), centre, radius, out)
     }
 
     /// Like [`MeshWall::contacts`], over the triangles `cand` only (any order, duplicates not
@@ -189,6 +189,15 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     /// order of `out`.
     #[inline]
     pub fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
+        self.query::<false>(cand, centre, radius, out)
+    }
+
+    /// The query over `cand`; `F32_FIRST`: the f32 rejection before the exact edge test (worth
+    /// it over a grid cell, most of whose triangles are far; not over a per-ball list, whose
+    /// triangles that pass the plane test mostly touch). The same contacts either way (the f32
+    /// test is conservative).
+    #[inline]
+    fn query<const F32_FIRST: bool>(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
         if cand.is_empty() {
             return 0;
         }
@@ -227,11 +236,13 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             // distance from c is at least √(dp² + s_k²) for every s_k > 0 (s_k: how far c's
             // projection is beyond edge k). First in f32 from the triangle's 64-byte line, each
             // distance shrunk by the rounding margin (conservative).
-            let h = &m.hot[t];
-            let e = |k: usize| h[4 + 4 * k] * cx + h[5 + 4 * k] * cy + h[6 + 4 * k] * cz - h[7 + 4 * k];
-            let b = e(0).max(e(1)).max(e(2)) - m_32;
-            if b > 0.0 && (dp * dp) as f32 + b * b >= r2_32 {
-                continue;
+            if F32_FIRST {
+                let h = &m.hot[t];
+                let e = |k: usize| h[4 + 4 * k] * cx + h[5 + 4 * k] * cy + h[6 + 4 * k] * cz - h[7 + 4 * k];
+                let b = e(0).max(e(1)).max(e(2)) - m_32;
+                if b > 0.0 && (dp * dp) as f32 + b * b >= r2_32 {
+                    continue;
+                }
             }
             let nt = Vec3::new(pl[0], pl[1], pl[2]);
             // Edge planes: reject when the centre is more than r beyond an edge's line; all
@@ -283,6 +294,10 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
                 }
             }
         }
+        // Face contacts only (the common case): nothing more to do.
+        if out[..n].iter().all(|o| o.region == Region::Face) {
+            return found;
+        }
         // The kept edge/vertex contacts: distance and normal (dist > 0 since dp > 0).
         for o in out[..n].iter_mut() {
             if o.region != Region::Face {
@@ -317,13 +332,15 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     }
 
     /// The triangles that may lie within `reach` of `centre` (jar frame), for a per-ball list
-    /// (a Verlet list of the wall): written to `out` in the grid cell's order. A superset of the
-    /// triangles nearer than `reach` (the same lower bounds as the query: plane distance, and
-    /// beyond an edge line √(dp² + s²)); `reach` ≤ the grid's reach. `None` when more than
-    /// `out.len()` qualify (query the grid then).
-    pub fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32]) -> Option<usize> {
+    /// (a Verlet list of the wall): written to `out` in the grid cell's order, with a lower bound
+    /// of the distance from `centre` to the whole mesh (≤ `reach`). The list is a superset of the
+    /// triangles nearer than `reach`, by the query's own lower bounds of a triangle's distance
+    /// (the plane distance dp, and beyond an edge line √(dp² + s²)); `reach` ≤ the grid's reach.
+    /// `None` when more than `out.len()` qualify (query the grid then).
+    pub fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32]) -> Option<(usize, f64)> {
         let m = &self.mesh;
         let r2 = reach * reach;
+        let mut nearest2 = r2;
         let mut n = 0usize;
         for &t in self.grid.candidates(centre) {
             let pl = &m.plane[t as usize];
@@ -331,12 +348,14 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             let ep = &m.edge_planes[t as usize];
             let s = |k: usize| ep[k][0] * centre.x + ep[k][1] * centre.y + ep[k][2] * centre.z - ep[k][3];
             let s_max = s(0).max(s(1)).max(s(2)).max(0.0);
-            if dp * dp + s_max * s_max < r2 {
+            let d2 = dp * dp + s_max * s_max;
+            if d2 < r2 {
                 *out.get_mut(n)? = t;
                 n += 1;
+                nearest2 = nearest2.min(d2);
             }
         }
-        Some(n)
+        Some((n, sqrt(nearest2)))
     }
 
     /// Whether triangle u contains the edge or vertex of contact c (by welded vertex ids).

@@ -14,10 +14,11 @@
 //! is an error ([`StepError::WallContacts`]); the stadium's corners have two.
 //!
 //! **Per-ball triangle lists** (a Verlet list of the wall). Each ball keeps the triangles within
-//! r + s of where it was, in the jar frame, when the list was built, s = min(skin fraction × the
-//! largest radius, the grid's reach − the largest radius); while the ball has moved less than s
-//! (in the jar frame) no other triangle can be within r, so the query reads the list only, and a
-//! ball whose list is empty costs one distance test. The contacts are the same as the grid
+//! r + s of where it was, in the jar frame, when the list was built, s = min(¼ × skin fraction ×
+//! the largest radius, the grid's reach − the largest radius); while the ball has moved less than
+//! s (in the jar frame) no other triangle can be within r, so the query reads the list only. The
+//! build also bounds the ball's distance D to the whole mesh from below: while it has moved less
+//! than D − r it touches nothing and costs one distance test (the cheap reject). The contacts are the same as the grid
 //! query's, bit for bit (the query does not depend on the order or the superset of its
 //! candidates), so the results do not depend on s. A list longer than [`MESH_LIST`] falls back to
 //! the grid's cell for that ball until it is rebuilt.
@@ -35,6 +36,10 @@ use crate::state::Axes;
 pub const MESH_LIST: usize = 60;
 /// `len` of a list that overflowed.
 const OVERFLOW: u8 = u8::MAX;
+/// The lists' skin as a fraction of the neighbour list's (0.05 R by default): callgrind, case
+/// (b) over 2000 steps, wall tests 101.0 M instructions at 0.25, 104.7 M at 0.1, 110.7 M at 1
+/// (shorter lists against more rebuilds).
+const LIST_SKIN: f64 = 0.25;
 /// Wall slots per ball.
 const SLOTS: usize = 3;
 
@@ -46,6 +51,9 @@ pub(super) struct MeshWalls<const N: usize> {
     pub(super) key: [[u32; SLOTS]; N],
     list: [[u32; MESH_LIST]; N],
     len: [u8; N],
+    /// (D − r)² for the distance D ≥ the list's lower bound from `built_at` to the mesh: a ball
+    /// that has moved less than D − r since the build touches nothing (−1: query every step).
+    clear2: [f64; N],
     /// Jar-frame centre at the list's build.
     built_at: Axes<N>,
     /// Skin the lists were built with [m]; every list is rebuilt when it changes.
@@ -64,6 +72,7 @@ impl<const N: usize> MeshWalls<N> {
             key: [[0; SLOTS]; N],
             list: [[0; MESH_LIST]; N],
             len: [0; N],
+            clear2: [-1.0; N],
             built_at: Axes::ZERO,
             skin: 0.0,
             stale: true,
@@ -125,7 +134,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let ms = &mut self.mesh;
         let carry = ms.carry;
         let n = b.len;
-        let skin = self.skin.min(mesh.reach() - self.r_max).max(0.0);
+        let skin = (LIST_SKIN * self.skin).min(mesh.reach() - self.r_max).max(0.0);
         if skin != ms.skin {
             ms.skin = skin;
             ms.stale = true;
@@ -137,17 +146,22 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         for i in 0..n {
             let p = b.position.get(i) - x_jar;
             let ri = b.radius[i];
-            let moved = p - ms.built_at.get(i);
-            if stale || !(moved.norm2() <= skin * skin) {
+            let mut moved2 = (p - ms.built_at.get(i)).norm2();
+            if stale || !(moved2 <= skin * skin) {
                 ms.built_at.set(i, p);
-                ms.len[i] = match mesh.near_triangles(p, ri + skin, &mut ms.list[i]) {
-                    Some(k) => k as u8,
-                    None => OVERFLOW,
+                moved2 = 0.0;
+                let (len, clear2) = match mesh.near_triangles(p, ri + skin, &mut ms.list[i]) {
+                    Some((k, d)) if d > ri => (k as u8, (d - ri) * (d - ri)),
+                    Some((k, _)) => (k as u8, -1.0),
+                    None => (OVERFLOW, -1.0),
                 };
+                ms.len[i] = len;
+                ms.clear2[i] = clear2;
             }
             let len = ms.len[i];
             let act = w.active[i];
-            if len == 0 && !(act[0] | act[1] | act[2]) {
+            // Cheap reject: still clear of the whole mesh (an empty list is clear for the skin).
+            if moved2 < ms.clear2[i] && !(act[0] | act[1] | act[2]) {
                 continue;
             }
             let found = if len == OVERFLOW || skin == 0.0 {

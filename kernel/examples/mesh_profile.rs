@@ -1,0 +1,108 @@
+//! The wall stage with the mesh wall against the analytic wall: ns per step of the wall tests
+//! and the wall laws, and ns per open ball–wall contact of both together, for the bench cases in
+//! their driven steady state, analytic and mesh runs interleaved (medians over rounds).
+//!
+//! Usage: `cargo run --release -p millstone-kernel --example mesh_profile -- [CASES] [STEPS] [ROUNDS]`
+//! (CASES: any of `abc`, default `ab`; STEPS per round default 20 000; ROUNDS default 5). The
+//! mesh is the shipped 64-segment stadium (`benches/common::jar_mesh`). Stages are timed with
+//! the wall clock at each stage boundary (`StageTimer`). With a 4th argument `mesh` or
+//! `analytic` only that world runs, untimed, for instruction counts:
+//! `valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*wall_tests*' target/release/examples/mesh_profile a 2000 1 mesh`.
+#[path = "../benches/common/mod.rs"]
+mod common;
+use millstone_kernel::profile::{Stage, StageTimer};
+use std::time::Instant;
+
+#[derive(Default)]
+struct Wall {
+    tests: f64,
+    laws: f64,
+    current: Option<(Stage, Instant)>,
+}
+impl StageTimer for Wall {
+    #[inline(always)]
+    fn enter(&mut self, stage: Stage) {
+        let now = Instant::now();
+        if let Some((s, t)) = self.current.take() {
+            let d = (now - t).as_secs_f64();
+            match s {
+                Stage::WallTests => self.tests += d,
+                Stage::WallLaws => self.laws += d,
+                _ => {}
+            }
+        }
+        if matches!(stage, Stage::WallTests | Stage::WallLaws) {
+            self.current = Some((stage, now));
+        }
+    }
+    #[inline(always)]
+    fn exit(&mut self) {
+        self.enter(Stage::Drift);
+    }
+}
+
+/// One round: (wall tests ns/step, wall laws ns/step, open wall contacts per step, step ns).
+fn round(w: &mut common::Mill, steps: u64) -> [f64; 4] {
+    let mut t = Wall::default();
+    let mut bw = 0u64;
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        w.step_timed(&mut t).unwrap();
+        bw += w.counters().open_ball_wall;
+    }
+    let total = t0.elapsed().as_secs_f64();
+    let s = steps as f64;
+    [t.tests * 1e9 / s, t.laws * 1e9 / s, bw as f64 / s, total * 1e9 / s]
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    std::thread::Builder::new()
+        .stack_size(512 << 20)
+        .spawn(|| {
+            let args: Vec<String> = std::env::args().collect();
+            let which = args.get(1).cloned().unwrap_or_else(|| "ab".into());
+            let steps: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20_000);
+            let rounds: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(5);
+            // `mesh` or `analytic` as a 4th argument: only run that world (for callgrind).
+            let count_only = args.get(4).cloned();
+            for (k, case) in common::CASES.iter().enumerate() {
+                let tag = ["a", "b", "c"][k];
+                if !which.contains(tag) {
+                    continue;
+                }
+                let mut a = common::driven_cached(case, tag);
+                let mut m = common::driven_mesh_cached(case, tag);
+                if let Some(kind) = &count_only {
+                    // For callgrind: run one world, untimed (instruction counts per function).
+                    let w = if kind == "mesh" { &mut m } else { &mut a };
+                    w.run(steps).unwrap();
+                    println!("{}: {steps} steps of the {kind} world, {} open wall contacts", case.name, w.counters().open_ball_wall);
+                    continue;
+                }
+                let (mut ra, mut rm) = (Vec::new(), Vec::new());
+                for _ in 0..rounds {
+                    ra.push(round(&mut a, steps));
+                    rm.push(round(&mut m, steps));
+                }
+                println!("\n{}: {} balls; medians of {rounds} interleaved rounds of {steps} steps", case.name, a.balls().len);
+                println!("{:<9} {:>12} {:>12} {:>12} {:>16} {:>12}", "wall", "tests ns", "laws ns", "contacts", "ns/wall contact", "step ns");
+                let mut per = [0.0; 2];
+                for (j, (name, r)) in [("analytic", &ra), ("mesh", &rm)].into_iter().enumerate() {
+                    let col = |i: usize| median(r.iter().map(|x| x[i]).collect());
+                    let pc = median(r.iter().map(|x| (x[0] + x[1]) / x[2]).collect());
+                    per[j] = pc;
+                    println!("{:<9} {:>12.1} {:>12.1} {:>12.2} {:>16.1} {:>12.1}", name, col(0), col(1), col(2), pc, col(3));
+                }
+                let ratios = median(ra.iter().zip(&rm).map(|(x, y)| ((y[0] + y[1]) / y[2]) / ((x[0] + x[1]) / x[2])).collect());
+                println!("mesh / analytic per wall contact (tests + laws): {:.2} (median of per-round ratios)", ratios);
+            }
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+}
