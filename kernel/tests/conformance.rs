@@ -19,8 +19,8 @@ use millstone_kernel::law::dynamic::{NormalModel, RollingModel};
 use millstone_kernel::law::lubrication::CRITICAL_STOKES_DEFAULT;
 use millstone_kernel::law::mindlin::TangentialHistory;
 use millstone_kernel::law::{
-    AdhesiveHertz, CompositeHistory, ContactLaw, DynLaw, HertzMindlin, Kinematics, Laws, LubricatedHertz,
-    NormalClamp, ViscoelasticHertz, ViscousRolling,
+    AdhesiveHertz, CompositeHistory, ContactLaw, Conventions, CoulombCap, DynLaw, FrictionLoad, HertzMindlin, Kinematics,
+    Laws, LubricatedHertz, NormalClamp, RollingLever, ViscoelasticHertz, ViscousRolling,
 };
 use millstone_kernel::material::InteractionProps;
 use millstone_kernel::rng::SplitMix64;
@@ -29,35 +29,77 @@ use millstone_kernel::{Coefficients, Vec3, WorldConfig};
 const MU_S: f64 = 0.3;
 const COEFFS: Coefficients = Coefficients { restitution: 0.5, sliding_friction: MU_S, rolling_friction: 0.045 };
 
-/// Every law of the kernel, as run-time laws (the lab's and the mill's `DynLaw`).
-fn dyn_laws() -> Vec<(&'static str, fn(&InteractionProps) -> DynLaw)> {
-    vec![
-        ("paper (DynLaw)", DynLaw::paper),
+/// Every law of the kernel, as run-time laws (the lab's and the mill's `DynLaw`), with the
+/// contact conventions each runs with.
+fn dyn_laws() -> Vec<(&'static str, fn(&InteractionProps) -> DynLaw, Conventions)> {
+    let paper = Conventions::PAPER;
+    let mut v: Vec<(&'static str, fn(&InteractionProps) -> DynLaw, Conventions)> = vec![
+        ("paper (DynLaw)", DynLaw::paper, paper),
         ("paper, clamped normal force", |p| {
             let mut l = DynLaw::paper(p);
             if let NormalModel::Hertz(h) = &mut l.normal {
                 h.clamp = NormalClamp::NonAttractive;
             }
             l
-        }),
+        }, paper),
         ("viscoelastic (restitution_velocity)", |p| {
             dyn_with(p, Some(NormalModel::Viscoelastic(ViscoelasticHertz::from_props(p, 3e-5))), None)
-        }),
+        }, paper),
         ("lubricated (lubrication)", |p| {
             dyn_with(p, Some(NormalModel::Lubricated(LubricatedHertz::from_props(p, 0.05, CRITICAL_STOKES_DEFAULT))), None)
-        }),
-        ("adhesive (adhesion)", |p| dyn_with(p, Some(NormalModel::Adhesive(AdhesiveHertz::from_props(p, 300.0))), None)),
+        }, paper),
+        ("adhesive (adhesion)", |p| dyn_with(p, Some(NormalModel::Adhesive(AdhesiveHertz::from_props(p, 300.0))), None), paper),
         ("viscous rolling (rolling_viscous)", |p| {
             dyn_with(p, None, Some(RollingModel::Viscous(ViscousRolling::from_props(p, 0.3))))
-        }),
+        }, paper),
         ("adhesive + viscous rolling", |p| {
             dyn_with(
                 p,
                 Some(NormalModel::Adhesive(AdhesiveHertz::from_props(p, 300.0))),
                 Some(RollingModel::Viscous(ViscousRolling::from_props(p, 0.3))),
             )
-        }),
-    ]
+        }, paper),
+    ];
+    // The conventions, one at a time and as LIGGGHTS' preset, on the paper's law and on an
+    // extension law that goes lane by lane.
+    v.push(("friction_load = total", |p| DynLaw::paper(p).with_conventions(Conventions { friction_load: FrictionLoad::Total, ..Conventions::PAPER }),
+        Conventions { friction_load: FrictionLoad::Total, ..paper }));
+    v.push(("coulomb_cap = spring", |p| DynLaw::paper(p).with_conventions(Conventions { coulomb_cap: CoulombCap::Spring, ..Conventions::PAPER }),
+        Conventions { coulomb_cap: CoulombCap::Spring, ..paper }));
+    v.push(("rolling_lever = reduced_radius", |p| DynLaw::paper(p).with_conventions(Conventions { rolling_lever: RollingLever::ReducedRadius, ..Conventions::PAPER }),
+        Conventions { rolling_lever: RollingLever::ReducedRadius, ..paper }));
+    v.push(("conventions = liggghts", |p| DynLaw::paper(p).with_conventions(Conventions::LIGGGHTS), Conventions::LIGGGHTS));
+    v.push(("liggghts, clamped normal force", |p| {
+        let mut l = DynLaw::paper(p).with_conventions(Conventions::LIGGGHTS);
+        if let NormalModel::Hertz(h) = &mut l.normal {
+            h.clamp = NormalClamp::NonAttractive;
+        }
+        l
+    }, Conventions::LIGGGHTS));
+    v.push(("liggghts + adhesive + viscous rolling", |p| {
+        dyn_with(
+            p,
+            Some(NormalModel::Adhesive(AdhesiveHertz::from_props(p, 300.0))),
+            Some(RollingModel::Viscous(ViscousRolling::from_props(p, 0.3))),
+        )
+        .with_conventions(Conventions::LIGGGHTS)
+    }, Conventions::LIGGGHTS));
+    v
+}
+
+/// The Coulomb limit a law with conventions `c` keeps: |F_t| ≤ μ L with L the elastic load
+/// or the total normal force, and with `coulomb_cap = spring` on the spring part alone.
+fn coulomb_ok(c: Conventions, o: &millstone_kernel::law::ContactOutput) -> (f64, f64) {
+    let load = o.normal.load + o.cohesion.extra_load;
+    let l = match c.friction_load {
+        FrictionLoad::Elastic => load,
+        FrictionLoad::Total => (load + o.normal.f_damping).abs(),
+    };
+    let f = match c.coulomb_cap {
+        CoulombCap::SpringAndDamping => o.tangential.force.norm(),
+        CoulombCap::Spring => (o.tangential.force - o.tangential.damping).norm(),
+    };
+    (f, MU_S * l)
 }
 
 /// Kinematics of a prescribed contact between ball i (radius r_i) and j (r_j) at step s of n,
@@ -108,7 +150,7 @@ fn kinematics(s: usize, n: usize, mirror: bool) -> Kinematics {
 }
 
 /// Checks 1–3 for one law.
-fn two_sided<A, B, D, L>(name: &str, law: L)
+fn two_sided<A, B, D, L>(name: &str, law: L, conv: Conventions)
 where
     A: Copy + Default,
     B: Copy + Default,
@@ -134,9 +176,9 @@ where
             assert!(d.dot(k.normal).abs() <= 1e-9 * d.norm() + 1e-18, "{name}, step {s}: δ_t leaves the tangent plane: {d:?}");
         }
         for (o, k) in [(&oi, &ki), (&oj, &kj)] {
-            let load = o.normal.load + o.cohesion.extra_load;
             let ft = o.tangential.force.norm();
-            assert!(ft <= MU_S * load * (1.0 + 1e-9) + 1e-15, "{name}, step {s}: |F_t| = {ft} > μ F_load = {}", MU_S * load);
+            let (capped, limit) = coulomb_ok(conv, o);
+            assert!(capped <= limit * (1.0 + 1e-9) + 1e-15, "{name}, step {s}: |F_t| (capped part) = {capped} > μ F = {limit}");
             assert!(o.tangential.force.dot(k.normal).abs() <= 1e-9 * ft + 1e-18, "{name}: F_t not tangential");
             assert!(o.normal.load >= 0.0, "{name}: negative load");
         }
@@ -184,9 +226,10 @@ fn collisions<L: ContactLaw + Copy>(name: &str, cfg: WorldConfig, laws: Laws<L>)
 fn action_equals_reaction_history_in_plane_and_coulomb_limit() {
     let cfg = plate(9.5e-7, 0.0);
     let (bb, _) = cfg.interaction_props(COEFFS).unwrap();
-    two_sided("paper (static HertzMindlin)", HertzMindlin::from_props(&bb));
-    for (name, make) in dyn_laws() {
-        two_sided(name, make(&bb));
+    two_sided("paper (static HertzMindlin)", HertzMindlin::from_props(&bb), Conventions::PAPER);
+    two_sided("liggghts (static HertzMindlin)", HertzMindlin::from_props(&bb).with_conventions(Conventions::LIGGGHTS), Conventions::LIGGGHTS);
+    for (name, make, conv) in dyn_laws() {
+        two_sided(name, make(&bb), conv);
     }
 }
 
@@ -194,7 +237,16 @@ fn action_equals_reaction_history_in_plane_and_coulomb_limit() {
 fn every_channel_dissipates_and_the_ledger_closes_per_collision() {
     let cfg = plate(9.5e-7, 0.0);
     collisions("paper (static HertzMindlin)", cfg, cfg.paper_laws(COEFFS).unwrap());
-    for (name, make) in dyn_laws() {
+    // NOTE: with `friction_load = total` the friction force at the first and last step of a
+    // contact is μ|K_n δ − γ_n V_n| ∝ δ^¼ instead of μ K_n δ ∝ δ^{3/2}, and the ledger's residual
+    // (the integrator's error at those steps, first order in dt) is 1.7–4.5× the elastic load's:
+    // 1.1e-3 of the impact energy at 9.5e-7 s, 5.6e-4 at half the step (test
+    // `conventions::total_load_residual_is_first_order_in_dt`). Those laws are checked against
+    // the same bound at half the step.
+    let half = plate(0.5 * 9.5e-7, 0.0);
+    collisions("liggghts (static HertzMindlin)", half, half.laws_with(COEFFS, |p| HertzMindlin::from_props(p).with_conventions(Conventions::LIGGGHTS)).unwrap());
+    for (name, make, conv) in dyn_laws() {
+        let cfg = if conv.friction_load == FrictionLoad::Total { half } else { cfg };
         collisions(name, cfg, cfg.laws_with(COEFFS, make).unwrap());
     }
 }
@@ -257,7 +309,8 @@ fn random_contact(rng: &mut SplitMix64) -> (Kinematics, TangentialHistory) {
 
 /// The four-lane evaluation the world's contact pipeline uses gives, in every lane, the bits of
 /// the scalar law on that contact: outputs and history, for the static and the run-time paper
-/// law (native lanes, with and without the clamp) and for every extension law (lane by lane).
+/// law (native lanes, with and without the clamp), for every contact convention and LIGGGHTS'
+/// preset (native lanes) and for every extension law (lane by lane).
 #[test]
 fn lanes_match_scalar_bit_for_bit() {
     use millstone_kernel::law::lanes::KinematicsX4;
@@ -276,7 +329,13 @@ fn lanes_match_scalar_bit_for_bit() {
         .map(|v| v.to_bits())
         .collect()
     }
-    fn check<L: ContactLaw>(name: &str, law: &L, wrap: impl Fn(TangentialHistory) -> L::History, tang: impl Fn(&L::History) -> TangentialHistory) {
+    fn check<L: ContactLaw>(
+        name: &str,
+        law: &L,
+        conv: Conventions,
+        wrap: impl Fn(TangentialHistory) -> L::History,
+        tang: impl Fn(&L::History) -> TangentialHistory,
+    ) {
         let mut rng = SplitMix64(0x5eed);
         let mut branches = [0usize; 3];
         for _ in 0..4000 {
@@ -297,21 +356,28 @@ fn lanes_match_scalar_bit_for_bit() {
                 branches[if !o.tangential.sliding { 0 } else if o.tangential.damping == Vec3::ZERO { 1 } else { 2 }] += 1;
             }
         }
-        // Every branch of the Coulomb limit was taken often: stick, gross sliding, capped damping.
-        assert!(branches.iter().all(|&b| b > 200), "{name}: branches stick/slide/capped {branches:?}");
+        // Every branch of the Coulomb limit was taken often: stick, gross sliding, capped damping
+        // (never capped when the cap tests the spring alone).
+        match conv.coulomb_cap {
+            CoulombCap::SpringAndDamping => assert!(branches.iter().all(|&b| b > 200), "{name}: branches stick/slide/capped {branches:?}"),
+            CoulombCap::Spring => {
+                assert!(branches[0] > 200 && branches[1] > 200 && branches[2] == 0, "{name}: branches stick/slide/capped {branches:?}")
+            }
+        }
     }
     let cfg = WorldConfig::default();
     for c in [COEFFS, Coefficients::CALIBRATED, Coefficients::STANDARD] {
         let (bb, _) = cfg.interaction_props(c).unwrap();
         let paper = HertzMindlin::from_props(&bb);
         let whole = |t| CompositeHistory { normal: (), cohesion: (), tangential: t, rolling: () };
-        check("paper", &paper, whole, |h| h.tangential);
+        check("paper", &paper, Conventions::PAPER, whole, |h| h.tangential);
         let mut clamped = paper;
         clamped.normal.clamp = NormalClamp::NonAttractive;
-        check("paper, clamped", &clamped, whole, |h| h.tangential);
-        for (name, make) in dyn_laws() {
+        check("paper, clamped", &clamped, Conventions::PAPER, whole, |h| h.tangential);
+        check("liggghts (static)", &paper.with_conventions(Conventions::LIGGGHTS), Conventions::LIGGGHTS, whole, |h| h.tangential);
+        for (name, make, conv) in dyn_laws() {
             let law = make(&bb);
-            check(name, &law, |t| CompositeHistory { tangential: t, ..Default::default() }, |h| h.tangential);
+            check(name, &law, conv, |t| CompositeHistory { tangential: t, ..Default::default() }, |h| h.tangential);
         }
     }
 }

@@ -165,4 +165,20 @@ impl DynLaw {
             rolling: RollingModel::Constant(ConstantTorque::from_props(p)),
         }
     }
+
+    /// The same law with these conventions: the Coulomb options on the tangential slot, the
+    /// lever on the rolling slot (constant or viscous); the normal and cohesion slots have none.
+    pub fn with_conventions(mut self, c: super::Conventions) -> Self {
+        match &mut self.tangential {
+            TangentialModel::Mindlin(t) => {
+                t.friction_load = c.friction_load;
+                t.coulomb_cap = c.coulomb_cap;
+            }
+        }
+        match &mut self.rolling {
+            RollingModel::Constant(r) => r.lever = c.rolling_lever,
+            RollingModel::Viscous(r) => r.lever = c.rolling_lever,
+        }
+        self
+    }
 }

@@ -30,7 +30,9 @@ pub enum NormalClamp {
 ///
 /// Units: Y* in Pa, R* in m, m* in kg, δ_n in m, V_n in m/s, F in N.
 /// Stored energy: U = 2/5 K_n δ_n² = 8/15 Y* √R* δ_n^{5/2} [J].
-/// Friction load: the elastic force K_n δ_n ≥ 0 (see [`crate::law::MindlinHistory`] for why).
+/// Friction load: the elastic force K_n δ_n ≥ 0 (see [`crate::law::MindlinHistory`] for why);
+/// the rolling slot uses it as it is, the tangential slot as it is or, with
+/// [`crate::law::FrictionLoad::Total`], together with `f_damping` (|K_n δ_n − γ_n V_n|).
 /// Channel: normal damping (Eq. 17), booked by the ledger as −F_n,d·V̄_n dt.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hertz {

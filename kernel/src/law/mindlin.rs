@@ -48,6 +48,11 @@ pub struct TangentialHistory {
 /// Slip energy per step is booked as the work of the mean spring force over the slip
 /// displacement, −½ (F_t(k) + F_t(k+1))·(δ_pre − δ_post) ≥ 0, which keeps the ledger exact
 /// (see [`crate::ledger`]).
+///
+/// The two Coulomb choices above are options ([`FrictionLoad`], [`CoulombCap`]; the scenario's
+/// `[model] friction_load`, `coulomb_cap`); their defaults are the paper's reading above, and
+/// LIGGGHTS 3.8's `tangential history` (`tangential_model_history.h`) is
+/// `FrictionLoad::Total` + `CoulombCap::Spring`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MindlinHistory {
     /// 8 G* [Pa].
@@ -58,6 +63,43 @@ pub struct MindlinHistory {
     pub gamma_factor: f64,
     /// μ_s [-].
     pub mu_s: f64,
+    /// The force μ_s multiplies.
+    pub friction_load: FrictionLoad,
+    /// What the Coulomb limit caps below gross sliding.
+    pub coulomb_cap: CoulombCap,
+}
+
+/// The normal force in the Coulomb limit |F_t| ≤ μ_s F.
+///
+/// The paper (Eq. 3 with the Coulomb condition of Section 2.1) writes μ_s |F_n| without saying
+/// whether F_n is the elastic or the total normal force.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FrictionLoad {
+    /// F = F_load, the load the normal and cohesion slots give: K_n δ_n for [`super::Hertz`]
+    /// (never negative; its impulse over a collision is the total normal impulse, so sliding
+    /// impacts follow e_t = 1 − μ_s(1+e)/tan θ). The default.
+    #[default]
+    Elastic,
+    /// F = |F_load + F_n,d| = |K_n δ_n − γ_n V_n| for Hertz: the total normal force with its
+    /// damping, as LIGGGHTS (`Ft_friction = xmu * fabs(sidata.Fn)`). Larger than the elastic
+    /// load while the balls approach, smaller while they separate, and again non-zero in the
+    /// attractive tail of an unclamped contact, so the friction impulse of a sliding impact is
+    /// μ_s ∫|F_n| dt ≥ μ_s m* (1+e) V_n. The rolling slot keeps the elastic load (LIGGGHTS'
+    /// `rolling_friction cdt` uses k_n δ_n too).
+    Total,
+}
+
+/// What the Coulomb limit caps while the spring alone is below it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CoulombCap {
+    /// |spring + damping| ≤ μ_s F always: when only the sum exceeds the limit the damping is
+    /// scaled down to it. The default.
+    #[default]
+    SpringAndDamping,
+    /// Only the spring is tested: below the limit F_t = −K_t δ_t − γ_t V_t in full, which may
+    /// exceed μ_s F; above it the spring carries μ_s F and the damping is off. LIGGGHTS'
+    /// `tangential history` (the damping is added in the `else` branch of the spring test).
+    Spring,
 }
 
 impl MindlinHistory {
@@ -69,6 +111,8 @@ impl MindlinHistory {
             damping_factor,
             gamma_factor: damping_factor * sqrt(8.0 * p.g_eff),
             mu_s: p.coefficients.sliding_friction,
+            friction_load: FrictionLoad::Elastic,
+            coulomb_cap: CoulombCap::SpringAndDamping,
         }
     }
 }
@@ -107,7 +151,10 @@ impl TangentialLaw for MindlinHistory {
         let gamma_t = self.gamma_factor * n.sqrt_radius_mass;
         let f_spring = d_pre * (-k_t);
         let f_damp = k.v_t * (-gamma_t);
-        let limit = self.mu_s * load;
+        let limit = match self.friction_load {
+            FrictionLoad::Elastic => self.mu_s * load,
+            FrictionLoad::Total => self.mu_s * (load + n.f_damping).abs(),
+        };
         let f_s2 = f_spring.norm2();
         let trial = f_spring + f_damp;
 
@@ -116,7 +163,7 @@ impl TangentialLaw for MindlinHistory {
             let scale = if f_s2 > 0.0 { limit / sqrt(f_s2) } else { 0.0 };
             let d_post = d_pre * scale;
             (d_post, d_post * (-k_t), Vec3::ZERO, true)
-        } else if trial.norm2() > limit * limit {
+        } else if self.coulomb_cap == CoulombCap::SpringAndDamping && trial.norm2() > limit * limit {
             // Spring below the limit, spring + damping above: scale the damping down to the limit.
             // Solve |f_s + λ f_d| = limit for λ in [0, 1).
             let a = f_damp.norm2();
@@ -169,13 +216,19 @@ impl TangentialLaw for MindlinHistory {
         let gamma_t = F4::splat(self.gamma_factor) * n.sqrt_radius_mass;
         let f_spring = d_pre.scale(neg(k_t));
         let f_damp = k.v_t.scale(neg(gamma_t));
-        let limit = F4::splat(self.mu_s) * load;
+        let limit = match self.friction_load {
+            FrictionLoad::Elastic => F4::splat(self.mu_s) * load,
+            FrictionLoad::Total => F4::splat(self.mu_s) * (load + n.f_damping).abs(),
+        };
         let limit2 = limit * limit;
         let f_s2 = f_spring.norm2();
         let trial = f_spring.add(f_damp);
 
         let gross = f_s2.cmp_gt(limit2);
-        let capped = !gross & trial.norm2().cmp_gt(limit2);
+        let capped = match self.coulomb_cap {
+            CoulombCap::SpringAndDamping => !gross & trial.norm2().cmp_gt(limit2),
+            CoulombCap::Spring => F4::ZERO,
+        };
         // Gross sliding: the spring carries μ F_load, no damping.
         let d_gross = if gross.any() {
             let scale = select(f_s2.cmp_gt(F4::ZERO), limit / f_s2.sqrt(), F4::ZERO);

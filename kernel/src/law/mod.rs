@@ -35,8 +35,8 @@ pub mod viscoelastic;
 pub use cohesion::NoCohesion;
 pub use dynamic::DynLaw;
 pub use hertz::{Hertz, NormalClamp};
-pub use mindlin::MindlinHistory;
-pub use rolling::ConstantTorque;
+pub use mindlin::{CoulombCap, FrictionLoad, MindlinHistory};
+pub use rolling::{ConstantTorque, RollingLever};
 pub use adhesion::AdhesiveHertz;
 pub use lubrication::LubricatedHertz;
 pub use plastic::PlasticHertz;
@@ -296,6 +296,39 @@ impl HertzMindlin {
             tangential: MindlinHistory::from_props(p),
             rolling: ConstantTorque::from_props(p),
         }
+    }
+}
+
+/// The contact conventions the paper leaves open, chosen together: which normal force limits
+/// friction, what the Coulomb limit caps, and the rolling lever (each documented on the law
+/// that implements it: [`FrictionLoad`] and [`CoulombCap`] on [`MindlinHistory`],
+/// [`RollingLever`] on [`ConstantTorque`]). [`Conventions::PAPER`] is the default and the
+/// paper's reading; [`Conventions::LIGGGHTS`] is LIGGGHTS 3.8's `pair_style gran model hertz
+/// tangential history rolling_friction cdt`. The scenario's `[model]` table sets them
+/// (`conventions = "paper" | "liggghts"`, each key overriding the preset).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Conventions {
+    pub friction_load: FrictionLoad,
+    pub coulomb_cap: CoulombCap,
+    pub rolling_lever: RollingLever,
+}
+
+impl Conventions {
+    /// Elastic friction load, spring + damping capped, lever R_i.
+    pub const PAPER: Conventions =
+        Conventions { friction_load: FrictionLoad::Elastic, coulomb_cap: CoulombCap::SpringAndDamping, rolling_lever: RollingLever::Radius };
+    /// Total friction load |F_n|, spring alone tested, lever R*.
+    pub const LIGGGHTS: Conventions =
+        Conventions { friction_load: FrictionLoad::Total, coulomb_cap: CoulombCap::Spring, rolling_lever: RollingLever::ReducedRadius };
+}
+
+impl HertzMindlin {
+    /// The same law with these conventions.
+    pub fn with_conventions(mut self, c: Conventions) -> Self {
+        self.tangential.friction_load = c.friction_load;
+        self.tangential.coulomb_cap = c.coulomb_cap;
+        self.rolling.lever = c.rolling_lever;
+        self
     }
 }
 

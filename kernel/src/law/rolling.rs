@@ -11,9 +11,12 @@ use wide::CmpEq;
 /// τ_r,i = −μ_r F_load R_ij ω_rel / |ω_rel|, ω_rel = ω_i − ω_j,
 ///
 /// with R_ij the distance from the centre of ball i to the contact point (its radius), as the
-/// paper writes it. NOTE: LIGGGHTS' `rolling_friction cdt` uses R* instead, which for two equal
-/// balls is R/2: our ball–ball rolling torque is twice LIGGGHTS' for the same μ_r (ball–wall is the
-/// same, R* = R). Ball j receives +μ_r F_load R_ji ω̂_rel.
+/// paper writes it ([`RollingLever::Radius`], the default). Ball j receives
+/// +μ_r F_load R_ji ω̂_rel. LIGGGHTS' `rolling_friction cdt` (`rolling_model_cdt.h`) uses R*
+/// (Eq. 13) instead, for both balls ([`RollingLever::ReducedRadius`], the scenario's
+/// `[model] rolling_lever = "reduced_radius"`): for two equal balls R* = R/2, so the paper's
+/// ball–ball rolling torque is twice LIGGGHTS' for the same μ_r; ball–wall is the same
+/// (R* = R_i against a flat wall).
 ///
 /// Units: F in N, R in m, τ in N m. Channel: rolling friction, booked by the ledger as
 /// −(τ_i·ω̄_i + τ_j·ω̄_j) dt.
@@ -26,11 +29,35 @@ use wide::CmpEq;
 pub struct ConstantTorque {
     /// μ_r [-].
     pub mu_r: f64,
+    /// The lever R_ij.
+    pub lever: RollingLever,
+}
+
+/// The lever arm R_ij of a rolling torque μ_r F R_ij.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RollingLever {
+    /// R_ij = R_i, the distance from the centre of ball i to the contact point (Eqs. 15–16 of
+    /// the paper). The default.
+    #[default]
+    Radius,
+    /// R_ij = R_ji = R* = R_i R_j / (R_i + R_j) (R_i for a wall), as LIGGGHTS' `cdt`.
+    ReducedRadius,
+}
+
+impl RollingLever {
+    /// The levers (R_ij, R_ji) of a contact.
+    #[inline(always)]
+    pub fn levers(self, k: &Kinematics) -> (f64, f64) {
+        match self {
+            RollingLever::Radius => (k.lever_i, k.lever_j),
+            RollingLever::ReducedRadius => (k.r_eff, k.r_eff),
+        }
+    }
 }
 
 impl ConstantTorque {
     pub fn from_props(p: &InteractionProps) -> Self {
-        ConstantTorque { mu_r: p.coefficients.rolling_friction }
+        ConstantTorque { mu_r: p.coefficients.rolling_friction, lever: RollingLever::Radius }
     }
 }
 
@@ -47,8 +74,9 @@ impl RollingLaw for ConstantTorque {
         let inv_w = 1.0 / w;
         let cap = k.inertia_eff * w * k.inv_dt;
         let mag = self.mu_r * load;
-        let scale_i = (mag * k.lever_i).min(cap) * inv_w;
-        let scale_j = (mag * k.lever_j).min(cap) * inv_w;
+        let (lever_i, lever_j) = self.lever.levers(k);
+        let scale_i = (mag * lever_i).min(cap) * inv_w;
+        let scale_j = (mag * lever_j).min(cap) * inv_w;
         RollingOutput { torque_i: k.omega_rel * (-scale_i), torque_j: k.omega_rel * scale_j }
     }
 
@@ -64,8 +92,12 @@ impl RollingLaw for ConstantTorque {
         let cap = k.inertia_eff * w * F4::splat(k.inv_dt);
         let mag = F4::splat(self.mu_r) * load;
         let at_rest = w2.cmp_eq(F4::ZERO);
-        let scale_i = select(at_rest, F4::ZERO, (mag * k.lever_i).min(cap) * inv_w);
-        let scale_j = select(at_rest, F4::ZERO, (mag * k.lever_j).min(cap) * inv_w);
+        let (lever_i, lever_j) = match self.lever {
+            RollingLever::Radius => (k.lever_i, k.lever_j),
+            RollingLever::ReducedRadius => (k.r_eff, k.r_eff),
+        };
+        let scale_i = select(at_rest, F4::ZERO, (mag * lever_i).min(cap) * inv_w);
+        let scale_j = select(at_rest, F4::ZERO, (mag * lever_j).min(cap) * inv_w);
         let torque_i = k.omega_rel.scale(neg(scale_i));
         let torque_j = k.omega_rel.scale(scale_j);
         let zero = super::lanes::V4::ZERO;

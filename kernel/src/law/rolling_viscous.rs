@@ -7,7 +7,8 @@ use crate::math::sqrt;
 
 /// Constant-directional plus viscous rolling torque:
 ///
-/// τ_r,i = −F_load R_ij (μ_r + η_r v_r) ω̂_rel, v_r = R* |ω_rel|, ω̂_rel = ω_rel/|ω_rel|,
+/// τ_r,i = −F_load R_ij (μ_r + η_r v_r) ω̂_rel, v_r = R* |ω_rel|, ω̂_rel = ω_rel/|ω_rel|
+/// (R_ij as [`super::rolling::RollingLever`] says),
 ///
 /// ball j receiving +F_load R_ji (μ_r + η_r v_r) ω̂_rel. With η_r = 0 it is Eq. (16)
 /// ([`super::ConstantTorque`]); the viscous part is the rolling friction of a viscoelastic
@@ -33,12 +34,14 @@ pub struct ViscousRolling {
     /// η_r [s/m], the viscous part: the rolling friction coefficient grows by η_r per m/s of
     /// rolling speed.
     pub eta_r_s_m: f64,
+    /// The lever R_ij (as [`super::ConstantTorque`]'s).
+    pub lever: super::rolling::RollingLever,
 }
 
 impl ViscousRolling {
     /// μ_r from the coefficients' rolling friction, η_r [s/m] given.
     pub fn from_props(p: &InteractionProps, eta_r_s_m: f64) -> Self {
-        ViscousRolling { mu_r: p.coefficients.rolling_friction, eta_r_s_m }
+        ViscousRolling { mu_r: p.coefficients.rolling_friction, eta_r_s_m, lever: super::rolling::RollingLever::Radius }
     }
 }
 
@@ -55,8 +58,9 @@ impl RollingLaw for ViscousRolling {
         let inv_w = 1.0 / w;
         let cap = k.inertia_eff * w * k.inv_dt;
         let mag = (self.mu_r + self.eta_r_s_m * k.r_eff * w) * load;
-        let scale_i = (mag * k.lever_i).min(cap) * inv_w;
-        let scale_j = (mag * k.lever_j).min(cap) * inv_w;
+        let (lever_i, lever_j) = self.lever.levers(k);
+        let scale_i = (mag * lever_i).min(cap) * inv_w;
+        let scale_j = (mag * lever_j).min(cap) * inv_w;
         RollingOutput { torque_i: k.omega_rel * (-scale_i), torque_j: k.omega_rel * scale_j }
     }
 }

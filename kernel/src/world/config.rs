@@ -88,7 +88,20 @@ impl WorldConfig {
     /// Ball–ball and ball–wall laws built by `make` from this configuration's materials and the
     /// coefficients.
     pub fn laws_with<L>(&self, c: Coefficients, make: impl Fn(&InteractionProps) -> L) -> Result<Laws<L>, ConfigError> {
-        let (bb, bw) = self.interaction_props(c)?;
+        self.laws_per_kind(c, c, make)
+    }
+
+    /// As [`WorldConfig::laws_with`], with the wall contacts' own coefficients (the scenario's
+    /// `[coefficients.ball_wall]`): ball–ball laws from `ball_ball`, ball–wall laws from
+    /// `ball_wall`, each with its pair of materials.
+    pub fn laws_per_kind<L>(
+        &self,
+        ball_ball: Coefficients,
+        ball_wall: Coefficients,
+        make: impl Fn(&InteractionProps) -> L,
+    ) -> Result<Laws<L>, ConfigError> {
+        let (bb, _) = self.interaction_props(ball_ball)?;
+        let (_, bw) = self.interaction_props(ball_wall)?;
         Ok(Laws { ball_ball: make(&bb), ball_wall: make(&bw) })
     }
 
