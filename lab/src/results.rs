@@ -118,6 +118,28 @@ pub struct DriveSummary {
     pub eq24_power_w: f64,
 }
 
+/// Open contacts over the measured window (time means of the series rows).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactsSummary {
+    /// Mean open ball–ball contacts.
+    pub mean_ball_ball: f64,
+    /// Mean open ball–wall contacts (a ball on the side wall and the floor has two).
+    pub mean_ball_wall: f64,
+    /// Mean number of balls touching a wall.
+    pub mean_balls_on_wall: f64,
+}
+
+/// Kinetic energy of the charge over the measured window (time means of the series rows) [J].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct KineticSummary {
+    /// Σ ½ m |v|², translational, lab frame.
+    pub mean_lab_j: f64,
+    /// Σ ½ m |v − v_jar|², translational, in the frame of the (translating) jar.
+    pub mean_jar_frame_j: f64,
+    /// Σ ½ I |ω|², rotational (the same in both frames: the jar does not turn).
+    pub mean_rotational_j: f64,
+}
+
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct LedgerSummary {
     pub jar_work_j: f64,
@@ -216,6 +238,12 @@ pub struct Results {
     pub power: PowerSummary,
     pub master: MasterValues,
     pub drive: DriveSummary,
+    /// Open contacts and balls on the wall, over the window.
+    #[serde(default)]
+    pub contacts: ContactsSummary,
+    /// Kinetic energy of the charge, over the window.
+    #[serde(default)]
+    pub kinetic: KineticSummary,
     pub ledger: LedgerSummary,
     pub distributions: Distributions,
     pub maps: Maps,
@@ -351,6 +379,15 @@ pub fn compute(run: &mut Run, wall_time_s: f64) -> Results {
         power,
         master,
         drive,
+        // The window's means (crate::window); the state at the end until then.
+        contacts: {
+            let [bb, bw, on, ..] = crate::series::contacts_and_kinetic(w);
+            ContactsSummary { mean_ball_ball: bb, mean_ball_wall: bw, mean_balls_on_wall: on }
+        },
+        kinetic: {
+            let [.., lab, jar, rot] = crate::series::contacts_and_kinetic(w);
+            KineticSummary { mean_lab_j: lab, mean_jar_frame_j: jar, mean_rotational_j: rot }
+        },
         ledger,
         distributions,
         maps,
@@ -397,6 +434,8 @@ pub fn summary(r: &Results) -> String {
   P_n, P_t          {pn}, {pt}   P_t/P_n = {ratio:.3}
   dissipated        {pd} in all channels (sliding {ps:.3e} W, rolling {pr:.3e} W)
   drive power       {pw} (F·v_jar), Ω·T_z = {wt:.4e} W, mean torque {tq:.4e} N m
+  open contacts     ball–ball {cbb}, ball–wall {cbw}, balls on a wall {cbo}
+  kinetic energy    lab {kl}, jar frame {kj}, rotational {kr}
   granular temp.    {th} (whole charge)
   energy balance    W_jar {wj}, residual {res:.3e} J ({rel:.2e} of W_jar)
 ",
@@ -431,6 +470,12 @@ pub fn summary(r: &Results) -> String {
         wt = r.drive.omega_torque_w,
         tq = r.drive.mean_torque_n_m,
         th = pm("granular_temperature_m2_s2", r.granular_temperature_m2_s2, "m²/s²"),
+        cbb = pm("contacts.mean_ball_ball", r.contacts.mean_ball_ball, ""),
+        cbw = pm("contacts.mean_ball_wall", r.contacts.mean_ball_wall, ""),
+        cbo = pm("contacts.mean_balls_on_wall", r.contacts.mean_balls_on_wall, ""),
+        kl = pm("kinetic.mean_lab_j", r.kinetic.mean_lab_j, "J"),
+        kj = pm("kinetic.mean_jar_frame_j", r.kinetic.mean_jar_frame_j, "J"),
+        kr = pm("kinetic.mean_rotational_j", r.kinetic.mean_rotational_j, "J"),
         wj = pm("ledger.jar_work_j", r.ledger.jar_work_j, "J"),
         res = r.ledger.residual_j,
         rel = r.ledger.residual_relative,

@@ -116,6 +116,22 @@ pub struct CoefficientsSection {
     pub sliding_friction: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rolling_friction: Option<f64>,
+    /// `[coefficients.ball_wall]`: values for the ball–wall contacts that override the
+    /// ball–ball ones (each key left out keeps the ball–ball value).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ball_wall: Option<KindCoefficients>,
+}
+
+/// Per-kind coefficient overrides.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KindCoefficients {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub restitution: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sliding_friction: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rolling_friction: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -237,7 +253,8 @@ impl Scenario {
         let w = &self.wall;
         check(file, "wall.youngs_modulus_pa", w.youngs_modulus_pa, w.youngs_modulus_pa > 0.0, "finite and > 0")?;
         check(file, "wall.poisson_ratio", w.poisson_ratio, (0.0..0.5).contains(&w.poisson_ratio), "in [0, 0.5)")?;
-        self.coefficient_values(file)?;
+        self.wall_coefficient_values(file)?;
+        self.conventions(file)?;
         if let Some(m) = &self.model {
             m.validate().map_err(|(key, msg)| invalid(file, &key, "", &msg))?;
         }
@@ -314,16 +331,37 @@ impl Scenario {
             sliding_friction: pick("sliding_friction", c.sliding_friction, base.map(|b| b.sliding_friction))?,
             rolling_friction: pick("rolling_friction", c.rolling_friction, base.map(|b| b.rolling_friction))?,
         };
-        check(file, "coefficients.restitution", out.restitution, out.restitution > 0.0 && out.restitution <= 1.0, "in (0, 1]")?;
-        check(file, "coefficients.sliding_friction", out.sliding_friction, out.sliding_friction >= 0.0, "finite and >= 0")?;
-        check(file, "coefficients.rolling_friction", out.rolling_friction, out.rolling_friction >= 0.0, "finite and >= 0")?;
+        check_coefficients(file, "coefficients", &out)?;
         Ok(out)
+    }
+
+    /// The coefficients of ball–wall contacts: the ball–ball ones with `[coefficients.ball_wall]`
+    /// over them.
+    pub fn wall_coefficient_values(&self, file: &Path) -> Result<Coefficients, LabError> {
+        let c = self.coefficient_values(file)?;
+        let Some(w) = &self.coefficients.ball_wall else { return Ok(c) };
+        let out = Coefficients {
+            restitution: w.restitution.unwrap_or(c.restitution),
+            sliding_friction: w.sliding_friction.unwrap_or(c.sliding_friction),
+            rolling_friction: w.rolling_friction.unwrap_or(c.rolling_friction),
+        };
+        check_coefficients(file, "coefficients.ball_wall", &out)?;
+        Ok(out)
+    }
+
+    /// The contact conventions of `[model]` (the paper's without one).
+    pub fn conventions(&self, file: &Path) -> Result<millstone_kernel::law::Conventions, LabError> {
+        match &self.model {
+            None => Ok(millstone_kernel::law::Conventions::PAPER),
+            Some(m) => m.conventions().map_err(|(key, value, expected)| invalid(file, &key, value, &expected)),
+        }
     }
 
     /// A short label of the coefficient set.
     pub fn coefficient_label(&self) -> String {
-        match (&self.coefficients.set, self.coefficients.restitution, self.coefficients.sliding_friction, self.coefficients.rolling_friction) {
-            (Some(s), None, None, None) => s.clone(),
+        let c = &self.coefficients;
+        match (&c.set, c.restitution, c.sliding_friction, c.rolling_friction, &c.ball_wall) {
+            (Some(s), None, None, None, None) => s.clone(),
             _ => "explicit".into(),
         }
     }
@@ -403,6 +441,12 @@ impl Scenario {
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("scenario serialises to TOML")
     }
+}
+
+fn check_coefficients(file: &Path, table: &str, c: &Coefficients) -> Result<(), LabError> {
+    check(file, &format!("{table}.restitution"), c.restitution, c.restitution > 0.0 && c.restitution <= 1.0, "in (0, 1]")?;
+    check(file, &format!("{table}.sliding_friction"), c.sliding_friction, c.sliding_friction >= 0.0, "finite and >= 0")?;
+    check(file, &format!("{table}.rolling_friction"), c.rolling_friction, c.rolling_friction >= 0.0, "finite and >= 0")
 }
 
 /// Keeps letters, digits, '-', '_' and '.'; the rest becomes '_'.

@@ -14,7 +14,7 @@ collisions_ball_ball,collisions_ball_wall,drive_power_w,torque_drive_z_n_m";
 /// the per-collision statistics, the ledger by kind and the drive statistics are made of, so
 /// that the statistics of any window of the drive are differences of two rows (what the
 /// steady-state window and its intervals are computed from, `crate::window`).
-pub const EXTRA: [&str; 35] = [
+pub const EXTRA: [&str; 41] = [
     "ball_ball_sum_normal_j",
     "ball_ball_sum_normal_sq_j2",
     "ball_ball_sum_tangential_j",
@@ -51,7 +51,33 @@ pub const EXTRA: [&str; 35] = [
     "drive_angle_rad",
     // Instantaneous: θ of the whole charge, ⅓(⟨|v|²⟩ − |⟨v⟩|²) over all balls [m²/s²].
     "granular_temperature_m2_s2",
+    // Instantaneous ([`contacts_and_kinetic`]): open contacts, balls touching a wall, and the
+    // kinetic energy of the charge (translational in the lab and in the jar frame, rotational).
+    "open_ball_ball",
+    "open_ball_wall",
+    "balls_on_wall",
+    "kinetic_lab_j",
+    "kinetic_jar_frame_j",
+    "kinetic_rotational_j",
 ];
+
+/// What the six instantaneous columns after θ hold, in their order: open ball–ball and
+/// ball–wall contacts after the last step (the kernel's counters), balls with an open wall
+/// contact, Σ ½ m |v|² (lab frame), Σ ½ m |v − v_jar|² (jar frame; the jar translates without
+/// turning, so rotation is the same in both frames) and Σ ½ I |ω|² [J].
+pub fn contacts_and_kinetic(w: &LabWorld) -> [f64; 6] {
+    let b = w.balls();
+    let u = w.jar_velocity();
+    let (mut lab, mut jar, mut rot) = (0.0, 0.0, 0.0);
+    for i in 0..b.len {
+        let v = b.velocity.get(i);
+        lab += 0.5 * b.mass[i] * v.norm2();
+        jar += 0.5 * b.mass[i] * (v - u).norm2();
+        rot += 0.5 * b.inertia[i] * b.angular_velocity.get(i).norm2();
+    }
+    let k = w.counters();
+    [k.open_ball_ball as f64, k.open_ball_wall as f64, w.balls_on_wall() as f64, lab, jar, rot]
+}
 
 /// The header line.
 pub fn header() -> String {
@@ -197,6 +223,9 @@ impl Series {
             }
         }
         for x in [t.drag, d.time, d.energy, d.torque_drive_z_dt, d.omega_torque_drive_dt, d.torque_eq24_z_dt, d.omega_torque_eq24_dt, d.angle, charge_temperature(w)] {
+            push(x);
+        }
+        for x in contacts_and_kinetic(w) {
             push(x);
         }
         line.push('\n');

@@ -57,8 +57,7 @@ impl Run {
     /// A world built from the scenario but not filled (to restore a checkpoint into).
     pub fn empty(scenario: Scenario, file: &Path) -> Result<Run, LabError> {
         let cfg = scenario.world_config();
-        let c = scenario.coefficient_values(file)?;
-        let laws = scenario_laws(&scenario, &cfg, c).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?;
+        let laws = scenario_laws(&scenario, &cfg, file)?;
         let world = Box::new(LabWorld::new(cfg, laws).map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })?);
         let (settle_steps, ramp_steps, drive_steps) = phase_steps(&scenario);
         Ok(Run { scenario, world, settle_steps, ramp_steps, drive_steps })
@@ -134,24 +133,23 @@ impl Run {
 /// Builds the kernel world of a scenario and fills it with its balls.
 pub fn build_world(s: &Scenario, file: &Path) -> Result<Box<LabWorld>, LabError> {
     let cfg = s.world_config();
-    let c = s.coefficient_values(file)?;
     let config_err = |e| LabError::Config { file: file.to_path_buf(), source: e };
-    let laws = scenario_laws(s, &cfg, c).map_err(config_err)?;
+    let laws = scenario_laws(s, &cfg, file)?;
     let mut w = Box::new(LabWorld::new(cfg, laws).map_err(config_err)?);
     w.fill(s.ball_count(), s.balls.diameter_m, s.run.seed).map_err(config_err)?;
     Ok(w)
 }
 
-/// The scenario's contact laws: its extended model, or the paper's.
-pub fn scenario_laws(
-    s: &Scenario,
-    cfg: &millstone_kernel::WorldConfig,
-    c: millstone_kernel::Coefficients,
-) -> Result<millstone_kernel::Laws<DynLaw>, millstone_kernel::ConfigError> {
+/// The scenario's contact laws: its extended model, or the paper's, with its conventions and
+/// the wall contacts' own coefficients (`[coefficients.ball_wall]`).
+pub fn scenario_laws(s: &Scenario, cfg: &millstone_kernel::WorldConfig, file: &Path) -> Result<millstone_kernel::Laws<DynLaw>, LabError> {
+    let (c, c_wall) = (s.coefficient_values(file)?, s.wall_coefficient_values(file)?);
+    let conv = s.conventions(file)?;
     match &s.model {
-        Some(m) => m.laws(cfg, c),
-        None => cfg.laws_with(c, DynLaw::paper),
+        Some(m) => m.laws_per_kind(cfg, c, c_wall),
+        None => cfg.laws_per_kind(c, c_wall, |p| DynLaw::paper(p).with_conventions(conv)),
     }
+    .map_err(|e| LabError::Config { file: file.to_path_buf(), source: e })
 }
 
 /// Runs `f` on a thread with a stack large enough for lab worlds, and returns its result.

@@ -124,6 +124,8 @@ impl SweepFile {
                                         restitution: None,
                                         sliding_friction: None,
                                         rolling_friction: None,
+                                        // The base's wall overrides stay (explicit per kind).
+                                        ball_wall: s.coefficients.ball_wall.clone(),
                                     };
                                 }
                                 if let Some(d) = d {

@@ -123,6 +123,12 @@ pub const HEADLINE: &[&str] = &[
     "drive.eq24_torque_n_m",
     "drive.eq24_power_w",
     "granular_temperature_m2_s2",
+    "contacts.mean_ball_ball",
+    "contacts.mean_ball_wall",
+    "contacts.mean_balls_on_wall",
+    "kinetic.mean_lab_j",
+    "kinetic.mean_jar_frame_j",
+    "kinetic.mean_rotational_j",
     "ledger.jar_work_j",
     "ledger.delta_kinetic_j",
     "ledger.delta_potential_j",
@@ -202,8 +208,19 @@ pub fn apply(r: &mut Results, table: &Table, s: &Scenario) -> Result<(), LabErro
         );
         ss.window_s = ss.end_s - ss.start_s;
         ss.revolutions = ss.window_s * s.run.rpm / 60.0;
-        let theta = col("granular_temperature_m2_s2");
-        r.granular_temperature_m2_s2 = if theta.is_empty() { 0.0 } else { theta.iter().sum::<f64>() / theta.len() as f64 };
+        let mean = |name: &str| {
+            let c = col(name);
+            if c.is_empty() { 0.0 } else { c.iter().sum::<f64>() / c.len() as f64 }
+        };
+        r.granular_temperature_m2_s2 = mean("granular_temperature_m2_s2");
+        if table.col("open_ball_ball").is_some() {
+            r.contacts.mean_ball_ball = mean("open_ball_ball");
+            r.contacts.mean_ball_wall = mean("open_ball_wall");
+            r.contacts.mean_balls_on_wall = mean("balls_on_wall");
+            r.kinetic.mean_lab_j = mean("kinetic_lab_j");
+            r.kinetic.mean_jar_frame_j = mean("kinetic_jar_frame_j");
+            r.kinetic.mean_rotational_j = mean("kinetic_rotational_j");
+        }
         r.steady_state = ss;
         r.uncertainty = Value::Object(Default::default());
         return Ok(());
@@ -392,9 +409,23 @@ pub fn apply(r: &mut Results, table: &Table, s: &Scenario) -> Result<(), LabErro
         let (x, i) = ratio(&win(inc(name)), &dtw);
         o.put(path, x, i, sign);
     }
-    let theta = win(col("granular_temperature_m2_s2"));
-    let (x, i) = ratio(&theta, &vec![1.0; theta.len()]);
-    o.put("granular_temperature_m2_s2", x, i, 1.0);
+    // Instantaneous rows: time means over the window, batch-means intervals (series written
+    // before a column existed keep the kernel's end-of-run value, without an interval).
+    let ones = vec![1.0; w.len()];
+    for (path, name) in [
+        ("granular_temperature_m2_s2", "granular_temperature_m2_s2"),
+        ("contacts.mean_ball_ball", "open_ball_ball"),
+        ("contacts.mean_ball_wall", "open_ball_wall"),
+        ("contacts.mean_balls_on_wall", "balls_on_wall"),
+        ("kinetic.mean_lab_j", "kinetic_lab_j"),
+        ("kinetic.mean_jar_frame_j", "kinetic_jar_frame_j"),
+        ("kinetic.mean_rotational_j", "kinetic_rotational_j"),
+    ] {
+        if table.col(name).is_some() {
+            let (x, i) = ratio(&win(col(name)), &ones);
+            o.put(path, x, i, 1.0);
+        }
+    }
     // Master values: the powers and frequency over the scale of Eqs. (28)-(29).
     let omega_hz = s.run.rpm / 60.0;
     let scale = s.material.density_kg_m3 * omega_hz.powi(3) * s.jar.amplitude_m.powi(2) * s.balls.diameter_m.powi(3) * n_ball;

@@ -160,7 +160,23 @@ fn summary_says_what_it_covers() {
     let o = Command::new(env!("CARGO_BIN_EXE_millstone")).arg("run").arg(&scen).arg("--out").arg(dir.join("out")).output().unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success());
-    for key in ["settle 0.005 s + ramp + drive", "window ", "series.csv", "results.json"] {
+    for key in ["settle 0.005 s + ramp + drive", "window ", "series.csv", "results.json", "open contacts", "kinetic energy"] {
         assert!(stdout.contains(key), "summary lacks {key}:\n{stdout}");
     }
+    // Contacts and kinetic energy over the window: the kernel's ledger holds the total kinetic
+    // energy of every row, which the lab-frame and rotational parts add up to; the jar frame
+    // differs from the lab frame; there are wall contacts, and at most as many balls on the wall
+    // as ball–wall contacts.
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("out/results.json")).unwrap()).unwrap();
+    let f = |a: &str, b: &str| r[a][b].as_f64().unwrap_or_else(|| panic!("no {a}.{b}"));
+    let table = millstone_lab::window::Table::read(&dir.join("out/series.csv")).unwrap();
+    let (a, b) = (r["steady_state"]["start_s"].as_f64().unwrap(), r["steady_state"]["end_s"].as_f64().unwrap());
+    let t = table.col("t_s").unwrap();
+    let rows: Vec<usize> = table.drive_rows().into_iter().filter(|&i| t[i] > a + 1e-12 && t[i] <= b + 1e-12).collect();
+    let mean = |c: &str| rows.iter().map(|&i| table.col(c).unwrap()[i]).sum::<f64>() / rows.len() as f64;
+    let total = mean("kinetic_j");
+    assert!((f("kinetic", "mean_lab_j") + f("kinetic", "mean_rotational_j") - total).abs() < 1e-6 * total, "{total}");
+    assert!(f("kinetic", "mean_jar_frame_j") != f("kinetic", "mean_lab_j"));
+    assert!(f("contacts", "mean_ball_wall") > 0.0 && f("contacts", "mean_balls_on_wall") <= f("contacts", "mean_ball_wall"));
+    // (Half a revolution has no interval: `window::transient_is_cut_and_window_values_have_intervals`.)
 }

@@ -86,3 +86,58 @@ fn unplaceable_charges_and_empty_maps_are_refused() {
     let e = err(&format!("{GOOD}[output]\ngrid_every_steps = 0\n"));
     assert!(e.contains("bad.toml") && e.contains("output.grid_every_steps"), "{e}");
 }
+
+/// `[model]` conventions: the preset, explicit keys over it, and bad words named with file,
+/// key and value; `[coefficients.ball_wall]` overrides per key.
+#[test]
+fn conventions_and_wall_coefficients() {
+    use millstone_kernel::law::{Conventions, CoulombCap, FrictionLoad, RollingLever};
+    let parse = |t: &str| Scenario::parse(t, Path::new("c.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let file = Path::new("c.toml");
+    assert_eq!(parse(GOOD).conventions(file).unwrap(), Conventions::PAPER);
+    let l = parse(&format!("{GOOD}[model]\nconventions = \"liggghts\"\n"));
+    assert_eq!(l.conventions(file).unwrap(), Conventions::LIGGGHTS);
+    let mixed = parse(&format!("{GOOD}[model]\nconventions = \"liggghts\"\nrolling_lever = \"radius\"\n"));
+    assert_eq!(mixed.conventions(file).unwrap(), Conventions { rolling_lever: RollingLever::Radius, ..Conventions::LIGGGHTS });
+    let one = parse(&format!("{GOOD}[model]\nfriction_load = \"total\"\ncoulomb_cap = \"spring\"\n"));
+    assert_eq!(
+        one.conventions(file).unwrap(),
+        Conventions { friction_load: FrictionLoad::Total, coulomb_cap: CoulombCap::Spring, rolling_lever: RollingLever::Radius }
+    );
+    for (key, word) in [("conventions", "edem"), ("friction_load", "normal"), ("coulomb_cap", "none"), ("rolling_lever", "r_star")] {
+        let e = err(&format!("{GOOD}[model]\n{key} = \"{word}\"\n"));
+        assert!(e.contains("bad.toml") && e.contains(&format!("model.{key}")) && e.contains(word), "{e}");
+    }
+    // Wall coefficients: each key over the ball–ball value.
+    let w = parse(&GOOD.replace("set = \"calibrated\"", "set = \"calibrated\"\n[coefficients.ball_wall]\nsliding_friction = 0.2"));
+    let (bb, bw) = (w.coefficient_values(file).unwrap(), w.wall_coefficient_values(file).unwrap());
+    assert_eq!(bw.sliding_friction, 0.2);
+    assert_eq!((bw.restitution, bw.rolling_friction), (bb.restitution, bb.rolling_friction));
+    assert_eq!(w.coefficient_label(), "explicit");
+    assert_eq!(parse(GOOD).wall_coefficient_values(file).unwrap(), parse(GOOD).coefficient_values(file).unwrap());
+    for (k, v) in [("restitution", "1.5"), ("sliding_friction", "-0.1"), ("rolling_friction", "nan")] {
+        let e = err(&GOOD.replace("set = \"calibrated\"", &format!("set = \"calibrated\"\n[coefficients.ball_wall]\n{k} = {v}")));
+        assert!(e.contains("bad.toml") && e.contains(&format!("coefficients.ball_wall.{k}")), "{e}");
+    }
+    let e = err(&GOOD.replace("set = \"calibrated\"", "set = \"calibrated\"\n[coefficients.ball_wall]\nfriction = 0.2"));
+    assert!(e.contains("bad.toml") && e.contains("friction"), "{e}");
+    // The laws built: wall contacts get the wall's μ, the preset reaches the kernel's laws.
+    let cfg = l.world_config();
+    let laws = millstone_lab::sim::scenario_laws(&w, &cfg, file).unwrap();
+    let mu = |l: &millstone_kernel::law::DynLaw| match l.tangential {
+        millstone_kernel::law::dynamic::TangentialModel::Mindlin(m) => (m.mu_s, m.friction_load),
+        _ => unreachable!(),
+    };
+    assert_eq!(mu(&laws.ball_wall).0, 0.2);
+    assert_eq!(mu(&laws.ball_ball).0, bb.sliding_friction);
+    let laws = millstone_lab::sim::scenario_laws(&l, &cfg, file).unwrap();
+    assert_eq!(mu(&laws.ball_ball).1, FrictionLoad::Total);
+    assert_eq!(mu(&laws.ball_wall).1, FrictionLoad::Total);
+}
+
+/// Existing scenarios keep their fingerprint (no new key is written when absent).
+#[test]
+fn absent_conventions_keep_the_fingerprint() {
+    let s = Scenario::parse(GOOD, Path::new("good.toml")).unwrap();
+    assert!(!s.to_toml().contains("conventions") && !s.to_toml().contains("ball_wall"));
+}

@@ -57,6 +57,14 @@ fn series(n: usize, power: impl Fn(usize, &mut Rng) -> f64, kinetic: impl Fn(usi
             *cum.entry(key).or_insert(0.0) += inc;
         }
         cum.insert("kinetic_j", k);
+        // Instantaneous contacts and energies: a transient, then 4 ± 1 ball–ball contacts etc.
+        let tr = (-(i as f64) / 150.0).exp();
+        cum.insert("open_ball_ball", (4.0 + 10.0 * tr + rng.normal()).round());
+        cum.insert("open_ball_wall", (9.0 + 2.0 * rng.normal()).round());
+        cum.insert("balls_on_wall", (7.0 + rng.normal()).round());
+        cum.insert("kinetic_lab_j", 0.02 + 0.001 * rng.normal());
+        cum.insert("kinetic_jar_frame_j", 0.01 + 0.05 * tr + 0.001 * rng.normal());
+        cum.insert("kinetic_rotational_j", 0.002 + 0.0001 * rng.normal());
         cum.insert("granular_temperature_m2_s2", 0.2 + 0.01 * rng.normal());
         text += &row("drive", DRIVE_START + dt * (i + 1) as f64, &cum);
     }
@@ -109,6 +117,19 @@ fn transient_is_cut_and_window_values_have_intervals() {
     assert!((r.ledger.dissipated_j - r.ledger.jar_work_j).abs() < 1e-9 * r.ledger.jar_work_j);
     for p in ["ledger.jar_work_j", "ledger.ball_ball.sliding_j", "power.total_dissipated_w", "granular_temperature_m2_s2", "master.p_spec_normal"] {
         assert!(half_width(&r, p).is_some(), "no interval at {p}");
+    }
+    // Contacts and kinetic energies: time means over the window (the transient cut), each
+    // holding its value within its interval, the interval a few per cent.
+    for (path, value, truth) in [
+        ("contacts.mean_ball_ball", r.contacts.mean_ball_ball, 4.0),
+        ("contacts.mean_ball_wall", r.contacts.mean_ball_wall, 9.0),
+        ("contacts.mean_balls_on_wall", r.contacts.mean_balls_on_wall, 7.0),
+        ("kinetic.mean_lab_j", r.kinetic.mean_lab_j, 0.02),
+        ("kinetic.mean_jar_frame_j", r.kinetic.mean_jar_frame_j, 0.01),
+        ("kinetic.mean_rotational_j", r.kinetic.mean_rotational_j, 0.002),
+    ] {
+        let h = half_width(&r, path).unwrap_or_else(|| panic!("no interval at {path}"));
+        assert!((value - truth).abs() <= h.max(1e-3 * truth) && h > 0.0 && h < 0.05 * truth, "{path}: {value} ± {h}, truth {truth}");
     }
 }
 

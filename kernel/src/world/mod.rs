@@ -297,6 +297,12 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     pub fn counters(&self) -> &WorkCounters {
         &self.counters
     }
+    /// Balls with at least one open wall contact after the last step (a ball touching the side
+    /// wall and the floor counts once; `counters().open_ball_wall` counts both contacts).
+    pub fn balls_on_wall(&self) -> usize {
+        (0..self.balls.len).filter(|&i| self.walls.active[i].iter().any(|&a| a)).count()
+    }
+
     /// The error that stopped the world, if any.
     pub fn failure(&self) -> Option<StepError> {
         self.failed

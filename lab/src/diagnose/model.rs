@@ -4,7 +4,10 @@
 
 use millstone_kernel::law::dynamic::{NormalModel, RollingModel};
 use millstone_kernel::law::lubrication::CRITICAL_STOKES_DEFAULT;
-use millstone_kernel::law::{AdhesiveHertz, DynLaw, Laws, LubricatedHertz, PlasticHertz, ViscoelasticHertz, ViscousRolling};
+use millstone_kernel::law::{
+    AdhesiveHertz, Conventions, CoulombCap, DynLaw, FrictionLoad, Laws, LubricatedHertz, PlasticHertz, RollingLever, ViscoelasticHertz,
+    ViscousRolling,
+};
 use millstone_kernel::{Coefficients, ConfigError, Drag, WorldConfig};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -386,9 +389,28 @@ pub struct FragmentCoefficients {
 /// drag_coefficient = 0.47
 /// air_viscosity_pa_s = 1.81e-5
 /// ```
+///
+/// and the contact conventions (`millstone_kernel::law::Conventions`, each documented on the law
+/// that implements it), as a preset and per key, an explicit key overriding the preset:
+///
+/// ```toml
+/// [model]
+/// conventions = "liggghts"             # "paper" (default) | "liggghts"
+/// friction_load = "elastic"            # "elastic" (K_n δ) | "total" (|F_n| with damping)
+/// coulomb_cap = "spring_and_damping"   # "spring_and_damping" | "spring"
+/// rolling_lever = "radius"             # "radius" (R_i) | "reduced_radius" (R*)
+/// ```
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelSection {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub conventions: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction_load: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coulomb_cap: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rolling_lever: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub normal: Option<NormalSection>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -456,10 +478,47 @@ impl ModelSection {
         Ok(())
     }
 
-    /// The run-time laws of this model for a world configuration and coefficients.
+    /// The contact conventions: the preset, then each explicit key over it.
+    /// `Err((key, value, expected))` for a word that is not one of the key's.
+    pub fn conventions(&self) -> Result<Conventions, (String, String, String)> {
+        fn pick<T: Copy>(key: &str, v: &Option<String>, words: &[(&str, T)], dflt: T) -> Result<T, (String, String, String)> {
+            let Some(w) = v else { return Ok(dflt) };
+            words.iter().find(|(n, _)| n == w).map(|(_, t)| *t).ok_or_else(|| {
+                let expected = words.iter().map(|(n, _)| format!("\"{n}\"")).collect::<Vec<_>>().join(" or ");
+                (format!("model.{key}"), format!("\"{w}\""), expected)
+            })
+        }
+        let base = pick("conventions", &self.conventions, &[("paper", Conventions::PAPER), ("liggghts", Conventions::LIGGGHTS)], Conventions::PAPER)?;
+        Ok(Conventions {
+            friction_load: pick("friction_load", &self.friction_load, &[("elastic", FrictionLoad::Elastic), ("total", FrictionLoad::Total)], base.friction_load)?,
+            coulomb_cap: pick(
+                "coulomb_cap",
+                &self.coulomb_cap,
+                &[("spring_and_damping", CoulombCap::SpringAndDamping), ("spring", CoulombCap::Spring)],
+                base.coulomb_cap,
+            )?,
+            rolling_lever: pick(
+                "rolling_lever",
+                &self.rolling_lever,
+                &[("radius", RollingLever::Radius), ("reduced_radius", RollingLever::ReducedRadius)],
+                base.rolling_lever,
+            )?,
+        })
+    }
+
+    /// The run-time laws of this model for a world configuration and coefficients (the same
+    /// for both kinds of contact).
     pub fn laws(&self, cfg: &WorldConfig, c: Coefficients) -> Result<Laws<DynLaw>, ConfigError> {
+        self.laws_per_kind(cfg, c, c)
+    }
+
+    /// The run-time laws of this model with the wall contacts' own coefficients, with its
+    /// conventions (the paper's when a word is not valid: [`ModelSection::conventions`] is
+    /// checked when the scenario is read).
+    pub fn laws_per_kind(&self, cfg: &WorldConfig, c: Coefficients, c_wall: Coefficients) -> Result<Laws<DynLaw>, ConfigError> {
         let (normal, rolling) = (self.normal, self.rolling);
-        cfg.laws_with(c, |p| {
+        let conv = self.conventions().unwrap_or_default();
+        cfg.laws_per_kind(c, c_wall, |p| {
             let mut l = DynLaw::paper(p);
             match normal {
                 Some(NormalSection::Viscoelastic { dissipative_constant_s }) => {
@@ -477,7 +536,7 @@ impl ModelSection {
             if let Some(RollingSection::Viscous { viscosity_s_m }) = rolling {
                 l.rolling = RollingModel::Viscous(ViscousRolling::from_props(p, viscosity_s_m));
             }
-            l
+            l.with_conventions(conv)
         })
     }
 
