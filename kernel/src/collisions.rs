@@ -58,6 +58,19 @@ pub struct CollisionAccumulator {
     pub rolling: f64,
     /// Step of first touch.
     pub start_step: u64,
+    /// Approach speed −V_n and tangential speed |V_t| at the contact point at the first step
+    /// of contact [m/s] (zero unless the world's collision log is on: see
+    /// [`crate::collision_log`]).
+    pub impact_normal: f64,
+    pub impact_tangential: f64,
+}
+
+impl CollisionAccumulator {
+    /// A collision that starts at `start_step` with the given impact speeds [m/s].
+    #[inline]
+    pub fn opened(start_step: u64, impact_normal: f64, impact_tangential: f64) -> Self {
+        CollisionAccumulator { start_step, impact_normal, impact_tangential, ..CollisionAccumulator::default() }
+    }
 }
 
 /// Statistics of the collisions of one kind that ended since the last reset.

@@ -2,6 +2,7 @@
 #![doc = include_str!("../README.md")]
 #![forbid(unsafe_code)]
 
+pub mod collision_log;
 pub mod collisions;
 pub mod contacts;
 pub mod detect;
@@ -28,4 +29,4 @@ pub use law::{ContactLaw, HertzMindlin, Laws};
 pub use material::{Coefficients, InteractionProps, Material};
 pub use math::Vec3;
 pub use parallel::{Fork, Serial};
-pub use world::{BallInit, Drag, DriveStats, JarProbe, World, WorldConfig};
+pub use world::{BallInit, Drag, DriveStats, JarProbe, LoggedRunError, World, WorldConfig};

@@ -60,6 +60,8 @@ impl Visit for CollisionAccumulator {
         v.f64(&mut self.sliding);
         v.f64(&mut self.rolling);
         v.u64(&mut self.start_step);
+        v.f64(&mut self.impact_normal);
+        v.f64(&mut self.impact_tangential);
     }
 }
 

@@ -2,7 +2,6 @@
 
 use super::lanes_io::{gather, scratch_x4};
 use super::World;
-use crate::collisions::CollisionAccumulator;
 use crate::contacts::{key_i, key_j, PairTable, ScratchX4};
 use crate::detect;
 use crate::error::StepError;
@@ -30,12 +29,12 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             return Err(StepError::ContactCapacity { needed, capacity: C, step: step_no });
         }
         let laws = &self.laws;
-        let stats = &mut self.collisions.ball_ball;
+        let (stats, log) = (&mut self.collisions.ball_ball, &mut self.collision_log);
         let mut lost_spring = 0.0;
         detect::merge_history(old, new, |a| {
             // Cannot happen while the skin rule holds; end the collision rather than drop it.
             lost_spring += laws.ball_ball.separate(&old.history[a]).spring_term;
-            stats.record(&old.collision[a], step_no);
+            log.end_pair(stats, &old.collision[a], step_no, old.key[a]);
         });
         ch.spring_term += lost_spring;
         self.current = 1 - self.current;
@@ -70,7 +69,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             } else if t.active[s] {
                 t.active[s] = false;
                 ch.spring_term += law.separate(&t.history[s]).spring_term;
-                self.collisions.ball_ball.record(&t.collision[s], step_no);
+                self.collision_log.end_pair(&mut self.collisions.ball_ball, &t.collision[s], step_no, k);
                 t.history[s] = L::History::default();
             }
         }
@@ -81,7 +80,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             if !t.active[s] {
                 t.active[s] = true;
                 t.history[s] = L::History::default();
-                t.collision[s] = CollisionAccumulator { start_step: step_no, ..CollisionAccumulator::default() };
+                t.collision[s] = self.collision_log.open_pair(step_no, b, t.key[s]);
             }
         }
         // Contact laws over the overlapping pairs, in key order, four side by side; in two

@@ -4,7 +4,6 @@
 
 use super::lanes_io::{gather, scratch_x4};
 use super::World;
-use crate::collisions::CollisionAccumulator;
 use crate::error::StepError;
 use crate::law::lanes::{arr4, f4, neg, KinematicsX4, F4, LANES, V4};
 use crate::law::ContactLaw;
@@ -46,7 +45,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     if w.active[i][slot] {
                         w.active[i][slot] = false;
                         ch.spring_term += law.separate(&w.history[i][slot]).spring_term;
-                        self.collisions.ball_wall.record(&w.collision[i][slot], step_no);
+                        self.collision_log.end_wall(&mut self.collisions.ball_wall, &w.collision[i][slot], step_no, i, slot);
                         w.history[i][slot] = L::History::default();
                     }
                     continue;
@@ -58,7 +57,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 if !w.active[i][slot] {
                     w.active[i][slot] = true;
                     w.history[i][slot] = L::History::default();
-                    w.collision[i][slot] = CollisionAccumulator { start_step: step_no, ..CollisionAccumulator::default() };
+                    w.collision[i][slot] = self.collision_log.open_wall(step_no, b, i, nrm, self.jar_drift_velocity);
                 }
                 self.wall_open.as_flattened_mut()[open] = ((i as u32) << 2) | slot as u32;
                 self.wall_delta.as_flattened_mut()[open] = delta;

@@ -8,6 +8,7 @@
 
 mod ball_ball;
 mod ball_wall;
+mod collision_log;
 pub mod config;
 mod integrate;
 mod lanes_io;
@@ -18,7 +19,9 @@ mod step;
 
 pub use config::{BallInit, Drag, WorldConfig};
 pub use stats::{DriveStats, JarProbe, WorkCounters};
+pub use collision_log::LoggedRunError;
 
+use crate::collision_log::CollisionLog;
 use crate::collisions::CollisionStats;
 use crate::contacts::{PairTable, ScratchX4, WallTable};
 use crate::error::{CommandError, ConfigError, StepError};
@@ -81,6 +84,8 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     elastic: f64,
     ledger: EnergyLedger,
     collisions: CollisionStats,
+    /// Finished collisions one by one, when the host asks for them (off by default).
+    collision_log: CollisionLog,
     drive: DriveStats,
     probe: JarProbe,
     grid: CellGrid,
@@ -138,6 +143,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             elastic: 0.0,
             ledger: EnergyLedger::default(),
             collisions: CollisionStats::default(),
+            collision_log: CollisionLog::default(),
             drive: DriveStats::default(),
             probe: JarProbe::default(),
             grid: CellGrid::new(&cfg.jar),
