@@ -15,7 +15,7 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"MSTNCKPT";
 /// Bump when the layout or the set of visited values changes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// What the lab keeps besides the kernel state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -1,6 +1,7 @@
 //! The `millstone` command's library: scenarios, running them, results, checkpoints.
 
 pub mod checkpoint;
+pub mod collisions_csv;
 pub mod diagnose;
 pub mod error;
 pub mod fit;

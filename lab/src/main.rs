@@ -40,6 +40,10 @@ enum Command {
         /// Parallel runs with --seeds (default: all cores).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Write every finished collision (kind, balls, start, duration, impact normal and
+        /// tangential speed, E_n, E_t, sliding, rolling) into FILE as CSV; not with --resume.
+        #[arg(long, value_name = "FILE")]
+        collisions: Option<PathBuf>,
         /// No progress bar or summary.
         #[arg(long)]
         quiet: bool,
@@ -160,7 +164,7 @@ fn main() -> ExitCode {
 
 fn execute(cli: Cli) -> Result<(), millstone_lab::LabError> {
     match cli.command {
-        Command::Run { scenario, resume, checkpoint_every, out, vtk, vtk_every, seeds, jobs, quiet } => {
+        Command::Run { scenario, resume, checkpoint_every, out, vtk, vtk_every, seeds, jobs, collisions, quiet } => {
             if let Some(t) = checkpoint_every {
                 if !(t.is_finite() && t > 0.0) {
                     return Err(millstone_lab::LabError::Other(format!("--checkpoint-every {t}: expected a positive number of seconds")));
@@ -169,12 +173,12 @@ fn execute(cli: Cli) -> Result<(), millstone_lab::LabError> {
             if vtk_every == 0 {
                 return Err(millstone_lab::LabError::Other("--vtk-every 0: expected at least 1 step between frames".into()));
             }
-            let opts = RunOptions { checkpoint_every_s: checkpoint_every, resume, out, vtk, vtk_every, quiet, ..RunOptions::default() };
+            let opts = RunOptions { checkpoint_every_s: checkpoint_every, resume, out, vtk, vtk_every, quiet, collisions, ..RunOptions::default() };
             match seeds {
                 Some(n) => {
                     let path = scenario.ok_or_else(|| millstone_lab::LabError::Other("--seeds needs a scenario file".into()))?;
-                    if opts.resume.is_some() || opts.vtk.is_some() {
-                        return Err(millstone_lab::LabError::Other("--seeds: not with --resume or --vtk (run one seed for those)".into()));
+                    if opts.resume.is_some() || opts.vtk.is_some() || opts.collisions.is_some() {
+                        return Err(millstone_lab::LabError::Other("--seeds: not with --resume, --vtk or --collisions (run one seed for those)".into()));
                     }
                     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
                     millstone_lab::run::run_seeds(&path, n, jobs, &opts)?;

@@ -31,6 +31,8 @@ pub struct RunOptions {
     /// start from it if it is there, else write it when the settling ends. The series rows of
     /// the settling sit beside it (`.series.csv`).
     pub settle_cache: Option<PathBuf>,
+    /// Write every finished collision into this CSV (see [`crate::collisions_csv`]).
+    pub collisions: Option<PathBuf>,
 }
 
 /// What a run left behind.
@@ -44,6 +46,9 @@ pub struct Outcome {
 /// Runs a scenario (or resumes a checkpoint) to the end and writes its outputs.
 pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, LabError> {
     let started = Instant::now();
+    if opts.collisions.is_some() && opts.resume.is_some() {
+        return Err(no_collisions_on_resume());
+    }
     let given = match scenario_path {
         Some(p) => Some(Scenario::load(p)?),
         None => None,
@@ -101,6 +106,12 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
         crate::vtk::write_collections(dir, run.world.step_count() / vtk_every, frame_s)?;
     }
 
+    let mut collisions = match &opts.collisions {
+        Some(_) if resumed => return Err(no_collisions_on_resume()),
+        Some(p) => Some(crate::collisions_csv::CollisionCsv::create(p, dt, run.settle_steps, run.drive_start())?),
+        None => None,
+    };
+
     let total = run.total_steps();
     let bar = progress_bar(opts.quiet, total, run.world.step_count());
     let budget_end = opts.stop_after_steps.map(|n| run.world.step_count() + n);
@@ -125,7 +136,13 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
             }
             target = target.min(b);
         }
-        run.advance(target - now)?;
+        match &mut collisions {
+            None => run.advance(target - now)?,
+            Some(c) => {
+                run.advance_logging(target - now, &mut c.pending)?;
+                c.write_pending()?;
+            }
+        }
         let now = run.world.step_count();
         if now >= next_series {
             let phase = run.phase();
@@ -175,6 +192,9 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
         }
     }
     series.flush()?;
+    if let Some(c) = &mut collisions {
+        c.finish()?;
+    }
     if let Some(dir) = &opts.vtk {
         crate::vtk::write_collections(dir, run.world.step_count() / vtk_every, frame_s)?;
     }
@@ -205,8 +225,15 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
         if run.scenario.output.plots {
             println!("        {}/*.png, *.svg", out_dir.join("plots").display());
         }
+        if let Some(c) = &collisions {
+            println!("        {} ({} finished collisions, one row each)", c.path().display(), c.rows());
+        }
     }
     Ok(Outcome { results: Some(res), out_dir, state_hash, steps })
+}
+
+fn no_collisions_on_resume() -> LabError {
+    LabError::Other("--collisions: not with --resume or a shared settling (the collisions before the checkpoint are not in it): run from the start".into())
 }
 
 /// Where the series rows of a settled state are kept.

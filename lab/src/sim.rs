@@ -2,7 +2,9 @@
 
 use crate::error::LabError;
 use crate::scenario::Scenario;
+use millstone_kernel::collision_log::FinishedCollision;
 use millstone_kernel::law::DynLaw;
+use millstone_kernel::LoggedRunError;
 use millstone_kernel::World;
 use std::path::Path;
 
@@ -109,6 +111,16 @@ impl Run {
 
     /// Advances by up to `n` steps, stopping at each phase boundary to act on it.
     pub fn advance(&mut self, n: u64) -> Result<(), LabError> {
+        self.advance_with(n, None)
+    }
+
+    /// Like [`Run::advance`], with the kernel's collision log on: every collision that ends is
+    /// appended to `finished`.
+    pub fn advance_logging(&mut self, n: u64, finished: &mut Vec<FinishedCollision>) -> Result<(), LabError> {
+        self.advance_with(n, Some(finished))
+    }
+
+    fn advance_with(&mut self, n: u64, mut finished: Option<&mut Vec<FinishedCollision>>) -> Result<(), LabError> {
         let mut left = n.min(self.total_steps().saturating_sub(self.world.step_count()));
         while left > 0 {
             let now = self.world.step_count();
@@ -118,7 +130,13 @@ impl Run {
                     chunk = chunk.min(b - now);
                 }
             }
-            self.world.run(chunk)?;
+            match finished.as_deref_mut() {
+                None => self.world.run(chunk)?,
+                Some(v) => self.world.run_logging(chunk, |r| v.extend_from_slice(r)).map_err(|e| match e {
+                    LoggedRunError::Step(e) => LabError::Step(e),
+                    LoggedRunError::Overflow(e) => LabError::Other(format!("--collisions: {e}")),
+                })?,
+            }
             left -= chunk;
             self.boundaries()?;
         }

@@ -164,3 +164,79 @@ fn summary_says_what_it_covers() {
         assert!(stdout.contains(key), "summary lacks {key}:\n{stdout}");
     }
 }
+
+/// `--collisions FILE`: one row per finished collision; the rows that ended in the measured
+/// window are the collisions results.json counts: the same count (= f_coll × window) and the
+/// same per-collision means, by kind.
+#[test]
+fn collisions_csv_matches_the_windowed_results() {
+    let dir = common::tmp("cli_collisions");
+    let scen = common::short_scenario(&dir, "collisions", 0.05, 0.3);
+    let csv = dir.join("coll/collisions.csv");
+    let o = Command::new(env!("CARGO_BIN_EXE_millstone")).arg("run").arg(&scen).arg("--out").arg(dir.join("out")).arg("--collisions").arg(&csv).output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("collisions.csv") && stdout.contains("finished collisions"), "{stdout}");
+    let r: millstone_lab::results::Results = serde_json::from_str(&std::fs::read_to_string(dir.join("out/results.json")).unwrap()).unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(head.join(",") + "\n", millstone_lab::collisions_csv::HEADER);
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let dt = 9.5e-7;
+    let (t0, t1) = (r.steady_state.start_s, r.steady_state.end_s);
+    assert!(t1 - t0 > 0.1, "{:?}", r.steady_state);
+    let num = |row: &Vec<&str>, name: &str| -> f64 { row[col(name)].parse().unwrap() };
+    let window: Vec<&Vec<&str>> = rows
+        .iter()
+        .filter(|row| row[col("phase")] == "drive" && num(row, "end_s") > t0 + 0.5 * dt && num(row, "end_s") <= t1 + 0.5 * dt)
+        .collect();
+    assert!(rows.iter().any(|row| row[col("phase")] == "settle"));
+    for (kind, stats) in [("ball_ball", &r.collisions.ball_ball), ("ball_wall", &r.collisions.ball_wall), ("all", &r.collisions.all)] {
+        let w: Vec<&&Vec<&str>> = window.iter().filter(|row| kind == "all" || row[0] == kind).collect();
+        assert_eq!(w.len() as u64, stats.count, "{kind}");
+        assert!(w.len() > 20, "{kind}: {}", w.len());
+        let mean = |name: &str| w.iter().map(|row| num(row, name)).sum::<f64>() / w.len() as f64;
+        for (name, want) in [
+            ("normal_j", stats.mean_normal_j),
+            ("tangential_j", stats.mean_tangential_j),
+            ("sliding_j", stats.mean_sliding_j),
+            ("rolling_j", stats.mean_rolling_j),
+            ("duration_s", stats.mean_duration_s),
+        ] {
+            let got = mean(name);
+            assert!((got - want).abs() <= 1e-8 * want.abs(), "{kind} {name}: CSV {got:e}, results {want:e}");
+        }
+        for row in &w {
+            assert!(num(row, "impact_normal_m_s") > 0.0 && num(row, "impact_tangential_m_s") >= 0.0, "{row:?}");
+            assert!(num(row, "duration_s") > 0.0 && (num(row, "end_s") - num(row, "start_s") - num(row, "duration_s")).abs() < 1e-8);
+        }
+    }
+    let f_times_w = r.collisions.frequency_hz * r.steady_state.window_s;
+    assert!((f_times_w - window.len() as f64).abs() < 1e-6 * f_times_w, "{f_times_w} vs {}", window.len());
+    // Walls by name, balls by index.
+    assert!(window.iter().filter(|row| row[0] == "ball_wall").all(|row| ["back", "front", "side"].contains(&row[col("other")])));
+    assert!(window.iter().filter(|row| row[0] == "ball_ball").all(|row| num(row, "other") > num(row, "ball") && num(row, "other") < 24.0));
+
+    // Not with --resume: the collisions before the checkpoint are not in it.
+    let o = Command::new(env!("CARGO_BIN_EXE_millstone"))
+        .arg("run")
+        .arg(&scen)
+        .arg("--out")
+        .arg(dir.join("out2"))
+        .arg("--checkpoint-every")
+        .arg("0.05")
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let o = Command::new(env!("CARGO_BIN_EXE_millstone"))
+        .args(["run", "--resume"])
+        .arg(dir.join("out2/checkpoint.bin"))
+        .arg("--collisions")
+        .arg(dir.join("c2.csv"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--collisions"), "{}", String::from_utf8_lossy(&o.stderr));
+}
