@@ -24,7 +24,6 @@
 //! the grid's cell for that ball until it is rebuilt.
 
 use super::World;
-use crate::collisions::CollisionAccumulator;
 use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
 use crate::ledger::Channels;
@@ -179,7 +178,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 if w.active[i][s] && !cs.iter().any(|c| c.history_key(carry) == ms.key[i][s]) {
                     w.active[i][s] = false;
                     ch.spring_term += law.separate(&w.history[i][s]).spring_term;
-                    self.collisions.ball_wall.record(&w.collision[i][s], step_no);
+                    self.collision_log.end_wall(&mut self.collisions.ball_wall, &w.collision[i][s], step_no, i, s);
                     w.history[i][s] = L::History::default();
                 }
             }
@@ -199,7 +198,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                         w.active[i][s] = true;
                         ms.key[i][s] = k;
                         w.history[i][s] = L::History::default();
-                        w.collision[i][s] = CollisionAccumulator { start_step: step_no, ..CollisionAccumulator::default() };
+                        w.collision[i][s] = self.collision_log.open_wall(step_no, b, i, c.normal, self.jar_drift_velocity);
                         s
                     }
                 };
