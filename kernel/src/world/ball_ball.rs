@@ -52,7 +52,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let b = &mut self.balls;
         let t = &mut self.pairs[self.current];
         // Narrow phase: which candidate pairs overlap (a tight loop), ending the collisions of
-        // those that separated. (A branch-free loop, touching slots from the front and ended
+        // those that separated. Measured slower, and not kept: a branch-free loop (touching
+        // slots from the front of the list, ended ones from the back) and four pairs side by
+        // side with lane masks (case (c) 63-66 -> 65-67 us per step, (b) 11.3-11.9 -> 12.1-12.2). (A branch-free loop, touching slots from the front and ended
         // ones from the back of the list, was measured slower: 3.5 against 2.8 ns per pair.)
         timer.enter(Stage::NarrowPhase);
         let mut n_touch = 0usize;
