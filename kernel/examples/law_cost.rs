@@ -1,4 +1,5 @@
-//! How long one evaluation of the paper's contact law takes, alone (ns per contact).
+//! How long one evaluation of the paper's contact law takes, alone (ns per contact): the static
+//! law one at a time and four side by side, and the lab's run-time law (DynLaw) four side by side.
 use millstone_kernel::law::{ContactLaw, HertzMindlin, Kinematics};
 use millstone_kernel::{Coefficients, Vec3, WorldConfig};
 use std::time::Instant;
@@ -49,6 +50,23 @@ fn main() {
         let ns = t.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
         if rep > 0 {
             println!("{ns:.1} ns per contact, four lanes at a time");
+        }
+    }
+    // The lab's run-time law (DynLaw, the paper's variants), four side by side.
+    let dyn_law = cfg.laws_with(Coefficients::CALIBRATED, millstone_kernel::law::dynamic::DynLaw::paper).unwrap().ball_ball;
+    let mut hd = vec![[<millstone_kernel::law::dynamic::DynLaw as ContactLaw>::History::default(); 4]; n / 4];
+    for rep in 0..5 {
+        let t = Instant::now();
+        let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(2000);
+        for _ in 0..reps {
+            for k in 0..n / 4 {
+                let o = dyn_law.evaluate_x4(&mut hd[k], &k4[k]);
+                acc += (o.f_normal() + o.tangential.force.x + o.rolling.torque_i.y).reduce_add();
+            }
+        }
+        let ns = t.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
+        if rep > 0 {
+            println!("{ns:.1} ns per contact, four lanes at a time, DynLaw (the lab's)");
         }
     }
     println!("{acc:e}");
