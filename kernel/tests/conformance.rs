@@ -276,6 +276,21 @@ fn lanes_match_scalar_bit_for_bit() {
         .map(|v| v.to_bits())
         .collect()
     }
+    /// Every bit of a whole history (every slot's), through its snapshot visitor.
+    fn history_bits<H: millstone_kernel::snapshot::Visit + Copy>(h: &H) -> Vec<u64> {
+        struct Bits(Vec<u64>);
+        impl millstone_kernel::snapshot::StateVisitor for Bits {
+            fn f64(&mut self, x: &mut f64) {
+                self.0.push(x.to_bits());
+            }
+            fn u64(&mut self, x: &mut u64) {
+                self.0.push(*x);
+            }
+        }
+        let (mut copy, mut b) = (*h, Bits(Vec::new()));
+        copy.visit(&mut b);
+        b.0
+    }
     fn check<L: ContactLaw>(name: &str, law: &L, wrap: impl Fn(TangentialHistory) -> L::History, tang: impl Fn(&L::History) -> TangentialHistory) {
         let mut rng = SplitMix64(0x5eed);
         let mut branches = [0usize; 3];
@@ -294,6 +309,7 @@ fn lanes_match_scalar_bit_for_bit() {
                     [b.delta_t.x, b.delta_t.y, b.delta_t.z, b.k_t].map(f64::to_bits),
                     "{name}: lane {l} history differs"
                 );
+                assert_eq!(history_bits(&h), history_bits(&h4[l]), "{name}: lane {l}: a slot's history differs");
                 branches[if !o.tangential.sliding { 0 } else if o.tangential.damping == Vec3::ZERO { 1 } else { 2 }] += 1;
             }
         }

@@ -67,6 +67,11 @@ impl NormalLaw for NormalModel {
             _ => NormalOutputX4::from_lanes(&per_lane(h, k, |h, k, _| self.force(h, k))),
         }
     }
+    /// Hertz and viscoelastic Hertz keep no history.
+    #[inline(always)]
+    fn stateless(&self) -> bool {
+        matches!(self, NormalModel::Hertz(_) | NormalModel::Viscoelastic(_))
+    }
 }
 
 /// Cohesion slot, chosen at run time.
@@ -88,6 +93,12 @@ impl CohesionLaw for CohesionModel {
     fn force_x4(&self, _h: &mut [SlotHistory; 4], k: &KinematicsX4, n: &NormalOutputX4) -> CohesionOutputX4 {
         match self {
             CohesionModel::None(l) => l.force_x4(&mut [(); 4], k, n),
+        }
+    }
+    #[inline(always)]
+    fn stateless(&self) -> bool {
+        match self {
+            CohesionModel::None(_) => true,
         }
     }
 }
@@ -148,6 +159,13 @@ impl RollingLaw for RollingModel {
                 let load = load.to_array();
                 RollingOutputX4::from_lanes(&per_lane(h, k, |h, k, l| self.torque(h, k, load[l])))
             }
+        }
+    }
+    /// Neither rolling model keeps a history.
+    #[inline(always)]
+    fn stateless(&self) -> bool {
+        match self {
+            RollingModel::Constant(_) | RollingModel::Viscous(_) => true,
         }
     }
 }

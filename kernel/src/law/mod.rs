@@ -172,6 +172,12 @@ pub trait NormalLaw: Sync {
     fn force_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4) -> NormalOutputX4 {
         NormalOutputX4::from_lanes(&per_lane(h, k, |h, k, _| self.force(h, k)))
     }
+    /// Whether this law never reads or writes its history (a run-time choice of a stateless
+    /// model): the composite then does not copy it in and out of the lanes. Default: false.
+    #[inline(always)]
+    fn stateless(&self) -> bool {
+        false
+    }
 }
 
 /// Slot 2: cohesion.
@@ -182,6 +188,12 @@ pub trait CohesionLaw: Sync {
     #[inline(always)]
     fn force_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4, n: &NormalOutputX4) -> CohesionOutputX4 {
         CohesionOutputX4::from_lanes(&per_lane(h, k, |h, k, l| self.force(h, k, &n.lane(l))))
+    }
+    /// Whether this law never reads or writes its history (a run-time choice of a stateless
+    /// model): the composite then does not copy it in and out of the lanes. Default: false.
+    #[inline(always)]
+    fn stateless(&self) -> bool {
+        false
     }
 }
 
@@ -210,6 +222,12 @@ pub trait RollingLaw: Sync {
     fn torque_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4, load: F4) -> RollingOutputX4 {
         let load = load.to_array();
         RollingOutputX4::from_lanes(&per_lane(h, k, |h, k, l| self.torque(h, k, load[l])))
+    }
+    /// Whether this law never reads or writes its history (a run-time choice of a stateless
+    /// model): the composite then does not copy it in and out of the lanes. Default: false.
+    #[inline(always)]
+    fn stateless(&self) -> bool {
+        false
     }
 }
 
@@ -267,17 +285,29 @@ impl<N: NormalLaw, C: CohesionLaw, T: TangentialLaw, R: RollingLaw> ContactLaw f
     /// The four slots, each on four lanes, in the order of [`Composite::evaluate`].
     #[inline(always)]
     fn evaluate_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4) -> ContactOutputX4 {
-        let mut hn = [h[0].normal, h[1].normal, h[2].normal, h[3].normal];
-        let mut hc = [h[0].cohesion, h[1].cohesion, h[2].cohesion, h[3].cohesion];
+        // A stateless slot's history is neither copied into the lanes nor back (the slot
+        // leaves it as it is either way).
+        let (sn, sc, sr) = (self.normal.stateless(), self.cohesion.stateless(), self.rolling.stateless());
+        let mut hn = if sn { Default::default() } else { [h[0].normal, h[1].normal, h[2].normal, h[3].normal] };
+        let mut hc = if sc { Default::default() } else { [h[0].cohesion, h[1].cohesion, h[2].cohesion, h[3].cohesion] };
         let mut ht = [h[0].tangential, h[1].tangential, h[2].tangential, h[3].tangential];
-        let mut hr = [h[0].rolling, h[1].rolling, h[2].rolling, h[3].rolling];
+        let mut hr = if sr { Default::default() } else { [h[0].rolling, h[1].rolling, h[2].rolling, h[3].rolling] };
         let normal = self.normal.force_x4(&mut hn, k);
         let cohesion = self.cohesion.force_x4(&mut hc, k, &normal);
         let load = normal.load + cohesion.extra_load;
         let tangential = self.tangential.force_x4(&mut ht, k, &normal, load);
         let rolling = self.rolling.torque_x4(&mut hr, k, load);
         for l in 0..4 {
-            h[l] = CompositeHistory { normal: hn[l], cohesion: hc[l], tangential: ht[l], rolling: hr[l] };
+            h[l].tangential = ht[l];
+            if !sn {
+                h[l].normal = hn[l];
+            }
+            if !sc {
+                h[l].cohesion = hc[l];
+            }
+            if !sr {
+                h[l].rolling = hr[l];
+            }
         }
         ContactOutputX4 { normal, cohesion, tangential, rolling }
     }
