@@ -89,6 +89,24 @@ fn push_text(out: &mut Vec<u8>, s: &str) {
     out.extend_from_slice(s.as_bytes());
 }
 
+/// The kernel state of `run` as the values [`millstone_kernel::World::visit_state`] visits
+/// (to start other runs of the same world configuration from it: [`restore_state`]).
+pub fn state_values(run: &mut Run) -> Result<Vec<u8>, LabError> {
+    let mut w = Writer(Vec::with_capacity(1 << 20));
+    run.world.visit_state(&mut w).map_err(|e| LabError::Other(format!("state copy: {e}")))?;
+    Ok(w.0)
+}
+
+/// Overwrites the kernel state of `run` with `values` from [`state_values`].
+pub fn restore_state(run: &mut Run, values: &[u8]) -> Result<(), LabError> {
+    let mut r = Reader { bytes: values, at: 0, short: false };
+    run.world.visit_state(&mut r).map_err(|e| LabError::Other(format!("state copy: {e}")))?;
+    if r.short || r.at != values.len() {
+        return Err(LabError::Other(format!("state copy: {} bytes, expected {}", values.len(), r.at)));
+    }
+    Ok(())
+}
+
 /// Writes a checkpoint of `run` to `path` (atomically).
 pub fn save(path: &Path, run: &mut Run, lab: LabState) -> Result<(), LabError> {
     let mut w = Writer(Vec::with_capacity(1 << 20));

@@ -526,6 +526,49 @@ pub fn collect(dir: &Path) -> Result<Collected, LabError> {
     Ok(out)
 }
 
+/// Settling simulated for an estimate, from the fill (its second half timed) [s].
+const ESTIMATE_SETTLE_S: f64 = 0.05;
+/// The estimate's ramp to the rpm [rad/s²]: faster than a run's (the ramp's own steps cost what
+/// driving costs; they are not what is timed).
+const ESTIMATE_RAMP_RAD_S2: f64 = 5000.0;
+/// Driving at the rpm before the timed part, and the timed part [s].
+const ESTIMATE_WARM_S: f64 = 0.02;
+const ESTIMATE_DRIVE_S: f64 = 0.02;
+
+/// Times one settling group: µs per step of settling (shared) and of driving, per case of `group`.
+fn estimate_group(file: &Path, scenarios: &[Scenario], group: &[usize]) -> Result<Vec<(f64, f64)>, LabError> {
+    let timed = |run: &mut crate::sim::Run, n: u64| -> Result<f64, LabError> {
+        let t = Instant::now();
+        run.world.run(n)?;
+        Ok(t.elapsed().as_secs_f64() * 1e6 / n.max(1) as f64)
+    };
+    let fast = |k: usize| {
+        let mut s = scenarios[k].clone();
+        s.jar.ramp_rad_s2 = s.jar.ramp_rad_s2.max(ESTIMATE_RAMP_RAD_S2);
+        s
+    };
+    let s0 = fast(group[0]);
+    let dt = s0.run.dt_s;
+    let mut run = crate::sim::Run::new(s0.clone(), file)?;
+    let settle = (s0.run.settle_s.min(ESTIMATE_SETTLE_S) / dt) as u64;
+    run.world.run(settle / 2)?;
+    let settle_us = if settle > 1 { timed(&mut run, settle - settle / 2)? } else { 0.0 };
+    let settled = crate::checkpoint::state_values(&mut run)?;
+    let mut out = Vec::new();
+    for &k in group {
+        let s = fast(k);
+        let mut run = crate::sim::Run::empty(s.clone(), file)?;
+        crate::checkpoint::restore_state(&mut run, &settled)?;
+        let ramp = millstone_kernel::rpm_to_rad_s(s.run.rpm) / s.jar.ramp_rad_s2;
+        run.world.set_rpm(s.run.rpm).map_err(|e| LabError::Other(e.to_string()))?;
+        run.world.run(((ramp + ESTIMATE_WARM_S) / dt) as u64)?;
+        let drive_us = timed(&mut run, (ESTIMATE_DRIVE_S / dt) as u64)?;
+        out.push((settle_us, drive_us));
+    }
+    Ok(out)
+}
+
+
 /// Estimated wall time of a sweep at its full durations: every case is simulated briefly and
 /// its µs per step measured while settling (the jar at rest: a dense pile, more contacts) and
 /// while driven at its rpm; the settling is counted once per group of cases that settle alike
@@ -542,43 +585,47 @@ pub fn estimate(file: &Path, jobs: usize) -> Result<String, LabError> {
         settle_wall: f64,
         drive_wall: f64,
     }
+    let keys: Vec<u64> = scenarios.iter().map(|s| s.settle_fingerprint()).collect();
+    // Each settling group on one worker, the largest first: settled (and timed) once, then
+    // every case of the group driven from a copy of that state.
+    let mut order = groups_by(&keys);
+    order.sort_by_key(|g| std::cmp::Reverse(scenarios[g[0]].ball_count()));
+    let next = AtomicUsize::new(0);
+    let timed_rows: Mutex<Vec<Option<(f64, f64)>>> = Mutex::new(vec![None; scenarios.len()]);
+    let failed: Mutex<Option<LabError>> = Mutex::new(None);
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.clamp(1, order.len().max(1)) {
+            std::thread::Builder::new()
+                .stack_size(512 << 20)
+                .spawn_scoped(scope, || loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    if k >= order.len() || failed.lock().unwrap().is_some() {
+                        break;
+                    }
+                    match estimate_group(file, &scenarios, &order[k]) {
+                        Ok(times) => {
+                            let mut rows = timed_rows.lock().unwrap();
+                            for (&i, t) in order[k].iter().zip(times) {
+                                rows[i] = Some(t);
+                            }
+                        }
+                        Err(e) => *failed.lock().unwrap() = Some(e),
+                    }
+                })
+                .expect("spawn an estimate worker");
+        }
+    });
+    if let Some(e) = failed.into_inner().unwrap() {
+        return Err(e);
+    }
     let mut rows: Vec<Row> = Vec::new();
-    for s in &scenarios {
-        let group = s.settle_fingerprint();
-        let settle_known = rows.iter().find(|r| r.group == group).map(|r| r.settle_us);
-        let s2 = s.clone();
-        let f = file.to_path_buf();
-        let (settle_us, drive_us) = crate::sim::with_big_stack(move || -> Result<(f64, f64), LabError> {
-            let mut run = crate::sim::Run::new(s2.clone(), &f)?;
-            let dt = s2.run.dt_s;
-            let timed = |run: &mut crate::sim::Run, n: u64| -> Result<f64, LabError> {
-                let t = Instant::now();
-                run.world.run(n)?;
-                Ok(t.elapsed().as_secs_f64() * 1e6 / n.max(1) as f64)
-            };
-            // Settle 0.05 s (time the second half of it unless known), ramp to the rpm, drive
-            // 0.05 s, then time 0.05 s of driving.
-            let settle = (s2.run.settle_s.min(0.05) / dt) as u64;
-            run.world.run(settle / 2)?;
-            let settle_us = match settle_known {
-                Some(us) => {
-                    run.world.run(settle - settle / 2)?;
-                    us
-                }
-                None if settle > 1 => timed(&mut run, settle - settle / 2)?,
-                None => 0.0,
-            };
-            let ramp = millstone_kernel::rpm_to_rad_s(s2.run.rpm) / s2.jar.ramp_rad_s2;
-            run.world.set_rpm(s2.run.rpm).map_err(|e| LabError::Other(e.to_string()))?;
-            run.world.run(((ramp + 0.05) / dt) as u64)?;
-            let drive_us = timed(&mut run, (0.05 / dt) as u64)?;
-            Ok((settle_us, drive_us))
-        })?;
+    for (s, t) in scenarios.iter().zip(timed_rows.into_inner().unwrap()) {
+        let (settle_us, drive_us) = t.expect("every group was timed");
         let (settle_steps, ramp_steps, drive_steps) = crate::sim::phase_steps(s);
         rows.push(Row {
             name: s.name.clone(),
             balls: s.ball_count(),
-            group,
+            group: s.settle_fingerprint(),
             settle_us,
             drive_us,
             settle_wall: settle_us * 1e-6 * settle_steps as f64,
@@ -586,8 +633,7 @@ pub fn estimate(file: &Path, jobs: usize) -> Result<String, LabError> {
         });
     }
     // Groups of cases that settle alike: settled once, then each case driven.
-    let keys: Vec<u64> = rows.iter().map(|r| r.group).collect();
-    let groups = groups_by(&keys);
+    let groups = groups_by(&rows.iter().map(|r| r.group).collect::<Vec<_>>());
     let makespan = |mut costs: Vec<f64>| {
         costs.sort_by(|a, b| b.total_cmp(a));
         let mut workers = vec![0.0f64; jobs.max(1)];
@@ -610,6 +656,9 @@ pub fn estimate(file: &Path, jobs: usize) -> Result<String, LabError> {
         scenarios.first().map(|s| s.run.settle_s).unwrap_or(0.0),
         scenarios.first().map(|s| s.run.drive_s).unwrap_or(0.0),
         jobs
+    );
+    out += &format!(
+        "(timed per settling group: {ESTIMATE_SETTLE_S} s of settling from the fill, its second half timed; then per case a ramp at {ESTIMATE_RAMP_RAD_S2} rad/s², {ESTIMATE_WARM_S} s of driving, {ESTIMATE_DRIVE_S} s of driving timed; {jobs} group(s) at a time)\n"
     );
     out += "case,balls,settle_us_per_step,drive_us_per_step,settle_wall_s,drive_wall_s\n";
     for r in &rows {

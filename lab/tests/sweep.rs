@@ -170,6 +170,8 @@ fn estimate_times_settling_and_driving_and_counts_a_shared_settling_once() {
             assert!(v[3] + 1e-3 >= v[1] * 1e-6 * drive_steps, "{r:?}");
             unshared += v[2] + v[3];
         }
+        // The group settles once: one settling timing for both.
+        assert_eq!(rows[0][2], rows[1][2], "{text}");
         let line = |prefix: &str| text.lines().find(|l| l.starts_with(prefix)).unwrap_or_else(|| panic!("{prefix} in {text}")).to_string();
         let alone = line("each case settling by itself: ");
         let shared = line("total (settling shared): ");
