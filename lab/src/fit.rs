@@ -115,6 +115,23 @@ impl PolyFit {
         (y, if self.log_y { y * s } else { s })
     }
 
+    /// ln(y(x1) / y(x0)) and its standard uncertainty from the coefficients' covariance,
+    /// √(uᵀ C u) with u = g(x1) − g(x0) for a fit of ln y, u = g(x1)/y(x1) − g(x0)/y(x0) (first
+    /// order) for a fit of y: the correlation of the two values through the shared coefficients
+    /// is kept. σ is NaN unweighted.
+    pub fn log_ratio_with_sigma(&self, x0: f64, x1: f64) -> (f64, f64) {
+        let (y0, y1) = (self.eval(x0), self.eval(x1));
+        let r = (y1 / y0).ln();
+        let p = self.coefficients.len();
+        if self.covariance.len() != p * p {
+            return (r, f64::NAN);
+        }
+        let (s0, s1) = if self.log_y { (1.0, 1.0) } else { (1.0 / y0, 1.0 / y1) };
+        let u: Vec<f64> = (0..p).map(|j| x1.powi(j as i32) * s1 - x0.powi(j as i32) * s0).collect();
+        let var: f64 = (0..p).flat_map(|i| (0..p).map(move |j| (i, j))).map(|(i, j)| u[i] * self.covariance[i * p + j] * u[j]).sum();
+        (r, var.max(0.0).sqrt())
+    }
+
     /// "c = […] ± […], 5 points, 1 dof, R² = 0.98, χ²/dof = 1.2" or, with as many coefficients
     /// as points, "interpolation through 4 points (no degrees of freedom)".
     pub fn describe(&self) -> String {

@@ -107,7 +107,28 @@ pub struct Prediction {
     /// f_coll/n_ball predicted / reference: f̃(f_r') ω' / (f̃(f_r) ω).
     pub frequency_per_ball_ratio: f64,
     pub notes: Vec<String>,
+    /// Half-widths of the 95 % intervals the master curves' uncertainty gives (a changed fill
+    /// ratio only: at an unchanged one the scaling is exact and no fit enters).
+    #[serde(default)]
+    pub uncertainty: Option<PredictionUncertainty>,
     pub verification: Option<Verification>,
+}
+
+/// The master curves' uncertainty carried into a prediction: 1.96 σ of each value, σ from
+/// the fits' coefficient covariance (each fit's two fill ratios correlated through it; the
+/// three fits taken as independent of each other).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PredictionUncertainty {
+    /// Of the solved-for value (rpm, kg/m³ or m).
+    pub solved_half_width: f64,
+    pub energy_ratio_normal_half_width: f64,
+    pub energy_ratio_tangential_half_width: f64,
+    pub frequency_per_ball_ratio_half_width: f64,
+    /// Relative 1σ of ln(P̄_spec,n'/P̄_spec,n), ln(P̄_spec,t'/P̄_spec,t) and ln(f̃'/f̃) between
+    /// the two fill ratios, from each fit.
+    pub sigma_ln_p_normal: f64,
+    pub sigma_ln_p_tangential: f64,
+    pub sigma_ln_f: f64,
 }
 
 fn condition(s: &Scenario) -> Condition {
@@ -121,8 +142,10 @@ fn condition(s: &Scenario) -> Condition {
     }
 }
 
-/// Master-curve factors at a fill ratio: (P̄_spec,n/f̃, P̄_spec,t/f̃, f̃).
-fn master_factors(m: &Master, set: &str, fr: f64) -> Result<(f64, f64, f64, bool), LabError> {
+/// The master curves between two fill ratios: ln of P̄_spec,n, P̄_spec,t (with sliding) and f̃
+/// at `fr1` over their values at `fr0`, each with its σ from its fit, and whether both fill
+/// ratios lie in the swept range.
+fn master_log_ratios(m: &Master, set: &str, fr0: f64, fr1: f64) -> Result<([(f64, f64); 3], bool), LabError> {
     let c = m
         .sets
         .iter()
@@ -130,12 +153,17 @@ fn master_factors(m: &Master, set: &str, fr: f64) -> Result<(f64, f64, f64, bool
         .ok_or_else(|| LabError::Other(format!("the master curves have no coefficient set `{set}`")))?;
     let (pn, pt, f) = (&c.fits.p_spec_normal, &c.fits.p_spec_tangential_with_sliding, &c.fits.f_spec);
     match (pn, pt, f) {
-        (Some(pn), Some(pt), Some(f)) => {
-            let fs = f.eval(fr);
-            Ok((pn.eval(fr) / fs, pt.eval(fr) / fs, fs, pn.covers(fr) && f.covers(fr)))
-        }
+        (Some(pn), Some(pt), Some(f)) => Ok((
+            [pn.log_ratio_with_sigma(fr0, fr1), pt.log_ratio_with_sigma(fr0, fr1), f.log_ratio_with_sigma(fr0, fr1)],
+            [fr0, fr1].iter().all(|&x| pn.covers(x) && f.covers(x)),
+        )),
         _ => Err(LabError::Other(format!("the master curves of `{set}` have no fits"))),
     }
+}
+
+/// f_coll/n_ball predicted / reference: f̃'/f̃ × ω'/ω.
+fn freq_value(fs_ratio: f64, rpm: f64, rpm0: f64) -> f64 {
+    fs_ratio * rpm / rpm0
 }
 
 impl Change {
@@ -187,16 +215,23 @@ pub fn predict(reference: &Scenario, change: &Change, master: Option<&Master>) -
     let set = reference.coefficient_label();
     // Master factors K = P_spec/f_spec for normal and tangential, and f_spec, at both fill ratios.
     let same_fill = (p.fill_ratio - r.fill_ratio).abs() < 1e-9;
+    // K = P̄_spec/f̃: ln K'/K = a − c (normal), b − c (tangential), with a, b, c the log ratios
+    // of the three curves between the fill ratios.
+    let mut sigmas = None;
     let (kn, kt, fs_ratio) = if same_fill {
         (1.0, 1.0, 1.0)
     } else {
         let m = master.ok_or_else(|| LabError::Other("a change of fill ratio needs master curves: --master SWEEP_DIR/master".into()))?;
-        let (kn0, kt0, f0, in0) = master_factors(m, &set, r.fill_ratio)?;
-        let (kn1, kt1, f1, in1) = master_factors(m, &set, p.fill_ratio)?;
-        if !(in0 && in1) {
+        let ([(a, sa), (b, sb), (c, sc)], inside) = master_log_ratios(m, &set, r.fill_ratio, p.fill_ratio)?;
+        if !inside {
             notes.push("a fill ratio lies outside the swept range: the master curves are extrapolated".into());
         }
-        (kn1 / kn0, kt1 / kt0, f1 / f0)
+        if sa.is_finite() && sb.is_finite() && sc.is_finite() {
+            sigmas = Some((sa, sb, sc));
+        } else {
+            notes.push("the master curves carry no uncertainty (unweighted fits): the prediction has no interval".into());
+        }
+        ((a - c).exp(), (b - c).exp(), c.exp())
     };
     // Ē' / Ē = K' ρ' ω'² A'² d'³ / (K ρ ω² A² d³); hold the geometric mean of normal and
     // tangential when they differ (they do not at an unchanged fill ratio).
@@ -219,12 +254,33 @@ pub fn predict(reference: &Scenario, change: &Change, master: Option<&Master>) -
     p.balls = ball_count_for_fill(p.fill_ratio, reference.balls.fill_volume_m3.unwrap_or(TABLE4_JAR_VOLUME_M3), p.diameter_m);
     let ratio = |kx: f64| kx * geometry(&p) * p.rpm * p.rpm / base;
     let (en, et) = (ratio(kn), ratio(kt));
-    let freq = fs_ratio * p.rpm / r.rpm;
+    let freq = freq_value(fs_ratio, p.rpm, r.rpm);
     if (freq - 1.0).abs() > 1e-6 {
         notes.push(format!(
             "f_coll/n_ball = f_spec ω follows ω: it changes by a factor {freq:.3}; only the mean energies per collision are held"
         ));
     }
+    // ln k = (a + b)/2 − c; rpm and amplitude go as k^(−1/2), density as 1/k; the energy
+    // ratios are K/k: ln = ±(a − b)/2; f_coll/n_ball goes as f̃ ω: ln = c − ln k / 2.
+    let uncertainty = sigmas.map(|(sa, sb, sc)| {
+        let var_ln_k = 0.25 * (sa * sa + sb * sb) + sc * sc;
+        let solved = match solve.as_str() {
+            "density" => p.density_kg_m3 * var_ln_k.sqrt(),
+            "amplitude" => p.amplitude_m * 0.5 * var_ln_k.sqrt(),
+            _ => p.rpm * 0.5 * var_ln_k.sqrt(),
+        };
+        let energy = 0.5 * (sa * sa + sb * sb).sqrt();
+        let freq = (2.25 * sc * sc + 0.0625 * (sa * sa + sb * sb)).sqrt();
+        PredictionUncertainty {
+            solved_half_width: 1.96 * solved,
+            energy_ratio_normal_half_width: 1.96 * en * energy,
+            energy_ratio_tangential_half_width: 1.96 * et * energy,
+            frequency_per_ball_ratio_half_width: 1.96 * freq * freq_value(fs_ratio, p.rpm, r.rpm),
+            sigma_ln_p_normal: sa,
+            sigma_ln_p_tangential: sb,
+            sigma_ln_f: sc,
+        }
+    });
     if p.rpm > reference.run.max_rpm {
         notes.push(format!("the predicted {:.1} rpm exceeds the mill's {} rpm", p.rpm, reference.run.max_rpm));
     }
@@ -247,6 +303,7 @@ pub fn predict(reference: &Scenario, change: &Change, master: Option<&Master>) -
             energy_ratio_tangential: et,
             frequency_per_ball_ratio: freq,
             notes,
+            uncertainty,
             verification: None,
         },
         s,
@@ -311,6 +368,30 @@ predicted: {:.2} rpm, d = {} mm, ρ = {:.1} kg/m³, A = {:.3} mm, f_r = {:.3} ({
         q.rpm, q.diameter_m * 1e3, q.density_kg_m3, q.amplitude_m * 1e3, q.fill_ratio, q.balls, p.solved_for,
         p.energy_ratio_normal, p.energy_ratio_tangential, p.frequency_per_ball_ratio
     );
+    match &p.uncertainty {
+        Some(u) => {
+            let (value, unit) = match p.solved_for.as_str() {
+                "density" => (q.density_kg_m3, "kg/m³"),
+                "amplitude" => (q.amplitude_m * 1e3, "mm"),
+                _ => (q.rpm, "rpm"),
+            };
+            let h = if p.solved_for == "amplitude" { u.solved_half_width * 1e3 } else { u.solved_half_width };
+            s += &format!(
+                "  from the master curves' uncertainty (95 %): {} = {value:.2} ± {h:.2} {unit}; Ē_n ratio {:.4} ± {:.4}, Ē_t ratio {:.4} ± {:.4}, f_coll/n_ball ratio {:.4} ± {:.4}\n",
+                p.solved_for,
+                p.energy_ratio_normal,
+                u.energy_ratio_normal_half_width,
+                p.energy_ratio_tangential,
+                u.energy_ratio_tangential_half_width,
+                p.frequency_per_ball_ratio,
+                u.frequency_per_ball_ratio_half_width
+            );
+        }
+        None if (q.fill_ratio - r.fill_ratio).abs() < 1e-9 => {
+            s += "  exact at an unchanged fill ratio: the scaling holds ρ ω² A² d³, no fitted curve enters (no interval)\n";
+        }
+        None => {}
+    }
     for n in &p.notes {
         s += &format!("  note: {n}\n");
     }

@@ -95,3 +95,84 @@ fn command_line_values_are_checked_as_such() {
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("replacing the earlier prediction"), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// A changed fill ratio through weighted master curves: the intervals `predict` gives for the
+/// rpm and the ratios are those of the curves' coefficient covariance, checked against the
+/// spread of predictions made with coefficients drawn from that covariance (Monte Carlo).
+#[test]
+fn master_curve_uncertainty_reaches_the_prediction() {
+    use millstone_lab::fit::PolyFit;
+    use millstone_lab::master::{Fits, Master, MasterCurves};
+    let r = reference();
+    let fills = [0.04, 0.06, 0.08, 0.10, 0.12, 0.16, 0.20, 0.30, 0.40];
+    let mut rng = common::Rng(5);
+    let mut curve = |f: &dyn Fn(f64) -> f64, rel: f64| {
+        let pts: Vec<(f64, f64, f64)> = fills.iter().map(|&x| (x, f(x) * (1.0 + rel * rng.normal()), rel * f(x))).collect();
+        PolyFit::fit_weighted(&pts, 3, true).unwrap()
+    };
+    let fits = Fits {
+        p_spec_normal: Some(curve(&|x| 2e-3 * (1.0 + 3.0 * x), 0.06)),
+        p_spec_tangential: None,
+        p_spec_tangential_with_sliding: Some(curve(&|x| 5e-3 * (1.0 + x), 0.04)),
+        f_spec: Some(curve(&|x| 30.0 * (1.0 - 0.8 * x), 0.05)),
+        ratio_t_n: None,
+    };
+    let set = |fits: Fits| MasterCurves { set: r.coefficient_label(), effective_restitution: 0.5, points: Vec::new(), fits };
+    let master = |fits: Fits| Master { note: String::new(), sets: vec![set(fits.clone())], universal: set(fits) };
+    let change = Change { fill_ratio: Some(0.2), ..Default::default() };
+    let (p, _) = predict(&r, &change, Some(&master(fits.clone()))).unwrap();
+    let u = p.uncertainty.clone().expect("weighted curves give an interval");
+    assert!(u.solved_half_width > 0.0 && u.energy_ratio_normal_half_width > 0.0);
+    let text = millstone_lab::predict::report(&p);
+    assert!(text.contains(&format!("± {:.2} rpm", u.solved_half_width)) && !text.contains("NaN"), "{text}");
+
+    // Draw each fit's coefficients from N(c, C) (Cholesky) and predict with them.
+    let draw = |f: &PolyFit, rng: &mut common::Rng| -> PolyFit {
+        let p = f.coefficients.len();
+        let c = &f.covariance;
+        let mut l = vec![0.0; p * p];
+        for i in 0..p {
+            for j in 0..=i {
+                let s: f64 = (0..j).map(|k| l[i * p + k] * l[j * p + k]).sum();
+                l[i * p + j] = if i == j { (c[i * p + i] - s).sqrt() } else { (c[i * p + j] - s) / l[j * p + j] };
+            }
+        }
+        let z: Vec<f64> = (0..p).map(|_| rng.normal()).collect();
+        let mut g = f.clone();
+        for i in 0..p {
+            g.coefficients[i] += (0..=i).map(|k| l[i * p + k] * z[k]).sum::<f64>();
+        }
+        g
+    };
+    let n = 4000;
+    let mut samples = Vec::new();
+    for _ in 0..n {
+        let f = Fits {
+            p_spec_normal: Some(draw(fits.p_spec_normal.as_ref().unwrap(), &mut rng)),
+            p_spec_tangential: None,
+            p_spec_tangential_with_sliding: Some(draw(fits.p_spec_tangential_with_sliding.as_ref().unwrap(), &mut rng)),
+            f_spec: Some(draw(fits.f_spec.as_ref().unwrap(), &mut rng)),
+            ratio_t_n: None,
+        };
+        let (q, _) = predict(&r, &change, Some(&master(f))).unwrap();
+        samples.push([q.predicted.rpm, q.energy_ratio_normal, q.energy_ratio_tangential, q.frequency_per_ball_ratio]);
+    }
+    for (k, (name, want)) in [
+        ("rpm", u.solved_half_width),
+        ("energy ratio normal", u.energy_ratio_normal_half_width),
+        ("energy ratio tangential", u.energy_ratio_tangential_half_width),
+        ("f per ball ratio", u.frequency_per_ball_ratio_half_width),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let m = samples.iter().map(|s| s[k]).sum::<f64>() / n as f64;
+        let sd = (samples.iter().map(|s| (s[k] - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+        let got = 1.96 * sd;
+        assert!((got / want - 1.0).abs() < 0.08, "{name}: Monte Carlo {got:.4e}, propagated {want:.4e}");
+    }
+    // At an unchanged fill ratio no curve enters: no interval, and it says so.
+    let (p, _) = predict(&r, &Change { diameter_m: Some(0.005), ..Default::default() }, Some(&master(fits))).unwrap();
+    assert!(p.uncertainty.is_none());
+    assert!(millstone_lab::predict::report(&p).contains("no fitted curve enters"));
+}
