@@ -267,7 +267,8 @@ pub fn write(out: &Path, m: &Master) -> Result<(), LabError> {
                     });
                 }
             }
-            XyPlot { title: label, x_label: "fill ratio f_r", y_label: label, log_x: false, log_y: true, curves }
+            let y_label = format!("{label} [dimensionless]");
+            XyPlot { title: label, x_label: "fill ratio f_r [dimensionless]", y_label: &y_label, log_x: false, log_y: true, curves }
                 .write(&out.join("plots").join(format!("{group}_{file}")))?;
         }
     }

@@ -52,6 +52,12 @@ fn tick(v: f64) -> String {
     }
 }
 
+/// The lower end of an error bar y − e on a log axis: where it would reach zero or below, a
+/// thousandth of y (the bar is drawn to there and the axis includes it).
+fn error_low(y: f64, e: f64) -> f64 {
+    (y - e).max(y * 1e-3)
+}
+
 /// One curve of an x–y plot.
 pub struct Curve {
     pub name: String,
@@ -96,7 +102,7 @@ impl XyPlot<'_> {
                 }
                 let e = c.errors.as_ref().map(|e| e[k]).unwrap_or(0.0);
                 xs = (xs.0.min(x), xs.1.max(x));
-                let lo = if self.log_y { y } else { y - e };
+                let lo = if self.log_y { error_low(y, e) } else { y - e };
                 ys = (ys.0.min(lo), ys.1.max(y + e));
             }
         }
@@ -160,6 +166,25 @@ impl XyPlot<'_> {
                     let color = Palette99::pick(k).to_rgba();
                     let pts: Vec<(f64, f64)> =
                         c.points.iter().copied().filter(|&(x, y)| x.is_finite() && y.is_finite() && (!self.log_x || x > 0.0) && (!self.log_y || y > 0.0)).collect();
+                    if let Some(errs) = &c.errors {
+                        // Data: points with error bars, no line; so in the legend too.
+                        chart
+                            .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
+                            .map_err(e)?
+                            .label(c.name.clone())
+                            .legend(move |(x, y)| {
+                                EmptyElement::at((x + 10, y))
+                                    + Circle::new((0, 0), 4, color.filled())
+                                    + PathElement::new(vec![(0, -7), (0, 7)], color.stroke_width(1))
+                            });
+                        for (&(x, y), &s) in c.points.iter().zip(errs) {
+                            if s > 0.0 && x.is_finite() && y.is_finite() && (!self.log_y || y > 0.0) && (!self.log_x || x > 0.0) {
+                                let lo = if self.log_y { error_low(y, s) } else { y - s };
+                                chart.draw_series(std::iter::once(PathElement::new(vec![(x, lo), (x, y + s)], color.stroke_width(1)))).map_err(e)?;
+                            }
+                        }
+                        continue;
+                    }
                     chart
                         .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
                         .map_err(e)?
@@ -168,14 +193,6 @@ impl XyPlot<'_> {
                     // Markers only where points are few enough to be data, not a dense series.
                     if pts.len() <= MARKERS_UP_TO {
                         chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled()))).map_err(e)?;
-                    }
-                    if let Some(errs) = &c.errors {
-                        for (&(x, y), &s) in c.points.iter().zip(errs) {
-                            if s > 0.0 && x.is_finite() && y.is_finite() {
-                                let lo = if self.log_y { (y - s).max(y * 1e-3) } else { y - s };
-                                chart.draw_series(std::iter::once(PathElement::new(vec![(x, lo), (x, y + s)], color.stroke_width(1)))).map_err(e)?;
-                            }
-                        }
                     }
                 }
                 chart
@@ -188,7 +205,9 @@ impl XyPlot<'_> {
                     .map_err(e)?;
             }};
         }
-        match (self.log_x, self.log_y) {
+        // A log axis over less than a decade has no labelled tick: draw it linear.
+        let log_y = self.log_y && y1 / y0 >= 10.0;
+        match (self.log_x, log_y) {
             (false, false) => body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(e)?),
             (true, false) => body!(b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).map_err(e)?),
             (false, true) => body!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(e)?),
@@ -206,7 +225,10 @@ pub struct MapPlot<'a> {
     pub half_y: f64,
     /// Row-major from y = −half_y; `None` cells are left grey.
     pub cells: &'a [Vec<Option<f64>>],
+    /// What the colour bar measures, with its unit.
     pub unit: &'a str,
+    /// The time the map averages, for the caption ("mean over the drive, t = 0.63–2.63 s").
+    pub window: String,
 }
 
 impl MapPlot<'_> {
@@ -224,32 +246,72 @@ impl MapPlot<'_> {
         root.fill(&WHITE).map_err(e)?;
         let max = self.cells.iter().flatten().flatten().fold(0.0f64, |a, &b| a.max(b));
         let (hx, hy) = (self.half_x * 1e3, self.half_y * 1e3);
-        let title = format!("{} (max {:.3e} {})", self.title, max, self.unit);
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 20))
+        let root = root.titled(self.title, ("sans-serif", 20)).map_err(e)?;
+        let (w, _) = root.dim_in_pixel();
+        let (map_area, bar_area) = root.split_horizontally(w.saturating_sub(150));
+        let mut chart = ChartBuilder::on(&map_area)
+            .caption(&self.window, ("sans-serif", 15))
             .margin(15)
             .x_label_area_size(40)
             .y_label_area_size(50)
             .build_cartesian_2d(-hx..hx, -hy..hy)
             .map_err(e)?;
-        chart.configure_mesh().x_desc("x [mm]").y_desc("y [mm]").disable_mesh().draw().map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc("x [mm]")
+            .y_desc("y [mm]")
+            .label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 14))
+            .disable_mesh()
+            .draw()
+            .map_err(e)?;
         let ny = self.cells.len();
         let nx = self.cells.first().map(|r| r.len()).unwrap_or(0);
         let (dx, dy) = (2.0 * hx / nx.max(1) as f64, 2.0 * hy / ny.max(1) as f64);
+        let color = |v: f64| if max > 0.0 { ViridisRGB.get_color_normalized(v, 0.0, max).to_rgba() } else { ViridisRGB.get_color(0.0).to_rgba() };
         chart
             .draw_series(self.cells.iter().enumerate().flat_map(|(r, row)| {
                 row.iter().enumerate().map(move |(c, v)| {
                     let x = -hx + c as f64 * dx;
                     let y = -hy + r as f64 * dy;
-                    let color = match v {
-                        Some(v) if max > 0.0 => ViridisRGB.get_color_normalized(*v, 0.0, max).to_rgba(),
-                        Some(_) => ViridisRGB.get_color(0.0).to_rgba(),
+                    let fill = match v {
+                        Some(v) => color(*v),
                         None => RGBColor(220, 220, 220).to_rgba(),
                     };
-                    Rectangle::new([(x, y), (x + dx, y + dy)], color.filled())
+                    Rectangle::new([(x, y), (x + dx, y + dy)], fill.filled())
                 })
             }))
             .map_err(e)?;
+        // The colour bar: 0 to the largest cell value, labelled in the map's unit.
+        let top = if max > 0.0 { max } else { 1.0 };
+        let mut bar = ChartBuilder::on(&bar_area)
+            .margin_top(15 + 15 + 10)
+            .margin_bottom(15 + 40)
+            .margin_right(15)
+            .y_label_area_size(95)
+            .build_cartesian_2d(0.0..1.0, 0.0..top)
+            .map_err(e)?;
+        bar.configure_mesh()
+            .disable_x_axis()
+            .disable_mesh()
+            .y_desc(self.unit)
+            .label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 14))
+            .y_labels(6)
+            .y_label_formatter(&|v| tick(*v))
+            .draw()
+            .map_err(e)?;
+        let steps = 100;
+        bar.draw_series((0..steps).map(|k| {
+            let (a, b) = (top * k as f64 / steps as f64, top * (k + 1) as f64 / steps as f64);
+            Rectangle::new([(0.0, a), (1.0, b)], color(0.5 * (a + b)).filled())
+        }))
+        .map_err(e)?;
+        if self.cells.iter().flatten().any(|c| c.is_none()) {
+            bar_area
+                .draw(&Text::new("grey: no samples", (10, (bar_area.dim_in_pixel().1 as i32) - 20), ("sans-serif", 12)))
+                .map_err(e)?;
+        }
         root.present().map_err(e)?;
         Ok(())
     }
@@ -282,14 +344,26 @@ pub fn run_plots(out: &Path, r: &Results) -> Result<(), LabError> {
     .write(&dir.join("energy_distributions"))?;
     let m = &r.maps;
     let occ: Vec<Vec<Option<f64>>> = m.occupancy.iter().map(|row| row.iter().map(|&v| Some(v)).collect()).collect();
-    MapPlot { title: "Occupancy (Fig. 9-10)", half_x: m.half_x_m, half_y: m.half_y_m, cells: &occ, unit: "of samples" }
-        .write(&dir.join("occupancy"))?;
+    let window = format!(
+        "mean over the whole drive, t = {:.2}–{:.2} s ({} samples of every ball), projected through the depth",
+        r.steady_state.drive_start_s, r.steady_state.end_s, m.samples
+    );
     MapPlot {
-        title: "Granular temperature (Eq. 26)",
+        title: "Occupancy (Figs. 9-10)",
+        half_x: m.half_x_m,
+        half_y: m.half_y_m,
+        cells: &occ,
+        unit: "fraction of ball samples per cell",
+        window: window.clone(),
+    }
+    .write(&dir.join("occupancy"))?;
+    MapPlot {
+        title: "Granular temperature θ (Eq. 26)",
         half_x: m.half_x_m,
         half_y: m.half_y_m,
         cells: &m.granular_temperature,
-        unit: "m²/s²",
+        unit: "θ [m²/s²]",
+        window,
     }
     .write(&dir.join("granular_temperature"))?;
     // Time series from the CSV: the drive only, time from the start of driving.

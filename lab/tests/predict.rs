@@ -176,3 +176,50 @@ fn master_curve_uncertainty_reaches_the_prediction() {
     assert!(p.uncertainty.is_none());
     assert!(millstone_lab::predict::report(&p).contains("no fitted curve enters"));
 }
+
+/// master::write of synthetic curves: tables and plots with no `NaN` anywhere in the headings
+/// or tables (the universal curves have no single ε), a plot per quantity and group.
+#[test]
+fn master_tables_and_plots_have_no_nan() {
+    use millstone_lab::fit::PolyFit;
+    use millstone_lab::master::{Fits, Master, MasterCurves, MasterPoint, Stat};
+    let mut rng = common::Rng(8);
+    let points: Vec<MasterPoint> = [0.04, 0.06, 0.08, 0.10, 0.12, 0.16, 0.20, 0.30, 0.40]
+        .iter()
+        .map(|&x| {
+            let mut st = |y: f64| Stat { mean: y * (1.0 + 0.05 * rng.normal()), std: 0.1 * y, half_width: 0.08 * y };
+            MasterPoint {
+                fill_ratio: x,
+                configurations: 2,
+                p_spec_normal: st(2e-3 * (1.0 + 3.0 * x)),
+                p_spec_tangential: st(2e-5 * (1.0 + x)),
+                p_spec_tangential_with_sliding: st(5e-3 * (1.0 + x)),
+                f_spec: st(30.0 * (1.0 - 0.8 * x)),
+                ratio_t_n: st(0.01),
+            }
+        })
+        .collect();
+    let fit = |f: fn(&MasterPoint) -> Stat| PolyFit::fit_weighted(&points.iter().map(|p| (p.fill_ratio, f(p).mean, f(p).half_width / 1.96)).collect::<Vec<_>>(), 3, true);
+    let fits = Fits {
+        p_spec_normal: fit(|p| p.p_spec_normal),
+        p_spec_tangential: fit(|p| p.p_spec_tangential),
+        p_spec_tangential_with_sliding: fit(|p| p.p_spec_tangential_with_sliding),
+        f_spec: fit(|p| p.f_spec),
+        ratio_t_n: fit(|p| p.ratio_t_n),
+    };
+    let set = MasterCurves { set: "calibrated".into(), effective_restitution: 0.42, points: points.clone(), fits: fits.clone() };
+    let universal = MasterCurves { set: "universal".into(), effective_restitution: f64::NAN, points, fits };
+    let m = Master { note: "synthetic".into(), sets: vec![set], universal };
+    let out = common::tmp("master_plots");
+    millstone_lab::master::write(&out, &m).unwrap();
+    let md = std::fs::read_to_string(out.join("master.md")).unwrap();
+    assert!(!md.to_lowercase().contains("nan"), "{md}");
+    assert!(md.contains("## universal (every set"), "{md}");
+    for q in ["p_spec_normal", "p_spec_tangential", "p_spec_tangential_sliding", "f_spec", "ratio_t_n"] {
+        for g in ["sets", "universal"] {
+            let svg = std::fs::read_to_string(out.join(format!("plots/{g}_{q}.svg"))).unwrap();
+            assert!(!svg.contains("NaN") && svg.contains("[dimensionless]"), "{g}_{q}");
+            assert!(out.join(format!("plots/{g}_{q}.png")).exists());
+        }
+    }
+}
