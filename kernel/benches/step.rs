@@ -1,5 +1,6 @@
 //! Speed of the kernel in the driven steady state: µs per step and real-time factor
-//! (simulated seconds per wall second) for the three cases of the kernel issue.
+//! (simulated seconds per wall second) for the three cases of the kernel issue; (a) and (b)
+//! also with the jar's walls the shipped triangle mesh (`driven_step_mesh`).
 
 mod common;
 use common::{driven, CASES};
@@ -35,6 +36,16 @@ fn bench(c: &mut Criterion) {
             w.counters().open_ball_wall,
             w.counters().candidate_pairs
         );
+        g.bench_function(case.name, |b| b.iter(|| w.run(STEPS).unwrap()));
+    }
+    g.finish();
+
+    // Cases (a) and (b) with the jar's walls the shipped 64-segment mesh (524 triangles).
+    let mut g = c.benchmark_group("driven_step_mesh");
+    g.sample_size(20);
+    g.throughput(Throughput::Elements(STEPS));
+    for case in CASES[..2].iter() {
+        let mut w = common::driven_mesh(case);
         g.bench_function(case.name, |b| b.iter(|| w.run(STEPS).unwrap()));
     }
     g.finish();

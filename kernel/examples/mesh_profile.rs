@@ -80,8 +80,12 @@ fn main() {
                 if let Some(kind) = &count_only {
                     // For callgrind: run one world, untimed (instruction counts per function).
                     let w = if kind == "mesh" { &mut m } else { &mut a };
-                    w.run(steps).unwrap();
-                    println!("{}: {steps} steps of the {kind} world, {} open wall contacts", case.name, w.counters().open_ball_wall);
+                    let mut bw = 0u64;
+                    for _ in 0..steps {
+                        w.step().unwrap();
+                        bw += w.counters().open_ball_wall;
+                    }
+                    println!("{}: {steps} steps of the {kind} world, {bw} open wall contacts summed over the steps", case.name);
                     continue;
                 }
                 let (mut ra, mut rm) = (Vec::new(), Vec::new());

@@ -45,8 +45,16 @@ pub fn case_by_tag(tag: &str) -> Option<&'static Case> {
 
 /// Filled, settled 0.2 s, then driven until the ramp is over and 0.2 s more: driven steady state.
 pub fn driven(case: &Case) -> Box<Mill> {
+    driven_on(case, None)
+}
+
+/// [`driven`], the walls the analytic stadium (`None`) or this mesh.
+fn driven_on(case: &Case, mesh: Option<&'static dyn millstone_kernel::mesh::WallMesh>) -> Box<Mill> {
     let cfg = WorldConfig { grid_every: 100, ..WorldConfig::default() };
     let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(case.coefficients).unwrap()).unwrap());
+    if let Some(m) = mesh {
+        w.set_mesh(m, millstone_kernel::mesh::HistoryCarry::WithinPatch).unwrap();
+    }
     let n = ball_count_for_fill(case.fill_ratio, TABLE4_JAR_VOLUME_M3, case.diameter);
     w.fill(n, case.diameter, 1).unwrap();
     w.run((0.2 / cfg.dt) as u64).unwrap();
@@ -126,16 +134,5 @@ pub fn jar_mesh(diameter: f64) -> &'static dyn millstone_kernel::mesh::WallMesh 
 /// Like [`driven`], with the jar's walls the shipped mesh (history carried within a patch).
 #[allow(dead_code)]
 pub fn driven_mesh(case: &Case) -> Box<Mill> {
-    use millstone_kernel::mesh::HistoryCarry;
-    let cfg = WorldConfig { grid_every: 100, ..WorldConfig::default() };
-    let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(case.coefficients).unwrap()).unwrap());
-    w.set_mesh(jar_mesh(case.diameter), HistoryCarry::WithinPatch).unwrap();
-    let n = ball_count_for_fill(case.fill_ratio, TABLE4_JAR_VOLUME_M3, case.diameter);
-    w.fill(n, case.diameter, 1).unwrap();
-    w.run((0.2 / cfg.dt) as u64).unwrap();
-    w.set_rpm(case.rpm).unwrap();
-    let ramp = millstone_kernel::rpm_to_rad_s(case.rpm) / cfg.max_angular_acceleration_rad_s2;
-    w.run(((ramp + 0.2) / cfg.dt) as u64).unwrap();
-    w.reset_statistics();
-    w
+    driven_on(case, Some(jar_mesh(case.diameter)))
 }

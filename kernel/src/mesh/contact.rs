@@ -336,8 +336,9 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     /// of the distance from `centre` to the whole mesh (≤ `reach`). The list is a superset of the
     /// triangles nearer than `reach`, by the query's own lower bounds of a triangle's distance
     /// (the plane distance dp, and beyond an edge line √(dp² + s²)); `reach` ≤ the grid's reach.
-    /// `None` when more than `out.len()` qualify (query the grid then).
-    pub fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32]) -> Option<(usize, f64)> {
+    /// `None` when more than `out.len()` qualify (query the grid then). `lower[k]` ≤ the
+    /// distance from `centre` to triangle `out[k]` (f32, rounded down).
+    pub fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)> {
         let m = &self.mesh;
         let r2 = reach * reach;
         let mut nearest2 = r2;
@@ -351,6 +352,8 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             let d2 = dp * dp + s_max * s_max;
             if d2 < r2 {
                 *out.get_mut(n)? = t;
+                // f32 rounds to nearest (relative 2^-24): shrunk by 2^-22 it stays below.
+                *lower.get_mut(n)? = (sqrt(d2) as f32) * (1.0 - 2.4e-7);
                 n += 1;
                 nearest2 = nearest2.min(d2);
             }

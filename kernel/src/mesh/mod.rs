@@ -44,7 +44,7 @@ pub trait WallMesh: Sync {
     /// [`MeshWall::contacts_among`].
     fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize;
     /// [`MeshWall::near_triangles`].
-    fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32]) -> Option<(usize, f64)>;
+    fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)>;
     /// The largest ball radius (plus skin) the grid answers for [m].
     fn reach(&self) -> f64;
     /// [`MeshWall::contains_ball`].
@@ -62,8 +62,8 @@ impl<const T: usize, const G: usize, const R: usize> WallMesh for MeshWall<T, G,
     fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
         MeshWall::contacts_among(self, cand, centre, radius, out)
     }
-    fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32]) -> Option<(usize, f64)> {
-        MeshWall::near_triangles(self, centre, reach, out)
+    fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)> {
+        MeshWall::near_triangles(self, centre, reach, out, lower)
     }
     fn reach(&self) -> f64 {
         self.grid().reach()

@@ -18,7 +18,9 @@
 //! the largest radius, the grid's reach − the largest radius); while the ball has moved less than
 //! s (in the jar frame) no other triangle can be within r, so the query reads the list only. The
 //! build also bounds the ball's distance D to the whole mesh from below: while it has moved less
-//! than D − r it touches nothing and costs one distance test (the cheap reject). The contacts are the same as the grid
+//! than D − r it touches nothing and costs one distance test (the cheap reject). The list is
+//! sorted by each triangle's lower bound; only its head nearer than r + the distance moved is
+//! queried. The contacts are the same as the grid
 //! query's, bit for bit (the query does not depend on the order or the superset of its
 //! candidates), so the results do not depend on s. A list longer than [`MESH_LIST`] falls back to
 //! the grid's cell for that ball until it is rebuilt.
@@ -28,7 +30,7 @@ use crate::collisions::CollisionAccumulator;
 use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
 use crate::ledger::Channels;
-use crate::math::Vec3;
+use crate::math::{sqrt, Vec3};
 use crate::mesh::{HistoryCarry, MeshContact, WallMesh};
 use crate::state::Axes;
 
@@ -37,8 +39,8 @@ pub const MESH_LIST: usize = 60;
 /// `len` of a list that overflowed.
 const OVERFLOW: u8 = u8::MAX;
 /// The lists' skin as a fraction of the neighbour list's (0.05 R by default): callgrind, case
-/// (b) over 2000 steps, wall tests 101.0 M instructions at 0.25, 104.7 M at 0.1, 110.7 M at 1
-/// (shorter lists against more rebuilds).
+/// (b) over 2000 steps, wall tests 97.0 M instructions at 0.25, 100.3 M at 0.5, 107.0 M at 1
+/// (shorter lists against more rebuilds; docs/mesh.md).
 const LIST_SKIN: f64 = 0.25;
 /// Wall slots per ball.
 const SLOTS: usize = 3;
@@ -50,6 +52,8 @@ pub(super) struct MeshWalls<const N: usize> {
     /// History key of each open wall slot (patch or triangle).
     pub(super) key: [[u32; SLOTS]; N],
     list: [[u32; MESH_LIST]; N],
+    /// Lower bound of each listed triangle's distance from `built_at` [m]; the list is sorted by it.
+    lower: [[f32; MESH_LIST]; N],
     len: [u8; N],
     /// (D − r)² for the distance D ≥ the list's lower bound from `built_at` to the mesh: a ball
     /// that has moved less than D − r since the build touches nothing (−1: query every step).
@@ -71,6 +75,7 @@ impl<const N: usize> MeshWalls<N> {
             carry: HistoryCarry::WithinPatch,
             key: [[0; SLOTS]; N],
             list: [[0; MESH_LIST]; N],
+            lower: [[0.0; MESH_LIST]; N],
             len: [0; N],
             clear2: [-1.0; N],
             built_at: Axes::ZERO,
@@ -150,11 +155,14 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             if stale || !(moved2 <= skin * skin) {
                 ms.built_at.set(i, p);
                 moved2 = 0.0;
-                let (len, clear2) = match mesh.near_triangles(p, ri + skin, &mut ms.list[i]) {
+                let (len, clear2) = match mesh.near_triangles(p, ri + skin, &mut ms.list[i], &mut ms.lower[i]) {
                     Some((k, d)) if d > ri => (k as u8, (d - ri) * (d - ri)),
                     Some((k, _)) => (k as u8, -1.0),
                     None => (OVERFLOW, -1.0),
                 };
+                if len != OVERFLOW {
+                    sort_by_lower(&mut ms.list[i][..len as usize], &mut ms.lower[i][..len as usize]);
+                }
                 ms.len[i] = len;
                 ms.clear2[i] = clear2;
             }
@@ -167,7 +175,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let found = if len == OVERFLOW || skin == 0.0 {
                 mesh.contacts(p, ri, &mut out)
             } else {
-                mesh.contacts_among(&ms.list[i][..len as usize], p, ri, &mut out)
+                // Only the triangles that were nearer than r + the distance moved can touch:
+                // the head of the sorted list.
+                let reach = ((ri + sqrt(moved2)) as f32) * (1.0 + 2.4e-7);
+                let k = ms.lower[i][..len as usize].iter().take_while(|&&d| d < reach).count();
+                mesh.contacts_among(&ms.list[i][..k], p, ri, &mut out)
             };
             if found > SLOTS {
                 return Err(StepError::WallContacts { ball: i, found, capacity: SLOTS, step: step_no });
@@ -217,5 +229,17 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         self.n_wall_open = open;
         self.counters.open_ball_wall = open as u64;
         Ok(())
+    }
+}
+
+/// Insertion sort of a per-ball list by its lower bounds (at most [`MESH_LIST`], at rebuilds).
+fn sort_by_lower(list: &mut [u32], lower: &mut [f32]) {
+    for k in 1..list.len() {
+        let mut j = k;
+        while j > 0 && lower[j - 1] > lower[j] {
+            list.swap(j - 1, j);
+            lower.swap(j - 1, j);
+            j -= 1;
+        }
     }
 }
