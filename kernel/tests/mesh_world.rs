@@ -267,3 +267,24 @@ fn a_mesh_world_resumed_from_a_snapshot_is_bit_identical() {
         assert_eq!(resumed.collisions(), straight.collisions());
     });
 }
+
+#[test]
+fn a_ball_touching_more_patches_than_slots_is_a_step_error() {
+    big_stack(|| {
+        // LIGGGHTS' coplanar patches on 256 segments: every facet of the curved end its own
+        // patch, 0.25 mm wide. A ball driven at 1.5 m/s into the corner of the back face and the
+        // curved end overlaps the face and three or more facets: more than its three slots.
+        let opts = MeshOptions { smooth_angle_rad: MeshOptions::LIGGGHTS_COPLANAR_RAD, ..MeshOptions::new(1.2 * R_BALL) };
+        let m: &'static dyn WallMesh =
+            Box::leak(Box::new(MeshWall::<2060, 4096, 524288>::from_mesh(stadium(&JAR, 256, &opts).unwrap(), &opts).unwrap()));
+        let gap = 2e-5;
+        let p = Vec3::new(-HALF_L - (R_JAR - R_BALL - gap), 0.0, -HALF_D + R_BALL + gap);
+        let mut w = world(cfg(Vec3::ZERO), Some((m, HistoryCarry::WithinPatch)), &[ball(p, Vec3::new(-1.5, 0.0, -1.5), Vec3::ZERO)]);
+        let e = (0..2000).find_map(|_| w.step().err()).expect("the step must refuse");
+        match e {
+            millstone_kernel::StepError::WallContacts { ball: 0, found, capacity: 3, .. } => assert!(found > 3),
+            other => panic!("{other:?}"),
+        }
+        assert!(e.to_string().contains("smooth patches"), "{e}");
+    });
+}
