@@ -3,28 +3,8 @@
 
 use millstone_kernel::mesh::{HistoryCarry, MeshContact, MeshOptions, MeshWall, WallMesh};
 use millstone_kernel::{Coefficients, HertzMindlin, Vec3, World, WorldConfig};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+mod counting_alloc;
+use counting_alloc::allocations;
 
 const STL: &[u8] = include_bytes!("../../launch_configs/jar_stadium_64.stl");
 
@@ -34,7 +14,7 @@ fn read_index_and_query_allocate_nothing() {
     std::thread::Builder::new()
         .stack_size(64 << 20)
         .spawn(|| {
-            let before = ALLOCATIONS.load(Ordering::SeqCst);
+            let before = allocations();
             let opts = MeshOptions::new(0.005);
             let w = MeshWall::<524, 4096, 131072>::from_stl(STL, &opts).unwrap();
             let mut out = [MeshContact::NONE; 4];
@@ -46,7 +26,7 @@ fn read_index_and_query_allocate_nothing() {
                 total += w.contacts(p, 0.005, &mut out);
             }
             let ok = w.check_ball(0.005).is_ok() && w.contains_ball(Vec3::ZERO, 0.005);
-            let after = ALLOCATIONS.load(Ordering::SeqCst);
+            let after = allocations();
             assert!(total > 1000 && ok, "the sweep must touch the walls ({total})");
             assert_eq!(after - before, 0, "the mesh code allocated {} times", after - before);
             // A world whose wall is the mesh: set, filled, driven, without allocating (the
@@ -55,17 +35,17 @@ fn read_index_and_query_allocate_nothing() {
             let mut world = Box::new(World::<32, 512, HertzMindlin>::new(cfg, cfg.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
             let wide = MeshOptions::new(0.006);
             let m: &'static dyn WallMesh = Box::leak(Box::new(MeshWall::<524, 4096, 131072>::from_stl(STL, &wide).unwrap()));
-            let before = ALLOCATIONS.load(Ordering::SeqCst);
+            let before = allocations();
             world.set_mesh(m, HistoryCarry::PerTriangle).unwrap();
             world.fill(24, 0.01, 3).unwrap();
             world.set_rpm(600.0).unwrap();
             world.run(20_000).unwrap();
-            let after = ALLOCATIONS.load(Ordering::SeqCst);
+            let after = allocations();
             assert!(world.collisions().ball_wall.count > 0, "the balls must hit the mesh");
             assert_eq!(after - before, 0, "the world with a mesh allocated {} times", after - before);
             // The counter works: this allocates.
             let v = vec![1u8; 10];
-            assert!(ALLOCATIONS.load(Ordering::SeqCst) > after && v.len() == 10);
+            assert!(allocations() > after && v.len() == 10);
         })
         .unwrap()
         .join()
