@@ -1,5 +1,6 @@
 //! The `millstone` command's library: scenarios, running them, results, checkpoints.
 
+pub mod attribute;
 pub mod checkpoint;
 pub mod diagnose;
 pub mod error;

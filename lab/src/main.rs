@@ -133,6 +133,20 @@ enum Command {
         /// No progress display.
         #[arg(long)]
         quiet: bool,
+        /// Instead of the study: the attribution of the reference case's differences from the
+        /// paper to our choices (each contact convention, LIGGGHTS' preset; the mesh rows are
+        /// pending), each effect with its 95 % interval over seeds; writes ATTRIBUTION.md and
+        /// attribution.json in the output folder (default out/reproduce-attribute).
+        #[arg(long)]
+        attribute: bool,
+        /// Seeds of each variant in the attribution (at least 2).
+        #[arg(long, default_value_t = 4)]
+        attribute_seeds: usize,
+        /// Settling and driven time of each attribution run [s].
+        #[arg(long, default_value_t = 0.3)]
+        attribute_settle_s: f64,
+        #[arg(long, default_value_t = 2.0)]
+        attribute_drive_s: f64,
     },
     /// Start the processes of a launch file (bridge, controller, …) and stop them all on Ctrl-C,
     /// for users without ROS 2's launch system. Needs a build with `--features launch`; the
@@ -274,9 +288,16 @@ fn execute(cli: Cli) -> Result<(), millstone_lab::LabError> {
             }
             Ok(())
         }
-        Command::Reproduce { full, out, jobs, quiet } => {
+        Command::Reproduce { full, out, jobs, quiet, attribute, attribute_seeds, attribute_settle_s, attribute_drive_s } => {
             use millstone_lab::reproduce;
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+            if attribute {
+                let out = out.unwrap_or_else(|| PathBuf::from("out/reproduce-attribute"));
+                let text = millstone_lab::attribute::attribute(&out, attribute_seeds, attribute_settle_s, attribute_drive_s, jobs, quiet)?;
+                print!("{text}");
+                println!("\nwrote {} and {}", out.join("ATTRIBUTION.md").display(), out.join("attribution.json").display());
+                return Ok(());
+            }
             let size = if full { reproduce::FULL } else { reproduce::REDUCED };
             let out = out.unwrap_or_else(|| PathBuf::from(if full { "out/reproduce-full" } else { "out/reproduce" }));
             let text = reproduce::reproduce(&out, size, jobs, quiet)?;

@@ -280,35 +280,15 @@ pub fn run_seeds(scenario_path: &Path, seeds: usize, jobs: usize, opts: &RunOpti
         write_atomic(&p, s.to_toml().as_bytes())?;
         paths.push((p, dir));
     }
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let done: std::sync::Mutex<Vec<Option<Result<Results, LabError>>>> = std::sync::Mutex::new((0..seeds).map(|_| None).collect());
-    std::thread::scope(|scope| {
-        for _ in 0..jobs.clamp(1, seeds) {
-            std::thread::Builder::new()
-                .stack_size(512 << 20)
-                .spawn_scoped(scope, || loop {
-                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    if k >= seeds {
-                        break;
-                    }
-                    let (p, dir) = &paths[k];
-                    let o = RunOptions { out: Some(dir.clone()), quiet: true, progress: None, ..opts.clone() };
-                    let r = run(Some(p), &o).map(|o| o.results.expect("a finished run has results"));
-                    if !opts.quiet {
-                        match &r {
-                            Ok(r) => eprintln!("seed {}: done, Ē_n {:.4e} J ({})", base.run.seed + k as u64, r.collisions.all.mean_normal_j, dir.display()),
-                            Err(e) => eprintln!("seed {}: {e}", base.run.seed + k as u64),
-                        }
-                    }
-                    done.lock().unwrap()[k] = Some(r);
-                })
-                .expect("spawn a seed's thread");
+    let done = run_many(&paths, jobs, opts, |k, r| {
+        if !opts.quiet {
+            match r {
+                Ok(r) => eprintln!("seed {}: done, Ē_n {:.4e} J ({})", base.run.seed + k as u64, r.collisions.all.mean_normal_j, paths[k].1.display()),
+                Err(e) => eprintln!("seed {}: {e}", base.run.seed + k as u64),
+            }
         }
     });
-    let mut all = Vec::new();
-    for r in done.into_inner().unwrap() {
-        all.push(r.expect("every seed ran")?);
-    }
+    let all = done.into_iter().collect::<Result<Vec<_>, _>>()?;
     let pooled = pool(&all)?;
     let json = serde_json::to_string_pretty(&pooled).map_err(|e| LabError::Other(e.to_string()))?;
     write_atomic(&out_dir.join("results.json"), json.as_bytes())?;
@@ -317,6 +297,38 @@ pub fn run_seeds(scenario_path: &Path, seeds: usize, jobs: usize, opts: &RunOpti
         println!("  wrote {} (pooled over {seeds} seeds; each seed's own run in {}/seed-*/)", out_dir.join("results.json").display(), out_dir.display());
     }
     Ok(pooled)
+}
+
+/// Runs every (scenario file, output folder) of `list` to the end on up to `jobs` threads with
+/// big stacks (quiet, options otherwise `opts`'), calling `on_done(k, result)` as each ends;
+/// the results in the order of `list`.
+pub fn run_many(
+    list: &[(PathBuf, PathBuf)],
+    jobs: usize,
+    opts: &RunOptions,
+    on_done: impl Fn(usize, &Result<Results, LabError>) + Sync,
+) -> Vec<Result<Results, LabError>> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let done: std::sync::Mutex<Vec<Option<Result<Results, LabError>>>> = std::sync::Mutex::new((0..list.len()).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.clamp(1, list.len().max(1)) {
+            std::thread::Builder::new()
+                .stack_size(512 << 20)
+                .spawn_scoped(scope, || loop {
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    if k >= list.len() {
+                        break;
+                    }
+                    let (p, dir) = &list[k];
+                    let o = RunOptions { out: Some(dir.clone()), quiet: true, progress: None, ..opts.clone() };
+                    let r = run(Some(p), &o).map(|o| o.results.expect("a finished run has results"));
+                    on_done(k, &r);
+                    done.lock().unwrap()[k] = Some(r);
+                })
+                .expect("spawn a run's thread");
+        }
+    });
+    done.into_inner().unwrap().into_iter().map(|r| r.expect("every run ran")).collect()
 }
 
 /// Pools the results of independent runs of one scenario (different seeds): headline values
