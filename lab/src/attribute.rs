@@ -41,7 +41,7 @@ pub fn variants() -> Vec<Variant> {
     vec![
         Variant {
             key: "friction_load_total",
-            what: "friction_load = \"total\": Coulomb limit on |F_n| with its damping (LIGGGHTS)",
+            what: "friction_load = \"total\": Coulomb limit on \\|F_n\\| with its damping (LIGGGHTS)",
             apply: Some(|s| model(s).friction_load = Some("total".into())),
             pending: "",
         },
