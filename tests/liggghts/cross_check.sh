@@ -139,7 +139,7 @@ elapsed=$(( $(date +%s) - start ))
     echo "# cross_check: preset $preset, wall $wall, $seeds seeds, window $t0–$t1 s after the jar starts, settle $settle s"
     echo "# command: bash tests/liggghts/cross_check.sh --seeds $seeds --cases \"$cases\" --preset $preset --wall $wall --window \"$window\""
     echo "# machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg); $elapsed s wall for all runs ($jobs at a time)"
-    echo "# millstone $(git rev-parse --short HEAD)$(git diff --quiet || echo '+changes'); $( (liggghts -h 2>/dev/null || true) | grep -m1 -o 'LIGGGHTS-PUBLIC [0-9.]*')"
+    echo "# millstone $(git rev-parse --short HEAD)$(git diff --quiet || echo '+changes'); $( (cd "$work" && liggghts -h 2>/dev/null || true) | grep -m1 -o 'LIGGGHTS-PUBLIC [0-9.]*')"
 } > "$out/header.txt"
 python3 tests/liggghts/cross_check.py --work "$work" --cases "$cases" --seeds "$seeds" --t0 "$t0" --t1 "$t1" \
     --nsettle "$nsettle" --dt "$dt" --out "$out" --header "$out/header.txt"
