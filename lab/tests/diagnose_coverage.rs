@@ -36,9 +36,13 @@ fn coverage(sets: u64, heights: &[f64], duration_s: f64) -> (usize, usize) {
         let ok = (v - truth).abs() <= 1.96 * s;
         covered += ok as usize;
         let tau = r.candidates.iter().find(|c| c.cause == r.cause).and_then(|c| c.autocorrelation_time).unwrap_or(f64::NAN);
+        let part = |m: &std::collections::BTreeMap<String, f64>| m.get("restitution").copied().unwrap_or(f64::NAN);
         println!(
-            "set {seed}: cause {}, e = {v:.4} ± {s:.4} (τ {tau:.1}), truth {truth:.4}: error {:.2} σ {}",
+            "set {seed}: cause {}, e = {v:.5} ± {s:.5} (stat {:.5}, num {:.5}, dt {:.3e} s, τ {tau:.1}), truth {truth:.5}: error {:.2} σ {}",
             r.cause,
+            part(&r.extended.statistical_uncertainties),
+            part(&r.extended.numerical_uncertainties),
+            r.extended.time_step_s,
             (v - truth).abs() / s,
             if ok { "covered" } else { "NOT covered" }
         );

@@ -97,6 +97,10 @@ pub(crate) struct Fitted {
     pub heldout_sse: f64,
     /// Measured minus simulated centre of every held-out frame, one vector per held-out run.
     pub heldout_res: Vec<Vec<[f64; 3]>>,
+    /// The step the parameters were fitted at [s].
+    pub dt_s: f64,
+    /// The solution of the refit at dt/2 (where a refinement continues from).
+    pub refit_at_half: Vec<f64>,
     pub starts: usize,
     pub evaluations: usize,
     pub wall_time_s: f64,
@@ -305,9 +309,25 @@ fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>,
         hold(&mut base, &fixed);
         fit = fit_from(ctx, &base, &kept, &mut n)?;
     }
+    let f = finish(ctx, cause, &base, kept, fit, fixed, &mut n)?;
+    Ok(Ok(Fitted { starts: starts.len(), evaluations: n.0, wall_time_s: t0.elapsed().as_secs_f64(), ..f }))
+}
+
+/// The tail of a fit at `ctx`'s step, from the LM solution `fit` over `kept` on `base`: the
+/// residuals' autocorrelation time, the statistical and numerical uncertainties, the fit and
+/// held-out residuals.
+fn finish(
+    ctx: &Context,
+    cause: Cause,
+    base: &ModelSpec,
+    kept: Vec<Param>,
+    fit: lm::LmFit,
+    fixed: Vec<(Param, f64, &'static str)>,
+    n: &mut Counter,
+) -> Result<Fitted, DiagnoseError> {
     // The residuals' autocorrelation time at the solution inflates the covariance.
     let tau = stats::pooled_autocorrelation_time(&ctx.series(&fit.residuals));
-    let model = set_all(&base, &kept, &fit.theta);
+    let model = set_all(base, &kept, &fit.theta);
     // The simulation's own error in the parameters: refit at dt/2 from this solution; twice
     // the shift is the error (first-order Richardson: the distance to the dt → 0 limit is twice
     // the dt → dt/2 step). NOTE: the kernel starts and ends a contact on the step grid, so each
@@ -317,9 +337,15 @@ fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>,
     let half = Context { settings: SimSettings { dt: 0.5 * ctx.settings.dt, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
     let (scale, lower, upper) = box_of(&kept);
     let half_opt = lm::LmOptions { max_iterations: 6, ..lm::LmOptions::default() };
-    let refit = lm::fit(|theta: &[f64]| half.residuals(&set_all(&base, &kept, theta)), &fit.theta, &scale, &lower, &upper, &half_opt)?;
+    let refit = lm::fit(|theta: &[f64]| half.residuals(&set_all(base, &kept, theta)), &fit.theta, &scale, &lower, &upper, &half_opt)?;
     n.0 += 2 * refit.evaluations;
-    let sigma_num: Vec<f64> = fit.theta.iter().zip(&refit.theta).map(|(a, b)| 2.0 * (a - b).abs()).collect();
+    // The same shift linearised: the Gauss–Newton step (JᵀJ)⁻¹Jᵀ(r_{dt/2} − r_dt) at the solution
+    // with the fit's wide-step Jacobian. The refit can stall on the rough χ² (no accepted step:
+    // a shift of 0), the linear step cannot; either alone has under-covered (the coverage test);
+    // the larger of the two is the estimate.
+    let linear = gauss_newton_shift(&fit, &half.residuals(&model)?);
+    n.0 += 1;
+    let sigma_num: Vec<f64> = fit.theta.iter().zip(&refit.theta).zip(&linear).map(|((a, b), l)| 2.0 * (a - b).abs().max(l.abs())).collect();
     let mut fit_sse = 0.0;
     for &k in &ctx.fit_runs {
         fit_sse += sse(&ctx.res(&ctx.frames(&model, k)?, k));
@@ -332,7 +358,7 @@ fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>,
     n.0 += 1;
     let sigma_stat: Vec<f64> = fit.sigma.iter().map(|s| s * tau.max(1.0).sqrt()).collect();
     let sigma = sigma_stat.iter().zip(&sigma_num).map(|(a, b)| (a * a + b * b).sqrt()).collect();
-    Ok(Ok(Fitted {
+    Ok(Fitted {
         cause,
         model,
         params: kept,
@@ -345,11 +371,63 @@ fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>,
         fit_sse,
         heldout_sse,
         heldout_res,
-        starts: starts.len(),
+        dt_s: ctx.settings.dt,
+        refit_at_half: refit.theta,
+        starts: 0,
         evaluations: n.0,
-        wall_time_s: t0.elapsed().as_secs_f64(),
+        wall_time_s: 0.0,
         status: fit.status.to_string(),
-    }))
+    })
+}
+
+/// The Gauss–Newton step from `fit`'s solution to the minimum of residuals `r_other` (the same
+/// parameters simulated otherwise), per parameter; 0 where the covariance is undetermined.
+fn gauss_newton_shift(fit: &lm::LmFit, r_other: &[f64]) -> Vec<f64> {
+    let p = fit.theta.len();
+    let j = &fit.jacobian;
+    let nu = (fit.residuals.len() as f64 - p as f64).max(1.0);
+    let inflate = (fit.chi2 / nu).max(1.0);
+    // Jᵀ d in the Jacobian's scaled units.
+    let jtd: Vec<f64> = (0..p).map(|b| (0..j.nrows()).map(|i| j[(i, b)] * (r_other[i] - fit.residuals[i])).sum()).collect();
+    (0..p)
+        .map(|a| {
+            let v: f64 = (0..p).map(|b| -fit.covariance[a][b] / (inflate * fit.scale[b]) * jtd[b]).sum();
+            if v.is_finite() { v } else { 0.0 }
+        })
+        .collect()
+}
+
+/// The smallest step [`refine`] goes to [s].
+pub(crate) const REFINE_MIN_DT_S: f64 = 2.375e-7;
+
+/// The named candidate's parameters at a step where the simulation's own error in them is no
+/// larger than their statistical error: while some σ_num exceeds its σ_stat, the step is halved
+/// (down to [`REFINE_MIN_DT_S`]), the fit continued there from the dt/2 refit and its
+/// uncertainties made again. The kernel's restitution error is systematic and first order in
+/// dt (−0.2 … −0.4 % of e per impact at 1.9e-6 s for these rigs, `--example restitution_bias`), so
+/// at the step the trajectory criterion accepts (0.3 σ per frame) it shifts a parameter that
+/// thousands of frames determine by several of its statistical σ; the refit-based σ_num sees it
+/// only roughly (the per-impact error also depends on where the touch falls between steps).
+pub(crate) fn refine(ctx: &Context, f: Fitted) -> Result<Fitted, DiagnoseError> {
+    let t0 = Instant::now();
+    let mut f = f;
+    let mut n = Counter(0);
+    while f.sigma_num.iter().zip(&f.sigma_stat).any(|(num, stat)| num > stat) && 0.5 * f.dt_s >= REFINE_MIN_DT_S * 0.999 {
+        let fine = Context { settings: SimSettings { dt: 0.5 * f.dt_s, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), ..*ctx };
+        let (scale, lower, upper) = box_of(&f.params);
+        let fit = lm::fit(|theta: &[f64]| fine.residuals(&set_all(&f.model, &f.params, theta)), &f.refit_at_half, &scale, &lower, &upper, &lm::LmOptions::default())?;
+        n.0 += fit.evaluations;
+        let g = finish(&fine, f.cause, &f.model, f.params.clone(), fit, f.fixed.clone(), &mut n)?;
+        f = Fitted {
+            starts: f.starts,
+            evaluations: f.evaluations + n.0,
+            wall_time_s: f.wall_time_s + t0.elapsed().as_secs_f64(),
+            status: format!("{}; refined at dt = {:.3e} s (numerical error above the statistical one at {:.3e} s)", f.status, g.dt_s, f.dt_s),
+            ..g
+        };
+        n.0 = 0;
+    }
+    Ok(f)
 }
 
 /// Σ |r|² [m²].

@@ -57,18 +57,23 @@ struct Ball {
     m: f64,
     e_eff: f64,
     g: f64,
+    /// RK4 step of the contacts [s].
+    h: f64,
 }
 
 impl Ball {
     fn of(exp: &Experiment) -> Ball {
         let (b, w) = (&exp.ball, &exp.wall);
         let e_eff = 1.0 / ((1.0 - b.poisson_ratio.powi(2)) / b.youngs_modulus_pa + (1.0 - w.poisson_ratio.powi(2)) / w.youngs_modulus_pa);
-        Ball { r: exp.radius(), m: exp.mass(), e_eff, g: -exp.gravity_m_s2[2] }
+        Ball { r: exp.radius(), m: exp.mass(), e_eff, g: -exp.gravity_m_s2[2], h: CONTACT_STEP_S }
     }
     fn k(&self) -> f64 {
         4.0 / 3.0 * self.e_eff * self.r.sqrt()
     }
 }
+
+/// The RK4 step of every contact [s].
+const CONTACT_STEP_S: f64 = 1e-8;
 
 fn beta(e: f64) -> f64 {
     if e >= 1.0 {
@@ -82,6 +87,16 @@ fn beta(e: f64) -> f64 {
 /// every µs (so the camera sees the contact).
 pub fn impact(exp: &Experiment, contact: &Contact, v_in: f64) -> (f64, f64, Vec<f64>) {
     impact_of(&Ball::of(exp), contact, v_in)
+}
+
+/// One impact at speed `v_in` integrated with RK4 steps of `step_s` (the code's own is 1e-8 s),
+/// with or without gravity during the contact: the rebound speed and the contact's duration.
+/// For measuring the code's own error and what gravity does to the restitution.
+pub fn impact_with(exp: &Experiment, contact: &Contact, v_in: f64, step_s: f64, gravity: bool) -> (f64, f64) {
+    let b = Ball::of(exp);
+    let b = Ball { g: if gravity { b.g } else { 0.0 }, h: step_s, ..b };
+    let (v, tc, _) = impact_of(&b, contact, v_in);
+    (v, tc)
 }
 
 fn impact_of(b: &Ball, contact: &Contact, v_in: f64) -> (f64, f64, Vec<f64>) {
@@ -158,11 +173,11 @@ fn integrate(b: &Ball, v_in: f64, f: &mut dyn FnMut(f64, f64, bool) -> f64, end:
     integrate_until(b, v_in, f, &mut || end)
 }
 
-/// RK4 on (a, u), u' = g·0 − F/m (gravity is negligible within 100 µs but kept), 10 ns steps;
+/// RK4 on (a, u), u' = g − F/m, steps of `b.h` (10 ns);
 /// `f(a, u, turned)`, `turned` once the overlap has passed its maximum; ends when a returns to
 /// `end()` while separating.
 fn integrate_until(b: &Ball, v_in: f64, f: &mut dyn FnMut(f64, f64, bool) -> f64, end: &mut dyn FnMut() -> f64) -> (f64, f64, Vec<f64>) {
-    let h = 1e-8;
+    let h = b.h;
     let (mut a, mut u, mut t) = (0.0f64, v_in, 0.0f64);
     let mut turned = false;
     let mut trace = vec![];

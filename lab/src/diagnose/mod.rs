@@ -247,6 +247,7 @@ pub fn diagnose(exp: &Experiment, exp_file: &Path, raw: &Measured, opts: &Option
     let sigs = signatures_stage(exp, meas, &num.baseline, noise.sigma_m);
     let (fitted, skipped) = candidates_stage(&ctx, threads, &say)?;
     let sel = select::select(&fitted, noise.sigma_m);
+    let fitted = refine_stage(&ctx, fitted, &sel, base.test.consistent, &say)?;
     let decision = decide(&ctx, &base, &fitted, &sel, &sigs, &noise, num.error_m, opts.tolerance_m, &checked.issues)?;
     let report = build_report(&ctx, &base, &num, &noise, &fitted, &skipped, sel, decision, sigs, checked.issues.clone(), threads, opts.tolerance_m, t0);
     write_outputs(&ctx, &report, opts)?;
@@ -433,6 +434,23 @@ fn candidates_stage(ctx: &Context, threads: usize, say: &dyn Fn(String)) -> Resu
         }
     }
     Ok((fitted, skipped))
+}
+
+/// Stage 6b: the winner's parameters at a step where the simulation's own error in them is at
+/// most their statistical error ([`fit::refine`]); the other candidates stay as fitted (the
+/// selection is made on them).
+fn refine_stage(ctx: &Context, mut fitted: Vec<Fitted>, sel: &select::Selection, consistent: bool, say: &dyn Fn(String)) -> Result<Vec<Fitted>, DiagnoseError> {
+    if consistent {
+        return Ok(fitted);
+    }
+    if let Some(i) = sel.winner.and_then(|c| fitted.iter().position(|f| f.cause == c)) {
+        let before = fitted[i].dt_s;
+        fitted[i] = fit::refine(ctx, fitted[i].clone())?;
+        if fitted[i].dt_s != before {
+            say(format!("{}: parameters refined at dt = {:.3e} s ({})", fitted[i].cause, fitted[i].dt_s, fitted[i].status));
+        }
+    }
+    Ok(fitted)
 }
 
 fn form_name(e: &Extension) -> &'static str {
@@ -676,6 +694,7 @@ fn build_report(
                 fixed: fx,
                 derived: derived(exp, &f.model),
                 heldout_test: Some(hold_test(f)),
+                time_step_s: f.dt_s,
             }
         }
         None => ExtendedReport {
@@ -690,6 +709,7 @@ fn build_report(
             fixed: base_params.clone(),
             derived: BTreeMap::new(),
             heldout_test: Some(base.hold_test.clone()),
+            time_step_s: num.dt,
         },
     };
     let gain = if base.heldout_rmse_m > 0.0 { 1.0 - extended.heldout_rmse_m / base.heldout_rmse_m } else { 0.0 };

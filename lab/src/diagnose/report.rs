@@ -44,6 +44,9 @@ pub struct ExtendedReport {
     pub derived: BTreeMap<String, f64>,
     /// The test of the extended model's held-out residual against the noise.
     pub heldout_test: Option<VarianceTest>,
+    /// The step its parameters were fitted at [s] (finer than `numerics.dt_s` when the
+    /// simulation's own error in them exceeded their statistical error there).
+    pub time_step_s: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
