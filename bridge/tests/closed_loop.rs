@@ -39,17 +39,7 @@ enabled = false
     )
     .unwrap();
     let ctl = env!("CARGO_BIN_EXE_millstone-controller");
-    let script = format!(
-        r#"
-{bridge} bridge.toml --out out --status-every 0 2> bridge.err &
-B=$!
-{ctl} --target-power {TARGET_W} > controller.jsonl 2> controller.err &
-C=$!
-wait $B; echo $? > bridge.rc
-kill -TERM $C; wait $C; echo $? > controller.rc
-"#,
-        bridge = bridge_exe()
-    );
+    let script = closed_loop_script(ctl, TARGET_W);
     let (ok, out) = in_netns(&dir, &script, 240);
     let file = |n: &str| std::fs::read_to_string(dir.join(n)).unwrap_or_default();
     let show = || {

@@ -125,3 +125,24 @@ pub fn step_of_stamp(stamp_ns: u64, dt: f64) -> u64 {
     );
     s
 }
+
+/// The closed-loop script: the bridge on `bridge.toml` (out/, stderr to bridge.err) and beside
+/// it the shell lines `controllers`, which start the controller(s) and leave the last one's pid
+/// in `C`; that one is stopped when the bridge ends; exit codes in bridge.rc and controller.rc.
+pub fn with_bridge(controllers: &str) -> String {
+    format!(
+        r#"
+{bridge} bridge.toml --out out --status-every 0 2> bridge.err &
+B=$!
+{controllers}
+wait $B; echo $? > bridge.rc
+kill -TERM $C; wait $C; echo $? > controller.rc
+"#,
+        bridge = bridge_exe()
+    )
+}
+
+/// [`with_bridge`] with one `millstone-controller --target-power W` (controller.jsonl, controller.err).
+pub fn closed_loop_script(controller_exe: &str, target_w: f64) -> String {
+    with_bridge(&format!("{controller_exe} --target-power {target_w} > controller.jsonl 2> controller.err &\nC=$!"))
+}

@@ -27,6 +27,9 @@ pub(crate) struct Context<'a> {
     pub heldout_runs: Vec<usize>,
     /// Residuals of frames up to this time only [s] (the fits' continuation in the horizon).
     pub t_limit: f64,
+    /// Threads that simulate the fit runs of one residual evaluation side by side (1 inside
+    /// the candidates fitted in parallel; all cores for a fit that runs alone).
+    pub threads: usize,
 }
 
 impl Context<'_> {
@@ -43,16 +46,23 @@ impl Context<'_> {
     /// Normalised residuals of the fit runs (frames up to `t_limit`), run by run, frame by
     /// frame, x y z.
     pub fn residuals(&self, model: &ModelSpec) -> Result<Vec<f64>, DiagnoseError> {
-        let mut r = Vec::new();
-        for &k in &self.fit_runs {
+        // The runs are independent simulations: side by side, joined in run order (the same
+        // residual vector for any thread count).
+        let per_run = super::par_map(&self.fit_runs, self.threads, |&k| -> Result<Vec<f64>, DiagnoseError> {
             let run = &self.meas.runs[k];
             let n = run.t.partition_point(|&t| t <= self.t_limit);
             let sim = rig::simulate(self.exp, model, k, &run.t[..n], self.settings, None, self.exp_file)?.at_frames;
+            let mut r = Vec::with_capacity(3 * n);
             for (m, s) in run.pos[..n].iter().zip(&sim) {
                 for a in 0..3 {
                     r.push((m[a] - s[a]) / self.sigma_total);
                 }
             }
+            Ok(r)
+        });
+        let mut r = Vec::new();
+        for v in per_run {
+            r.extend(v?);
         }
         Ok(r)
     }
@@ -415,7 +425,9 @@ pub(crate) fn refine(ctx: &Context, f: Fitted) -> Result<Fitted, DiagnoseError> 
     while f.sigma_num.iter().zip(&f.sigma_stat).any(|(num, stat)| num > stat) && 0.5 * f.dt_s >= REFINE_MIN_DT_S * 0.999 {
         let fine = Context { settings: SimSettings { dt: 0.5 * f.dt_s, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), ..*ctx };
         let (scale, lower, upper) = box_of(&f.params);
-        let fit = lm::fit(|theta: &[f64]| fine.residuals(&set_all(&f.model, &f.params, theta)), &f.refit_at_half, &scale, &lower, &upper, &lm::LmOptions::default())?;
+        // From the dt/2 refit's solution, already near: as many iterations as that refit.
+        let opt = lm::LmOptions { max_iterations: 6, ..lm::LmOptions::default() };
+        let fit = lm::fit(|theta: &[f64]| fine.residuals(&set_all(&f.model, &f.params, theta)), &f.refit_at_half, &scale, &lower, &upper, &opt)?;
         n.0 += fit.evaluations;
         let g = finish(&fine, f.cause, &f.model, f.params.clone(), fit, f.fixed.clone(), &mut n)?;
         f = Fitted {

@@ -232,6 +232,7 @@ pub fn diagnose(exp: &Experiment, exp_file: &Path, raw: &Measured, opts: &Option
         fit_runs,
         heldout_runs,
         t_limit: f64::INFINITY,
+        threads,
     };
     let base = baseline_stage(&ctx, &num, &noise, opts.tolerance_m);
     say(format!(
@@ -307,6 +308,7 @@ fn numerics_stage(
             fit_runs: all.clone(),
             heldout_runs: vec![],
             t_limit: f64::INFINITY,
+            threads: 1,
         };
         par_map(&all, threads, |&k| ctx.frames(&base_model, k)).into_iter().collect()
     };
@@ -390,7 +392,9 @@ fn candidates_stage(ctx: &Context, threads: usize, say: &dyn Fn(String)) -> Resu
         .chain([(Cause::RestitutionVelocity, Extension::RestitutionPlastic { yield_pressure_pa: 1e7 })])
         .collect();
     let mut results = vec![Ok(first)];
-    let mut by_form = par_map(&forms, threads, |&(c, f)| fit_candidate(ctx, c, f, from.as_ref()));
+    // The forms side by side, each simulating its runs one after the other.
+    let one = Context { fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), threads: 1, ..*ctx };
+    let mut by_form = par_map(&forms, threads, |&(c, f)| fit_candidate(&one, c, f, from.as_ref()));
     let plastic = by_form.pop().expect("the plastic form")?;
     let viscoelastic_at = forms.iter().position(|(c, _)| *c == Cause::RestitutionVelocity).expect("restitution_velocity");
     let viscoelastic = std::mem::replace(&mut by_form[viscoelastic_at], Ok(Err(Skipped { cause: Cause::RestitutionVelocity, note: String::new(), evaluations: 0, wall_time_s: 0.0 })))?;
