@@ -232,6 +232,7 @@ pub fn diagnose(exp: &Experiment, exp_file: &Path, raw: &Measured, opts: &Option
         fit_runs,
         heldout_runs,
         t_limit: f64::INFINITY,
+        threads,
     };
     let base = baseline_stage(&ctx, &num, &noise, opts.tolerance_m);
     say(format!(
@@ -247,6 +248,7 @@ pub fn diagnose(exp: &Experiment, exp_file: &Path, raw: &Measured, opts: &Option
     let sigs = signatures_stage(exp, meas, &num.baseline, noise.sigma_m);
     let (fitted, skipped) = candidates_stage(&ctx, threads, &say)?;
     let sel = select::select(&fitted, noise.sigma_m);
+    let fitted = refine_stage(&ctx, fitted, &sel, base.test.consistent, &say)?;
     let decision = decide(&ctx, &base, &fitted, &sel, &sigs, &noise, num.error_m, opts.tolerance_m, &checked.issues)?;
     let report = build_report(&ctx, &base, &num, &noise, &fitted, &skipped, sel, decision, sigs, checked.issues.clone(), threads, opts.tolerance_m, t0);
     write_outputs(&ctx, &report, opts)?;
@@ -306,6 +308,7 @@ fn numerics_stage(
             fit_runs: all.clone(),
             heldout_runs: vec![],
             t_limit: f64::INFINITY,
+            threads: 1,
         };
         par_map(&all, threads, |&k| ctx.frames(&base_model, k)).into_iter().collect()
     };
@@ -389,7 +392,9 @@ fn candidates_stage(ctx: &Context, threads: usize, say: &dyn Fn(String)) -> Resu
         .chain([(Cause::RestitutionVelocity, Extension::RestitutionPlastic { yield_pressure_pa: 1e7 })])
         .collect();
     let mut results = vec![Ok(first)];
-    let mut by_form = par_map(&forms, threads, |&(c, f)| fit_candidate(ctx, c, f, from.as_ref()));
+    // The forms side by side, each simulating its runs one after the other.
+    let one = Context { fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), threads: 1, ..*ctx };
+    let mut by_form = par_map(&forms, threads, |&(c, f)| fit_candidate(&one, c, f, from.as_ref()));
     let plastic = by_form.pop().expect("the plastic form")?;
     let viscoelastic_at = forms.iter().position(|(c, _)| *c == Cause::RestitutionVelocity).expect("restitution_velocity");
     let viscoelastic = std::mem::replace(&mut by_form[viscoelastic_at], Ok(Err(Skipped { cause: Cause::RestitutionVelocity, note: String::new(), evaluations: 0, wall_time_s: 0.0 })))?;
@@ -433,6 +438,23 @@ fn candidates_stage(ctx: &Context, threads: usize, say: &dyn Fn(String)) -> Resu
         }
     }
     Ok((fitted, skipped))
+}
+
+/// Stage 6b: the winner's parameters at a step where the simulation's own error in them is at
+/// most their statistical error ([`fit::refine`]); the other candidates stay as fitted (the
+/// selection is made on them).
+fn refine_stage(ctx: &Context, mut fitted: Vec<Fitted>, sel: &select::Selection, consistent: bool, say: &dyn Fn(String)) -> Result<Vec<Fitted>, DiagnoseError> {
+    if consistent {
+        return Ok(fitted);
+    }
+    if let Some(i) = sel.winner.and_then(|c| fitted.iter().position(|f| f.cause == c)) {
+        let before = fitted[i].dt_s;
+        fitted[i] = fit::refine(ctx, fitted[i].clone())?;
+        if fitted[i].dt_s != before {
+            say(format!("{}: parameters refined at dt = {:.3e} s ({})", fitted[i].cause, fitted[i].dt_s, fitted[i].status));
+        }
+    }
+    Ok(fitted)
 }
 
 fn form_name(e: &Extension) -> &'static str {
@@ -676,6 +698,7 @@ fn build_report(
                 fixed: fx,
                 derived: derived(exp, &f.model),
                 heldout_test: Some(hold_test(f)),
+                time_step_s: f.dt_s,
             }
         }
         None => ExtendedReport {
@@ -690,6 +713,7 @@ fn build_report(
             fixed: base_params.clone(),
             derived: BTreeMap::new(),
             heldout_test: Some(base.hold_test.clone()),
+            time_step_s: num.dt,
         },
     };
     let gain = if base.heldout_rmse_m > 0.0 { 1.0 - extended.heldout_rmse_m / base.heldout_rmse_m } else { 0.0 };
