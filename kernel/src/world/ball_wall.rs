@@ -2,7 +2,7 @@
 //! then the bookkeeping of the lanes that touch or had a contact), and the laws on the open contacts, four side
 //! by side, with the jar's force and torque.
 
-use super::lanes_io::{gather, scratch_x4};
+use super::lanes_io::{gather, live_mask, scratch_x4, LaneSum, LaneSumV};
 use super::World;
 use crate::error::StepError;
 use crate::law::lanes::{arr4, f4, neg, KinematicsX4, F4, LANES, V4};
@@ -108,6 +108,10 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let b = &mut self.balls;
         let w = &mut self.walls;
         let n_open = self.n_wall_open;
+        // Per-lane sums (lanes_io::LaneSum), added to the step's totals at the end.
+        let (mut s_damp, mut s_spring) = (LaneSumV::ZERO, LaneSumV::ZERO);
+        let (mut s_eq24, mut s_stored, mut s_slip, mut s_spring_term) = (LaneSum::ZERO, LaneSum::ZERO, LaneSum::ZERO, LaneSum::ZERO);
+        let c4 = V4::splat(centre);
         let mut a = 0usize;
         while a < n_open {
             let live = (n_open - a).min(LANES);
@@ -139,26 +143,33 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let arm = nrm.cross(out.tangential.force);
             let torque = arm.scale(neg(ri)).add(out.rolling.torque_i);
             let damp = nrm.scale(out.normal.f_damping).add(out.tangential.damping);
-            let (f, torque, damp, nrm_l) = (f.lanes(), torque.lanes(), damp.lanes(), nrm.lanes());
-            let (stored, slip, spring) = (out.stored().to_array(), out.tangential.slip.to_array(), out.tangential.spring_term.to_array());
+            // Eq. (24): the ball's force on the jar (−f) at the contact point, about the orbit
+            // centre: ((x − n R) − c) × (−f), its z component.
+            let arm24 = gather(&b.position, ball).sub(nrm.scale(ri)).sub(c4);
+            let eq24 = arm24.x * neg(f.y) - arm24.y * neg(f.x);
+            let mask = live_mask(live);
+            s_damp.add(damp, mask);
+            s_spring.add(f.sub(damp), mask);
+            s_eq24.add(eq24, mask);
+            s_stored.add(out.stored(), mask);
+            s_slip.add(out.tangential.slip, mask);
+            s_spring_term.add(out.tangential.spring_term, mask);
             self.wall_scratch[a / LANES] = scratch_x4(&out, nrm, ri, F4::ZERO);
-            let r = ri.to_array();
+            let (f, torque, slip) = (f.lanes(), torque.lanes(), out.tangential.slip.to_array());
             for l in 0..live {
                 let (i, s) = (ball[l], slot[l]);
                 w.history[i][s] = hist[l];
                 b.force.add(i, f[l]);
                 b.torque.add(i, torque[l]);
-                *wall_damp += damp[l];
-                *wall_spring += f[l] - damp[l];
-                // Eq. (24): ball force on the jar (−f) at the contact point, about the orbit centre.
-                let contact = b.position.get(i) - nrm_l[l] * r[l];
-                *torque_eq24 += (contact - centre).cross(-f[l]).z;
-                *elastic += stored[l];
-                ch.sliding += slip[l];
-                ch.spring_term += spring[l];
                 w.collision[i][s].sliding += slip[l];
             }
             a += live;
         }
+        *wall_damp += s_damp.total();
+        *wall_spring += s_spring.total();
+        *torque_eq24 += s_eq24.total();
+        *elastic += s_stored.total();
+        ch.sliding += s_slip.total();
+        ch.spring_term += s_spring_term.total();
     }
 }

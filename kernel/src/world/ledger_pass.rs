@@ -1,7 +1,7 @@
 //! The ledger pass after the kick: every open contact's dissipation at the mid-step velocities,
 //! into the ledger's channels and the contact's collision accumulator.
 
-use super::lanes_io::gather;
+use super::lanes_io::{gather, live_mask, LaneSum};
 use super::World;
 use crate::collisions::CollisionAccumulator;
 use crate::contacts::{key_i, key_j, ScratchX4};
@@ -27,6 +27,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         }
         let t = &mut self.pairs[self.current];
         let n_pairs = self.n_active_pairs;
+        let mut sums = [LaneSum::ZERO; 3];
         let mut a = 0usize;
         while a < n_pairs {
             let live = (n_pairs - a).min(LANES);
@@ -37,11 +38,14 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let (wi, wj) = (gather(mw, bi), gather(mw, bj));
             let v_rel = gather(mv, bi).sub(gather(mv, bj)).sub(wi.scale(sc.lever_i).add(wj.scale(sc.lever_j)).cross(sc.normal));
             let e = dissipation(sc, v_rel, wi, wj, dt);
+            book_lanes(&mut sums, e, live);
             for l in 0..live {
-                book(&mut flows.ball_ball, &mut t.collision[slot[l]], e, l);
+                book(&mut t.collision[slot[l]], e, l);
             }
             a += live;
         }
+        add_sums(&mut flows.ball_ball, sums);
+        let mut sums = [LaneSum::ZERO; 3];
         let w = &mut self.walls;
         let uu = V4::splat(u);
         let n_wall = self.n_wall_open;
@@ -54,11 +58,13 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let wi = gather(mw, ball);
             let v_rel = gather(mv, ball).sub(uu).sub(wi.scale(sc.lever_i).cross(sc.normal));
             let e = dissipation(sc, v_rel, wi, V4::ZERO, dt);
+            book_lanes(&mut sums, e, live);
             for l in 0..live {
-                book(&mut flows.ball_wall, &mut w.collision[ball[l]][slot[l]], e, l);
+                book(&mut w.collision[ball[l]][slot[l]], e, l);
             }
             a += live;
         }
+        add_sums(&mut flows.ball_wall, sums);
     }
 }
 
@@ -75,13 +81,27 @@ fn dissipation(sc: &ScratchX4, v_rel_mid: V4, wi_mid: V4, wj_mid: V4, dt: f64) -
     [e_n, e_t, e_r]
 }
 
-/// Lane l of the energies into the channels and the contact's collision.
+/// The live lanes of a chunk's energies into the channels' per-lane sums.
 #[inline(always)]
-fn book(ch: &mut Channels, acc: &mut CollisionAccumulator, e: [F4; 3], l: usize) {
+fn book_lanes(sums: &mut [LaneSum; 3], e: [F4; 3], live: usize) {
+    let mask = live_mask(live);
+    for (s, e) in sums.iter_mut().zip(e) {
+        s.add(e, mask);
+    }
+}
+
+/// The channels' sums of the pass (normal, tangential damping, rolling) into `ch`.
+#[inline(always)]
+fn add_sums(ch: &mut Channels, sums: [LaneSum; 3]) {
+    ch.normal_damping += sums[0].total();
+    ch.tangential_damping += sums[1].total();
+    ch.rolling += sums[2].total();
+}
+
+/// Lane l of the energies into the contact's collision.
+#[inline(always)]
+fn book(acc: &mut CollisionAccumulator, e: [F4; 3], l: usize) {
     let (e_n, e_t, e_r) = (e[0].to_array()[l], e[1].to_array()[l], e[2].to_array()[l]);
-    ch.normal_damping += e_n;
-    ch.tangential_damping += e_t;
-    ch.rolling += e_r;
     acc.normal_damping += e_n;
     acc.tangential_damping += e_t;
     acc.rolling += e_r;
