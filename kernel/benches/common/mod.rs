@@ -65,14 +65,15 @@ fn driven_on(case: &Case, mesh: Option<&'static dyn millstone_kernel::mesh::Wall
     w
 }
 
-/// Like [`driven`], but the driven state is kept in `/tmp/millstone-profile-<case>.bin` (raw state
-/// bits) and restored from there on later runs, so profiling runs start at once.
+/// Like [`driven`], but the driven state is kept in `/tmp/millstone-profile-<case>-<build>.bin`
+/// (raw state bits; one file per build directory) and restored from there on later runs, so
+/// profiling runs start at once.
 #[allow(dead_code)]
 pub fn driven_cached(case: &Case, tag: &str) -> Box<Mill> {
     cached(case, tag, false)
 }
 
-/// Like [`driven_mesh`], cached as [`driven_cached`] is (in `/tmp/millstone-profile-<tag>-mesh.bin`).
+/// Like [`driven_mesh`], cached as [`driven_cached`] is (in `/tmp/millstone-profile-<tag>-mesh-<build>.bin`).
 #[allow(dead_code)]
 pub fn driven_mesh_cached(case: &Case, tag: &str) -> Box<Mill> {
     cached(case, tag, true)
@@ -90,18 +91,28 @@ fn cached(case: &Case, tag: &str, mesh: bool) -> Box<Mill> {
             self.0.push(*x);
         }
     }
+    /// Reads the saved values in order; a file of another length (another build's state
+    /// layout, say another worktree's) is refused and the state made afresh.
     struct Load(Vec<u64>, usize);
-    impl StateVisitor for Load {
-        fn f64(&mut self, x: &mut f64) {
-            *x = f64::from_bits(self.0[self.1]);
+    impl Load {
+        fn next(&mut self) -> u64 {
+            let v = self.0.get(self.1).copied().unwrap_or(0);
             self.1 += 1;
-        }
-        fn u64(&mut self, x: &mut u64) {
-            *x = self.0[self.1];
-            self.1 += 1;
+            v
         }
     }
-    let path = if mesh { format!("/tmp/millstone-profile-{tag}-mesh.bin") } else { format!("/tmp/millstone-profile-{tag}.bin") };
+    impl StateVisitor for Load {
+        fn f64(&mut self, x: &mut f64) {
+            *x = f64::from_bits(self.next());
+        }
+        fn u64(&mut self, x: &mut u64) {
+            *x = self.next();
+        }
+    }
+    // One cache per build directory: worktrees with other state layouts do not share it.
+    let build = std::env::current_exe().ok().and_then(|p| p.parent().map(|d| d.to_string_lossy().into_owned())).unwrap_or_default();
+    let key = build.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3)) as u32;
+    let path = if mesh { format!("/tmp/millstone-profile-{tag}-mesh-{key:08x}.bin") } else { format!("/tmp/millstone-profile-{tag}-{key:08x}.bin") };
     if let Ok(bytes) = std::fs::read(&path) {
         let vals: Vec<u64> = bytes.chunks(8).map(|c| u64::from_le_bytes(c.try_into().unwrap())).collect();
         let cfg = WorldConfig { grid_every: 100, ..WorldConfig::default() };
@@ -109,7 +120,9 @@ fn cached(case: &Case, tag: &str, mesh: bool) -> Box<Mill> {
         if mesh {
             w.set_mesh(jar_mesh(case.diameter), millstone_kernel::mesh::HistoryCarry::WithinPatch).unwrap();
         }
-        if w.visit_state(&mut Load(vals, 0)).is_ok() {
+        let n = vals.len();
+        let mut load = Load(vals, 0);
+        if w.visit_state(&mut load).is_ok() && load.1 == n {
             return w;
         }
     }
