@@ -7,7 +7,8 @@
 //! mesh is the shipped 64-segment stadium (`benches/common::jar_mesh`). Stages are timed with
 //! the wall clock at each stage boundary (`StageTimer`). With a 4th argument `mesh` or
 //! `analytic` only that world runs, untimed, for instruction counts:
-//! `valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*wall_tests*' target/release/examples/mesh_profile a 2000 1 mesh`.
+//! `valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*wall_tests*' target/release/examples/mesh_profile a 2000 1 mesh`;
+//! it also prints a checksum of the whole state after the steps (the same bits, the same sum).
 #[path = "../benches/common/mod.rs"]
 mod common;
 use millstone_kernel::profile::{Stage, StageTimer};
@@ -55,6 +56,25 @@ fn round(w: &mut common::Mill, steps: u64) -> [f64; 4] {
     [t.tests * 1e9 / s, t.laws * 1e9 / s, bw as f64 / s, total * 1e9 / s]
 }
 
+/// FNV-1a over the bits of the world's whole state (`visit_state`): two builds that give the
+/// same checksum after the same steps from the same state computed the same bits.
+fn checksum(w: &mut common::Mill) -> u64 {
+    struct Fnv(u64);
+    impl millstone_kernel::snapshot::StateVisitor for Fnv {
+        fn f64(&mut self, x: &mut f64) {
+            self.u64(&mut x.to_bits());
+        }
+        fn u64(&mut self, x: &mut u64) {
+            for b in x.to_le_bytes() {
+                self.0 = (self.0 ^ b as u64).wrapping_mul(0x100_0000_01b3);
+            }
+        }
+    }
+    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
+    w.visit_state(&mut h).unwrap();
+    h.0
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -85,7 +105,11 @@ fn main() {
                         w.step().unwrap();
                         bw += w.counters().open_ball_wall;
                     }
-                    println!("{}: {steps} steps of the {kind} world, {bw} open wall contacts summed over the steps", case.name);
+                    println!(
+                        "{}: {steps} steps of the {kind} world, {bw} open wall contacts summed over the steps, state checksum {:016x}",
+                        case.name,
+                        checksum(w)
+                    );
                     continue;
                 }
                 let (mut ra, mut rm) = (Vec::new(), Vec::new());

@@ -180,6 +180,23 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let k = ms.lower[i][..len as usize].iter().take_while(|&&d| d < reach).count();
                 mesh.contacts_among(&ms.list[i][..k], p, ri, &mut out)
             };
+            // The common case: one contact, kept in the slot that holds its key, no other
+            // slot open (what the general path below does then, without its searches).
+            if found == 1 {
+                let (c, k) = (&out[0], out[0].history_key(carry));
+                let only = |s: usize| act[s] && ms.key[i][s] == k && (0..SLOTS).all(|u| u == s || !act[u]);
+                if let Some(s) = (0..SLOTS).find(|&s| only(s)) {
+                    let delta = ri - c.distance;
+                    if !(delta < ri) {
+                        return Err(StepError::Escaped { ball: i, step: step_no });
+                    }
+                    self.wall_open.as_flattened_mut()[open] = ((i as u32) << 2) | s as u32;
+                    self.wall_delta.as_flattened_mut()[open] = delta;
+                    self.wall_normal.as_flattened_mut()[open] = c.normal;
+                    open += 1;
+                    continue;
+                }
+            }
             if found > SLOTS {
                 return Err(StepError::WallContacts { ball: i, found, capacity: SLOTS, step: step_no });
             }
