@@ -26,6 +26,8 @@
 //! the grid's cell for that ball until it is rebuilt.
 
 use super::World;
+use crate::law::lanes::{arr4, F4, LANES};
+use wide::{CmpLe, CmpLt};
 use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
 use crate::ledger::Channels;
@@ -147,100 +149,127 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         ms.stale = false;
         let mut open = 0usize;
         let mut out = [MeshContact::NONE; SLOTS + 1];
-        for i in 0..n {
-            let p = b.position.get(i) - x_jar;
-            let ri = b.radius[i];
-            let mut moved2 = (p - ms.built_at.get(i)).norm2();
-            if stale || !(moved2 <= skin * skin) {
-                ms.built_at.set(i, p);
-                moved2 = 0.0;
-                let (len, clear2) = match mesh.near_triangles(p, ri + skin, &mut ms.list[i], &mut ms.lower[i]) {
-                    Some((k, d)) if d > ri => (k as u8, (d - ri) * (d - ri)),
-                    Some((k, _)) => (k as u8, -1.0),
-                    None => (OVERFLOW, -1.0),
-                };
-                if len != OVERFLOW {
-                    sort_by_lower(&mut ms.list[i][..len as usize], &mut ms.lower[i][..len as usize]);
+        let x4 = [F4::splat(x_jar.x), F4::splat(x_jar.y), F4::splat(x_jar.z)];
+        let skin2 = F4::splat(skin * skin);
+        let mut a = 0usize;
+        while a < n {
+            let live = (n - a).min(LANES);
+            // Four balls at a time, the lanes that need more than the cheap reject below: a
+            // list to rebuild, or not clear of the mesh, or a contact open. The same
+            // expressions lane by lane as the per-ball tests (the same bits); bit l: ball a + l.
+            let mut busy = (1u32 << live) - 1;
+            if live == LANES && !stale {
+                let lane = |v: &[f64; N]| F4::from(<[f64; LANES]>::try_from(&v[a..a + LANES]).unwrap());
+                let (pos, at) = (&b.position, &ms.built_at);
+                let d = [
+                    lane(&pos.x) - x4[0] - lane(&at.x),
+                    lane(&pos.y) - x4[1] - lane(&at.y),
+                    lane(&pos.z) - x4[2] - lane(&at.z),
+                ];
+                let moved2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                let clear = moved2.cmp_lt(lane(&ms.clear2)) & moved2.cmp_le(skin2);
+                let act = &w.active[a..a + LANES];
+                let open_before = arr4(|l| (act[l][0] | act[l][1] | act[l][2]) as u32);
+                busy = !(clear.move_mask() as u32) & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
+            }
+            while busy != 0 {
+                let i = a + busy.trailing_zeros() as usize;
+                busy &= busy - 1;
+                let p = b.position.get(i) - x_jar;
+                let ri = b.radius[i];
+                let mut moved2 = (p - ms.built_at.get(i)).norm2();
+                if stale || !(moved2 <= skin * skin) {
+                    ms.built_at.set(i, p);
+                    moved2 = 0.0;
+                    let (len, clear2) = match mesh.near_triangles(p, ri + skin, &mut ms.list[i], &mut ms.lower[i]) {
+                        Some((k, d)) if d > ri => (k as u8, (d - ri) * (d - ri)),
+                        Some((k, _)) => (k as u8, -1.0),
+                        None => (OVERFLOW, -1.0),
+                    };
+                    if len != OVERFLOW {
+                        sort_by_lower(&mut ms.list[i][..len as usize], &mut ms.lower[i][..len as usize]);
+                    }
+                    ms.len[i] = len;
+                    ms.clear2[i] = clear2;
                 }
-                ms.len[i] = len;
-                ms.clear2[i] = clear2;
-            }
-            let len = ms.len[i];
-            let act = w.active[i];
-            // Cheap reject: still clear of the whole mesh (an empty list is clear for the skin).
-            if moved2 < ms.clear2[i] && !(act[0] | act[1] | act[2]) {
-                continue;
-            }
-            let found = if len == OVERFLOW || skin == 0.0 {
-                mesh.contacts(p, ri, &mut out)
-            } else {
-                // Only the triangles that were nearer than r + the distance moved can touch:
-                // the head of the sorted list.
-                let reach = ((ri + sqrt(moved2)) as f32) * (1.0 + 2.4e-7);
-                let k = ms.lower[i][..len as usize].iter().take_while(|&&d| d < reach).count();
-                mesh.contacts_among(&ms.list[i][..k], p, ri, &mut out)
-            };
-            // The common case: one contact, kept in the slot that holds its key, no other
-            // slot open (what the general path below does then, without its searches).
-            if found == 1 {
-                let (c, k) = (&out[0], out[0].history_key(carry));
-                let only = |s: usize| act[s] && ms.key[i][s] == k && (0..SLOTS).all(|u| u == s || !act[u]);
-                if let Some(s) = (0..SLOTS).find(|&s| only(s)) {
+                let len = ms.len[i];
+                let act = w.active[i];
+                // Cheap reject: still clear of the whole mesh (an empty list is clear for the skin).
+                if moved2 < ms.clear2[i] && !(act[0] | act[1] | act[2]) {
+                    continue;
+                }
+                let found = if len == OVERFLOW || skin == 0.0 {
+                    mesh.contacts(p, ri, &mut out)
+                } else {
+                    // Only the triangles that were nearer than r + the distance moved can touch:
+                    // the head of the sorted list.
+                    let reach = ((ri + sqrt(moved2)) as f32) * (1.0 + 2.4e-7);
+                    let k = ms.lower[i][..len as usize].iter().take_while(|&&d| d < reach).count();
+                    mesh.contacts_among(&ms.list[i][..k], p, ri, &mut out)
+                };
+                // The common case: one contact, kept in the slot that holds its key, no other
+                // slot open (what the general path below does then, without its searches).
+                if found == 1 {
+                    let (c, k) = (&out[0], out[0].history_key(carry));
+                    let only = |s: usize| act[s] && ms.key[i][s] == k && (0..SLOTS).all(|u| u == s || !act[u]);
+                    if let Some(s) = (0..SLOTS).find(|&s| only(s)) {
+                        let delta = ri - c.distance;
+                        if !(delta < ri) {
+                            return Err(StepError::Escaped { ball: i, step: step_no });
+                        }
+                        self.wall_open.as_flattened_mut()[open] = ((i as u32) << 2) | s as u32;
+                        self.wall_delta.as_flattened_mut()[open] = delta;
+                        self.wall_normal.as_flattened_mut()[open] = c.normal;
+                        open += 1;
+                        continue;
+                    }
+                }
+                if found > SLOTS {
+                    return Err(StepError::WallContacts { ball: i, found, capacity: SLOTS, step: step_no });
+                }
+                let cs = &mut out[..found];
+                cs.sort_unstable_by_key(|c| c.history_key(carry));
+                // Contacts whose key is gone end (their collision is counted).
+                for s in 0..SLOTS {
+                    if w.active[i][s] && !cs.iter().any(|c| c.history_key(carry) == ms.key[i][s]) {
+                        w.active[i][s] = false;
+                        ch.spring_term += law.separate(&w.history[i][s]).spring_term;
+                        self.collision_log.end_wall(&mut self.collisions.ball_wall, &w.collision[i][s], step_no, i, s);
+                        w.history[i][s] = L::History::default();
+                    }
+                }
+                // Each contact to its slot: the one holding its key, else the lowest free one.
+                let mut at: [Option<(f64, Vec3)>; SLOTS] = [None; SLOTS];
+                for c in cs.iter() {
                     let delta = ri - c.distance;
                     if !(delta < ri) {
                         return Err(StepError::Escaped { ball: i, step: step_no });
                     }
-                    self.wall_open.as_flattened_mut()[open] = ((i as u32) << 2) | s as u32;
-                    self.wall_delta.as_flattened_mut()[open] = delta;
-                    self.wall_normal.as_flattened_mut()[open] = c.normal;
-                    open += 1;
-                    continue;
+                    let k = c.history_key(carry);
+                    let s = match (0..SLOTS).find(|&s| w.active[i][s] && ms.key[i][s] == k) {
+                        Some(s) => s,
+                        None => {
+                            // A free slot exists: at most SLOTS contacts, and the gone ones ended.
+                            let s = (0..SLOTS).find(|&s| !w.active[i][s]).unwrap_or(0);
+                            w.active[i][s] = true;
+                            ms.key[i][s] = k;
+                            w.history[i][s] = L::History::default();
+                            w.collision[i][s] = self.collision_log.open_wall(step_no, b, i, c.normal, self.jar_drift_velocity);
+                            s
+                        }
+                    };
+                    at[s] = Some((delta, c.normal));
                 }
-            }
-            if found > SLOTS {
-                return Err(StepError::WallContacts { ball: i, found, capacity: SLOTS, step: step_no });
-            }
-            let cs = &mut out[..found];
-            cs.sort_unstable_by_key(|c| c.history_key(carry));
-            // Contacts whose key is gone end (their collision is counted).
-            for s in 0..SLOTS {
-                if w.active[i][s] && !cs.iter().any(|c| c.history_key(carry) == ms.key[i][s]) {
-                    w.active[i][s] = false;
-                    ch.spring_term += law.separate(&w.history[i][s]).spring_term;
-                    self.collision_log.end_wall(&mut self.collisions.ball_wall, &w.collision[i][s], step_no, i, s);
-                    w.history[i][s] = L::History::default();
-                }
-            }
-            // Each contact to its slot: the one holding its key, else the lowest free one.
-            let mut at: [Option<(f64, Vec3)>; SLOTS] = [None; SLOTS];
-            for c in cs.iter() {
-                let delta = ri - c.distance;
-                if !(delta < ri) {
-                    return Err(StepError::Escaped { ball: i, step: step_no });
-                }
-                let k = c.history_key(carry);
-                let s = match (0..SLOTS).find(|&s| w.active[i][s] && ms.key[i][s] == k) {
-                    Some(s) => s,
-                    None => {
-                        // A free slot exists: at most SLOTS contacts, and the gone ones ended.
-                        let s = (0..SLOTS).find(|&s| !w.active[i][s]).unwrap_or(0);
-                        w.active[i][s] = true;
-                        ms.key[i][s] = k;
-                        w.history[i][s] = L::History::default();
-                        w.collision[i][s] = self.collision_log.open_wall(step_no, b, i, c.normal, self.jar_drift_velocity);
-                        s
+                for (s, a) in at.iter().enumerate() {
+                    if let Some((delta, nrm)) = *a {
+                        self.wall_open.as_flattened_mut()[open] = ((i as u32) << 2) | s as u32;
+                        self.wall_delta.as_flattened_mut()[open] = delta;
+                        self.wall_normal.as_flattened_mut()[open] = nrm;
+                        open += 1;
                     }
-                };
-                at[s] = Some((delta, c.normal));
-            }
-            for (s, a) in at.iter().enumerate() {
-                if let Some((delta, nrm)) = *a {
-                    self.wall_open.as_flattened_mut()[open] = ((i as u32) << 2) | s as u32;
-                    self.wall_delta.as_flattened_mut()[open] = delta;
-                    self.wall_normal.as_flattened_mut()[open] = nrm;
-                    open += 1;
                 }
             }
+            a += live;
         }
         self.n_wall_open = open;
         self.counters.open_ball_wall = open as u64;
