@@ -178,7 +178,7 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     /// whose plane is farther than r or whose nearest point is farther than r.
     #[inline]
     pub fn contacts(&self, centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
-        self.query::<true>(self.grid.candidates(centre), centre, radius, out)
+        self.query::<true, _>(self.grid.candidates(centre), centre, radius, out)
     }
 
     /// Like [`MeshWall::contacts`], over the triangles `cand` only (any order, duplicates not
@@ -189,7 +189,20 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     /// order of `out`.
     #[inline]
     pub fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
-        self.query::<false>(cand, centre, radius, out)
+        self.query::<false, _>(cand, centre, radius, out)
+    }
+
+    /// The world's query: [`MeshWall::contacts_among`] over the head of a per-ball list from
+    /// [`MeshWall::near_triangles`] sorted by its lower bounds, the entries whose bound is
+    /// below `cut`, into the world's four contacts (its three slots and one to see an
+    /// overflow). The same contacts, bit for bit.
+    #[inline]
+    pub fn contacts_listed(&self, list: &[u32], lower: &[f32], cut: f32, centre: Vec3, radius: f64, out: &mut [MeshContact; 4]) -> usize {
+        let mut k = 0;
+        while k < lower.len() && lower[k] < cut {
+            k += 1;
+        }
+        self.query::<false, _>(&list[..k], centre, radius, out)
     }
 
     /// The query over `cand`; `F32_FIRST`: the f32 rejection before the exact edge test (worth
@@ -197,7 +210,10 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     /// triangles that pass the plane test mostly touch). The same contacts either way (the f32
     /// test is conservative).
     #[inline]
-    fn query<const F32_FIRST: bool>(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
+    fn query<const F32_FIRST: bool, O: AsMut<[MeshContact]> + ?Sized>(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut O) -> usize {
+        // NOTE: generic over the output so that the world's fixed [MeshContact; 4] is known
+        // in length here (no run-time length arithmetic); the same code for any slice.
+        let out = out.as_mut();
         if cand.is_empty() {
             return 0;
         }

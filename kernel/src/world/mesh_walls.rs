@@ -204,8 +204,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     // Only the triangles that were nearer than r + the distance moved can touch:
                     // the head of the sorted list.
                     let reach = ((ri + sqrt(moved2)) as f32) * (1.0 + 2.4e-7);
-                    let k = ms.lower[i][..len as usize].iter().take_while(|&&d| d < reach).count();
-                    mesh.contacts_among(&ms.list[i][..k], p, ri, &mut out)
+                    let l = len as usize;
+                    mesh.contacts_listed(&ms.list[i][..l], &ms.lower[i][..l], reach, p, ri, &mut out)
                 };
                 // The common case: one contact, kept in the slot that holds its key, no other
                 // slot open (what the general path below does then, without its searches).
