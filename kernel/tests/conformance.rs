@@ -20,7 +20,7 @@ use millstone_kernel::law::lubrication::CRITICAL_STOKES_DEFAULT;
 use millstone_kernel::law::mindlin::TangentialHistory;
 use millstone_kernel::law::{
     AdhesiveHertz, CompositeHistory, ContactLaw, Conventions, CoulombCap, DynLaw, FrictionLoad, HertzMindlin, Kinematics,
-    Laws, LubricatedHertz, NormalClamp, RollingLever, ViscoelasticHertz, ViscousRolling,
+    Laws, LubricatedHertz, NormalClamp, RollingLever, RollingTwist, ViscoelasticHertz, ViscousRolling,
 };
 use millstone_kernel::material::InteractionProps;
 use millstone_kernel::rng::SplitMix64;
@@ -68,6 +68,12 @@ fn dyn_laws() -> Vec<(&'static str, fn(&InteractionProps) -> DynLaw, Conventions
         Conventions { coulomb_cap: CoulombCap::Spring, ..paper }));
     v.push(("rolling_lever = reduced_radius", |p| DynLaw::paper(p).with_conventions(Conventions { rolling_lever: RollingLever::ReducedRadius, ..Conventions::PAPER }),
         Conventions { rolling_lever: RollingLever::ReducedRadius, ..paper }));
+    v.push(("rolling_twist = none", |p| DynLaw::paper(p).with_conventions(Conventions { rolling_twist: RollingTwist::None, ..Conventions::PAPER }),
+        Conventions { rolling_twist: RollingTwist::None, ..paper }));
+    v.push(("viscous rolling, rolling_twist = none", |p| {
+        dyn_with(p, None, Some(RollingModel::Viscous(ViscousRolling::from_props(p, 0.3))))
+            .with_conventions(Conventions { rolling_twist: RollingTwist::None, ..Conventions::PAPER })
+    }, Conventions { rolling_twist: RollingTwist::None, ..paper }));
     v.push(("conventions = liggghts", |p| DynLaw::paper(p).with_conventions(Conventions::LIGGGHTS), Conventions::LIGGGHTS));
     v.push(("liggghts, clamped normal force", |p| {
         let mut l = DynLaw::paper(p).with_conventions(Conventions::LIGGGHTS);

@@ -7,6 +7,10 @@
 //!   (`spring`) or is capped at μ F (`spring_and_damping`), from K_t and γ_t computed here;
 //! - `rolling_lever`: the rolling torque is μ_r F R_i (and μ_r F R_j on j) or μ_r F R* on both;
 //!   against a wall R* = R, so a ball rolling on the floor gives the same bits;
+//! - `rolling_twist`: the torque opposes ω_rel (`resist`) or only its rolling part
+//!   ω_rel − (ω_rel·n) n (`none`, LIGGGHTS' `cdt`): a ball spinning about the normal on the floor
+//!   keeps its spin with `none` and is braked at μ_r m g R / I with `resist`; a rolling ball gives
+//!   the same bits under both;
 //! - `Conventions::PAPER` is what the laws are built with (the golden hash stays).
 
 mod ext_support;
@@ -14,6 +18,7 @@ use ext_support::*;
 use millstone_kernel::law::mindlin::TangentialHistory;
 use millstone_kernel::law::{
     CompositeHistory, ContactLaw, Conventions, CoulombCap, DynLaw, FrictionLoad, HertzMindlin, Kinematics, RollingLever,
+    RollingTwist,
 };
 use millstone_kernel::material::{damping_ratio, InteractionProps};
 use millstone_kernel::{BallInit, Coefficients, Vec3, World, WorldConfig};
@@ -223,6 +228,95 @@ fn wall_rolling_is_the_same_with_either_lever() {
     let (a, b) = (run(RollingLever::Radius), run(RollingLever::ReducedRadius));
     assert!(a.0 < 0.1 - 1e-3, "the ball decelerates: {a:?}");
     assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()));
+}
+
+/// With `rolling_twist = none` the torque is −μ_r F R_ij (ω̂ − (ω̂·n) n) on i and the opposite
+/// (with R_ji) on j: zero for a pure twist (ω_rel ∥ n), the same bits as `resist` for a pure
+/// roll (ω_rel ⟂ n), and for a general ω_rel the rolling part only, of magnitude μ_r F R sin θ.
+#[test]
+fn twisting_torque_resisted_or_not() {
+    let cfg = WorldConfig::default();
+    let mu_r = 0.02;
+    let (bb, _) = cfg.interaction_props(Coefficients { restitution: 0.3, sliding_friction: 0.3, rolling_friction: mu_r }).unwrap();
+    let (mut k, h, _, _, _) = capped_contact(&bb, 0.5); // n = +z
+    k.inertia_eff = 1.0; // the cap I* |ω| / dt far above the torque
+    let whole = |t| CompositeHistory { normal: (), cohesion: (), tangential: t, rolling: () };
+    let paper = HertzMindlin::from_props(&bb);
+    let law = |twist| paper.with_conventions(Conventions { rolling_twist: twist, ..Conventions::PAPER });
+    let (resist, none) = (law(RollingTwist::Resist), law(RollingTwist::None));
+    let load = 4.0 / 3.0 * bb.y_eff * (k.r_eff * k.delta_n).sqrt() * k.delta_n;
+    let (ri, rj) = (k.lever_i, k.lever_j);
+    // A general ω_rel, 3-4-12 (|ω| = 13): resist opposes all of it, none its x-y part.
+    k.omega_rel = Vec3::new(3.0, -4.0, 12.0);
+    let unit = k.omega_rel * (1.0 / 13.0);
+    let rolling = Vec3::new(3.0, -4.0, 0.0) * (1.0 / 13.0);
+    for (law, dir, name) in [(&resist, unit, "resist"), (&none, rolling, "none")] {
+        let o = law.evaluate(&mut whole(h), &k);
+        let (ti, tj) = (dir * (-mu_r * load * ri), dir * (mu_r * load * rj));
+        println!("{name}: τ_i {:?} (theory {ti:?}), τ_j {:?} (theory {tj:?})", o.rolling.torque_i, o.rolling.torque_j);
+        assert!((o.rolling.torque_i - ti).norm() < 1e-12 * ti.norm(), "{name}: τ_i");
+        assert!((o.rolling.torque_j - tj).norm() < 1e-12 * tj.norm(), "{name}: τ_j");
+    }
+    assert!((none.evaluate(&mut whole(h), &k).rolling.torque_i.norm() / (mu_r * load * ri) - 5.0 / 13.0).abs() < 1e-12, "|τ| = μ_r F R sin θ");
+    // A pure twist: no torque with none, the full one with resist.
+    k.omega_rel = Vec3::new(0.0, 0.0, -7.0);
+    assert_eq!(none.evaluate(&mut whole(h), &k).rolling.torque_i, Vec3::ZERO);
+    assert_eq!(none.evaluate(&mut whole(h), &k).rolling.torque_j, Vec3::ZERO);
+    let t = resist.evaluate(&mut whole(h), &k).rolling.torque_i;
+    assert!((t.z - mu_r * load * ri).abs() < 1e-12 * mu_r * load * ri, "resist brakes the twist: {t:?}");
+    // A pure roll: the same bits.
+    k.omega_rel = Vec3::new(-2.5, 6.0, 0.0);
+    let (a, b) = (resist.evaluate(&mut whole(h), &k).rolling, none.evaluate(&mut whole(h), &k).rolling);
+    assert_eq!((a.torque_i, a.torque_j), (b.torque_i, b.torque_j));
+    assert!(a.torque_i.norm() > 0.0);
+}
+
+/// Through the world: a ball resting on a plate (normal +z, gravity −z) and spinning about z at
+/// ω₀. With `none` nothing brakes the spin (the contact point does not slide either); with
+/// `resist` the rolling torque μ_r F R decelerates it, F the elastic normal force, whose
+/// impulse is m g t + m (v_z(t) − v_z(0)) less the damping's, ∫γ_n(δ) δ̇ dt = ∫₀^δ γ_n dδ =
+/// (4/5) γ_n(δ) δ (γ_n ∝ δ^¼, Eq. 17; 0.4 % of the whole here): at F = m g the rate is
+/// μ_r m g R / I = 2.5 μ_r g / R. A ball rolling on the plate (ω ⟂ n) gives the same bits
+/// under both.
+#[test]
+fn spin_about_the_normal_kept_or_braked_rolling_unchanged() {
+    let g = 9.81;
+    let cfg = plate(9.5e-7, g);
+    let c = Coefficients { restitution: 0.3, sliding_friction: 0.3, rolling_friction: 0.045 };
+    let (m, inertia) = (mass(R), 0.4 * mass(R) * R * R);
+    let run = |twist, v: Vec3, w: Vec3, steps: u64| {
+        let conv = Conventions { rolling_twist: twist, ..Conventions::PAPER };
+        let mut world = Box::new(World::<4, 16, DynLaw>::new(cfg, cfg.laws_with(c, with(conv)).unwrap()).unwrap());
+        world.add_ball(BallInit { position: Vec3::new(0.0, 0.0, R + 1e-9), velocity: v, angular_velocity: w, radius: R }).unwrap();
+        world.run(steps).unwrap();
+        let b = world.balls();
+        let v = Vec3::new(b.velocity.x[0], b.velocity.y[0], b.velocity.z[0]);
+        (v, Vec3::new(b.angular_velocity.x[0], b.angular_velocity.y[0], b.angular_velocity.z[0]), R - b.position.z[0])
+    };
+    let (w0, steps) = (20.0, 40_000);
+    let t = steps as f64 * cfg.dt;
+    let spin = Vec3::new(0.0, 0.0, w0);
+    let (_, kept, _) = run(RollingTwist::None, Vec3::ZERO, spin, steps);
+    let (v, braked, delta) = run(RollingTwist::Resist, Vec3::ZERO, spin, steps);
+    let (_, bw) = cfg.interaction_props(c).unwrap();
+    let s_n = 2.0 * bw.y_eff * (R * delta).sqrt();
+    let gamma_n = 2.0 * (5.0f64 / 6.0).sqrt() * (-damping_ratio(c.restitution)) * (s_n * m).sqrt();
+    let damping_impulse = 0.8 * gamma_n * delta;
+    let theory = w0 - c.rolling_friction * R * (m * g * t + m * v.z - damping_impulse) / inertia;
+    println!(
+        "ω after {t} s: none {kept:?}, resist {braked:?} (theory ω_z {theory}, rate {} rad/s², damping impulse {:.2e} of {:.2e})",
+        2.5 * c.rolling_friction * g / R,
+        damping_impulse,
+        m * g * t
+    );
+    assert_eq!(kept.z, w0, "none keeps the spin about the normal");
+    assert!(kept.x.abs() < 1e-9 && kept.y.abs() < 1e-9);
+    assert!(w0 - theory > 5.0, "the run must brake noticeably: theory {theory}");
+    assert!((braked.z - theory).abs() < 1e-4 * (w0 - theory), "resist: ω_z {} vs theory {theory}", braked.z);
+    let roll = (Vec3::new(0.1, 0.0, 0.0), Vec3::new(0.0, 0.1 / R, 0.0));
+    let (a, b) = (run(RollingTwist::Resist, roll.0, roll.1, 20_000), run(RollingTwist::None, roll.0, roll.1, 20_000));
+    assert!(a.0.x < 0.1 - 1e-3, "the rolling ball decelerates: {a:?}");
+    assert_eq!((a.0, a.1), (b.0, b.1));
 }
 
 /// `Conventions::PAPER` is what `from_props` builds (the golden hash is unchanged); the static

@@ -91,7 +91,7 @@ fn unplaceable_charges_and_empty_maps_are_refused() {
 /// key and value; `[coefficients.ball_wall]` overrides per key.
 #[test]
 fn conventions_and_wall_coefficients() {
-    use millstone_kernel::law::{Conventions, CoulombCap, FrictionLoad, RollingLever};
+    use millstone_kernel::law::{Conventions, CoulombCap, FrictionLoad, RollingLever, RollingTwist};
     let parse = |t: &str| Scenario::parse(t, Path::new("c.toml")).unwrap_or_else(|e| panic!("{e}"));
     let file = Path::new("c.toml");
     assert_eq!(parse(GOOD).conventions(file).unwrap(), Conventions::PAPER);
@@ -102,9 +102,13 @@ fn conventions_and_wall_coefficients() {
     let one = parse(&format!("{GOOD}[model]\nfriction_load = \"total\"\ncoulomb_cap = \"spring\"\n"));
     assert_eq!(
         one.conventions(file).unwrap(),
-        Conventions { friction_load: FrictionLoad::Total, coulomb_cap: CoulombCap::Spring, rolling_lever: RollingLever::Radius }
+        Conventions { friction_load: FrictionLoad::Total, coulomb_cap: CoulombCap::Spring, rolling_lever: RollingLever::Radius, ..Conventions::PAPER }
     );
-    for (key, word) in [("conventions", "edem"), ("friction_load", "normal"), ("coulomb_cap", "none"), ("rolling_lever", "r_star")] {
+    let twist = parse(&format!("{GOOD}[model]\nrolling_twist = \"none\"\n"));
+    assert_eq!(twist.conventions(file).unwrap(), Conventions { rolling_twist: RollingTwist::None, ..Conventions::PAPER });
+    let resist = parse(&format!("{GOOD}[model]\nconventions = \"liggghts\"\nrolling_twist = \"resist\"\n"));
+    assert_eq!(resist.conventions(file).unwrap(), Conventions { rolling_twist: RollingTwist::Resist, ..Conventions::LIGGGHTS });
+    for (key, word) in [("conventions", "edem"), ("friction_load", "normal"), ("coulomb_cap", "none"), ("rolling_lever", "r_star"), ("rolling_twist", "torsion")] {
         let e = err(&format!("{GOOD}[model]\n{key} = \"{word}\"\n"));
         assert!(e.contains("bad.toml") && e.contains(&format!("model.{key}")) && e.contains(word), "{e}");
     }

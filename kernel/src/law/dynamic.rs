@@ -185,7 +185,7 @@ impl DynLaw {
     }
 
     /// The same law with these conventions: the Coulomb options on the tangential slot, the
-    /// lever on the rolling slot (constant or viscous); the normal and cohesion slots have none.
+    /// lever and the twist on the rolling slot (constant or viscous); the normal and cohesion slots have none.
     pub fn with_conventions(mut self, c: super::Conventions) -> Self {
         match &mut self.tangential {
             TangentialModel::Mindlin(t) => {
@@ -194,8 +194,8 @@ impl DynLaw {
             }
         }
         match &mut self.rolling {
-            RollingModel::Constant(r) => r.lever = c.rolling_lever,
-            RollingModel::Viscous(r) => r.lever = c.rolling_lever,
+            RollingModel::Constant(r) => (r.lever, r.twist) = (c.rolling_lever, c.rolling_twist),
+            RollingModel::Viscous(r) => (r.lever, r.twist) = (c.rolling_lever, c.rolling_twist),
         }
         self
     }

@@ -36,7 +36,7 @@ pub use cohesion::NoCohesion;
 pub use dynamic::DynLaw;
 pub use hertz::{Hertz, NormalClamp};
 pub use mindlin::{CoulombCap, FrictionLoad, MindlinHistory};
-pub use rolling::{ConstantTorque, RollingLever};
+pub use rolling::{ConstantTorque, RollingLever, RollingTwist};
 pub use adhesion::AdhesiveHertz;
 pub use lubrication::LubricatedHertz;
 pub use plastic::PlasticHertz;
@@ -330,9 +330,10 @@ impl HertzMindlin {
 }
 
 /// The contact conventions the paper leaves open, chosen together: which normal force limits
-/// friction, what the Coulomb limit caps, and the rolling lever (each documented on the law
-/// that implements it: [`FrictionLoad`] and [`CoulombCap`] on [`MindlinHistory`],
-/// [`RollingLever`] on [`ConstantTorque`]). [`Conventions::PAPER`] is the default and the
+/// friction, what the Coulomb limit caps, the rolling lever and whether the rolling torque
+/// resists twisting (each documented on the law that implements it: [`FrictionLoad`] and
+/// [`CoulombCap`] on [`MindlinHistory`], [`RollingLever`] and [`RollingTwist`] on
+/// [`ConstantTorque`]). [`Conventions::PAPER`] is the default and the
 /// paper's reading; [`Conventions::LIGGGHTS`] is LIGGGHTS 3.8's `pair_style gran model hertz
 /// tangential history rolling_friction cdt`. The scenario's `[model]` table sets them
 /// (`conventions = "paper" | "liggghts"`, each key overriding the preset).
@@ -341,15 +342,24 @@ pub struct Conventions {
     pub friction_load: FrictionLoad,
     pub coulomb_cap: CoulombCap,
     pub rolling_lever: RollingLever,
+    pub rolling_twist: RollingTwist,
 }
 
 impl Conventions {
-    /// Elastic friction load, spring + damping capped, lever R_i.
-    pub const PAPER: Conventions =
-        Conventions { friction_load: FrictionLoad::Elastic, coulomb_cap: CoulombCap::SpringAndDamping, rolling_lever: RollingLever::Radius };
-    /// Total friction load |F_n|, spring alone tested, lever R*.
-    pub const LIGGGHTS: Conventions =
-        Conventions { friction_load: FrictionLoad::Total, coulomb_cap: CoulombCap::Spring, rolling_lever: RollingLever::ReducedRadius };
+    /// Elastic friction load, spring + damping capped, lever R_i, twisting resisted.
+    pub const PAPER: Conventions = Conventions {
+        friction_load: FrictionLoad::Elastic,
+        coulomb_cap: CoulombCap::SpringAndDamping,
+        rolling_lever: RollingLever::Radius,
+        rolling_twist: RollingTwist::Resist,
+    };
+    /// Total friction load |F_n|, spring alone tested, lever R*, no twisting torque.
+    pub const LIGGGHTS: Conventions = Conventions {
+        friction_load: FrictionLoad::Total,
+        coulomb_cap: CoulombCap::Spring,
+        rolling_lever: RollingLever::ReducedRadius,
+        rolling_twist: RollingTwist::None,
+    };
 }
 
 impl HertzMindlin {
@@ -358,6 +368,7 @@ impl HertzMindlin {
         self.tangential.friction_load = c.friction_load;
         self.tangential.coulomb_cap = c.coulomb_cap;
         self.rolling.lever = c.rolling_lever;
+        self.rolling.twist = c.rolling_twist;
         self
     }
 }

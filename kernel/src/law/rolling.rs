@@ -2,8 +2,8 @@
 
 use super::{Kinematics, RollingLaw, RollingOutput};
 use crate::material::InteractionProps;
-use super::lanes::{neg, select, KinematicsX4, RollingOutputX4, F4};
-use crate::math::sqrt;
+use super::lanes::{neg, select, KinematicsX4, RollingOutputX4, V4, F4};
+use crate::math::{sqrt, Vec3};
 use wide::CmpEq;
 
 /// Constant-directional rolling torque, Eq. (16):
@@ -21,6 +21,20 @@ use wide::CmpEq;
 /// Units: F in N, R in m, τ in N m. Channel: rolling friction, booked by the ledger as
 /// −(τ_i·ω̄_i + τ_j·ω̄_j) dt.
 ///
+/// The twisting part ([`RollingTwist`], the scenario's `[model] rolling_twist`): with
+/// [`RollingTwist::Resist`] (the default, Eq. 16 as the paper writes it) the torque opposes the
+/// whole ω_rel, so it also brakes a spin about the contact normal (twisting, "torsion"). With
+/// [`RollingTwist::None`] the component along the normal n is removed, as LIGGGHTS' `cdt` does
+/// by default (`rolling_model_cdt.h`, 3.8.0, "remove normal (torsion) part of torque" unless
+/// its `torsionTorque` setting is on):
+///
+/// τ_r,i = −μ_r F_load R_ij (ω̂_rel − (ω̂_rel·n) n),
+///
+/// i.e. the same magnitude factor μ_r F R_ij / |ω_rel| applied to the rolling part
+/// ω_rel − (ω_rel·n) n only (not renormalised: a contact rolling at an angle θ to the
+/// normal gets |τ| = μ_r F R sin θ). A pure twist then feels no torque, a pure roll the same
+/// torque as with `Resist`.
+///
 /// NOTE: a constant torque cannot bring ω_rel to rest in a discrete step; it would flip ω_rel
 /// every step. The magnitude is capped at I* |ω_rel| / dt (I* the effective inertia), the torque
 /// that stops the relative rotation within the step; this only acts in the last step of a
@@ -31,6 +45,38 @@ pub struct ConstantTorque {
     pub mu_r: f64,
     /// The lever R_ij.
     pub lever: RollingLever,
+    /// Whether the torque resists twisting about the normal too.
+    pub twist: RollingTwist,
+}
+
+/// Which part of ω_rel a rolling torque opposes (see [`ConstantTorque`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RollingTwist {
+    /// The whole ω_rel, twisting about the normal included (Eq. 16 of the paper). The default.
+    #[default]
+    Resist,
+    /// Only its rolling part ω_rel − (ω_rel·n) n: no twisting torque (LIGGGHTS' `cdt`).
+    None,
+}
+
+impl RollingTwist {
+    /// The direction the torque opposes, times |ω_rel|: ω_rel, or ω_rel − (ω_rel·n) n.
+    #[inline(always)]
+    pub fn axis(self, k: &Kinematics) -> Vec3 {
+        match self {
+            RollingTwist::Resist => k.omega_rel,
+            RollingTwist::None => k.omega_rel - k.normal * k.omega_rel.dot(k.normal),
+        }
+    }
+
+    /// [`RollingTwist::axis`] on four lanes, the same operations in the same order.
+    #[inline(always)]
+    pub fn axis_x4(self, k: &KinematicsX4) -> V4 {
+        match self {
+            RollingTwist::Resist => k.omega_rel,
+            RollingTwist::None => k.omega_rel.sub(k.normal.scale(k.omega_rel.dot(k.normal))),
+        }
+    }
 }
 
 /// The lever arm R_ij of a rolling torque μ_r F R_ij.
@@ -57,7 +103,7 @@ impl RollingLever {
 
 impl ConstantTorque {
     pub fn from_props(p: &InteractionProps) -> Self {
-        ConstantTorque { mu_r: p.coefficients.rolling_friction, lever: RollingLever::Radius }
+        ConstantTorque { mu_r: p.coefficients.rolling_friction, lever: RollingLever::Radius, twist: RollingTwist::Resist }
     }
 }
 
@@ -77,7 +123,8 @@ impl RollingLaw for ConstantTorque {
         let (lever_i, lever_j) = self.lever.levers(k);
         let scale_i = (mag * lever_i).min(cap) * inv_w;
         let scale_j = (mag * lever_j).min(cap) * inv_w;
-        RollingOutput { torque_i: k.omega_rel * (-scale_i), torque_j: k.omega_rel * scale_j }
+        let axis = self.twist.axis(k);
+        RollingOutput { torque_i: axis * (-scale_i), torque_j: axis * scale_j }
     }
 
     /// [`RollingLaw::torque`] on four lanes, the same operations in the same order.
@@ -98,12 +145,12 @@ impl RollingLaw for ConstantTorque {
         };
         let scale_i = select(at_rest, F4::ZERO, (mag * lever_i).min(cap) * inv_w);
         let scale_j = select(at_rest, F4::ZERO, (mag * lever_j).min(cap) * inv_w);
-        let torque_i = k.omega_rel.scale(neg(scale_i));
-        let torque_j = k.omega_rel.scale(scale_j);
-        let zero = super::lanes::V4::ZERO;
+        let axis = self.twist.axis_x4(k);
+        let torque_i = axis.scale(neg(scale_i));
+        let torque_j = axis.scale(scale_j);
         RollingOutputX4 {
-            torque_i: super::lanes::V4::select(at_rest, zero, torque_i),
-            torque_j: super::lanes::V4::select(at_rest, zero, torque_j),
+            torque_i: V4::select(at_rest, V4::ZERO, torque_i),
+            torque_j: V4::select(at_rest, V4::ZERO, torque_j),
         }
     }
 }

@@ -8,7 +8,8 @@ use crate::math::sqrt;
 /// Constant-directional plus viscous rolling torque:
 ///
 /// τ_r,i = −F_load R_ij (μ_r + η_r v_r) ω̂_rel, v_r = R* |ω_rel|, ω̂_rel = ω_rel/|ω_rel|
-/// (R_ij as [`super::rolling::RollingLever`] says),
+/// (R_ij as [`super::rolling::RollingLever`] says; with [`super::RollingTwist::None`] ω̂_rel is
+/// replaced by its rolling part ω̂_rel − (ω̂_rel·n) n, as for [`super::ConstantTorque`]),
 ///
 /// ball j receiving +F_load R_ji (μ_r + η_r v_r) ω̂_rel. With η_r = 0 it is Eq. (16)
 /// ([`super::ConstantTorque`]); the viscous part is the rolling friction of a viscoelastic
@@ -36,12 +37,14 @@ pub struct ViscousRolling {
     pub eta_r_s_m: f64,
     /// The lever R_ij (as [`super::ConstantTorque`]'s).
     pub lever: super::rolling::RollingLever,
+    /// Twisting resisted or not (as [`super::ConstantTorque`]'s).
+    pub twist: super::rolling::RollingTwist,
 }
 
 impl ViscousRolling {
     /// μ_r from the coefficients' rolling friction, η_r [s/m] given.
     pub fn from_props(p: &InteractionProps, eta_r_s_m: f64) -> Self {
-        ViscousRolling { mu_r: p.coefficients.rolling_friction, eta_r_s_m, lever: super::rolling::RollingLever::Radius }
+        ViscousRolling { mu_r: p.coefficients.rolling_friction, eta_r_s_m, lever: super::rolling::RollingLever::Radius, twist: super::rolling::RollingTwist::Resist }
     }
 }
 
@@ -61,6 +64,7 @@ impl RollingLaw for ViscousRolling {
         let (lever_i, lever_j) = self.lever.levers(k);
         let scale_i = (mag * lever_i).min(cap) * inv_w;
         let scale_j = (mag * lever_j).min(cap) * inv_w;
-        RollingOutput { torque_i: k.omega_rel * (-scale_i), torque_j: k.omega_rel * scale_j }
+        let axis = self.twist.axis(k);
+        RollingOutput { torque_i: axis * (-scale_i), torque_j: axis * scale_j }
     }
 }

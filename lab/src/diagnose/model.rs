@@ -5,7 +5,7 @@
 use millstone_kernel::law::dynamic::{NormalModel, RollingModel};
 use millstone_kernel::law::lubrication::CRITICAL_STOKES_DEFAULT;
 use millstone_kernel::law::{
-    AdhesiveHertz, Conventions, CoulombCap, DynLaw, FrictionLoad, Laws, LubricatedHertz, PlasticHertz, RollingLever, ViscoelasticHertz,
+    AdhesiveHertz, Conventions, CoulombCap, DynLaw, FrictionLoad, Laws, LubricatedHertz, PlasticHertz, RollingLever, RollingTwist, ViscoelasticHertz,
     ViscousRolling,
 };
 use millstone_kernel::{Coefficients, ConfigError, Drag, WorldConfig};
@@ -399,6 +399,7 @@ pub struct FragmentCoefficients {
 /// friction_load = "elastic"            # "elastic" (K_n δ) | "total" (|F_n| with damping)
 /// coulomb_cap = "spring_and_damping"   # "spring_and_damping" | "spring"
 /// rolling_lever = "radius"             # "radius" (R_i) | "reduced_radius" (R*)
+/// rolling_twist = "resist"             # "resist" (twisting braked too) | "none" (rolling part only)
 /// ```
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -411,6 +412,8 @@ pub struct ModelSection {
     pub coulomb_cap: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rolling_lever: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rolling_twist: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub normal: Option<NormalSection>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -503,6 +506,7 @@ impl ModelSection {
                 &[("radius", RollingLever::Radius), ("reduced_radius", RollingLever::ReducedRadius)],
                 base.rolling_lever,
             )?,
+            rolling_twist: pick("rolling_twist", &self.rolling_twist, &[("resist", RollingTwist::Resist), ("none", RollingTwist::None)], base.rolling_twist)?,
         })
     }
 
