@@ -10,7 +10,15 @@
 #     --preset NAME      millstone's [model] conventions (default liggghts; paper for the paper's)
 #     --wall analytic|mesh   millstone's jar wall: the analytic stadium (default) or a triangle
 #                        mesh ([jar] mesh_file; needs a millstone with mesh walls wired in)
-#     --mesh FILE        the mesh for --wall mesh (default launch_configs/jar_stadium_64.stl)
+#     --mesh FILE        the mesh for --wall mesh, in millstone's jar frame (default: LIGGGHTS'
+#                        own jar.stl of the set-up, translated by −depth/2 in z; see below)
+#     --mesh-angle DEG   [jar] mesh_smooth_angle_deg (default 0.256, LIGGGHTS' coplanarity: each
+#                        facet of the curved wall its own contact, as LIGGGHTS counts them)
+#     --mesh-history H   [jar] mesh_history, carry|reset (default reset: a contact moving to
+#                        another triangle is a new contact with a zero history, as in LIGGGHTS)
+#     --reuse-liggghts DIR  take the LIGGGHTS runs from an earlier work folder DIR (its set-up
+#                        files and physics.in must be byte-identical to these, checked; the
+#                        LIGGGHTS side depends on neither millstone's wall nor its preset)
 #     --window "T0 T1"   the measured window, seconds after the jar starts (default "0.1 0.5")
 #     --settle S         settling with the jar at rest (default 0.1, as the set-up)
 #     --jobs J           runs at a time (default 2)
@@ -23,10 +31,20 @@
 # each seed a different small initial velocity pattern); millstone: `millstone run` of a
 # generated scenario (its own seeded fill), the jar at full speed within a few steps
 # (ramp 1e7 rad/s²). Both sampled every 1053 steps (1.0 ms).
+#
+# The mesh's placement. LIGGGHTS' jar.stl has its flat faces at z = 0 and z = depth (and the
+# balls of its lattice between them); millstone's jar frame is centred, faces at z = ±depth/2
+# (docs/mesh.md; a mesh off by depth/2 is refused). Gravity is −y and the orbit is in x–y, so a
+# translation along z changes nothing physical: with --wall mesh the script writes the
+# set-up's jar.stl translated by −depth/2 in z (work/jar_centred.stl) and gives it to millstone,
+# so both codes run the very same 524 triangles, each in its own frame. It also checks that
+# these are the shipped launch_configs/jar_stadium_64.stl's (which is
+# `make_jar_stadium_stl.py` with the default z0 = −depth/2; `--z0 0` gives jar.stl byte for byte).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 root="$(pwd)"
-seeds=3; cases="a b lc d"; preset=liggghts; wall=analytic; mesh="$root/launch_configs/jar_stadium_64.stl"
+seeds=3; cases="a b lc d"; preset=liggghts; wall=analytic; mesh=""
+mesh_angle=0.256; mesh_history=reset; reuse=""
 window="0.1 0.5"; settle=0.1; jobs=2; out=""
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -35,6 +53,9 @@ while [ $# -gt 0 ]; do
         --preset) preset="$2"; shift 2 ;;
         --wall) wall="$2"; shift 2 ;;
         --mesh) mesh="$(realpath "$2")"; shift 2 ;;
+        --mesh-angle) mesh_angle="$2"; shift 2 ;;
+        --mesh-history) mesh_history="$2"; shift 2 ;;
+        --reuse-liggghts) reuse="$(realpath "$2")"; shift 2 ;;
         --window) window="$2"; shift 2 ;;
         --settle) settle="$2"; shift 2 ;;
         --jobs) jobs="$2"; shift 2 ;;
@@ -57,6 +78,41 @@ work="${CROSS_CHECK_WORK:-$(mktemp -d)}"
 mkdir -p "$work" "$out"
 cp "$setup"/* "$work"/
 cp tests/liggghts/physics.in "$work"/
+if [ "$wall" = mesh ] && [ -z "$mesh" ]; then
+    mesh="$work/jar_centred.stl"
+    python3 - "$work/jar.stl" "$mesh" "$root/launch_configs/jar_stadium_64.stl" <<'PY'
+import sys
+src, dst, shipped = sys.argv[1:4]
+depth = 0.050
+def tris(path):
+    out, cur = [], []
+    for l in open(path):
+        f = l.split()
+        if f and f[0] == "vertex":
+            cur.append(tuple(float(x) for x in f[1:4]))
+            if len(cur) == 3:
+                out.append(tuple(cur)); cur = []
+    return out
+with open(src) as f, open(dst, "w") as g:
+    for l in f:
+        f_ = l.split()
+        if f_ and f_[0] == "vertex":
+            x, y, z = (float(v) for v in f_[1:4])
+            l = "      vertex %.12e %.12e %.12e\n" % (x, y, z - 0.5 * depth)
+        g.write(l)
+a, b = tris(dst), tris(shipped)
+key = lambda t: tuple(round(c, 12) for v in t for c in v)
+same = len(a) == len(b) and sorted(map(key, a)) == sorted(map(key, b))
+zs = [v[2] for t in a for v in t]
+print(f"cross_check: mesh {dst}: {len(a)} triangles, z in [{min(zs):.4g}, {max(zs):.4g}]; "
+      f"{'the same triangles as' if same else 'DIFFERENT from'} {shipped}")
+PY
+fi
+if [ -n "$reuse" ]; then
+    for f in "$setup"/* tests/liggghts/physics.in; do
+        cmp -s "$f" "$reuse/$(basename "$f")" || { echo "cross_check: --reuse-liggghts $reuse: $(basename "$f") differs from $f" >&2; exit 2; }
+    done
+fi
 dt=9.5e-7
 nsample=1053
 nsettle=$(python3 -c "print(round($settle / $dt))")
@@ -78,14 +134,22 @@ one() {
     local code="$1" c="$2" s="$3"
     read -r n pack d e mu mur rpm skin binsz <<<"$(args_of "$c")"
     local tag="${c}_s${s}"
-    if [ "$code" = liggghts ]; then
+    if [ "$code" = liggghts ] && [ -n "$reuse" ]; then
+        for f in "lig_$tag.log" "lig_$tag.out" "pair_$tag.dump" "wall_$tag.dump"; do
+            cp "$reuse/$f" "$work/$f" || { echo "cross_check: --reuse-liggghts: no $reuse/$f" >&2; return 1; }
+        done
+        echo "reused $code $c seed $s from $reuse"
+        return 0
+    elif [ "$code" = liggghts ]; then
         (cd "$work" && liggghts -in physics.in -log "lig_$tag.log" -var pack "$pack" -var d "$d" -var e "$e" \
             -var mu "$mu" -var mur "$mur" -var rpm "$rpm" -var skin "$skin" -var binsz "$binsz" -var seed "$((s + 1))" \
             -var jitter 0.005 -var nsettle "$nsettle" -var ndrive "$ndrive" -var nsample "$nsample" -var tag "$tag" \
             > "lig_$tag.out" 2>&1) || { echo "LIGGGHTS failed: $work/lig_$tag.log" >&2; return 1; }
     else
         local scen="$work/ms_$tag.toml" mesh_line=""
-        [ "$wall" = mesh ] && mesh_line="mesh_file = \"$mesh\""
+        [ "$wall" = mesh ] && mesh_line="mesh_file = \"$mesh\"
+mesh_smooth_angle_deg = $mesh_angle
+mesh_history = \"$mesh_history\""
         cat > "$scen" <<EOF
 name = "cross_$tag"
 [jar]
@@ -128,7 +192,7 @@ EOF
     echo "done $code $c seed $s"
 }
 export -f one args_of
-export work nsettle ndrive nsample settle drive_s dt preset wall mesh bin
+export work nsettle ndrive nsample settle drive_s dt preset wall mesh mesh_angle mesh_history reuse bin
 
 start=$(date +%s)
 for c in $cases; do for s in $(seq 1 "$seeds"); do for code in liggghts millstone; do echo "$code $c $s"; done; done; done \
@@ -137,7 +201,11 @@ elapsed=$(( $(date +%s) - start ))
 
 {
     echo "# cross_check: preset $preset, wall $wall, $seeds seeds, window $t0–$t1 s after the jar starts, settle $settle s"
-    echo "# command: bash tests/liggghts/cross_check.sh --seeds $seeds --cases \"$cases\" --preset $preset --wall $wall --window \"$window\""
+    mesh_args=""
+    [ "$wall" = mesh ] && mesh_args=" --mesh-angle $mesh_angle --mesh-history $mesh_history"
+    echo "# command: bash tests/liggghts/cross_check.sh --seeds $seeds --cases \"$cases\" --preset $preset --wall $wall$mesh_args --window \"$window\"${reuse:+ --reuse-liggghts $reuse}"
+    if [ "$wall" = mesh ]; then echo "# mesh: $mesh (mesh_smooth_angle_deg $mesh_angle, mesh_history $mesh_history)"; fi
+    if [ -n "$reuse" ]; then echo "# LIGGGHTS runs reused from $reuse (inputs byte-identical, checked)"; fi
     echo "# machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg); $elapsed s wall for all runs ($jobs at a time)"
     echo "# millstone $(git rev-parse --short HEAD)$(git diff --quiet || echo '+changes'); $( (cd "$work" && liggghts -h 2>/dev/null || true) | grep -m1 -o 'LIGGGHTS-PUBLIC [0-9.]*')"
 } > "$out/header.txt"
