@@ -6,9 +6,13 @@
 //! N seeds; every variant changes one thing (or a preset of several) and runs with the same
 //! seeds. A variant's effect is the paired difference variant − paper over the seeds (each seed
 //! its own packing, settled and driven with both laws), with the 95 % interval t_{N−1} s/√N of
-//! that mean difference. The table is a list of [`Variant`]s: a change not yet runnable (the
-//! triangle-mesh wall and its collision-counting rule, until mesh walls are wired into the
-//! world) is listed as pending with the reason, and becomes a row by giving it an `apply`.
+//! that mean difference. A variant may be measured against another variant instead of the
+//! paper's conventions (the collision-counting rule against the mesh wall it needs), so that its
+//! row is the effect of that one rule. The table is a list of [`Variant`]s: a change not
+//! runnable is listed as pending with the reason, and becomes a row by giving it an `apply`.
+//!
+//! The mesh rows run the shipped stadium mesh (launch_configs/jar_stadium_64.stl, built into
+//! the binary and written into the study's folder, so the study runs from any directory).
 
 use crate::error::{io, LabError};
 use crate::fsutil::write_atomic;
@@ -25,14 +29,29 @@ pub struct Variant {
     pub key: &'static str,
     /// What changes, in words.
     pub what: &'static str,
-    /// Applies the change to the reference scenario; `None`: pending.
-    pub apply: Option<fn(&mut Scenario)>,
+    /// Applies the change to the reference scenario (given the study's folder, which holds
+    /// the shipped mesh as [`MESH_FILE`]); `None`: pending.
+    pub apply: Option<fn(&mut Scenario, &Path)>,
     /// Why it is pending.
     pub pending: &'static str,
+    /// The key of the variant it is measured against ("paper": the paper's conventions).
+    pub against: &'static str,
 }
 
 fn model(s: &mut Scenario) -> &mut crate::diagnose::model::ModelSection {
     s.model.get_or_insert_with(Default::default)
+}
+
+/// The shipped stadium mesh (64 facets per semicircle, 524 triangles, jar frame).
+pub const SHIPPED_MESH: &str = include_str!("../../launch_configs/jar_stadium_64.stl");
+/// Its name in the study's folder.
+pub const MESH_FILE: &str = "jar_stadium_64.stl";
+
+/// The jar as the shipped mesh, with this contact history across triangles (the smooth-patch
+/// angle is the default 20°: the stadium is three patches, one contact per patch).
+fn mesh(s: &mut Scenario, study: &Path, history: &str) {
+    s.jar.mesh_file = Some(study.join(MESH_FILE));
+    s.jar.mesh_history = Some(history.into());
 }
 
 /// The variants, in report order: each convention alone, LIGGGHTS' preset (all three), then the
@@ -42,38 +61,51 @@ pub fn variants() -> Vec<Variant> {
         Variant {
             key: "friction_load_total",
             what: "friction_load = \"total\": Coulomb limit on \\|F_n\\| with its damping (LIGGGHTS)",
-            apply: Some(|s| model(s).friction_load = Some("total".into())),
+            apply: Some(|s, _| model(s).friction_load = Some("total".into())),
             pending: "",
+            against: "paper",
         },
         Variant {
             key: "coulomb_cap_spring",
             what: "coulomb_cap = \"spring\": below the limit the damping is not capped (LIGGGHTS)",
-            apply: Some(|s| model(s).coulomb_cap = Some("spring".into())),
+            apply: Some(|s, _| model(s).coulomb_cap = Some("spring".into())),
             pending: "",
+            against: "paper",
         },
         Variant {
             key: "rolling_lever_reduced",
             what: "rolling_lever = \"reduced_radius\": rolling torque with R* (LIGGGHTS)",
-            apply: Some(|s| model(s).rolling_lever = Some("reduced_radius".into())),
+            apply: Some(|s, _| model(s).rolling_lever = Some("reduced_radius".into())),
             pending: "",
+            against: "paper",
+        },
+        Variant {
+            key: "rolling_twist_none",
+            what: "rolling_twist = \"none\": no rolling torque about the contact normal (LIGGGHTS)",
+            apply: Some(|s, _| model(s).rolling_twist = Some("none".into())),
+            pending: "",
+            against: "paper",
         },
         Variant {
             key: "liggghts",
-            what: "conventions = \"liggghts\": the three above together",
-            apply: Some(|s| model(s).conventions = Some("liggghts".into())),
+            what: "conventions = \"liggghts\": the four above together",
+            apply: Some(|s, _| model(s).conventions = Some("liggghts".into())),
             pending: "",
+            against: "paper",
         },
         Variant {
             key: "mesh_wall",
-            what: "the jar as a triangle mesh (launch_configs/jar_stadium_64.stl, [jar] mesh_file)",
-            apply: None,
-            pending: "mesh walls are not wired into the world on this branch (issue 11 reqs 1-2)",
+            what: "the jar as a triangle mesh (jar_stadium_64.stl, [jar] mesh_file; one contact per smooth patch, its history carried across triangles: one collision)",
+            apply: Some(|s, d| mesh(s, d, "carry")),
+            pending: "",
+            against: "paper",
         },
         Variant {
             key: "mesh_counting",
-            what: "mesh wall, a contact moving to another triangle counted as two collisions instead of one",
-            apply: None,
-            pending: "needs the mesh wall and its per-triangle history option",
+            what: "on the mesh wall, a contact moving to another triangle ends and a new one starts (mesh_history = \"reset\": two collisions instead of one); effect against the mesh wall row",
+            apply: Some(|s, d| mesh(s, d, "reset")),
+            pending: "",
+            against: "mesh_wall",
         },
     ]
 }
@@ -99,9 +131,9 @@ pub struct Effect {
     pub path: String,
     /// The mean over the seeds, with the across-seed interval.
     pub value: Pm,
-    /// variant − paper conventions, paired over the seeds.
+    /// variant − the row's `against` (the paper's conventions unless said), paired over the seeds.
     pub difference: Pm,
-    /// The difference relative to the paper-conventions value.
+    /// The difference relative to the `against` value.
     pub relative: Pm,
     pub significant: bool,
 }
@@ -113,6 +145,10 @@ pub struct Row {
     pub what: String,
     /// Empty when measured; else why not.
     pub pending: String,
+    /// The key of the variant the effects are measured against ("paper": the paper's
+    /// conventions on the analytic wall).
+    #[serde(default)]
+    pub against: String,
     pub effects: Vec<Effect>,
 }
 
@@ -150,7 +186,10 @@ pub fn attribute(out: &Path, seeds: usize, settle_s: f64, drive_s: f64, jobs: us
     let started = std::time::Instant::now();
     let base = Scenario::parse(crate::reproduce::REFERENCE_SCENARIO, Path::new("launch_configs/reference.toml"))?;
     let vs = variants();
-    let runnable: Vec<(&'static str, Option<fn(&mut Scenario)>)> =
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let study = out.canonicalize().map_err(io(out))?;
+    write_atomic(&study.join(MESH_FILE), SHIPPED_MESH.as_bytes())?;
+    let runnable: Vec<(&'static str, Option<fn(&mut Scenario, &Path)>)> =
         std::iter::once(("paper", None)).chain(vs.iter().filter_map(|v| v.apply.map(|a| (v.key, Some(a))))).collect();
     // Every (variant, seed) scenario, written to its folder.
     let mut jobs_list: Vec<(PathBuf, PathBuf)> = Vec::new();
@@ -163,7 +202,7 @@ pub fn attribute(out: &Path, seeds: usize, settle_s: f64, drive_s: f64, jobs: us
             s.run.drive_s = drive_s;
             s.output.plots = false;
             if let Some(a) = apply {
-                a(&mut s);
+                a(&mut s, &study);
             }
             let file = Path::new("attribute.toml");
             s.validate(file)?;
@@ -202,12 +241,12 @@ pub fn attribute(out: &Path, seeds: usize, settle_s: f64, drive_s: f64, jobs: us
         a.baseline.push(Effect { path: path.into(), value, difference, relative, significant: difference.value.abs() > difference.half_width });
     }
     for v in &vs {
-        let mut row = Row { key: v.key.into(), what: v.what.into(), pending: v.pending.into(), effects: Vec::new() };
+        let mut row = Row { key: v.key.into(), what: v.what.into(), pending: v.pending.into(), against: v.against.into(), effects: Vec::new() };
         if v.apply.is_some() {
-            let var = per(v.key);
+            let (var, against) = (per(v.key), per(v.against));
             for (path, _, _) in QUANTITIES {
                 let x: Vec<f64> = var.iter().map(|r| get(r, path)).collect();
-                let p: Vec<f64> = paper.iter().map(|r| get(r, path)).collect();
+                let p: Vec<f64> = against.iter().map(|r| get(r, path)).collect();
                 let d: Vec<f64> = x.iter().zip(&p).map(|(a, b)| a - b).collect();
                 let difference = pm_of(&d);
                 let pv = pm_of(&p).value;
@@ -247,7 +286,8 @@ pub fn report(a: &Attribution) -> String {
         "The reference case (launch_configs/reference.toml: 24 × 10 mm, calibrated set, 600 rpm) settled {} s and driven {} s, \
          seeds {:?}, each variant with the same seeds. Values are means over the seeds ± the half-width of the 95 % interval \
          across seeds (t, N − 1 dof) of the seeds' window values; a variant's effect is the paired difference variant − paper \
-         conventions over the seeds, relative to the paper-conventions value (n.s.: within its interval). {:.0} s wall.\n\n",
+         conventions (or − the variant its row names) over the seeds, relative to that value (n.s.: within its interval). \
+         {:.0} s wall.\n\n",
         a.settle_s, a.drive_s, a.seeds, a.wall_time_s
     ));
     s.push_str("## The paper's conventions against the paper\n\n| quantity | paper | ours | ours − paper |\n| --- | --- | --- | --- |\n");
@@ -270,8 +310,8 @@ pub fn report(a: &Attribution) -> String {
     }
     s.push_str(
         "\nRead: a significant effect of a variant is a measured share of our difference from the paper that the choice \
-         accounts for; what no row accounts for stays unexplained (the paper's EDEM set-up and CAD mesh are the remaining \
-         differences we know of).\n",
+         accounts for; what no row accounts for stays unexplained (the paper's EDEM set-up and its CAD mesh, which is not \
+         ours, are the remaining differences we know of).\n",
     );
     s
 }

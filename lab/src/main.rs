@@ -138,8 +138,8 @@ enum Command {
         #[arg(long)]
         quiet: bool,
         /// Instead of the study: the attribution of the reference case's differences from the
-        /// paper to our choices (each contact convention, LIGGGHTS' preset; the mesh rows are
-        /// pending), each effect with its 95 % interval over seeds; writes ATTRIBUTION.md and
+        /// paper to our choices (each contact convention, LIGGGHTS' preset, the shipped mesh wall
+        /// and its collision-counting rule), each effect with its 95 % interval over seeds; writes ATTRIBUTION.md and
         /// attribution.json in the output folder (default out/reproduce-attribute).
         #[arg(long)]
         attribute: bool,

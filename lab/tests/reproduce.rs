@@ -59,41 +59,51 @@ fn short_study_trends() {
     });
 }
 
-/// `reproduce --attribute`, short: one row per variant, the mesh rows pending, every measured
-/// effect the paired mean difference of the seeds' own results with a t interval, and the
-/// conventions reach the runs (LIGGGHTS' preset changes the numbers, the paper's baseline is the
-/// plain reference scenario).
+/// `reproduce --attribute`, short: one row per variant, every effect the paired mean difference
+/// of the seeds' own results against the row's reference (the paper's conventions, or the mesh
+/// wall for the counting rule) with a t interval, and the choices reach the runs (LIGGGHTS'
+/// preset and the mesh change the numbers, the paper's baseline is the plain reference scenario,
+/// the mesh rows run the shipped mesh written into the study's folder).
 #[test]
 fn attribution_rows_are_paired_differences_over_seeds() {
     common::big(|| {
         let out = common::tmp("attribute_smoke");
         let report = millstone_lab::attribute::attribute(&out, 2, 0.05, 0.15, 2, true).unwrap();
-        assert!(report.contains("Ē_n") && report.contains("pending"), "{report}");
+        assert!(report.contains("Ē_n") && !report.contains("pending"), "{report}");
         let a: millstone_lab::attribute::Attribution =
             serde_json::from_str(&std::fs::read_to_string(out.join("attribution.json")).unwrap()).unwrap();
         assert_eq!(a.seeds, vec![1, 2]);
         let keys: Vec<&str> = a.rows.iter().map(|r| r.key.as_str()).collect();
-        assert_eq!(keys, ["friction_load_total", "coulomb_cap_spring", "rolling_lever_reduced", "liggghts", "mesh_wall", "mesh_counting"]);
+        assert_eq!(
+            keys,
+            ["friction_load_total", "coulomb_cap_spring", "rolling_lever_reduced", "rolling_twist_none", "liggghts", "mesh_wall", "mesh_counting"]
+        );
         let read = |v: &str, s: u64| -> serde_json::Value {
             serde_json::from_str(&std::fs::read_to_string(out.join(format!("{v}/seed-{s}/results.json"))).unwrap()).unwrap()
         };
         let en = |r: &serde_json::Value| r["collisions"]["all"]["mean_normal_j"].as_f64().unwrap();
         for row in &a.rows {
-            if row.key.starts_with("mesh") {
-                assert!(!row.pending.is_empty() && row.effects.is_empty());
-                continue;
-            }
+            assert!(row.pending.is_empty(), "{}: {}", row.key, row.pending);
+            assert_eq!(row.against, if row.key == "mesh_counting" { "mesh_wall" } else { "paper" });
             let e = &row.effects[0];
             assert_eq!(e.path, "collisions.all.mean_normal_j");
-            let d: Vec<f64> = (1..=2).map(|s| en(&read(&row.key, s)) - en(&read("paper", s))).collect();
+            let d: Vec<f64> = (1..=2).map(|s| en(&read(&row.key, s)) - en(&read(&row.against, s))).collect();
             let mean = 0.5 * (d[0] + d[1]);
             assert!((e.difference.value - mean).abs() <= 1e-12 * mean.abs().max(1e-12), "{}: {} vs {mean}", row.key, e.difference.value);
             let h = 12.706 * (d[0] - d[1]).abs() / 2.0; // t_1 s/√2 with s = |d0 − d1|/√2
             assert!((e.difference.half_width - h).abs() <= 1e-3 * h.max(1e-30), "{}: {} vs {h}", row.key, e.difference.half_width);
         }
-        assert!(a.rows[3].effects[0].difference.value != 0.0, "LIGGGHTS' preset must change Ē_n");
+        let row = |k: &str| a.rows.iter().find(|r| r.key == k).unwrap();
+        assert!(row("liggghts").effects[0].difference.value != 0.0, "LIGGGHTS' preset must change Ē_n");
+        assert!(row("mesh_wall").effects[0].difference.value != 0.0, "the mesh wall must change Ē_n");
         let sc = std::fs::read_to_string(out.join("liggghts/seed-1/scenario.toml")).unwrap();
         assert!(sc.contains("conventions = \"liggghts\""), "{sc}");
+        let mesh_file = out.canonicalize().unwrap().join("jar_stadium_64.stl");
+        assert_eq!(std::fs::read_to_string(&mesh_file).unwrap(), std::fs::read_to_string("../launch_configs/jar_stadium_64.stl").unwrap());
+        for (v, history) in [("mesh_wall", "carry"), ("mesh_counting", "reset")] {
+            let sc = std::fs::read_to_string(out.join(format!("{v}/seed-1/scenario.toml"))).unwrap();
+            assert!(sc.contains(&format!("{}", mesh_file.display())) && sc.contains(&format!("mesh_history = \"{history}\"")), "{sc}");
+        }
         assert!(!std::fs::read_to_string(out.join("paper/seed-1/scenario.toml")).unwrap().contains("[model]"));
     });
 }
