@@ -196,8 +196,22 @@ export work nsettle ndrive nsample settle drive_s dt preset wall mesh mesh_angle
 
 start=$(date +%s)
 for c in $cases; do for s in $(seq 1 "$seeds"); do for code in liggghts millstone; do echo "$code $c $s"; done; done; done \
-    | xargs -P "$jobs" -L 1 bash -c 'one "$0" "$1" "$2"'
+    | xargs -P "$jobs" -L 1 bash -c 'one "$0" "$1" "$2"' || true
 elapsed=$(( $(date +%s) - start ))
+# A case is analysed when every run of it finished; a failed case is named with the first
+# error of its runs (e.g. a ball touching more mesh patches than it has wall slots).
+ok_cases=""; failed=""
+for c in $cases; do
+    bad=""
+    for s in $(seq 1 "$seeds"); do
+        tag="${c}_s${s}"
+        if [ ! -s "$work/ms_$tag/series.csv" ] || grep -q "^millstone: error" "$work/ms_$tag.out" 2>/dev/null; then
+            bad="millstone seed $s: $(grep -m1 -o "error: .*" "$work/ms_$tag.out" 2>/dev/null || echo 'no series.csv')"; break
+        fi
+        [ -s "$work/wall_$tag.dump" ] || { bad="LIGGGHTS seed $s: no wall_$tag.dump"; break; }
+    done
+    if [ -z "$bad" ]; then ok_cases="$ok_cases $c"; else failed="$failed$c ($bad); "; fi
+done
 
 {
     echo "# cross_check: preset $preset, wall $wall, $seeds seeds, window $t0–$t1 s after the jar starts, settle $settle s"
@@ -206,9 +220,11 @@ elapsed=$(( $(date +%s) - start ))
     echo "# command: bash tests/liggghts/cross_check.sh --seeds $seeds --cases \"$cases\" --preset $preset --wall $wall$mesh_args --window \"$window\"${reuse:+ --reuse-liggghts $reuse}"
     if [ "$wall" = mesh ]; then echo "# mesh: $mesh (mesh_smooth_angle_deg $mesh_angle, mesh_history $mesh_history)"; fi
     if [ -n "$reuse" ]; then echo "# LIGGGHTS runs reused from $reuse (inputs byte-identical, checked)"; fi
+    if [ -n "$failed" ]; then echo "# not analysed, a run failed: $failed"; fi
     echo "# machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg); $elapsed s wall for all runs ($jobs at a time)"
     echo "# millstone $(git rev-parse --short HEAD)$(git diff --quiet || echo '+changes'); $( (cd "$work" && liggghts -h 2>/dev/null || true) | grep -m1 -o 'LIGGGHTS-PUBLIC [0-9.]*')"
 } > "$out/header.txt"
-python3 tests/liggghts/cross_check.py --work "$work" --cases "$cases" --seeds "$seeds" --t0 "$t0" --t1 "$t1" \
+[ -n "$ok_cases" ] && python3 tests/liggghts/cross_check.py --work "$work" --cases "${ok_cases# }" --seeds "$seeds" --t0 "$t0" --t1 "$t1" \
     --nsettle "$nsettle" --dt "$dt" --out "$out" --header "$out/header.txt"
 echo "raw runs kept in $work"
+if [ -n "$failed" ]; then echo "cross_check: failed: $failed" >&2; exit 1; fi
