@@ -194,6 +194,9 @@ EOF
 export -f one args_of
 export work nsettle ndrive nsample settle drive_s dt preset wall mesh mesh_angle mesh_history reuse bin
 
+# The version before anything is written into the results folder (its own files would count as
+# changes of the worktree).
+version="$(git rev-parse --short HEAD)$(git diff --quiet HEAD || echo '+changes')"
 start=$(date +%s)
 for c in $cases; do for s in $(seq 1 "$seeds"); do for code in liggghts millstone; do echo "$code $c $s"; done; done; done \
     | xargs -P "$jobs" -L 1 bash -c 'one "$0" "$1" "$2"' || true
@@ -222,7 +225,7 @@ done
     if [ -n "$reuse" ]; then echo "# LIGGGHTS runs reused from $reuse (inputs byte-identical, checked)"; fi
     if [ -n "$failed" ]; then echo "# not analysed, a run failed: $failed"; fi
     echo "# machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg); $elapsed s wall for all runs ($jobs at a time)"
-    echo "# millstone $(git rev-parse --short HEAD)$(git diff --quiet || echo '+changes'); $( (cd "$work" && liggghts -h 2>/dev/null || true) | grep -m1 -o 'LIGGGHTS-PUBLIC [0-9.]*')"
+    echo "# millstone $version; $( (cd "$work" && liggghts -h 2>/dev/null || true) | grep -m1 -o 'LIGGGHTS-PUBLIC [0-9.]*')"
 } > "$out/header.txt"
 [ -n "$ok_cases" ] && python3 tests/liggghts/cross_check.py --work "$work" --cases "${ok_cases# }" --seeds "$seeds" --t0 "$t0" --t1 "$t1" \
     --nsettle "$nsettle" --dt "$dt" --out "$out" --header "$out/header.txt"
