@@ -1,12 +1,18 @@
-//! `diagnose` against the issue's speed requirements: a 6-run drop experiment (under a minute)
-//! and a 2-run, 2.5 s wall-release experiment (under five minutes), each with a hidden effect so
-//! that every candidate is fitted. The data are made once with the kernel; each iteration
-//! reads the files and diagnoses them (candidates fitted in parallel on all cores).
+//! `diagnose` against the issue's speed requirements (issue 12, requirement 8): a diagnose of six
+//! plate runs (six 0.7 s drops, under a minute on the 2 cores) and a 2-run, 2.5 s wall-release
+//! experiment (under five minutes), each with a hidden effect so that every candidate is fitted.
+//! The data are made once with the kernel; each iteration reads the files and diagnoses them
+//! (candidates fitted in parallel on all cores).
+//!
+//! Before the timed samples, one diagnose of each experiment prints where its time goes: the
+//! stages' share, and per candidate its simulations of the fit runs and its wall time.
+//!
+//! `cargo bench -p millstone-lab --bench diagnose` (both); `-- six` for the six plate runs only.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use millstone_kernel::Coefficients;
 use millstone_lab::diagnose::synth::{self, Camera};
-use millstone_lab::diagnose::{diagnose_files, Cause, ModelSpec, Options};
+use millstone_lab::diagnose::{diagnose_files, Cause, ModelSpec, Options, Report};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -17,6 +23,20 @@ fn files(name: &str, exp: &millstone_lab::diagnose::Experiment, truth: &ModelSpe
     synth::write_files(&dir, exp, &meas).unwrap()
 }
 
+/// Where one diagnose spends its time.
+fn profile(name: &str, r: &Report) {
+    eprintln!(
+        "profile {name}: {:.1} s wall on {} threads, dt {:.3e} s, cause {} (gain {:.3}); the winner's parameters at dt {:.3e} s",
+        r.wall_time_s, r.numerics.threads, r.numerics.dt_s, r.cause, r.gain, r.extended.time_step_s
+    );
+    let mut sims = 0;
+    for c in &r.candidates {
+        sims += c.evaluations;
+        eprintln!("  {:<22} {:>4} simulations of the fit runs, {:>6.1} s, {} starts: {}", c.cause, c.evaluations, c.wall_time_s, c.starts, c.note);
+    }
+    eprintln!("  {sims} simulations of the fit runs in all (dt/2 runs count twice)");
+}
+
 fn bench(c: &mut Criterion) {
     let base = Coefficients::CALIBRATED;
     let drops = synth::drop_experiment("6 drops", base, &[0.05, 0.10, 0.15, 0.20, 0.25, 0.30], 0.7);
@@ -25,10 +45,21 @@ fn bench(c: &mut Criterion) {
     let truth = ModelSpec::with(Coefficients { rolling_friction: 0.02, ..base }, Cause::RollingViscous, 0.3);
     let (we, wm) = files("wall", &wall, &truth, 2e-3);
     let opts = Options::default();
+    let filter: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
+    let wanted = |id: &str| filter.is_empty() || filter.iter().any(|f| id.contains(f.as_str()));
+    let six = "six plate runs (0.7 s drops)";
+    let two = "2-run wall release (2.5 s runs)";
     let mut g = c.benchmark_group("diagnose");
+    // Criterion's least sample count; one iteration per sample (each is tens of seconds).
     g.sample_size(10).warm_up_time(Duration::from_millis(1)).measurement_time(Duration::from_secs(1));
-    g.bench_function("6-run drop experiment (0.7 s runs)", |b| b.iter(|| diagnose_files(&de, &dm, &opts).unwrap()));
-    g.bench_function("2-run wall release (2.5 s runs)", |b| b.iter(|| diagnose_files(&we, &wm, &opts).unwrap()));
+    if wanted(six) {
+        profile(six, &diagnose_files(&de, &dm, &opts).unwrap());
+        g.bench_function(six, |b| b.iter(|| diagnose_files(&de, &dm, &opts).unwrap()));
+    }
+    if wanted(two) {
+        profile(two, &diagnose_files(&we, &wm, &opts).unwrap());
+        g.bench_function(two, |b| b.iter(|| diagnose_files(&we, &wm, &opts).unwrap()));
+    }
     g.finish();
 }
 

@@ -6,8 +6,14 @@
 //! set is a `misfit`.
 //!
 //! `coverage_twenty_sets` (ignored: `-- --ignored`) is the requirement's 20 sets;
-//! `coverage_small` runs 6 smaller sets (two drops of 0.3 s) and asserts at least 5 covered. Both
-//! are ignored: the intervals do not yet cover a model-form bias (see `coverage_small`).
+//! `coverage_small` (ignored) 6 smaller sets (two drops of 0.3 s), at least 5 covered;
+//! `coverage_short` (in the normal suite) 4 of those, at least 3 covered.
+//!
+//! What the intervals hold (docs/diagnose.md, "Coverage"): the statistical σ with the
+//! residuals' autocorrelation, and the kernel's own error at the fit's step — its first-order
+//! mean and its dependence on where the touches fall on the step grid, measured over several
+//! grids at dt and dt/2 (`fit::numerical_error`); the fit is refined at finer steps until the
+//! numerical part is below the statistical one.
 
 mod diagnose_support;
 use diagnose_support::*;
@@ -51,14 +57,18 @@ fn coverage(sets: u64, heights: &[f64], duration_s: f64) -> (usize, usize) {
     (covered, sets as usize)
 }
 
-/// KNOWN FAILURE (measured 2026-12-16, 3 of 6 covered): the refitted e is biased by
-/// +0.0006 … +0.0009 in every set (σ 0.0002–0.0010; τ of the residuals 1.0–1.2). The bias is a
-/// model-form difference between the two codes that the residuals cannot show: gravity acts
-/// during the contact, and a linear spring's contact lasts differently from Hertz's, so the
-/// rebound speed differs by g Δt_c (≈ 0.2 % of e) at every bounce alike; it is far below the
-/// noise per frame, so the residuals stay white (τ ≈ 1) and the autocorrelation inflation does
-/// not widen the interval. Ignored so the default suite passes; the assertion is the
-/// requirement's and is not loosened.
+/// The normal suite's short version: 4 sets of two 0.3 s drops (1 fit run, 1 held out each),
+/// at least 3 covered. With honest 95 % intervals 3 of 4 fails with probability 1.4 %; with
+/// σ_num left out (the fits at 1.9e-6 s with their σ_stat, 2026-12-17) it covers none of these
+/// four (errors 2.7, 3.9, 3.9, 5.2 σ). Measured 2026-12-17: 3 of 4 (set 1 at 2.06 σ).
+#[test]
+fn coverage_short() {
+    let (c, n) = coverage(4, &[0.1, 0.2], 0.3);
+    assert!(c >= 3, "the 95 % intervals covered the truth in {c} of {n} sets");
+}
+
+/// Six sets of `coverage_short`'s form, at least 5 covered (measured 2026-12-17: 5 of 6,
+/// 110 s on the shared 2 cores; set 1 at 2.06 σ).
 #[test]
 #[ignore]
 fn coverage_small() {
@@ -66,6 +76,8 @@ fn coverage_small() {
     assert!(c >= 5, "the 95 % intervals covered the truth in {c} of {n} sets");
 }
 
+/// The requirement: 20 sets of three drops (8, 15 and 25 cm, 0.45 s; 2 fit runs, 1 held out),
+/// at least 85 % covered.
 #[test]
 #[ignore]
 fn coverage_twenty_sets() {

@@ -96,7 +96,7 @@ pub(crate) struct Fitted {
     pub sigma: Vec<f64>,
     /// From the fit's covariance (JᵀJ)⁻¹ × max(1, χ²/ν) × τ.
     pub sigma_stat: Vec<f64>,
-    /// The simulation's own error (refit at dt/2).
+    /// The simulation's own error ([`numerical_error`]).
     pub sigma_num: Vec<f64>,
     /// Parameters held at the lab's value, and why.
     pub fixed: Vec<(Param, f64, &'static str)>,
@@ -109,7 +109,8 @@ pub(crate) struct Fitted {
     pub heldout_res: Vec<Vec<[f64; 3]>>,
     /// The step the parameters were fitted at [s].
     pub dt_s: f64,
-    /// The solution of the refit at dt/2 (where a refinement continues from).
+    /// The linearised solution at dt/2, mean over the grid phases (where a refinement
+    /// continues from).
     pub refit_at_half: Vec<f64>,
     pub starts: usize,
     pub evaluations: usize,
@@ -338,24 +339,7 @@ fn finish(
     // The residuals' autocorrelation time at the solution inflates the covariance.
     let tau = stats::pooled_autocorrelation_time(&ctx.series(&fit.residuals));
     let model = set_all(base, &kept, &fit.theta);
-    // The simulation's own error in the parameters: refit at dt/2 from this solution; twice
-    // the shift is the error (first-order Richardson: the distance to the dt → 0 limit is twice
-    // the dt → dt/2 step). NOTE: the kernel starts and ends a contact on the step grid, so each
-    // impact's restitution carries an error of O(dt) that depends on where the first touch falls
-    // between steps; the χ² surface is rough on that scale, and a linearised (Gauss–Newton)
-    // estimate of the shift misses it by an order of magnitude — the refit does not.
-    let half = Context { settings: SimSettings { dt: 0.5 * ctx.settings.dt, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
-    let (scale, lower, upper) = box_of(&kept);
-    let half_opt = lm::LmOptions { max_iterations: 6, ..lm::LmOptions::default() };
-    let refit = lm::fit(|theta: &[f64]| half.residuals(&set_all(base, &kept, theta)), &fit.theta, &scale, &lower, &upper, &half_opt)?;
-    n.0 += 2 * refit.evaluations;
-    // The same shift linearised: the Gauss–Newton step (JᵀJ)⁻¹Jᵀ(r_{dt/2} − r_dt) at the solution
-    // with the fit's wide-step Jacobian. The refit can stall on the rough χ² (no accepted step:
-    // a shift of 0), the linear step cannot; either alone has under-covered (the coverage test);
-    // the larger of the two is the estimate.
-    let linear = gauss_newton_shift(&fit, &half.residuals(&model)?);
-    n.0 += 1;
-    let sigma_num: Vec<f64> = fit.theta.iter().zip(&refit.theta).zip(&linear).map(|((a, b), l)| 2.0 * (a - b).abs().max(l.abs())).collect();
+    let (sigma_num, at_half) = numerical_error(ctx, base, &kept, &fit, n)?;
     let mut fit_sse = 0.0;
     for &k in &ctx.fit_runs {
         fit_sse += sse(&ctx.res(&ctx.frames(&model, k)?, k));
@@ -382,7 +366,7 @@ fn finish(
         heldout_sse,
         heldout_res,
         dt_s: ctx.settings.dt,
-        refit_at_half: refit.theta,
+        refit_at_half: at_half,
         starts: 0,
         evaluations: n.0,
         wall_time_s: 0.0,
@@ -390,18 +374,76 @@ fn finish(
     })
 }
 
-/// The Gauss–Newton step from `fit`'s solution to the minimum of residuals `r_other` (the same
-/// parameters simulated otherwise), per parameter; 0 where the covariance is undetermined.
-fn gauss_newton_shift(fit: &lm::LmFit, r_other: &[f64]) -> Vec<f64> {
+/// Relative changes of the step that move the step grid under the trajectory (the grid's
+/// phases, [`numerical_error`]): 1.3 % of a 1.9e-6 s step shifts the grid at a touch 0.14 s
+/// after release by ~1000 steps, so each one samples where the touches fall between steps
+/// afresh, while the first-order error changes by ≤ 3 % of itself.
+pub(crate) const GRID_PHASES: [f64; 3] = [0.0, 0.013, 0.029];
+
+/// The simulation's own error in the fitted parameters, and the linearised solution at dt/2.
+///
+/// The kernel starts and ends contacts on the step grid, so each impact's restitution carries
+/// an error of two parts (`--example restitution_bias`): a mean that is first order in dt (the
+/// kernel loses slightly more energy per contact than its law), and a part that depends on where
+/// the first touch falls between two steps, as large as the mean at these steps and different
+/// for every trajectory. A fit on a few bounces sees both; a refit at dt/2 alone measures the
+/// sum of two such draws and has come out near 0 by chance (`coverage_small`, set 5:
+/// 0.00006 at 1.9e-6 s where the fit at 9.5e-7 s moved by 0.0008).
+///
+/// So: with the fit's wide-step Jacobian J (its 2 % steps average over the phase) the
+/// Gauss–Newton minimum θ + s(r) = θ − (JᵀJ)⁻¹Jᵀr is evaluated for the residuals r of the fit
+/// runs simulated on [`GRID_PHASES`] step grids at dt (the first is the fit's own) and at
+/// dt/2 — one simulation of the fit runs each. M₁, M₂ are their means, S₁², S₂² their sample
+/// variances, over K grids; the dt → 0 limit is M₀ = 2 M₂ − M₁ (first-order Richardson on the
+/// phase means), with standard error √((S₁² + 4 S₂²)/K), and the error of the reported θ
+/// σ_num = √((θ − M₀)² + (S₁² + 4 S₂²)/K): its distance to the limit, which holds the mean bias,
+/// its own grid's phase draw and where LM stopped on the rough χ², and the uncertainty of that
+/// distance.
+fn numerical_error(ctx: &Context, base: &ModelSpec, kept: &[Param], fit: &lm::LmFit, n: &mut Counter) -> Result<(Vec<f64>, Vec<f64>), DiagnoseError> {
+    let model = set_all(base, kept, &fit.theta);
+    let minima = |dt: f64, n: &mut Counter| -> Result<Vec<Vec<f64>>, DiagnoseError> {
+        let mut out = vec![];
+        for f in GRID_PHASES {
+            let c = Context { settings: SimSettings { dt: dt * (1.0 - f), ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
+            let r = if f == 0.0 && dt == ctx.settings.dt { fit.residuals.clone() } else { c.residuals(&model)? };
+            // Simulations counted in units of one at the fit's step.
+            n.0 += if f == 0.0 && dt == ctx.settings.dt { 0 } else { (ctx.settings.dt / dt).round() as usize };
+            out.push(fit.theta.iter().zip(gauss_newton_step(fit, &r)).map(|(t, s)| t + s).collect());
+        }
+        Ok(out)
+    };
+    let coarse = minima(ctx.settings.dt, n)?;
+    let fine = minima(0.5 * ctx.settings.dt, n)?;
+    let k = GRID_PHASES.len() as f64;
+    let stats = |v: &[Vec<f64>], a: usize| {
+        let m = v.iter().map(|x| x[a]).sum::<f64>() / k;
+        (m, v.iter().map(|x| (x[a] - m).powi(2)).sum::<f64>() / (k - 1.0))
+    };
+    let mut sigma = vec![];
+    let mut at_half = vec![];
+    for (a, theta) in fit.theta.iter().enumerate() {
+        let ((m1, v1), (m2, v2)) = (stats(&coarse, a), stats(&fine, a));
+        let limit = 2.0 * m2 - m1;
+        sigma.push(((theta - limit).powi(2) + (v1 + 4.0 * v2) / k).sqrt());
+        let (lo, hi) = kept[a].bounds();
+        at_half.push(m2.clamp(lo, hi));
+    }
+    Ok((sigma, at_half))
+}
+
+/// The Gauss–Newton step −(JᵀJ)⁻¹Jᵀr from `fit`'s solution towards the minimum of residuals
+/// `r` (the same parameters simulated otherwise, or `fit`'s own), with the fit's Jacobian, per
+/// parameter; 0 where the covariance is undetermined.
+fn gauss_newton_step(fit: &lm::LmFit, r: &[f64]) -> Vec<f64> {
     let p = fit.theta.len();
     let j = &fit.jacobian;
     let nu = (fit.residuals.len() as f64 - p as f64).max(1.0);
     let inflate = (fit.chi2 / nu).max(1.0);
-    // Jᵀ d in the Jacobian's scaled units.
-    let jtd: Vec<f64> = (0..p).map(|b| (0..j.nrows()).map(|i| j[(i, b)] * (r_other[i] - fit.residuals[i])).sum()).collect();
+    // Jᵀ r in the Jacobian's scaled units.
+    let jtr: Vec<f64> = (0..p).map(|b| (0..j.nrows()).map(|i| j[(i, b)] * r[i]).sum()).collect();
     (0..p)
         .map(|a| {
-            let v: f64 = (0..p).map(|b| -fit.covariance[a][b] / (inflate * fit.scale[b]) * jtd[b]).sum();
+            let v: f64 = (0..p).map(|b| -fit.covariance[a][b] / (inflate * fit.scale[b]) * jtr[b]).sum();
             if v.is_finite() { v } else { 0.0 }
         })
         .collect()
@@ -412,12 +454,12 @@ pub(crate) const REFINE_MIN_DT_S: f64 = 2.375e-7;
 
 /// The named candidate's parameters at a step where the simulation's own error in them is no
 /// larger than their statistical error: while some σ_num exceeds its σ_stat, the step is halved
-/// (down to [`REFINE_MIN_DT_S`]), the fit continued there from the dt/2 refit and its
-/// uncertainties made again. The kernel's restitution error is systematic and first order in
+/// (down to [`REFINE_MIN_DT_S`]), the fit continued there from the linearised dt/2 solution
+/// ([`numerical_error`]) and its uncertainties made again. The kernel's restitution error is systematic and first order in
 /// dt (−0.2 … −0.4 % of e per impact at 1.9e-6 s for these rigs, `--example restitution_bias`), so
 /// at the step the trajectory criterion accepts (0.3 σ per frame) it shifts a parameter that
-/// thousands of frames determine by several of its statistical σ; the refit-based σ_num sees it
-/// only roughly (the per-impact error also depends on where the touch falls between steps).
+/// thousands of frames determine by several of its statistical σ; σ_num ([`numerical_error`])
+/// measures it with the part that depends on where the touches fall between steps.
 pub(crate) fn refine(ctx: &Context, f: Fitted) -> Result<Fitted, DiagnoseError> {
     let t0 = Instant::now();
     let mut f = f;
@@ -425,7 +467,7 @@ pub(crate) fn refine(ctx: &Context, f: Fitted) -> Result<Fitted, DiagnoseError> 
     while f.sigma_num.iter().zip(&f.sigma_stat).any(|(num, stat)| num > stat) && 0.5 * f.dt_s >= REFINE_MIN_DT_S * 0.999 {
         let fine = Context { settings: SimSettings { dt: 0.5 * f.dt_s, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), ..*ctx };
         let (scale, lower, upper) = box_of(&f.params);
-        // From the dt/2 refit's solution, already near: as many iterations as that refit.
+        // From the linearised dt/2 solution, already near: a few iterations.
         let opt = lm::LmOptions { max_iterations: 6, ..lm::LmOptions::default() };
         let fit = lm::fit(|theta: &[f64]| fine.residuals(&set_all(&f.model, &f.params, theta)), &f.refit_at_half, &scale, &lower, &upper, &opt)?;
         n.0 += fit.evaluations;
