@@ -109,9 +109,10 @@ pub(crate) struct Fitted {
     pub heldout_res: Vec<Vec<[f64; 3]>>,
     /// The step the parameters were fitted at [s].
     pub dt_s: f64,
-    /// The linearised solution at dt/2, mean over the grid phases (where a refinement
-    /// continues from).
-    pub refit_at_half: Vec<f64>,
+    /// The fit at its step (its Jacobian linearises the refinement) and the phase-averaged
+    /// linearised minima at dt, dt/2, … ([`numerical_error`], [`refine`]).
+    pub lm: lm::LmFit,
+    pub levels: Vec<Level>,
     pub starts: usize,
     pub evaluations: usize,
     pub wall_time_s: f64,
@@ -339,15 +340,9 @@ fn finish(
     // The residuals' autocorrelation time at the solution inflates the covariance.
     let tau = stats::pooled_autocorrelation_time(&ctx.series(&fit.residuals));
     let model = set_all(base, &kept, &fit.theta);
-    let (sigma_num, at_half) = numerical_error(ctx, base, &kept, &fit, n)?;
-    let mut fit_sse = 0.0;
-    for &k in &ctx.fit_runs {
-        fit_sse += sse(&ctx.res(&ctx.frames(&model, k)?, k));
-    }
-    let mut heldout_res = vec![];
-    for &k in &ctx.heldout_runs {
-        heldout_res.push(ctx.res(&ctx.frames(&model, k)?, k));
-    }
+    let levels = vec![phase_level(ctx, &model, &fit, ctx.settings.dt, n)?, phase_level(ctx, &model, &fit, 0.5 * ctx.settings.dt, n)?];
+    let sigma_num = numerical_error(&fit.theta, &levels, 0);
+    let (fit_sse, heldout_res) = fit_and_heldout(ctx, &model)?;
     let heldout_sse = heldout_res.iter().map(|r| sse(r)).sum();
     n.0 += 1;
     let sigma_stat: Vec<f64> = fit.sigma.iter().map(|s| s * tau.max(1.0).sqrt()).collect();
@@ -366,7 +361,8 @@ fn finish(
         heldout_sse,
         heldout_res,
         dt_s: ctx.settings.dt,
-        refit_at_half: at_half,
+        lm: fit.clone(),
+        levels,
         starts: 0,
         evaluations: n.0,
         wall_time_s: 0.0,
@@ -380,55 +376,85 @@ fn finish(
 /// afresh, while the first-order error changes by ≤ 3 % of itself.
 pub(crate) const GRID_PHASES: [f64; 3] = [0.0, 0.013, 0.029];
 
-/// The simulation's own error in the fitted parameters, and the linearised solution at dt/2.
+/// The phase-averaged linearised minimum at one step: mean and sample variance over
+/// [`GRID_PHASES`] of θ + s(r) ([`numerical_error`]).
+#[derive(Clone, Debug)]
+pub(crate) struct Level {
+    pub dt: f64,
+    pub mean: Vec<f64>,
+    pub var: Vec<f64>,
+}
+
+/// Σ|r|² of the fit runs and the held-out residuals of `model` at `ctx`'s step.
+fn fit_and_heldout(ctx: &Context, model: &ModelSpec) -> Result<(f64, Vec<Vec<[f64; 3]>>), DiagnoseError> {
+    let all: Vec<usize> = ctx.fit_runs.iter().chain(&ctx.heldout_runs).copied().collect();
+    let res = super::par_map(&all, ctx.threads, |&k| ctx.frames(model, k).map(|s| ctx.res(&s, k)));
+    let mut fit_sse = 0.0;
+    let mut held = vec![];
+    for (i, r) in res.into_iter().enumerate() {
+        if i < ctx.fit_runs.len() {
+            fit_sse += sse(&r?);
+        } else {
+            held.push(r?);
+        }
+    }
+    Ok((fit_sse, held))
+}
+
+/// The Gauss–Newton minima of `fit` (at `model`) for the fit runs simulated on the
+/// [`GRID_PHASES`] grids at step `dt`, averaged; the fit's own grid reuses its residuals.
+fn phase_level(ctx: &Context, model: &ModelSpec, fit: &lm::LmFit, dt: f64, n: &mut Counter) -> Result<Level, DiagnoseError> {
+    let mut minima: Vec<Vec<f64>> = vec![];
+    for f in GRID_PHASES {
+        let own = f == 0.0 && dt == ctx.settings.dt;
+        let r = if own {
+            fit.residuals.clone()
+        } else {
+            let c = Context { settings: SimSettings { dt: dt * (1.0 - f), ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
+            // Simulations counted in units of one at the fit's step.
+            n.0 += (ctx.settings.dt / dt).round() as usize;
+            c.residuals(model)?
+        };
+        minima.push(fit.theta.iter().zip(gauss_newton_step(fit, &r)).map(|(t, s)| t + s).collect());
+    }
+    let k = minima.len() as f64;
+    let mean: Vec<f64> = (0..fit.theta.len()).map(|a| minima.iter().map(|m| m[a]).sum::<f64>() / k).collect();
+    let var = (0..fit.theta.len()).map(|a| minima.iter().map(|m| (m[a] - mean[a]).powi(2)).sum::<f64>() / (k - 1.0)).collect();
+    Ok(Level { dt, mean, var })
+}
+
+/// The simulation's own error in the parameters reported at level `at` of `levels` (0: the
+/// fit's own θ at its step; L ≥ 1: the phase mean M_L at dt/2^L), from that level and the next.
 ///
 /// The kernel starts and ends contacts on the step grid, so each impact's restitution carries
 /// an error of two parts (`--example restitution_bias`): a mean that is first order in dt (the
 /// kernel loses slightly more energy per contact than its law), and a part that depends on where
 /// the first touch falls between two steps, as large as the mean at these steps and different
 /// for every trajectory. A fit on a few bounces sees both; a refit at dt/2 alone measures the
-/// sum of two such draws and has come out near 0 by chance (`coverage_small`, set 5:
+/// difference of two such draws and has come out near 0 by chance (`coverage_small`, set 5:
 /// 0.00006 at 1.9e-6 s where the fit at 9.5e-7 s moved by 0.0008).
 ///
 /// So: with the fit's wide-step Jacobian J (its 2 % steps average over the phase) the
 /// Gauss–Newton minimum θ + s(r) = θ − (JᵀJ)⁻¹Jᵀr is evaluated for the residuals r of the fit
-/// runs simulated on [`GRID_PHASES`] step grids at dt (the first is the fit's own) and at
-/// dt/2 — one simulation of the fit runs each. M₁, M₂ are their means, S₁², S₂² their sample
-/// variances, over K grids; the dt → 0 limit is M₀ = 2 M₂ − M₁ (first-order Richardson on the
-/// phase means), with standard error √((S₁² + 4 S₂²)/K), and the error of the reported θ
-/// σ_num = √((θ − M₀)² + (S₁² + 4 S₂²)/K): its distance to the limit, which holds the mean bias,
-/// its own grid's phase draw and where LM stopped on the rough χ², and the uncertainty of that
-/// distance.
-fn numerical_error(ctx: &Context, base: &ModelSpec, kept: &[Param], fit: &lm::LmFit, n: &mut Counter) -> Result<(Vec<f64>, Vec<f64>), DiagnoseError> {
-    let model = set_all(base, kept, &fit.theta);
-    let minima = |dt: f64, n: &mut Counter| -> Result<Vec<Vec<f64>>, DiagnoseError> {
-        let mut out = vec![];
-        for f in GRID_PHASES {
-            let c = Context { settings: SimSettings { dt: dt * (1.0 - f), ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
-            let r = if f == 0.0 && dt == ctx.settings.dt { fit.residuals.clone() } else { c.residuals(&model)? };
-            // Simulations counted in units of one at the fit's step.
-            n.0 += if f == 0.0 && dt == ctx.settings.dt { 0 } else { (ctx.settings.dt / dt).round() as usize };
-            out.push(fit.theta.iter().zip(gauss_newton_step(fit, &r)).map(|(t, s)| t + s).collect());
-        }
-        Ok(out)
-    };
-    let coarse = minima(ctx.settings.dt, n)?;
-    let fine = minima(0.5 * ctx.settings.dt, n)?;
+/// runs simulated on the [`GRID_PHASES`] step grids at each level's step — one simulation of
+/// the fit runs each ([`phase_level`]). M_L, V_L are their mean and sample variance over the K
+/// grids. The dt → 0 limit from levels L and L+1 is 2 M_{L+1} − M_L (first-order Richardson on
+/// the phase means). Reported at level 0 (θ, one grid's draw, and where LM stopped on the rough
+/// χ²): σ_num = √((θ − 2 M₁ + M₀)² + (V₀ + 4 V₁)/K); at level L ≥ 1 (M_L):
+/// σ_num = √(4 (M_L − M_{L+1})² + 4 (V_L + V_{L+1})/K) — the distance to the limit and the
+/// standard error of that distance.
+fn numerical_error(theta: &[f64], levels: &[Level], at: usize) -> Vec<f64> {
     let k = GRID_PHASES.len() as f64;
-    let stats = |v: &[Vec<f64>], a: usize| {
-        let m = v.iter().map(|x| x[a]).sum::<f64>() / k;
-        (m, v.iter().map(|x| (x[a] - m).powi(2)).sum::<f64>() / (k - 1.0))
-    };
-    let mut sigma = vec![];
-    let mut at_half = vec![];
-    for (a, theta) in fit.theta.iter().enumerate() {
-        let ((m1, v1), (m2, v2)) = (stats(&coarse, a), stats(&fine, a));
-        let limit = 2.0 * m2 - m1;
-        sigma.push(((theta - limit).powi(2) + (v1 + 4.0 * v2) / k).sqrt());
-        let (lo, hi) = kept[a].bounds();
-        at_half.push(m2.clamp(lo, hi));
-    }
-    Ok((sigma, at_half))
+    let (l, f) = (&levels[at], &levels[at + 1]);
+    (0..theta.len())
+        .map(|a| {
+            if at == 0 {
+                ((theta[a] - 2.0 * f.mean[a] + l.mean[a]).powi(2) + (l.var[a] + 4.0 * f.var[a]) / k).sqrt()
+            } else {
+                (4.0 * (l.mean[a] - f.mean[a]).powi(2) + 4.0 * (l.var[a] + f.var[a]) / k).sqrt()
+            }
+        })
+        .collect()
 }
 
 /// The Gauss–Newton step −(JᵀJ)⁻¹Jᵀr from `fit`'s solution towards the minimum of residuals
@@ -454,8 +480,11 @@ pub(crate) const REFINE_MIN_DT_S: f64 = 2.375e-7;
 
 /// The named candidate's parameters at a step where the simulation's own error in them is no
 /// larger than their statistical error: while some σ_num exceeds its σ_stat, the step is halved
-/// (down to [`REFINE_MIN_DT_S`]), the fit continued there from the linearised dt/2 solution
-/// ([`numerical_error`]) and its uncertainties made again. The kernel's restitution error is systematic and first order in
+/// (down to [`REFINE_MIN_DT_S`]): the parameters there are the phase mean of the Gauss–Newton
+/// minima at that step, linearised from the fit (its Jacobian: the shifts are ~0.1 % of a
+/// parameter, its steps 2 %), and σ_num is made from that level and the next
+/// ([`numerical_error`]); each level costs [`GRID_PHASES`] simulations of the fit runs at its
+/// step, a fraction of an LM fit there. The kernel's restitution error is systematic and first order in
 /// dt (−0.2 … −0.4 % of e per impact at 1.9e-6 s for these rigs, `--example restitution_bias`), so
 /// at the step the trajectory criterion accepts (0.3 σ per frame) it shifts a parameter that
 /// thousands of frames determine by several of its statistical σ; σ_num ([`numerical_error`])
@@ -464,23 +493,39 @@ pub(crate) fn refine(ctx: &Context, f: Fitted) -> Result<Fitted, DiagnoseError> 
     let t0 = Instant::now();
     let mut f = f;
     let mut n = Counter(0);
-    while f.sigma_num.iter().zip(&f.sigma_stat).any(|(num, stat)| num > stat) && 0.5 * f.dt_s >= REFINE_MIN_DT_S * 0.999 {
-        let fine = Context { settings: SimSettings { dt: 0.5 * f.dt_s, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), ..*ctx };
-        let (scale, lower, upper) = box_of(&f.params);
-        // From the linearised dt/2 solution, already near: a few iterations.
-        let opt = lm::LmOptions { max_iterations: 6, ..lm::LmOptions::default() };
-        let fit = lm::fit(|theta: &[f64]| fine.residuals(&set_all(&f.model, &f.params, theta)), &f.refit_at_half, &scale, &lower, &upper, &opt)?;
-        n.0 += fit.evaluations;
-        let g = finish(&fine, f.cause, &f.model, f.params.clone(), fit, f.fixed.clone(), &mut n)?;
-        f = Fitted {
-            starts: f.starts,
-            evaluations: f.evaluations + n.0,
-            wall_time_s: f.wall_time_s + t0.elapsed().as_secs_f64(),
-            status: format!("{}; refined at dt = {:.3e} s (numerical error above the statistical one at {:.3e} s)", f.status, g.dt_s, f.dt_s),
-            ..g
-        };
-        n.0 = 0;
+    let (coarse_dt, coarse_model) = (f.dt_s, f.model);
+    let mut at = 0;
+    while f.sigma_num.iter().zip(&f.sigma_stat).any(|(num, stat)| num > stat) && f.levels[at + 1].dt >= REFINE_MIN_DT_S * 0.999 {
+        at += 1;
+        if f.levels.len() < at + 2 {
+            let dt = 0.5 * f.levels[at].dt;
+            let level = phase_level(ctx, &coarse_model, &f.lm, dt, &mut n)?;
+            f.levels.push(level);
+        }
+        f.sigma_num = numerical_error(&f.lm.theta, &f.levels, at);
+        f.sigma = f.sigma_stat.iter().zip(&f.sigma_num).map(|(a, b)| (a * a + b * b).sqrt()).collect();
     }
+    if at == 0 {
+        return Ok(f);
+    }
+    // The parameters at the finer step: the phase mean there, linearised from the fit.
+    let dt = f.levels[at].dt;
+    let theta: Vec<f64> = f.levels[at].mean.iter().zip(&f.params).map(|(v, p)| v.clamp(p.bounds().0, p.bounds().1)).collect();
+    let fine = Context { settings: SimSettings { dt, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), ..*ctx };
+    f.model = set_all(&coarse_model, &f.params, &theta);
+    let (fit_sse, heldout_res) = fit_and_heldout(&fine, &f.model)?;
+    n.0 += (coarse_dt / dt).round() as usize;
+    f.fit_sse = fit_sse;
+    f.fit_chi2 = fit_sse / ctx.sigma_total.powi(2);
+    f.heldout_sse = heldout_res.iter().map(|r| sse(r)).sum();
+    f.heldout_res = heldout_res;
+    f.dt_s = dt;
+    f.evaluations += n.0;
+    f.wall_time_s += t0.elapsed().as_secs_f64();
+    f.status = format!(
+        "{}; refined at dt = {dt:.3e} s (numerical error above the statistical one at {coarse_dt:.3e} s): the phase-mean Gauss–Newton minimum there, linearised from the fit",
+        f.status
+    );
     Ok(f)
 }
 
