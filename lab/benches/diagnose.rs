@@ -4,8 +4,9 @@
 //! The data are made once with the kernel; each iteration reads the files and diagnoses them
 //! (candidates fitted in parallel on all cores).
 //!
-//! Before the timed samples, one diagnose of each experiment prints where its time goes: the
-//! stages' share, and per candidate its simulations of the fit runs and its wall time.
+//! The first diagnose of each experiment (criterion's warm-up) prints where its time goes: per
+//! candidate its simulations of the fit runs and its wall time (the winner's with its
+//! refinement), and the total.
 //!
 //! `cargo bench -p millstone-lab --bench diagnose` (both); `-- six` for the six plate runs only.
 
@@ -23,10 +24,22 @@ fn files(name: &str, exp: &millstone_lab::diagnose::Experiment, truth: &ModelSpe
     synth::write_files(&dir, exp, &meas).unwrap()
 }
 
+/// CPU time of this process so far (user + system) [s], from /proc/self/stat (clock ticks of
+/// 1/100 s); NaN where that is not readable.
+fn cpu_s() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let after = stat.rsplit_once(')').map(|(_, a)| a).unwrap_or("");
+    // Fields 14 and 15 of the file (utime, stime) are the 12th and 13th after the command name
+    // (the first is the state letter).
+    let f: Vec<&str> = after.split_whitespace().collect();
+    let tick = |i: usize| f.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    (tick(11) + tick(12)) / 100.0
+}
+
 /// Where one diagnose spends its time.
-fn profile(name: &str, r: &Report) {
+fn profile(name: &str, r: &Report, cpu_s: f64) {
     eprintln!(
-        "profile {name}: {:.1} s wall on {} threads, dt {:.3e} s, cause {} (gain {:.3}); the winner's parameters at dt {:.3e} s",
+        "profile {name}: {:.1} s wall, {cpu_s:.1} s CPU on {} threads, dt {:.3e} s, cause {} (gain {:.3}); the winner's parameters at dt {:.3e} s",
         r.wall_time_s, r.numerics.threads, r.numerics.dt_s, r.cause, r.gain, r.extended.time_step_s
     );
     let mut sims = 0;
@@ -52,13 +65,22 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("diagnose");
     // Criterion's least sample count; one iteration per sample (each is tens of seconds).
     g.sample_size(10).warm_up_time(Duration::from_millis(1)).measurement_time(Duration::from_secs(1));
-    if wanted(six) {
-        profile(six, &diagnose_files(&de, &dm, &opts).unwrap());
-        g.bench_function(six, |b| b.iter(|| diagnose_files(&de, &dm, &opts).unwrap()));
-    }
-    if wanted(two) {
-        profile(two, &diagnose_files(&we, &wm, &opts).unwrap());
-        g.bench_function(two, |b| b.iter(|| diagnose_files(&we, &wm, &opts).unwrap()));
+    for (id, e, m) in [(six, &de, &dm), (two, &we, &wm)] {
+        if !wanted(id) {
+            continue;
+        }
+        let mut first = true;
+        g.bench_function(id, |b| {
+            b.iter(|| {
+                let c0 = cpu_s();
+                let r = diagnose_files(e, m, &opts).unwrap();
+                if first {
+                    profile(id, &r, cpu_s() - c0);
+                    first = false;
+                }
+                r
+            })
+        });
     }
     g.finish();
 }

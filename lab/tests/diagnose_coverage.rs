@@ -60,7 +60,7 @@ fn coverage(sets: u64, heights: &[f64], duration_s: f64) -> (usize, usize) {
 /// The normal suite's short version: 4 sets of two 0.3 s drops (1 fit run, 1 held out each),
 /// at least 3 covered. With honest 95 % intervals 3 of 4 fails with probability 1.4 %; with
 /// σ_num left out (the fits at 1.9e-6 s with their σ_stat, 2026-12-17) it covers none of these
-/// four (errors 2.7, 3.9, 3.9, 5.2 σ). Measured 2026-12-17: 3 of 4 (set 1 at 2.06 σ).
+/// four (errors 2.7, 3.9, 3.9, 5.1 σ, from the logged fits). Measured 2026-12-17: 3 of 4 (set 1 at 2.06 σ).
 #[test]
 fn coverage_short() {
     let (c, n) = coverage(4, &[0.1, 0.2], 0.3);

@@ -341,7 +341,25 @@ fn finish(
     let tau = stats::pooled_autocorrelation_time(&ctx.series(&fit.residuals));
     let model = set_all(base, &kept, &fit.theta);
     let levels = vec![phase_level(ctx, &model, &fit, ctx.settings.dt, n)?, phase_level(ctx, &model, &fit, 0.5 * ctx.settings.dt, n)?];
-    let sigma_num = numerical_error(&fit.theta, &levels, 0);
+    // At the fit's own step the grid-phase estimate is joined by the earlier one: twice the
+    // shift of a 6-iteration LM refit at dt/2 and twice the Gauss–Newton shift between the two
+    // steps' residuals on the fit's own grid. The refit moves along weakly determined directions
+    // (a linear against a quadratic drag) that a linearised estimate of a single step barely
+    // sees; the grid phases are what the refit alone misses (coverage). The larger is used.
+    let half = Context { settings: SimSettings { dt: 0.5 * ctx.settings.dt, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
+    let (scale, lower, upper) = box_of(&kept);
+    let half_opt = lm::LmOptions { max_iterations: 6, ..lm::LmOptions::default() };
+    let refit = lm::fit(|theta: &[f64]| half.residuals(&set_all(base, &kept, theta)), &fit.theta, &scale, &lower, &upper, &half_opt)?;
+    n.0 += 2 * refit.evaluations;
+    let r_half = half.residuals(&model)?;
+    n.0 += 2;
+    let shift: Vec<f64> = gauss_newton_step(&fit, &r_half).iter().zip(gauss_newton_step(&fit, &fit.residuals)).map(|(a, b)| a - b).collect();
+    let sigma_num: Vec<f64> = numerical_error(&fit.theta, &levels, 0)
+        .iter()
+        .zip(fit.theta.iter().zip(&refit.theta))
+        .zip(&shift)
+        .map(|((g, (a, b)), l)| g.max(2.0 * (a - b).abs()).max(2.0 * l.abs()))
+        .collect();
     let (fit_sse, heldout_res) = fit_and_heldout(ctx, &model)?;
     let heldout_sse = heldout_res.iter().map(|r| sse(r)).sum();
     n.0 += 1;
