@@ -60,15 +60,15 @@ fn coverage(sets: u64, heights: &[f64], duration_s: f64) -> (usize, usize) {
 /// The normal suite's short version: 4 sets of two 0.3 s drops (1 fit run, 1 held out each),
 /// at least 3 covered. With honest 95 % intervals 3 of 4 fails with probability 1.4 %; with
 /// σ_num left out (the fits at 1.9e-6 s with their σ_stat, 2026-12-17) it covers none of these
-/// four (errors 2.7, 3.9, 3.9, 5.1 σ, from the logged fits). Measured 2026-12-17: 3 of 4 (set 1 at 2.06 σ).
+/// four (errors 2.7, 3.9, 3.9, 5.1 σ, from the logged fits). Measured 2026-12-17: 3 of 4 (set 1 at 1.98 σ), 31 s of CPU.
 #[test]
 fn coverage_short() {
     let (c, n) = coverage(4, &[0.1, 0.2], 0.3);
     assert!(c >= 3, "the 95 % intervals covered the truth in {c} of {n} sets");
 }
 
-/// Six sets of `coverage_short`'s form, at least 5 covered (measured 2026-12-17: 5 of 6,
-/// 110 s on the shared 2 cores; set 1 at 2.06 σ).
+/// Six sets of `coverage_short`'s form, at least 5 covered (measured 2026-12-17 at commit
+/// dc6346a: 5 of 6, 110 s on the shared 2 cores; set 1 at 2.06 σ).
 #[test]
 #[ignore]
 fn coverage_small() {
@@ -77,7 +77,8 @@ fn coverage_small() {
 }
 
 /// The requirement: 20 sets of three drops (8, 15 and 25 cm, 0.45 s; 2 fit runs, 1 held out),
-/// at least 85 % covered.
+/// at least 85 % covered. Measured 2026-12-17 (commit 7d75f3f, stopped by the session's
+/// deadline): 14 of the first 15 covered (set 2 at 2.20 σ), ~3 min per set at load 10–21.
 #[test]
 #[ignore]
 fn coverage_twenty_sets() {
