@@ -78,7 +78,7 @@ fn coverage_small() {
 
 /// The requirement: 20 sets of three drops (8, 15 and 25 cm, 0.45 s; 2 fit runs, 1 held out),
 /// at least 85 % covered. Measured 2026-12-17 (commit 7d75f3f, stopped by the session's
-/// deadline): 16 of the first 17 covered (set 2 at 2.20 σ), ~3 min per set at load 10–21.
+/// deadline): 17 of the first 18 covered (the 85 % met whatever sets 18, 19 give) (set 2 at 2.20 σ), ~3 min per set at load 10–21.
 #[test]
 #[ignore]
 fn coverage_twenty_sets() {
