@@ -96,7 +96,7 @@ pub(crate) struct Fitted {
     pub sigma: Vec<f64>,
     /// From the fit's covariance (JᵀJ)⁻¹ × max(1, χ²/ν) × τ.
     pub sigma_stat: Vec<f64>,
-    /// The simulation's own error (refit at dt/2).
+    /// The simulation's own error ([`numerical_error`]).
     pub sigma_num: Vec<f64>,
     /// Parameters held at the lab's value, and why.
     pub fixed: Vec<(Param, f64, &'static str)>,
@@ -109,8 +109,10 @@ pub(crate) struct Fitted {
     pub heldout_res: Vec<Vec<[f64; 3]>>,
     /// The step the parameters were fitted at [s].
     pub dt_s: f64,
-    /// The solution of the refit at dt/2 (where a refinement continues from).
-    pub refit_at_half: Vec<f64>,
+    /// The fit at its step (its Jacobian linearises the refinement) and the phase-averaged
+    /// linearised minima at dt, dt/2, … ([`numerical_error`], [`refine`]).
+    pub lm: lm::LmFit,
+    pub levels: Vec<Level>,
     pub starts: usize,
     pub evaluations: usize,
     pub wall_time_s: f64,
@@ -338,32 +340,27 @@ fn finish(
     // The residuals' autocorrelation time at the solution inflates the covariance.
     let tau = stats::pooled_autocorrelation_time(&ctx.series(&fit.residuals));
     let model = set_all(base, &kept, &fit.theta);
-    // The simulation's own error in the parameters: refit at dt/2 from this solution; twice
-    // the shift is the error (first-order Richardson: the distance to the dt → 0 limit is twice
-    // the dt → dt/2 step). NOTE: the kernel starts and ends a contact on the step grid, so each
-    // impact's restitution carries an error of O(dt) that depends on where the first touch falls
-    // between steps; the χ² surface is rough on that scale, and a linearised (Gauss–Newton)
-    // estimate of the shift misses it by an order of magnitude — the refit does not.
+    let levels = vec![phase_level(ctx, &model, &fit, ctx.settings.dt, n)?, phase_level(ctx, &model, &fit, 0.5 * ctx.settings.dt, n)?];
+    // At the fit's own step the grid-phase estimate is joined by the earlier one: twice the
+    // shift of a 6-iteration LM refit at dt/2 and twice the Gauss–Newton shift between the two
+    // steps' residuals on the fit's own grid. The refit moves along weakly determined directions
+    // (a linear against a quadratic drag) that a linearised estimate of a single step barely
+    // sees; the grid phases are what the refit alone misses (coverage). The larger is used.
     let half = Context { settings: SimSettings { dt: 0.5 * ctx.settings.dt, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
     let (scale, lower, upper) = box_of(&kept);
     let half_opt = lm::LmOptions { max_iterations: 6, ..lm::LmOptions::default() };
     let refit = lm::fit(|theta: &[f64]| half.residuals(&set_all(base, &kept, theta)), &fit.theta, &scale, &lower, &upper, &half_opt)?;
     n.0 += 2 * refit.evaluations;
-    // The same shift linearised: the Gauss–Newton step (JᵀJ)⁻¹Jᵀ(r_{dt/2} − r_dt) at the solution
-    // with the fit's wide-step Jacobian. The refit can stall on the rough χ² (no accepted step:
-    // a shift of 0), the linear step cannot; either alone has under-covered (the coverage test);
-    // the larger of the two is the estimate.
-    let linear = gauss_newton_shift(&fit, &half.residuals(&model)?);
-    n.0 += 1;
-    let sigma_num: Vec<f64> = fit.theta.iter().zip(&refit.theta).zip(&linear).map(|((a, b), l)| 2.0 * (a - b).abs().max(l.abs())).collect();
-    let mut fit_sse = 0.0;
-    for &k in &ctx.fit_runs {
-        fit_sse += sse(&ctx.res(&ctx.frames(&model, k)?, k));
-    }
-    let mut heldout_res = vec![];
-    for &k in &ctx.heldout_runs {
-        heldout_res.push(ctx.res(&ctx.frames(&model, k)?, k));
-    }
+    let r_half = half.residuals(&model)?;
+    n.0 += 2;
+    let shift: Vec<f64> = gauss_newton_step(&fit, &r_half).iter().zip(gauss_newton_step(&fit, &fit.residuals)).map(|(a, b)| a - b).collect();
+    let sigma_num: Vec<f64> = numerical_error(&fit.theta, &levels, 0)
+        .iter()
+        .zip(fit.theta.iter().zip(&refit.theta))
+        .zip(&shift)
+        .map(|((g, (a, b)), l)| g.max(2.0 * (a - b).abs()).max(2.0 * l.abs()))
+        .collect();
+    let (fit_sse, heldout_res) = fit_and_heldout(ctx, &model)?;
     let heldout_sse = heldout_res.iter().map(|r| sse(r)).sum();
     n.0 += 1;
     let sigma_stat: Vec<f64> = fit.sigma.iter().map(|s| s * tau.max(1.0).sqrt()).collect();
@@ -382,7 +379,8 @@ fn finish(
         heldout_sse,
         heldout_res,
         dt_s: ctx.settings.dt,
-        refit_at_half: refit.theta,
+        lm: fit.clone(),
+        levels,
         starts: 0,
         evaluations: n.0,
         wall_time_s: 0.0,
@@ -390,18 +388,106 @@ fn finish(
     })
 }
 
-/// The Gauss–Newton step from `fit`'s solution to the minimum of residuals `r_other` (the same
-/// parameters simulated otherwise), per parameter; 0 where the covariance is undetermined.
-fn gauss_newton_shift(fit: &lm::LmFit, r_other: &[f64]) -> Vec<f64> {
+/// Relative changes of the step that move the step grid under the trajectory (the grid's
+/// phases, [`numerical_error`]): 1.3 % of a 1.9e-6 s step shifts the grid at a touch 0.14 s
+/// after release by ~1000 steps, so each one samples where the touches fall between steps
+/// afresh, while the first-order error changes by ≤ 3 % of itself.
+pub(crate) const GRID_PHASES: [f64; 3] = [0.0, 0.013, 0.029];
+
+/// The phase-averaged linearised minimum at one step: mean and sample variance over
+/// [`GRID_PHASES`] of θ + s(r) ([`numerical_error`]).
+#[derive(Clone, Debug)]
+pub(crate) struct Level {
+    pub dt: f64,
+    pub mean: Vec<f64>,
+    pub var: Vec<f64>,
+}
+
+/// Σ|r|² of the fit runs and the held-out residuals of `model` at `ctx`'s step.
+fn fit_and_heldout(ctx: &Context, model: &ModelSpec) -> Result<(f64, Vec<Vec<[f64; 3]>>), DiagnoseError> {
+    let all: Vec<usize> = ctx.fit_runs.iter().chain(&ctx.heldout_runs).copied().collect();
+    let res = super::par_map(&all, ctx.threads, |&k| ctx.frames(model, k).map(|s| ctx.res(&s, k)));
+    let mut fit_sse = 0.0;
+    let mut held = vec![];
+    for (i, r) in res.into_iter().enumerate() {
+        if i < ctx.fit_runs.len() {
+            fit_sse += sse(&r?);
+        } else {
+            held.push(r?);
+        }
+    }
+    Ok((fit_sse, held))
+}
+
+/// The Gauss–Newton minima of `fit` (at `model`) for the fit runs simulated on the
+/// [`GRID_PHASES`] grids at step `dt`, averaged; the fit's own grid reuses its residuals.
+fn phase_level(ctx: &Context, model: &ModelSpec, fit: &lm::LmFit, dt: f64, n: &mut Counter) -> Result<Level, DiagnoseError> {
+    let mut minima: Vec<Vec<f64>> = vec![];
+    for f in GRID_PHASES {
+        let own = f == 0.0 && dt == ctx.settings.dt;
+        let r = if own {
+            fit.residuals.clone()
+        } else {
+            let c = Context { settings: SimSettings { dt: dt * (1.0 - f), ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
+            // Simulations counted in units of one at the fit's step.
+            n.0 += (ctx.settings.dt / dt).round() as usize;
+            c.residuals(model)?
+        };
+        minima.push(fit.theta.iter().zip(gauss_newton_step(fit, &r)).map(|(t, s)| t + s).collect());
+    }
+    let k = minima.len() as f64;
+    let mean: Vec<f64> = (0..fit.theta.len()).map(|a| minima.iter().map(|m| m[a]).sum::<f64>() / k).collect();
+    let var = (0..fit.theta.len()).map(|a| minima.iter().map(|m| (m[a] - mean[a]).powi(2)).sum::<f64>() / (k - 1.0)).collect();
+    Ok(Level { dt, mean, var })
+}
+
+/// The simulation's own error in the parameters reported at level `at` of `levels` (0: the
+/// fit's own θ at its step; L ≥ 1: the phase mean M_L at dt/2^L), from that level and the next.
+///
+/// The kernel starts and ends contacts on the step grid, so each impact's restitution carries
+/// an error of two parts (`--example restitution_bias`): a mean that is first order in dt (the
+/// kernel loses slightly more energy per contact than its law), and a part that depends on where
+/// the first touch falls between two steps, as large as the mean at these steps and different
+/// for every trajectory. A fit on a few bounces sees both; a refit at dt/2 alone measures the
+/// difference of two such draws and has come out near 0 by chance (`coverage_small`, set 5:
+/// 0.00006 at 1.9e-6 s where the fit at 9.5e-7 s moved by 0.0008).
+///
+/// So: with the fit's wide-step Jacobian J (its 2 % steps average over the phase) the
+/// Gauss–Newton minimum θ + s(r) = θ − (JᵀJ)⁻¹Jᵀr is evaluated for the residuals r of the fit
+/// runs simulated on the [`GRID_PHASES`] step grids at each level's step — one simulation of
+/// the fit runs each ([`phase_level`]). M_L, V_L are their mean and sample variance over the K
+/// grids. The dt → 0 limit from levels L and L+1 is 2 M_{L+1} − M_L (first-order Richardson on
+/// the phase means). Reported at level 0 (θ, one grid's draw, and where LM stopped on the rough
+/// χ²): σ_num = √((θ − 2 M₁ + M₀)² + (V₀ + 4 V₁)/K); at level L ≥ 1 (M_L):
+/// σ_num = √(4 (M_L − M_{L+1})² + 4 (V_L + V_{L+1})/K) — the distance to the limit and the
+/// standard error of that distance.
+fn numerical_error(theta: &[f64], levels: &[Level], at: usize) -> Vec<f64> {
+    let k = GRID_PHASES.len() as f64;
+    let (l, f) = (&levels[at], &levels[at + 1]);
+    (0..theta.len())
+        .map(|a| {
+            if at == 0 {
+                ((theta[a] - 2.0 * f.mean[a] + l.mean[a]).powi(2) + (l.var[a] + 4.0 * f.var[a]) / k).sqrt()
+            } else {
+                (4.0 * (l.mean[a] - f.mean[a]).powi(2) + 4.0 * (l.var[a] + f.var[a]) / k).sqrt()
+            }
+        })
+        .collect()
+}
+
+/// The Gauss–Newton step −(JᵀJ)⁻¹Jᵀr from `fit`'s solution towards the minimum of residuals
+/// `r` (the same parameters simulated otherwise, or `fit`'s own), with the fit's Jacobian, per
+/// parameter; 0 where the covariance is undetermined.
+fn gauss_newton_step(fit: &lm::LmFit, r: &[f64]) -> Vec<f64> {
     let p = fit.theta.len();
     let j = &fit.jacobian;
     let nu = (fit.residuals.len() as f64 - p as f64).max(1.0);
     let inflate = (fit.chi2 / nu).max(1.0);
-    // Jᵀ d in the Jacobian's scaled units.
-    let jtd: Vec<f64> = (0..p).map(|b| (0..j.nrows()).map(|i| j[(i, b)] * (r_other[i] - fit.residuals[i])).sum()).collect();
+    // Jᵀ r in the Jacobian's scaled units.
+    let jtr: Vec<f64> = (0..p).map(|b| (0..j.nrows()).map(|i| j[(i, b)] * r[i]).sum()).collect();
     (0..p)
         .map(|a| {
-            let v: f64 = (0..p).map(|b| -fit.covariance[a][b] / (inflate * fit.scale[b]) * jtd[b]).sum();
+            let v: f64 = (0..p).map(|b| -fit.covariance[a][b] / (inflate * fit.scale[b]) * jtr[b]).sum();
             if v.is_finite() { v } else { 0.0 }
         })
         .collect()
@@ -412,33 +498,52 @@ pub(crate) const REFINE_MIN_DT_S: f64 = 2.375e-7;
 
 /// The named candidate's parameters at a step where the simulation's own error in them is no
 /// larger than their statistical error: while some σ_num exceeds its σ_stat, the step is halved
-/// (down to [`REFINE_MIN_DT_S`]), the fit continued there from the dt/2 refit and its
-/// uncertainties made again. The kernel's restitution error is systematic and first order in
+/// (down to [`REFINE_MIN_DT_S`]): the parameters there are the phase mean of the Gauss–Newton
+/// minima at that step, linearised from the fit (its Jacobian: the shifts are ~0.1 % of a
+/// parameter, its steps 2 %), and σ_num is made from that level and the next
+/// ([`numerical_error`]); each level costs [`GRID_PHASES`] simulations of the fit runs at its
+/// step, a fraction of an LM fit there. The kernel's restitution error is systematic and first order in
 /// dt (−0.2 … −0.4 % of e per impact at 1.9e-6 s for these rigs, `--example restitution_bias`), so
 /// at the step the trajectory criterion accepts (0.3 σ per frame) it shifts a parameter that
-/// thousands of frames determine by several of its statistical σ; the refit-based σ_num sees it
-/// only roughly (the per-impact error also depends on where the touch falls between steps).
+/// thousands of frames determine by several of its statistical σ; σ_num ([`numerical_error`])
+/// measures it with the part that depends on where the touches fall between steps.
 pub(crate) fn refine(ctx: &Context, f: Fitted) -> Result<Fitted, DiagnoseError> {
     let t0 = Instant::now();
     let mut f = f;
     let mut n = Counter(0);
-    while f.sigma_num.iter().zip(&f.sigma_stat).any(|(num, stat)| num > stat) && 0.5 * f.dt_s >= REFINE_MIN_DT_S * 0.999 {
-        let fine = Context { settings: SimSettings { dt: 0.5 * f.dt_s, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), ..*ctx };
-        let (scale, lower, upper) = box_of(&f.params);
-        // From the dt/2 refit's solution, already near: as many iterations as that refit.
-        let opt = lm::LmOptions { max_iterations: 6, ..lm::LmOptions::default() };
-        let fit = lm::fit(|theta: &[f64]| fine.residuals(&set_all(&f.model, &f.params, theta)), &f.refit_at_half, &scale, &lower, &upper, &opt)?;
-        n.0 += fit.evaluations;
-        let g = finish(&fine, f.cause, &f.model, f.params.clone(), fit, f.fixed.clone(), &mut n)?;
-        f = Fitted {
-            starts: f.starts,
-            evaluations: f.evaluations + n.0,
-            wall_time_s: f.wall_time_s + t0.elapsed().as_secs_f64(),
-            status: format!("{}; refined at dt = {:.3e} s (numerical error above the statistical one at {:.3e} s)", f.status, g.dt_s, f.dt_s),
-            ..g
-        };
-        n.0 = 0;
+    let (coarse_dt, coarse_model) = (f.dt_s, f.model);
+    let mut at = 0;
+    while f.sigma_num.iter().zip(&f.sigma_stat).any(|(num, stat)| num > stat) && f.levels[at + 1].dt >= REFINE_MIN_DT_S * 0.999 {
+        at += 1;
+        if f.levels.len() < at + 2 {
+            let dt = 0.5 * f.levels[at].dt;
+            let level = phase_level(ctx, &coarse_model, &f.lm, dt, &mut n)?;
+            f.levels.push(level);
+        }
+        f.sigma_num = numerical_error(&f.lm.theta, &f.levels, at);
+        f.sigma = f.sigma_stat.iter().zip(&f.sigma_num).map(|(a, b)| (a * a + b * b).sqrt()).collect();
     }
+    if at == 0 {
+        return Ok(f);
+    }
+    // The parameters at the finer step: the phase mean there, linearised from the fit.
+    let dt = f.levels[at].dt;
+    let theta: Vec<f64> = f.levels[at].mean.iter().zip(&f.params).map(|(v, p)| v.clamp(p.bounds().0, p.bounds().1)).collect();
+    let fine = Context { settings: SimSettings { dt, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), ..*ctx };
+    f.model = set_all(&coarse_model, &f.params, &theta);
+    let (fit_sse, heldout_res) = fit_and_heldout(&fine, &f.model)?;
+    n.0 += (coarse_dt / dt).round() as usize;
+    f.fit_sse = fit_sse;
+    f.fit_chi2 = fit_sse / ctx.sigma_total.powi(2);
+    f.heldout_sse = heldout_res.iter().map(|r| sse(r)).sum();
+    f.heldout_res = heldout_res;
+    f.dt_s = dt;
+    f.evaluations += n.0;
+    f.wall_time_s += t0.elapsed().as_secs_f64();
+    f.status = format!(
+        "{}; refined at dt = {dt:.3e} s (numerical error above the statistical one at {coarse_dt:.3e} s): the phase-mean Gauss–Newton minimum there, linearised from the fit",
+        f.status
+    );
     Ok(f)
 }
 
