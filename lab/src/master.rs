@@ -248,23 +248,22 @@ pub fn write(out: &Path, m: &Master) -> Result<(), LabError> {
         for (file, label, get, fit) in quantities.iter() {
             let mut curves = Vec::new();
             for c in &list {
-                curves.push(Curve {
-                    name: c.set.clone(),
-                    points: c.points.iter().map(|p| (p.fill_ratio, get(p).mean)).collect(),
+                curves.push(Curve::data(
+                    c.set.clone(),
+                    c.points.iter().map(|p| (p.fill_ratio, get(p).mean)).collect(),
                     // Error bars: the 95 % interval of each point where the cases have one,
                     // else the spread of the configurations.
-                    errors: Some(c.points.iter().map(|p| if get(p).half_width.is_finite() { get(p).half_width } else { get(p).std }).collect()),
-                });
+                    c.points.iter().map(|p| if get(p).half_width.is_finite() { get(p).half_width } else { get(p).std }).collect(),
+                ));
                 if let Some(f) = fit(&c.fits) {
                     let n = 60;
-                    curves.push(Curve {
-                        name: format!("{} fit", c.set),
-                        points: (0..=n).map(|k| {
+                    curves.push(Curve::line(
+                        format!("{} fit", c.set),
+                        (0..=n).map(|k| {
                             let x = f.x_min + (f.x_max - f.x_min) * k as f64 / n as f64;
                             (x, f.eval(x))
                         }).collect(),
-                        errors: None,
-                    });
+                    ));
                 }
             }
             let y_label = format!("{label} [dimensionless]");

@@ -15,7 +15,7 @@ const FONT_PATHS: [&str; 3] = [
     "/usr/share/fonts/dejavu/DejaVuSans.ttf",
 ];
 
-fn ensure_font() -> Result<(), LabError> {
+pub(crate) fn ensure_font() -> Result<(), LabError> {
     static FONT: OnceLock<Result<(), String>> = OnceLock::new();
     FONT.get_or_init(|| {
         let path = std::env::var("MILLSTONE_FONT").ok().map(PathBuf::from).into_iter().chain(FONT_PATHS.iter().map(PathBuf::from));
@@ -39,17 +39,50 @@ fn plot_err(path: &Path) -> impl Fn(String) -> LabError + '_ {
     move |m| LabError::Other(format!("{}: plotting failed: {m}", path.display()))
 }
 
-/// A short tick label: plain for moderate magnitudes, else scientific with 2 digits.
-fn tick(v: f64) -> String {
-    let a = v.abs();
-    if a == 0.0 {
+/// Draws into an RGB buffer of `size` pixels and writes it to `path` as an 8-bit RGB PNG (the
+/// `png` crate directly: plotters' own encoder pulls in the whole `image` crate, with JPEG and
+/// BMP codecs millstone never uses, for a fifth of a fresh build's critical path).
+pub(crate) fn write_png(
+    path: &Path,
+    (w, h): (u32, u32),
+    draw: impl FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
+) -> Result<(), String> {
+    let mut rgb = vec![0u8; w as usize * h as usize * 3];
+    draw(BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area())?;
+    let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut writer = enc.write_header().map_err(|e| e.to_string())?;
+    writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
+    writer.finish().map_err(|e| e.to_string())
+}
+
+/// A tick label in one of the two forms: `plain` (trailing zeros trimmed, "0.005", "12.5")
+/// or scientific ("5.0e-3"). Rounding noise of a zero tick prints as "0".
+fn tick_as(v: f64, plain: bool) -> String {
+    if v == 0.0 || (plain && v.abs() < 1e-9) {
         "0".into()
-    } else if (1e-2..1e4).contains(&a) {
-        let s = format!("{v:.3}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else if plain {
+        let s = format!("{v:.6}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        if s == "-0" { "0".into() } else { s.to_string() }
     } else {
         format!("{v:.1e}")
     }
+}
+
+/// The tick labeller of one axis over `lo..hi`: every label of the axis in the same form, so
+/// that 0.005 and 0.01 are not printed as "5.0e-3" and "0.01" side by side. A linear axis is
+/// plain when its largest magnitude is between 0.01 and 10⁵; a log axis when both ends are.
+pub(crate) fn axis_ticks(lo: f64, hi: f64, log: bool) -> impl Fn(&f64) -> String {
+    let plain = if log {
+        let r = 1e-2..1e5;
+        r.contains(&lo.abs()) && r.contains(&hi.abs())
+    } else {
+        (1e-2..1e5).contains(&lo.abs().max(hi.abs()))
+    };
+    move |v: &f64| tick_as(*v, plain)
 }
 
 /// The lower end of an error bar y − e on a log axis: where it would reach zero or below, a
@@ -58,15 +91,54 @@ fn error_low(y: f64, e: f64) -> f64 {
     (y - e).max(y * 1e-3)
 }
 
+/// The corner of a plot over `((x0, x1), (y0, y1))` (the outer 40 % of each axis) with the
+/// fewest of `points`: where the legend hides the least data.
+pub(crate) fn emptiest_corner(
+    points: impl Iterator<Item = (f64, f64)>,
+    ((x0, x1), (y0, y1)): ((f64, f64), (f64, f64)),
+    (log_x, log_y): (bool, bool),
+) -> SeriesLabelPosition {
+    let frac = |v: f64, a: f64, b: f64, log: bool| if log { (v.ln() - a.ln()) / (b.ln() - a.ln()) } else { (v - a) / (b - a) };
+    let mut counts = [0usize; 4]; // upper left, upper right, lower left, lower right
+    for (x, y) in points {
+        let (u, v) = (frac(x, x0, x1, log_x), frac(y, y0, y1, log_y));
+        let (left, right, top, bottom) = (u < 0.4, u > 0.6, v > 0.6, v < 0.4);
+        for (k, hit) in [left && top, right && top, left && bottom, right && bottom].into_iter().enumerate() {
+            if hit {
+                counts[k] += 1;
+            }
+        }
+    }
+    let best = (0..4).min_by_key(|&k| counts[k]).unwrap_or(1);
+    [SeriesLabelPosition::UpperLeft, SeriesLabelPosition::UpperRight, SeriesLabelPosition::LowerLeft, SeriesLabelPosition::LowerRight][best].clone()
+}
+
 /// One curve of an x–y plot.
 pub struct Curve {
     pub name: String,
     pub points: Vec<(f64, f64)>,
-    /// Symmetric error bars (same length as points), if any.
+    /// Symmetric error bars (same length as points), if any: then the curve is data, drawn as
+    /// points with error bars and no line.
     pub errors: Option<Vec<f64>>,
+    /// A marker on each point of the line (only if it has at most [`MARKERS_UP_TO`] points):
+    /// for values that are each a measurement (one per revolution), not for dense series,
+    /// means, intervals or fits.
+    pub markers: bool,
 }
 
-/// Curves with at most this many points get a marker per point.
+impl Curve {
+    /// A line without markers (a dense series, a mean, a fit).
+    pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Curve {
+        Curve { name: name.into(), points, errors: None, markers: false }
+    }
+
+    /// Data: points with symmetric error bars.
+    pub fn data(name: impl Into<String>, points: Vec<(f64, f64)>, errors: Vec<f64>) -> Curve {
+        Curve { name: name.into(), points, errors: Some(errors), markers: false }
+    }
+}
+
+/// Curves with at most this many points get a marker per point (where they ask for markers).
 pub const MARKERS_UP_TO: usize = 40;
 
 /// An x–y plot, written as `<base>.png` and `<base>.svg`.
@@ -87,8 +159,29 @@ impl XyPlot<'_> {
         }
         let png = base.with_extension("png");
         let svg = base.with_extension("svg");
-        self.draw(BitMapBackend::new(&png, (900, 600)).into_drawing_area()).map_err(plot_err(&png))?;
+        write_png(&png, (900, 600), |a| self.draw(a)).map_err(plot_err(&png))?;
         self.draw(SVGBackend::new(&svg, (900, 600)).into_drawing_area()).map_err(plot_err(&svg))?;
+        Ok(())
+    }
+
+    /// Several plots stacked in one figure (`<base>.png`, `<base>.svg`), sharing its width;
+    /// `heights` are the panels' pixel heights (the figure is 900 wide).
+    pub fn write_stacked(base: &Path, panels: &[XyPlot<'_>], heights: &[u32]) -> Result<(), LabError> {
+        ensure_font()?;
+        let png = base.with_extension("png");
+        let svg = base.with_extension("svg");
+        let size = (900, heights.iter().sum::<u32>());
+        fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, panels: &[XyPlot<'_>], heights: &[u32]) -> Result<(), String> {
+            let mut rest = root.clone();
+            for (p, &h) in panels.iter().zip(heights) {
+                let (top, bottom) = rest.split_vertically(h);
+                p.draw_into(&top)?;
+                rest = bottom;
+            }
+            root.present().map_err(|e| e.to_string())
+        }
+        write_png(&png, size, |a| draw(a, panels, heights)).map_err(plot_err(&png))?;
+        draw(SVGBackend::new(&svg, size).into_drawing_area(), panels, heights).map_err(plot_err(&svg))?;
         Ok(())
     }
 
@@ -123,31 +216,23 @@ impl XyPlot<'_> {
         (pad(xs, self.log_x), pad(ys, self.log_y))
     }
 
-    /// The corner of the plot (a third of each axis) with the fewest points: where the legend
-    /// hides the least data.
-    fn emptiest_corner(&self, ((x0, x1), (y0, y1)): ((f64, f64), (f64, f64))) -> SeriesLabelPosition {
-        let frac = |v: f64, a: f64, b: f64, log: bool| if log { (v.ln() - a.ln()) / (b.ln() - a.ln()) } else { (v - a) / (b - a) };
-        let mut counts = [0usize; 4]; // upper left, upper right, lower left, lower right
-        for c in &self.curves {
-            for &(x, y) in &c.points {
-                let (u, v) = (frac(x, x0, x1, self.log_x), frac(y, y0, y1, self.log_y));
-                let (left, right, top, bottom) = (u < 0.4, u > 0.6, v > 0.6, v < 0.4);
-                for (k, hit) in [left && top, right && top, left && bottom, right && bottom].into_iter().enumerate() {
-                    if hit {
-                        counts[k] += 1;
-                    }
-                }
-            }
-        }
-        let best = (0..4).min_by_key(|&k| counts[k]).unwrap_or(1);
-        [SeriesLabelPosition::UpperLeft, SeriesLabelPosition::UpperRight, SeriesLabelPosition::LowerLeft, SeriesLabelPosition::LowerRight][best].clone()
+    fn emptiest_corner(&self, ranges: ((f64, f64), (f64, f64))) -> SeriesLabelPosition {
+        emptiest_corner(self.curves.iter().flat_map(|c| c.points.iter().copied()), ranges, (self.log_x, self.log_y))
     }
 
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+        self.draw_into(&root)?;
+        root.present().map_err(|e| e.to_string())
+    }
+
+    fn draw_into<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
         root.fill(&WHITE).map_err(e)?;
         let ((x0, x1), (y0, y1)) = self.range();
-        let mut b = ChartBuilder::on(&root);
+        // A log axis over less than a decade has no labelled tick: draw it linear.
+        let log_y = self.log_y && y1 / y0 >= 10.0;
+        let (x_tick, y_tick) = (axis_ticks(x0, x1, self.log_x), axis_ticks(y0, y1, log_y));
+        let mut b = ChartBuilder::on(root);
         b.caption(self.title, ("sans-serif", 22)).margin(15).x_label_area_size(45).y_label_area_size(80);
         // Four coordinate combinations; one macro body.
         macro_rules! body {
@@ -157,8 +242,8 @@ impl XyPlot<'_> {
                     .configure_mesh()
                     .x_desc(self.x_label)
                     .y_desc(self.y_label)
-                    .x_label_formatter(&|v| tick(*v))
-                    .y_label_formatter(&|v| tick(*v))
+                    .x_label_formatter(&x_tick)
+                    .y_label_formatter(&y_tick)
                     .label_style(("sans-serif", 14))
                     .draw()
                     .map_err(e)?;
@@ -191,7 +276,7 @@ impl XyPlot<'_> {
                         .label(c.name.clone())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
                     // Markers only where points are few enough to be data, not a dense series.
-                    if pts.len() <= MARKERS_UP_TO {
+                    if c.markers && pts.len() <= MARKERS_UP_TO {
                         chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled()))).map_err(e)?;
                     }
                 }
@@ -205,15 +290,12 @@ impl XyPlot<'_> {
                     .map_err(e)?;
             }};
         }
-        // A log axis over less than a decade has no labelled tick: draw it linear.
-        let log_y = self.log_y && y1 / y0 >= 10.0;
         match (self.log_x, log_y) {
             (false, false) => body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(e)?),
             (true, false) => body!(b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).map_err(e)?),
             (false, true) => body!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(e)?),
             (true, true) => body!(b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).map_err(e)?),
         }
-        root.present().map_err(e)?;
         Ok(())
     }
 }
@@ -236,7 +318,7 @@ impl MapPlot<'_> {
         ensure_font()?;
         let png = base.with_extension("png");
         let svg = base.with_extension("svg");
-        self.draw(BitMapBackend::new(&png, (900, 560)).into_drawing_area()).map_err(plot_err(&png))?;
+        write_png(&png, (900, 560), |a| self.draw(a)).map_err(plot_err(&png))?;
         self.draw(SVGBackend::new(&svg, (900, 560)).into_drawing_area()).map_err(plot_err(&svg))?;
         Ok(())
     }
@@ -284,6 +366,7 @@ impl MapPlot<'_> {
             .map_err(e)?;
         // The colour bar: 0 to the largest cell value, labelled in the map's unit.
         let top = if max > 0.0 { max } else { 1.0 };
+        let bar_tick = axis_ticks(0.0, top, false);
         let mut bar = ChartBuilder::on(&bar_area)
             .margin_top(15 + 15 + 10)
             .margin_bottom(15 + 40)
@@ -298,7 +381,7 @@ impl MapPlot<'_> {
             .label_style(("sans-serif", 14))
             .axis_desc_style(("sans-serif", 14))
             .y_labels(6)
-            .y_label_formatter(&|v| tick(*v))
+            .y_label_formatter(&bar_tick)
             .draw()
             .map_err(e)?;
         let steps = 100;
@@ -331,14 +414,14 @@ pub fn run_plots(out: &Path, r: &Results) -> Result<(), LabError> {
     XyPlot {
         title: "Energy dissipated per collision (Fig. 5)",
         x_label: "energy per collision [J]",
-        y_label: "fraction of collisions per bin (10 per decade)",
+        y_label: "fraction of collisions per bin (10 bins per decade) [dimensionless]",
         log_x: true,
         log_y: false,
         curves: vec![
-            Curve { name: "normal, ball-ball".into(), points: density(&d.ball_ball_normal), errors: None },
-            Curve { name: "tangential, ball-ball".into(), points: density(&d.ball_ball_tangential), errors: None },
-            Curve { name: "normal, ball-wall".into(), points: density(&d.ball_wall_normal), errors: None },
-            Curve { name: "tangential, ball-wall".into(), points: density(&d.ball_wall_tangential), errors: None },
+            Curve::line("normal, ball-ball", density(&d.ball_ball_normal)),
+            Curve::line("tangential, ball-ball", density(&d.ball_ball_tangential)),
+            Curve::line("normal, ball-wall", density(&d.ball_wall_normal)),
+            Curve::line("tangential, ball-wall", density(&d.ball_wall_tangential)),
         ],
     }
     .write(&dir.join("energy_distributions"))?;
@@ -353,7 +436,7 @@ pub fn run_plots(out: &Path, r: &Results) -> Result<(), LabError> {
         half_x: m.half_x_m,
         half_y: m.half_y_m,
         cells: &occ,
-        unit: "fraction of ball samples per cell",
+        unit: "fraction of ball samples per cell [dimensionless]",
         window: window.clone(),
     }
     .write(&dir.join("occupancy"))?;
@@ -373,21 +456,31 @@ pub fn run_plots(out: &Path, r: &Results) -> Result<(), LabError> {
         let col = |name: &str| -> Vec<f64> { table.col(name).map(|c| rows.iter().map(|&i| c[i]).collect()).unwrap_or_default() };
         let t0 = r.steady_state.drive_start_s;
         let t: Vec<f64> = col("t_s").iter().map(|t| t - t0).collect();
-        let curve = |name: &str, y: Vec<f64>| Curve { name: name.into(), points: t.iter().copied().zip(y).collect(), errors: None };
+        let curve = |name: &str, y: Vec<f64>| Curve::line(name, t.iter().copied().zip(y).collect());
         let mut curves = vec![curve("jar work W_jar", col("jar_work_j"))];
         for (name, key) in [("normal damping", "normal_damping_j"), ("tangential damping", "tangential_damping_j"), ("sliding", "sliding_j"), ("rolling", "rolling_j")] {
             curves.push(curve(name, col(key)));
         }
-        curves.push(curve("residual W_jar − ΔE − ΣE_diss + E_spring", col("residual_j")));
-        XyPlot {
+        // The residual is a thousandth of W_jar or less: on the ledger's axis it would be a
+        // line on zero, so it has its own panel below, on the same time axis.
+        let w_end = col("jar_work_j").last().copied().unwrap_or(0.0);
+        let residual = XyPlot {
+            title: &format!("residual W_jar − ΔE − ΣE_diss + E_spring (W_jar at the end: {w_end:.3} J)"),
+            x_label: "time since driving started [s]",
+            y_label: "residual [J]",
+            log_x: false,
+            log_y: false,
+            curves: vec![curve("residual", col("residual_j"))],
+        };
+        let ledger = XyPlot {
             title: "Energy ledger, cumulative since driving started",
             x_label: "time since driving started [s]",
             y_label: "energy [J]",
             log_x: false,
             log_y: false,
             curves,
-        }
-        .write(&dir.join("ledger_series"))?;
+        };
+        XyPlot::write_stacked(&dir.join("ledger_series"), &[ledger, residual], &[520, 300])?;
         // Drive power: one point per revolution (the mean over it), the window's mean and its
         // 95 % interval.
         let rev = ((60.0 / r.rpm.max(1e-9) / table_step(&t)).round() as usize).max(1);
@@ -404,10 +497,10 @@ pub fn run_plots(out: &Path, r: &Results) -> Result<(), LabError> {
         let ss = &r.steady_state;
         let (a, b) = (ss.start_s - t0, ss.end_s - t0);
         let m = r.drive.mean_power_w;
-        let mut curves = vec![Curve { name: "drive power, mean over each revolution".into(), points: pts, errors: None }];
-        curves.push(Curve { name: format!("mean over the window {a:.2}–{b:.2} s"), points: vec![(a, m), (b, m)], errors: None });
+        let mut curves = vec![Curve { name: "drive power, mean over each revolution".into(), points: pts, errors: None, markers: true }];
+        curves.push(Curve::line(format!("mean over the window {a:.2}–{b:.2} s"), vec![(a, m), (b, m)]));
         if let Some(h) = crate::window::half_width(r, "drive.mean_power_w") {
-            curves.push(Curve { name: format!("95 % interval (± {h:.2} W)"), points: vec![(a, m + h), (b, m + h), (b, m - h), (a, m - h), (a, m + h)], errors: None });
+            curves.push(Curve::line(format!("95 % interval of the mean (± {h:.2} W)"), vec![(a, m + h), (b, m + h), (b, m - h), (a, m - h), (a, m + h)]));
         }
         XyPlot { title: "Drive power F·v_jar", x_label: "time since driving started [s]", y_label: "power [W]", log_x: false, log_y: false, curves }
             .write(&dir.join("drive_power"))?;
@@ -423,4 +516,57 @@ fn table_step(t: &[f64]) -> f64 {
     }
     d.sort_by(|a, b| a.partial_cmp(b).unwrap());
     d[d.len() / 2]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_tick_of_an_axis_has_the_same_form() {
+        let f = axis_ticks(0.0, 0.0145, false);
+        let labels: Vec<String> = [0.0, 0.005, 0.01, 1.5e-17].iter().map(|v| f(v)).collect();
+        assert_eq!(labels, ["0", "0.005", "0.01", "0"]);
+        let f = axis_ticks(-0.5e-3, 4e-3, false);
+        assert_eq!([f(&1e-3), f(&4e-3)], ["1.0e-3", "4.0e-3"]);
+        let f = axis_ticks(1e-10, 1e-2, true);
+        assert_eq!([f(&1e-10), f(&1e-3)], ["1.0e-10", "1.0e-3"]);
+        let f = axis_ticks(-20.0, 250.0, false);
+        assert_eq!([f(&-20.0), f(&12.5), f(&250.0)], ["-20", "12.5", "250"]);
+    }
+
+    #[test]
+    fn the_legend_goes_where_the_data_is_not() {
+        let r = ((0.0, 10.0), (0.0, 10.0));
+        // A rising line: it fills lower left and upper right.
+        let rising = (0..=100).map(|k| (0.1 * k as f64, 0.1 * k as f64));
+        let c = emptiest_corner(rising, r, (false, false));
+        assert!(matches!(c, SeriesLabelPosition::UpperLeft | SeriesLabelPosition::LowerRight), "{c:?}");
+        let upper_left_full = (0..100).map(|k| (0.03 * k as f64, 10.0 - 0.03 * k as f64)).chain([(9.0, 9.0), (1.0, 1.0), (9.0, 1.0)]);
+        assert!(matches!(emptiest_corner(upper_left_full, r, (false, false)), SeriesLabelPosition::UpperRight | SeriesLabelPosition::LowerLeft | SeriesLabelPosition::LowerRight));
+    }
+
+    /// The PNG encoder writes what was drawn, at the size asked for: a decoder reads the
+    /// dimensions back and finds the drawn colour.
+    #[test]
+    fn png_is_written_at_its_size_with_what_was_drawn() {
+        let dir = std::env::temp_dir().join(format!("millstone-plots-png-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("square.png");
+        write_png(&path, (64, 48), |a| {
+            a.fill(&WHITE).map_err(|e| e.to_string())?;
+            a.draw(&Rectangle::new([(10, 10), (20, 20)], RGBColor(200, 0, 0).filled())).map_err(|e| e.to_string())?;
+            a.present().map_err(|e| e.to_string())
+        })
+        .unwrap();
+        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!((info.width, info.height, info.color_type), (64, 48, png::ColorType::Rgb));
+        let px = |x: usize, y: usize| &buf[(y * 64 + x) * 3..(y * 64 + x) * 3 + 3];
+        assert_eq!(px(15, 15), [200, 0, 0]);
+        assert_eq!(px(40, 40), [255, 255, 255]);
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

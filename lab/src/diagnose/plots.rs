@@ -12,30 +12,11 @@ use super::signatures;
 use super::fit::Context;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+use std::path::Path;
 
-const FONT_PATHS: [&str; 3] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-];
-
+/// The lab's plot font (one registration for the whole process).
 fn ensure_font() -> Result<(), DiagnoseError> {
-    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
-    FONT.get_or_init(|| {
-        let paths = std::env::var("MILLSTONE_FONT").ok().map(PathBuf::from).into_iter().chain(FONT_PATHS.iter().map(PathBuf::from));
-        for p in paths {
-            if let Ok(bytes) = std::fs::read(&p) {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                return plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-                    .map_err(|_| format!("{}: not a usable TrueType font", p.display()));
-            }
-        }
-        Err(format!("no font for plot text: install fonts-dejavu-core or set MILLSTONE_FONT (tried {})", FONT_PATHS.join(", ")))
-    })
-    .clone()
-    .map_err(DiagnoseError::Other)
+    crate::plots::ensure_font().map_err(|e| DiagnoseError::Other(e.to_string()))
 }
 
 /// A series of a chart: dots (measured) or a line (simulated).
@@ -45,6 +26,8 @@ pub struct Series {
     /// Dot radius in pixels; 0 draws a line.
     pub dots: i32,
     pub color: RGBColor,
+    /// Symmetric error bars of the dots (same length as points), if any.
+    pub errors: Option<Vec<f64>>,
 }
 
 const MEASURED: RGBColor = RGBColor(40, 40, 40);
@@ -61,7 +44,7 @@ pub fn chart(base: &Path, title: &str, x_label: &str, y_label: &str, series: &[S
     let png = base.with_extension("png");
     let svg = base.with_extension("svg");
     let err = |p: &Path, m: String| DiagnoseError::Other(format!("{}: plotting failed: {m}", p.display()));
-    draw(BitMapBackend::new(&png, (1000, 600)).into_drawing_area(), title, x_label, y_label, series).map_err(|m| err(&png, m))?;
+    crate::plots::write_png(&png, (1000, 600), |a| draw(a, title, x_label, y_label, series)).map_err(|m| err(&png, m))?;
     draw(SVGBackend::new(&svg, (1000, 600)).into_drawing_area(), title, x_label, y_label, series).map_err(|m| err(&svg, m))?;
     Ok(())
 }
@@ -71,12 +54,13 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, xl: &str,
     root.fill(&WHITE).map_err(e)?;
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for s in series {
-        for &(x, y) in &s.points {
+        for (k, &(x, y)) in s.points.iter().enumerate() {
             if x.is_finite() && y.is_finite() {
+                let err = s.errors.as_ref().map_or(0.0, |e| e[k]);
                 x0 = x0.min(x);
                 x1 = x1.max(x);
-                y0 = y0.min(y);
-                y1 = y1.max(y);
+                y0 = y0.min(y - err);
+                y1 = y1.max(y + err);
             }
         }
     }
@@ -89,25 +73,49 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, xl: &str,
     if y1 <= y0 {
         y1 = y0 + 1.0;
     }
-    let pad = 0.05 * (y1 - y0);
+    // Room on both axes, so that no dot is cut by the frame.
+    let (px, py) = (0.02 * (x1 - x0), 0.05 * (y1 - y0));
+    let ranges = ((x0 - px, x1 + px), (y0 - py, y1 + py));
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(80)
-        .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+        .build_cartesian_2d(ranges.0.0..ranges.0.1, ranges.1.0..ranges.1.1)
         .map_err(e)?;
-    chart.configure_mesh().x_desc(xl).y_desc(yl).label_style(("sans-serif", 14)).draw().map_err(e)?;
-    for s in series {
+    chart
+        .configure_mesh()
+        .x_desc(xl)
+        .y_desc(yl)
+        .label_style(("sans-serif", 14))
+        .x_label_formatter(&crate::plots::axis_ticks(ranges.0.0, ranges.0.1, false))
+        .y_label_formatter(&crate::plots::axis_ticks(ranges.1.0, ranges.1.1, false))
+        .draw()
+        .map_err(e)?;
+    // Measured dots first, then the simulated lines over them: a dense measured series would
+    // otherwise hide the model that follows it.
+    let order = series.iter().filter(|s| s.dots > 0).chain(series.iter().filter(|s| s.dots == 0));
+    for s in order {
         let c = s.color;
         let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
         if s.dots > 0 {
             let r = s.dots;
+            if let Some(errs) = &s.errors {
+                for (&(x, y), &err) in s.points.iter().zip(errs) {
+                    if err > 0.0 && x.is_finite() && y.is_finite() {
+                        chart.draw_series(std::iter::once(PathElement::new(vec![(x, y - err), (x, y + err)], c.stroke_width(1)))).map_err(e)?;
+                    }
+                }
+            }
+            let bars = s.errors.is_some();
             chart
                 .draw_series(pts.iter().map(|&p| Circle::new(p, r, c.filled())))
                 .map_err(e)?
                 .label(s.name.clone())
-                .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
+                .legend(move |(x, y)| {
+                    let bar = if bars { 7 } else { 0 };
+                    EmptyElement::at((x + 10, y)) + Circle::new((0, 0), 4, c.filled()) + PathElement::new(vec![(0, -bar), (0, bar)], c.stroke_width(1))
+                });
         } else {
             chart
                 .draw_series(LineSeries::new(pts, c.stroke_width(2)))
@@ -116,7 +124,15 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, xl: &str,
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
         }
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).label_font(("sans-serif", 14)).draw().map_err(e)?;
+    let corner = crate::plots::emptiest_corner(series.iter().flat_map(|s| s.points.iter().copied()), ranges, (false, false));
+    chart
+        .configure_series_labels()
+        .position(corner)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(e)?;
     root.present().map_err(e)?;
     Ok(())
 }
@@ -131,6 +147,9 @@ pub(crate) fn write_all(dir: &Path, ctx: &Context, report: &Report, base: &Model
     let up = exp.up().to_array();
     let sigma = report.noise.sigma_m;
     let mut summary_m: Vec<(f64, f64)> = vec![];
+    // Half-widths of the measured summary points' 95 % intervals: 1.96 σ, with σ the bounce's
+    // restitution σ, or the tracking noise σ for a turning-point height.
+    let mut summary_m_err: Vec<f64> = vec![];
     let mut summary_b: Vec<(f64, f64)> = vec![];
     let mut summary_e: Vec<(f64, f64)> = vec![];
     let ext_name = format!("extended ({})", report.extended.cause);
@@ -145,9 +164,9 @@ pub(crate) fn write_all(dir: &Path, ctx: &Context, report: &Report, base: &Model
             "t [s]",
             if exp.rig == Rig::Plate { "z [mm]" } else { "height along −g [mm]" },
             &[
-                Series { name: "baseline".into(), points: b.dense_t.iter().zip(&b.dense).map(|(t, p)| (*t, height(p))).collect(), dots: 0, color: BASELINE },
-                Series { name: ext_name.clone(), points: x.dense_t.iter().zip(&x.dense).map(|(t, p)| (*t, height(p))).collect(), dots: 0, color: EXTENDED },
-                Series { name: "measured".into(), points: run.t.iter().zip(&run.pos).map(|(t, p)| (*t, height(p))).collect(), dots: 1, color: MEASURED },
+                Series { name: "baseline".into(), points: b.dense_t.iter().zip(&b.dense).map(|(t, p)| (*t, height(p))).collect(), dots: 0, color: BASELINE, errors: None },
+                Series { name: ext_name.clone(), points: x.dense_t.iter().zip(&x.dense).map(|(t, p)| (*t, height(p))).collect(), dots: 0, color: EXTENDED, errors: None },
+                Series { name: "measured".into(), points: run.t.iter().zip(&run.pos).map(|(t, p)| (*t, height(p))).collect(), dots: 2, color: MEASURED, errors: None },
             ],
         )?;
         // Frames the data checks set aside, where they were measured.
@@ -160,8 +179,8 @@ pub(crate) fn write_all(dir: &Path, ctx: &Context, report: &Report, base: &Model
                 "t [s]",
                 "height [mm]",
                 &[
-                    Series { name: "measured (kept)".into(), points: run.t.iter().zip(&run.pos).map(|(t, p)| (*t, height(p))).collect(), dots: 1, color: MEASURED },
-                    Series { name: "outliers (dropped)".into(), points: dropped.iter().map(|(t, p)| (*t, height(p))).collect(), dots: 4, color: DROPPED },
+                    Series { name: "measured (kept)".into(), points: run.t.iter().zip(&run.pos).map(|(t, p)| (*t, height(p))).collect(), dots: 1, color: MEASURED, errors: None },
+                    Series { name: "outliers (dropped)".into(), points: dropped.iter().map(|(t, p)| (*t, height(p))).collect(), dots: 4, color: DROPPED, errors: None },
                 ],
             )?;
         }
@@ -175,9 +194,9 @@ pub(crate) fn write_all(dir: &Path, ctx: &Context, report: &Report, base: &Model
                     "t [s]",
                     &format!("{name} [mm]"),
                     &[
-                        Series { name: "baseline".into(), points: b.dense_t.iter().zip(&b.dense).map(|(t, p)| (*t, coord(p))).collect(), dots: 0, color: BASELINE },
-                        Series { name: ext_name.clone(), points: x.dense_t.iter().zip(&x.dense).map(|(t, p)| (*t, coord(p))).collect(), dots: 0, color: EXTENDED },
-                        Series { name: "measured".into(), points: run.t.iter().zip(&run.pos).map(|(t, p)| (*t, coord(p))).collect(), dots: 1, color: MEASURED },
+                        Series { name: "baseline".into(), points: b.dense_t.iter().zip(&b.dense).map(|(t, p)| (*t, coord(p))).collect(), dots: 0, color: BASELINE, errors: None },
+                        Series { name: ext_name.clone(), points: x.dense_t.iter().zip(&x.dense).map(|(t, p)| (*t, coord(p))).collect(), dots: 0, color: EXTENDED, errors: None },
+                        Series { name: "measured".into(), points: run.t.iter().zip(&run.pos).map(|(t, p)| (*t, coord(p))).collect(), dots: 2, color: MEASURED, errors: None },
                     ],
                 )?;
             }
@@ -191,34 +210,47 @@ pub(crate) fn write_all(dir: &Path, ctx: &Context, report: &Report, base: &Model
             "t [s]",
             "|residual| [mm]",
             &[
-                Series { name: "baseline".into(), points: res(&b.at_frames), dots: 2, color: BASELINE },
-                Series { name: ext_name.clone(), points: res(&x.at_frames), dots: 2, color: EXTENDED },
+                Series { name: "baseline".into(), points: res(&b.at_frames), dots: 2, color: BASELINE, errors: None },
+                Series { name: ext_name.clone(), points: res(&x.at_frames), dots: 2, color: EXTENDED, errors: None },
             ],
         )?;
         match exp.rig {
             Rig::Plate => {
                 let z = |v: &[[f64; 3]]| v.iter().map(|p| p[2]).collect::<Vec<f64>>();
-                for (dst, t, zz) in [
+                for (k, (dst, t, zz)) in [
                     (&mut summary_m, &run.t, z(&run.pos)),
                     (&mut summary_b, &b.dense_t, z(&b.dense)),
                     (&mut summary_e, &x.dense_t, z(&x.dense)),
-                ] {
+                ]
+                .into_iter()
+                .enumerate()
+                {
                     let a = signatures::bounces(t, &zz, exp.radius(), sigma);
                     // Bounces too small to measure well through the noise are left out.
-                    dst.extend(a.bounces.iter().filter(|b| b.restitution_sigma <= 0.05).map(|b| (b.impact_speed_m_s, b.restitution)));
+                    let kept = a.bounces.iter().filter(|b| b.restitution_sigma <= 0.05);
+                    if k == 0 {
+                        summary_m_err.extend(kept.clone().map(|b| 1.96 * b.restitution_sigma));
+                    }
+                    dst.extend(kept.map(|b| (b.impact_speed_m_s, b.restitution)));
                 }
             }
             Rig::Jar => {
-                for (dst, t, p) in [(&mut summary_m, &run.t, &run.pos), (&mut summary_b, &b.dense_t, &b.dense), (&mut summary_e, &x.dense_t, &x.dense)] {
+                for (k, (dst, t, p)) in [(&mut summary_m, &run.t, &run.pos), (&mut summary_b, &b.dense_t, &b.dense), (&mut summary_e, &x.dense_t, &x.dense)]
+                    .into_iter()
+                    .enumerate()
+                {
                     let a = signatures::swings(t, p, up, sigma);
+                    if k == 0 {
+                        summary_m_err.extend(a.amplitudes.iter().map(|_| 1.96e3 * sigma));
+                    }
                     dst.extend(a.amplitudes.iter().enumerate().map(|(i, h)| (i as f64 + 1.0, 1e3 * h)));
                 }
             }
         }
     }
     let (title, xl, yl) = match exp.rig {
-        Rig::Plate => ("restitution of each bounce (σ ≤ 0.05) against its impact speed", "impact speed [m/s]", "restitution"),
-        Rig::Jar => ("turning-point height of each swing", "swing", "height above the lowest point [mm]"),
+        Rig::Plate => ("restitution of each bounce (σ ≤ 0.05) against its impact speed", "impact speed [m/s]", "restitution [dimensionless]"),
+        Rig::Jar => ("turning-point height of each swing", "swing number [dimensionless]", "height above the lowest point [mm]"),
     };
     chart(
         &dir.join("summary"),
@@ -226,9 +258,9 @@ pub(crate) fn write_all(dir: &Path, ctx: &Context, report: &Report, base: &Model
         xl,
         yl,
         &[
-            Series { name: "baseline".into(), points: summary_b, dots: 5, color: BASELINE },
-            Series { name: ext_name, points: summary_e, dots: 5, color: EXTENDED },
-            Series { name: "measured".into(), points: summary_m, dots: 3, color: MEASURED },
+            Series { name: "baseline".into(), points: summary_b, dots: 5, color: BASELINE, errors: None },
+            Series { name: ext_name, points: summary_e, dots: 5, color: EXTENDED, errors: None },
+            Series { name: "measured, 95 % interval".into(), points: summary_m, dots: 3, color: MEASURED, errors: Some(summary_m_err) },
         ],
     )?;
     Ok(())
