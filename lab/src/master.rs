@@ -247,14 +247,14 @@ pub fn write(out: &Path, m: &Master) -> Result<(), LabError> {
     for (group, list) in [("sets", m.sets.iter().collect::<Vec<_>>()), ("universal", vec![&m.universal])] {
         for (file, label, get, fit) in quantities.iter() {
             let mut curves = Vec::new();
-            for c in &list {
+            for (k, c) in list.iter().enumerate() {
                 curves.push(Curve::data(
                     c.set.clone(),
                     c.points.iter().map(|p| (p.fill_ratio, get(p).mean)).collect(),
                     // Error bars: the 95 % interval of each point where the cases have one,
                     // else the spread of the configurations.
                     c.points.iter().map(|p| if get(p).half_width.is_finite() { get(p).half_width } else { get(p).std }).collect(),
-                ));
+                ).colored(k));
                 if let Some(f) = fit(&c.fits) {
                     let n = 60;
                     curves.push(Curve::line(
@@ -263,7 +263,7 @@ pub fn write(out: &Path, m: &Master) -> Result<(), LabError> {
                             let x = f.x_min + (f.x_max - f.x_min) * k as f64 / n as f64;
                             (x, f.eval(x))
                         }).collect(),
-                    ));
+                    ).colored(k));
                 }
             }
             let y_label = format!("{label} [dimensionless]");

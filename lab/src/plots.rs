@@ -124,17 +124,25 @@ pub struct Curve {
     /// for values that are each a measurement (one per revolution), not for dense series,
     /// means, intervals or fits.
     pub markers: bool,
+    /// Palette index of its colour (default: its place in the plot), so that a curve's mean
+    /// or fit can share its colour.
+    pub color: Option<usize>,
 }
 
 impl Curve {
-    /// A line without markers (a dense series, a mean, a fit).
+    /// A line without markers (a dense series, a mean, a fit). An empty name: no legend entry.
     pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Curve {
-        Curve { name: name.into(), points, errors: None, markers: false }
+        Curve { name: name.into(), points, errors: None, markers: false, color: None }
     }
 
     /// Data: points with symmetric error bars.
     pub fn data(name: impl Into<String>, points: Vec<(f64, f64)>, errors: Vec<f64>) -> Curve {
-        Curve { name: name.into(), points, errors: Some(errors), markers: false }
+        Curve { name: name.into(), points, errors: Some(errors), markers: false, color: None }
+    }
+
+    /// The same curve in the colour of palette entry `k`.
+    pub fn colored(self, k: usize) -> Curve {
+        Curve { color: Some(k), ..self }
     }
 }
 
@@ -248,7 +256,7 @@ impl XyPlot<'_> {
                     .draw()
                     .map_err(e)?;
                 for (k, c) in self.curves.iter().enumerate() {
-                    let color = Palette99::pick(k).to_rgba();
+                    let color = Palette99::pick(c.color.unwrap_or(k)).to_rgba();
                     let pts: Vec<(f64, f64)> =
                         c.points.iter().copied().filter(|&(x, y)| x.is_finite() && y.is_finite() && (!self.log_x || x > 0.0) && (!self.log_y || y > 0.0)).collect();
                     if let Some(errs) = &c.errors {
@@ -270,11 +278,10 @@ impl XyPlot<'_> {
                         }
                         continue;
                     }
-                    chart
-                        .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                        .map_err(e)?
-                        .label(c.name.clone())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                    let drawn = chart.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2))).map_err(e)?;
+                    if !c.name.is_empty() {
+                        drawn.label(c.name.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                    }
                     // Markers only where points are few enough to be data, not a dense series.
                     if c.markers && pts.len() <= MARKERS_UP_TO {
                         chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled()))).map_err(e)?;
@@ -411,18 +418,29 @@ pub fn run_plots(out: &Path, r: &Results) -> Result<(), LabError> {
         let total: u64 = counts.iter().sum();
         centres.iter().zip(counts).filter(|(_, c)| **c > 0).map(|(&x, &c)| (x, c as f64 / total.max(1) as f64)).collect()
     };
+    // Each distribution with its mean over the measured window (Eqs. 20-21) as a vertical line
+    // of its colour, named in its legend entry.
+    let c = &r.collisions;
+    let hists = [
+        ("normal, ball-ball", &d.ball_ball_normal, c.ball_ball.mean_normal_j),
+        ("tangential, ball-ball", &d.ball_ball_tangential, c.ball_ball.mean_tangential_j),
+        ("normal, ball-wall", &d.ball_wall_normal, c.ball_wall.mean_normal_j),
+        ("tangential, ball-wall", &d.ball_wall_tangential, c.ball_wall.mean_tangential_j),
+    ];
+    let mut curves: Vec<Curve> = hists.iter().enumerate().map(|(k, (name, h, mean))| Curve::line(format!("{name} (mean {mean:.2e} J)"), density(h)).colored(k)).collect();
+    let top = curves.iter().flat_map(|c| c.points.iter().map(|p| p.1)).fold(0.0f64, f64::max);
+    for (k, (_, _, mean)) in hists.iter().enumerate() {
+        if *mean > 0.0 {
+            curves.push(Curve::line("", vec![(*mean, 0.0), (*mean, top)]).colored(k));
+        }
+    }
     XyPlot {
-        title: "Energy dissipated per collision (Fig. 5)",
+        title: "Energy dissipated per collision (Fig. 5); vertical lines: the means",
         x_label: "energy per collision [J]",
         y_label: "fraction of collisions per bin (10 bins per decade) [dimensionless]",
         log_x: true,
         log_y: false,
-        curves: vec![
-            Curve::line("normal, ball-ball", density(&d.ball_ball_normal)),
-            Curve::line("tangential, ball-ball", density(&d.ball_ball_tangential)),
-            Curve::line("normal, ball-wall", density(&d.ball_wall_normal)),
-            Curve::line("tangential, ball-wall", density(&d.ball_wall_tangential)),
-        ],
+        curves,
     }
     .write(&dir.join("energy_distributions"))?;
     let m = &r.maps;
@@ -497,7 +515,7 @@ pub fn run_plots(out: &Path, r: &Results) -> Result<(), LabError> {
         let ss = &r.steady_state;
         let (a, b) = (ss.start_s - t0, ss.end_s - t0);
         let m = r.drive.mean_power_w;
-        let mut curves = vec![Curve { name: "drive power, mean over each revolution".into(), points: pts, errors: None, markers: true }];
+        let mut curves = vec![Curve { markers: true, ..Curve::line("drive power, mean over each revolution", pts) }];
         curves.push(Curve::line(format!("mean over the window {a:.2}–{b:.2} s"), vec![(a, m), (b, m)]));
         if let Some(h) = crate::window::half_width(r, "drive.mean_power_w") {
             curves.push(Curve::line(format!("95 % interval of the mean (± {h:.2} W)"), vec![(a, m + h), (b, m + h), (b, m - h), (a, m - h), (a, m + h)]));
