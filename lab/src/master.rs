@@ -257,8 +257,13 @@ pub fn write(out: &Path, m: &Master) -> Result<(), LabError> {
                 ).colored(k));
                 if let Some(f) = fit(&c.fits) {
                     let n = 60;
+                    let what = if f.is_interpolation() {
+                        format!("{} interpolation ({} points, {} coefficients)", c.set, f.points, f.coefficients.len())
+                    } else {
+                        format!("{} fit ({} dof)", c.set, f.degrees_of_freedom)
+                    };
                     curves.push(Curve::line(
-                        format!("{} fit", c.set),
+                        what,
                         (0..=n).map(|k| {
                             let x = f.x_min + (f.x_max - f.x_min) * k as f64 / n as f64;
                             (x, f.eval(x))

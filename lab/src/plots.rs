@@ -74,7 +74,9 @@ fn tick_as(v: f64, plain: bool) -> String {
 
 /// The tick labeller of one axis over `lo..hi`: every label of the axis in the same form, so
 /// that 0.005 and 0.01 are not printed as "5.0e-3" and "0.01" side by side. A linear axis is
-/// plain when its largest magnitude is between 0.01 and 10⁵; a log axis when both ends are.
+/// plain when its largest magnitude is between 0.01 and 10⁵; a log axis when both ends are. A
+/// log axis labels only 1, 2 and 5 × 10^k (only 10^k over four decades or more): plotters puts a
+/// tick at every multiple, whose labels would run into each other.
 pub(crate) fn axis_ticks(lo: f64, hi: f64, log: bool) -> impl Fn(&f64) -> String {
     let plain = if log {
         let r = 1e-2..1e5;
@@ -82,7 +84,17 @@ pub(crate) fn axis_ticks(lo: f64, hi: f64, log: bool) -> impl Fn(&f64) -> String
     } else {
         (1e-2..1e5).contains(&lo.abs().max(hi.abs()))
     };
-    move |v: &f64| tick_as(*v, plain)
+    let mantissas: &'static [f64] = if !log { &[] } else if hi / lo >= 1e4 { &[1.0] } else { &[1.0, 2.0, 5.0] };
+    move |v: &f64| {
+        if log && *v > 0.0 {
+            let m = *v / 10f64.powf(v.log10().floor());
+            let m = if m > 9.999 { m / 10.0 } else { m };
+            if !mantissas.iter().any(|k| (m - k).abs() < 1e-3 * k) {
+                return String::new();
+            }
+        }
+        tick_as(*v, plain)
+    }
 }
 
 /// The lower end of an error bar y − e on a log axis: where it would reach zero or below, a
@@ -193,7 +205,27 @@ impl XyPlot<'_> {
         Ok(())
     }
 
-    fn range(&self) -> ((f64, f64), (f64, f64)) {
+    /// The axes' ranges with room around the data; `log_y` as the y axis will be drawn. A log
+    /// axis starts at a power of ten (plotters draws no grid below the first one in range).
+    fn range(&self, log_y: bool) -> ((f64, f64), (f64, f64)) {
+        let (xs, ys) = self.extents(log_y);
+        let pad = |(a, b): (f64, f64), log: bool| {
+            if log {
+                // Just below the power of ten: plotters finds its first grid line by rounding
+                // log10 of the lower end up, which 10^-1 (−0.999…) would skip.
+                (10f64.powf((a / 1.5).log10().floor()) * (1.0 - 1e-9), b * 1.5)
+            } else if a == b {
+                (a - 1.0, b + 1.0)
+            } else {
+                let d = 0.05 * (b - a);
+                (a - d, b + d)
+            }
+        };
+        (pad(xs, self.log_x), pad(ys, log_y))
+    }
+
+    /// The smallest and largest x and y of the curves, error bars included.
+    fn extents(&self, log_y: bool) -> ((f64, f64), (f64, f64)) {
         let mut xs = (f64::INFINITY, f64::NEG_INFINITY);
         let mut ys = (f64::INFINITY, f64::NEG_INFINITY);
         for c in &self.curves {
@@ -203,7 +235,7 @@ impl XyPlot<'_> {
                 }
                 let e = c.errors.as_ref().map(|e| e[k]).unwrap_or(0.0);
                 xs = (xs.0.min(x), xs.1.max(x));
-                let lo = if self.log_y { error_low(y, e) } else { y - e };
+                let lo = if log_y { error_low(y, e) } else { y - e };
                 ys = (ys.0.min(lo), ys.1.max(y + e));
             }
         }
@@ -211,21 +243,11 @@ impl XyPlot<'_> {
             xs = (1.0, 10.0);
             ys = (1.0, 10.0);
         }
-        let pad = |(a, b): (f64, f64), log: bool| {
-            if log {
-                (a / 1.5, b * 1.5)
-            } else if a == b {
-                (a - 1.0, b + 1.0)
-            } else {
-                let d = 0.05 * (b - a);
-                (a - d, b + d)
-            }
-        };
-        (pad(xs, self.log_x), pad(ys, self.log_y))
+        (xs, ys)
     }
 
-    fn emptiest_corner(&self, ranges: ((f64, f64), (f64, f64))) -> SeriesLabelPosition {
-        emptiest_corner(self.curves.iter().flat_map(|c| c.points.iter().copied()), ranges, (self.log_x, self.log_y))
+    fn emptiest_corner(&self, ranges: ((f64, f64), (f64, f64)), log_y: bool) -> SeriesLabelPosition {
+        emptiest_corner(self.curves.iter().flat_map(|c| c.points.iter().copied()), ranges, (self.log_x, log_y))
     }
 
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
@@ -236,25 +258,38 @@ impl XyPlot<'_> {
     fn draw_into<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
         root.fill(&WHITE).map_err(e)?;
-        let ((x0, x1), (y0, y1)) = self.range();
-        // A log axis over less than a decade has no labelled tick: draw it linear.
-        let log_y = self.log_y && y1 / y0 >= 10.0;
+        // A log axis over less than a decade of data has few labelled ticks: draw it linear.
+        let (_, (a, b)) = self.extents(self.log_y);
+        let log_y = self.log_y && b / a >= 10.0;
+        let ((x0, x1), (y0, y1)) = self.range(log_y);
         let (x_tick, y_tick) = (axis_ticks(x0, x1, self.log_x), axis_ticks(y0, y1, log_y));
+        let any_log = self.log_x || log_y;
         let mut b = ChartBuilder::on(root);
         b.caption(self.title, ("sans-serif", 22)).margin(15).x_label_area_size(45).y_label_area_size(80);
         // Four coordinate combinations; one macro body.
         macro_rules! body {
             ($chart:expr) => {{
                 let mut chart = $chart;
-                chart
-                    .configure_mesh()
-                    .x_desc(self.x_label)
+                let mut mesh = chart.configure_mesh();
+                mesh.x_desc(self.x_label)
                     .y_desc(self.y_label)
                     .x_label_formatter(&x_tick)
                     .y_label_formatter(&y_tick)
-                    .label_style(("sans-serif", 14))
-                    .draw()
-                    .map_err(e)?;
+                    .label_style(("sans-serif", 14));
+                if any_log {
+                    // plotters' fine grid on a log axis runs past each decade into the next
+                    // (a dark band above every power of ten): the main grid alone, asked for
+                    // ten lines per decade so that it falls on 1, 2, …, 9 × 10^k.
+                    mesh.light_line_style(TRANSPARENT);
+                    let per_decade = |a: f64, b: f64| 10 * ((b / a).log10().floor().max(1.0) as usize);
+                    if self.log_x {
+                        mesh.x_labels(per_decade(x0, x1));
+                    }
+                    if log_y {
+                        mesh.y_labels(per_decade(y0, y1));
+                    }
+                }
+                mesh.draw().map_err(e)?;
                 for (k, c) in self.curves.iter().enumerate() {
                     let color = Palette99::pick(c.color.unwrap_or(k)).to_rgba();
                     let pts: Vec<(f64, f64)> =
@@ -289,7 +324,7 @@ impl XyPlot<'_> {
                 }
                 chart
                     .configure_series_labels()
-                    .position(self.emptiest_corner(((x0, x1), (y0, y1))))
+                    .position(self.emptiest_corner(((x0, x1), (y0, y1)), log_y))
                     .background_style(WHITE.mix(0.8))
                     .border_style(BLACK)
                     .label_font(("sans-serif", 14))
@@ -551,6 +586,12 @@ mod tests {
         assert_eq!([f(&1e-10), f(&1e-3)], ["1.0e-10", "1.0e-3"]);
         let f = axis_ticks(-20.0, 250.0, false);
         assert_eq!([f(&-20.0), f(&12.5), f(&250.0)], ["-20", "12.5", "250"]);
+        // A log axis over less than four decades: 1, 2, 5 × 10^k only.
+        let f = axis_ticks(0.008, 0.45, true);
+        let labels: Vec<String> = [0.01, 0.02, 0.03, 0.05, 0.09, 0.099999999, 0.2].iter().map(|v| f(v)).collect();
+        assert_eq!(labels, ["1.0e-2", "2.0e-2", "", "5.0e-2", "", "1.0e-1", "2.0e-1"]);
+        let f = axis_ticks(1.0, 30.0, true);
+        assert_eq!([f(&2.0), f(&3.0), f(&10.0)], ["2", "", "10"]);
     }
 
     #[test]
