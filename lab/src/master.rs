@@ -247,24 +247,28 @@ pub fn write(out: &Path, m: &Master) -> Result<(), LabError> {
     for (group, list) in [("sets", m.sets.iter().collect::<Vec<_>>()), ("universal", vec![&m.universal])] {
         for (file, label, get, fit) in quantities.iter() {
             let mut curves = Vec::new();
-            for c in &list {
-                curves.push(Curve {
-                    name: c.set.clone(),
-                    points: c.points.iter().map(|p| (p.fill_ratio, get(p).mean)).collect(),
+            for (k, c) in list.iter().enumerate() {
+                curves.push(Curve::data(
+                    c.set.clone(),
+                    c.points.iter().map(|p| (p.fill_ratio, get(p).mean)).collect(),
                     // Error bars: the 95 % interval of each point where the cases have one,
                     // else the spread of the configurations.
-                    errors: Some(c.points.iter().map(|p| if get(p).half_width.is_finite() { get(p).half_width } else { get(p).std }).collect()),
-                });
+                    c.points.iter().map(|p| if get(p).half_width.is_finite() { get(p).half_width } else { get(p).std }).collect(),
+                ).colored(k));
                 if let Some(f) = fit(&c.fits) {
                     let n = 60;
-                    curves.push(Curve {
-                        name: format!("{} fit", c.set),
-                        points: (0..=n).map(|k| {
+                    let what = if f.is_interpolation() {
+                        format!("{} interpolation ({} points, {} coefficients)", c.set, f.points, f.coefficients.len())
+                    } else {
+                        format!("{} fit ({} dof)", c.set, f.degrees_of_freedom)
+                    };
+                    curves.push(Curve::line(
+                        what,
+                        (0..=n).map(|k| {
                             let x = f.x_min + (f.x_max - f.x_min) * k as f64 / n as f64;
                             (x, f.eval(x))
                         }).collect(),
-                        errors: None,
-                    });
+                    ).colored(k));
                 }
             }
             let y_label = format!("{label} [dimensionless]");
