@@ -494,3 +494,106 @@ fn with_liggghts_coplanar_patches_a_crease_has_two_contacts() {
         assert_ne!(c[0].patch, c[1].patch);
     });
 }
+
+/// LIGGGHTS' feature activity on the stadium (`EdgeContacts::Liggghts`, from its
+/// `surface_mesh_I.h`): a coplanar seam (each side quad's diagonal, the caps' inner edges) is
+/// active on neither triangle; an edge between facets that are not coplanar on exactly one,
+/// the higher index; a vertex on at most one triangle, the highest index around it, and on
+/// none inside a flat cap (no active edge there).
+#[test]
+fn liggghts_feature_activity_on_the_stadium() {
+    big_stack(|| {
+        let o = MeshOptions { smooth_angle_rad: MeshOptions::LIGGGHTS_COPLANAR_RAD, ..opts() };
+        let m = stadium::<524>(&JAR, 64, &o).unwrap();
+        let (mut seams, mut creases) = (0, 0);
+        for t in 0..m.len() {
+            for k in 0..3 {
+                let u = m.neighbour(t, k);
+                let j = (0..3).find(|&j| m.neighbour(u, j) == t).unwrap();
+                if m.patch(t) == m.patch(u) {
+                    assert!(!m.edge_active(t, k) && !m.edge_active(u, j), "seam {t}/{u}");
+                    seams += 1;
+                } else {
+                    assert_eq!((m.edge_active(t, k), m.edge_active(u, j)), (t > u, u > t), "crease {t}/{u}");
+                    creases += 1;
+                }
+            }
+        }
+        // 130 side quads: their diagonals (and the caps' inner edges) are seams; between the
+        // quads 130 creases, on the rims 260 (each counted from both sides).
+        assert!(seams > 0 && creases == 2 * (130 + 260), "{seams} {creases}");
+        // Vertices: the fan centres and the other cap-interior vertices have no active vertex;
+        // on the rims of the +x curved end each of the 63 arc vertices between its ends (on
+        // both rims) is active on exactly one triangle.
+        let mut active_at = std::collections::HashMap::<[i64; 3], usize>::new();
+        for t in 0..m.len() {
+            for k in 0..3 {
+                let v = m.triangle(t)[k];
+                let key = [(v.x * 1e9).round() as i64, (v.y * 1e9).round() as i64, (v.z * 1e9).round() as i64];
+                *active_at.entry(key).or_default() += m.vertex_active(t, k) as usize;
+            }
+        }
+        assert!(active_at.values().all(|&c| c <= 1));
+        let centre = [(HALF_L * 1e9).round() as i64, 0, (HALF_D * 1e9).round() as i64];
+        assert_eq!(active_at[&centre], 0, "a flat cap's fan centre");
+        let rim_curved = active_at.iter().filter(|(k, c)| (k[0] as f64) * 1e-9 > HALF_L + 1e-6 && **c == 1).count();
+        assert_eq!(rim_curved, 2 * 63);
+    });
+}
+
+/// With LIGGGHTS' rule a ball beside a concave crease of the curved end, touching one facet's
+/// face, also has the crease edge as a contact when that edge belongs to the other facet
+/// (LIGGGHTS counts and pushes it), and not otherwise; the nearest-point rule never has it.
+#[test]
+fn liggghts_edges_add_the_crease_edge_of_the_owning_facet() {
+    big_stack(|| {
+        use millstone_kernel::mesh::EdgeContacts;
+        let n = 64;
+        let near = MeshOptions { smooth_angle_rad: MeshOptions::LIGGGHTS_COPLANAR_RAD, ..opts() };
+        let lig = MeshOptions { edge_contacts: EdgeContacts::Liggghts, ..near };
+        let wn = Box::new(MeshWall::<524, 4096, 131072>::from_mesh(stadium(&JAR, n, &near).unwrap(), &near).unwrap());
+        let wl = Box::new(MeshWall::<524, 4096, 131072>::from_mesh(stadium(&JAR, n, &lig).unwrap(), &lig).unwrap());
+        let m = wl.mesh();
+        let (mut with_edge, mut without) = (0, 0);
+        for k in 1..n {
+            // Beside arc vertex k, on one facet, its face at r − δ, a from the crease: the other
+            // facet (θ = π/64 steeper) has its nearest point on the crease edge, inside r, when
+            // h tan θ < a < √(r² − h²), h = r − δ (for δ > r (1 − cos θ) = 6 µm): here
+            // 0.245 < a = 0.35 < 0.447 mm.
+            for side in [-1.0, 1.0] {
+                let phi_k = -0.5 * PI + PI * k as f64 / n as f64;
+                let phi_f = phi_k + side * PI / (2.0 * n as f64);
+                let (delta, off) = (2e-5, 3.5e-4);
+                let radial = Vec3::new(phi_f.cos(), phi_f.sin(), 0.0);
+                let tangent = Vec3::new(-phi_f.sin(), phi_f.cos(), 0.0) * -side;
+                let apothem = R_JAR * (PI / (2.0 * n as f64)).cos();
+                let chord = R_JAR * (PI / (2.0 * n as f64)).sin();
+                let foot = Vec3::new(HALF_L, 0.0, 0.003) + radial * apothem + tangent * (chord - off);
+                let p = foot - radial * (BALL_R - delta);
+                let cn = query(&*wn, p, BALL_R);
+                assert_eq!(cn.len(), 1, "nearest, crease {k}: {cn:?}");
+                assert_eq!(cn[0].region, Region::Face);
+                // The other facet's triangle whose nearest point is the crease edge, inside r.
+                let raw: Vec<(usize, Region)> = (0..m.len())
+                    .map(|t| (t, closest_point(p, m.triangle(t))))
+                    .filter(|(t, (q, _))| (p - *q).norm() < BALL_R && m.patch(*t) != cn[0].patch && m.normal(*t).dot(p - *q) > 0.0)
+                    .map(|(t, (_, r))| (t, r))
+                    .collect();
+                let Some(&(t, Region::Edge(e))) = raw.iter().find(|(_, r)| matches!(r, Region::Edge(_))) else { continue };
+                let owned = m.edge_active(t, e as usize);
+                let cl = query(&*wl, p, BALL_R);
+                assert_eq!(cl.len(), 1 + owned as usize, "liggghts, crease {k}, side {side}: {cl:?}");
+                if owned {
+                    let e = cl.iter().find(|c| c.region != Region::Face).unwrap();
+                    assert_eq!(e.triangle as usize, t);
+                    assert!(e.distance < BALL_R && e.distance > cn[0].distance);
+                    with_edge += 1;
+                } else {
+                    without += 1;
+                }
+            }
+        }
+        // Both owners occur along the arc (the rule is tested both ways).
+        assert!(with_edge > 10 && without > 10, "{with_edge} {without}");
+    });
+}

@@ -4,7 +4,7 @@
 
 use crate::error::LabError;
 use crate::scenario::Scenario;
-use millstone_kernel::mesh::{HistoryCarry, MeshError, MeshOptions, MeshWall, TriMesh, WallMesh};
+use millstone_kernel::mesh::{EdgeContacts, HistoryCarry, MeshError, MeshOptions, MeshWall, TriMesh, WallMesh};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
@@ -34,6 +34,7 @@ pub fn validate(s: &Scenario, file: &Path) -> Result<(), LabError> {
             ("jar.mesh_scale", j.mesh_scale.is_some()),
             ("jar.mesh_history", j.mesh_history.is_some()),
             ("jar.mesh_smooth_angle_deg", j.mesh_smooth_angle_deg.is_some()),
+            ("jar.mesh_edges", j.mesh_edges.is_some()),
         ] {
             if given {
                 return Err(invalid(file, key, "given", "only with `jar.mesh_file`"));
@@ -52,7 +53,16 @@ pub fn validate(s: &Scenario, file: &Path) -> Result<(), LabError> {
         }
     }
     carry(s, file)?;
+    edges(s, file)?;
     Ok(())
+}
+
+fn edges(s: &Scenario, file: &Path) -> Result<EdgeContacts, LabError> {
+    match s.jar.mesh_edges.as_deref() {
+        None | Some("nearest") => Ok(EdgeContacts::Nearest),
+        Some("liggghts") => Ok(EdgeContacts::Liggghts),
+        Some(other) => Err(invalid(file, "jar.mesh_edges", format!("\"{other}\""), "\"nearest\" (nearest points only) or \"liggghts\" (LIGGGHTS' active edges and vertices)")),
+    }
 }
 
 fn carry(s: &Scenario, file: &Path) -> Result<HistoryCarry, LabError> {
@@ -63,26 +73,30 @@ fn carry(s: &Scenario, file: &Path) -> Result<HistoryCarry, LabError> {
     }
 }
 
-/// The mesh options of a scenario.
+/// The mesh options of a scenario (its keys checked by [`validate`]).
 pub fn options(s: &Scenario) -> MeshOptions {
     let mut o = MeshOptions::new(0.5 * s.balls.diameter_m * (1.0 + SKIN_FRACTION));
     o.scale = s.jar.mesh_scale.unwrap_or(1.0);
     if let Some(a) = s.jar.mesh_smooth_angle_deg {
         o.smooth_angle_rad = a.to_radians();
     }
+    if s.jar.mesh_edges.as_deref() == Some("liggghts") {
+        o.edge_contacts = EdgeContacts::Liggghts;
+    }
     o
 }
 
-type Key = (PathBuf, u64, u64, u64);
+type Key = (PathBuf, u64, u64, u64, EdgeContacts);
 
 /// The scenario's mesh wall and history option, or `None` for the analytic stadium. Read once
-/// per (file, scale, smooth angle, reach) and kept for the process; errors name the scenario
+/// per (file, scale, smooth angle, reach, edge rule) and kept for the process; errors name the scenario
 /// file, the key and the mesh's own complaint (triangle, STL line).
 pub fn load(s: &Scenario, file: &Path) -> Result<Option<(&'static dyn WallMesh, HistoryCarry)>, LabError> {
     let Some(path) = &s.jar.mesh_file else { return Ok(None) };
     let carry = carry(s, file)?;
+    edges(s, file)?;
     let o = options(s);
-    let key: Key = (path.clone(), o.scale.to_bits(), o.smooth_angle_rad.to_bits(), o.max_ball_radius_m.to_bits());
+    let key: Key = (path.clone(), o.scale.to_bits(), o.smooth_angle_rad.to_bits(), o.max_ball_radius_m.to_bits(), o.edge_contacts);
     static CACHE: OnceLock<Mutex<HashMap<Key, &'static LabMesh>>> = OnceLock::new();
     let cache = CACHE.get_or_init(Default::default);
     let value = || format!("\"{}\"", path.display());

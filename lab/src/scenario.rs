@@ -59,6 +59,11 @@ pub struct JarSection {
     /// default 20; 0.256 is LIGGGHTS' coplanarity (each facet of a curved wall its own patch).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mesh_smooth_angle_deg: Option<f64>,
+    /// Which edge and vertex contacts count beside the face contacts: "nearest" (the ball's
+    /// nearest points only, the default) or "liggghts" (an edge or vertex contact counts when
+    /// LIGGGHTS marks that feature active on its triangle; `EdgeContacts` in the kernel).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh_edges: Option<String>,
 }
 
 impl Default for JarSection {
@@ -74,6 +79,7 @@ impl Default for JarSection {
             mesh_scale: None,
             mesh_history: None,
             mesh_smooth_angle_deg: None,
+            mesh_edges: None,
         }
     }
 }

@@ -64,6 +64,8 @@ fn bad_mesh_keys_name_file_key_and_value() {
         ("mesh_file = \"jar.stl\"\nmesh_smooth_angle_deg = 200.0", "jar.mesh_smooth_angle_deg", "200"),
         ("mesh_scale = 0.001", "jar.mesh_scale", "given"),
         ("mesh_history = \"reset\"", "jar.mesh_history", "given"),
+        ("mesh_file = \"jar.stl\"\nmesh_edges = \"all\"", "jar.mesh_edges", "all"),
+        ("mesh_edges = \"liggghts\"", "jar.mesh_edges", "given"),
     ] {
         let e = load_err(&scenario(&d, extra, 0.01));
         assert!(e.contains("m.toml") && e.contains(key) && e.contains(value), "expected {key} = {value} in: {e}");

@@ -14,8 +14,13 @@
 #                        own jar.stl of the set-up, translated by −depth/2 in z; see below)
 #     --mesh-angle DEG   [jar] mesh_smooth_angle_deg (default 0.256, LIGGGHTS' coplanarity: each
 #                        facet of the curved wall its own contact, as LIGGGHTS counts them)
-#     --mesh-history H   [jar] mesh_history, carry|reset (default reset: a contact moving to
-#                        another triangle is a new contact with a zero history, as in LIGGGHTS)
+#     --mesh-history H   [jar] mesh_history, carry|reset (default carry: with the coplanar
+#                        patches a contact keeps its history across the coplanar triangles of a
+#                        facet and starts a new one on the next facet, as LIGGGHTS'
+#                        fix_contact_history_mesh_I.h copies history to a coplanar neighbour)
+#     --mesh-edges E     [jar] mesh_edges, nearest|liggghts (default liggghts: an edge or vertex
+#                        contact counts when LIGGGHTS marks it active on its triangle,
+#                        surface_mesh_I.h; nearest: the nearest points only)
 #     --reuse-liggghts DIR  take the LIGGGHTS runs from an earlier work folder DIR (its set-up
 #                        files and physics.in must be byte-identical to these, checked; the
 #                        LIGGGHTS side depends on neither millstone's wall nor its preset)
@@ -44,7 +49,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 root="$(pwd)"
 seeds=3; cases="a b lc d"; preset=liggghts; wall=analytic; mesh=""
-mesh_angle=0.256; mesh_history=reset; reuse=""
+mesh_angle=0.256; mesh_history=carry; mesh_edges=liggghts; reuse=""
 window="0.1 0.5"; settle=0.1; jobs=2; out=""
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -55,6 +60,7 @@ while [ $# -gt 0 ]; do
         --mesh) mesh="$(realpath "$2")"; shift 2 ;;
         --mesh-angle) mesh_angle="$2"; shift 2 ;;
         --mesh-history) mesh_history="$2"; shift 2 ;;
+        --mesh-edges) mesh_edges="$2"; shift 2 ;;
         --reuse-liggghts) reuse="$(realpath "$2")"; shift 2 ;;
         --window) window="$2"; shift 2 ;;
         --settle) settle="$2"; shift 2 ;;
@@ -149,7 +155,8 @@ one() {
         local scen="$work/ms_$tag.toml" mesh_line=""
         [ "$wall" = mesh ] && mesh_line="mesh_file = \"$mesh\"
 mesh_smooth_angle_deg = $mesh_angle
-mesh_history = \"$mesh_history\""
+mesh_history = \"$mesh_history\"
+mesh_edges = \"$mesh_edges\""
         cat > "$scen" <<EOF
 name = "cross_$tag"
 [jar]
@@ -192,7 +199,7 @@ EOF
     echo "done $code $c seed $s"
 }
 export -f one args_of
-export work nsettle ndrive nsample settle drive_s dt preset wall mesh mesh_angle mesh_history reuse bin
+export work nsettle ndrive nsample settle drive_s dt preset wall mesh mesh_angle mesh_history mesh_edges reuse bin
 
 # The version before anything is written into the results folder (its own files would count as
 # changes of the worktree).
@@ -219,9 +226,9 @@ done
 {
     echo "# cross_check: preset $preset, wall $wall, $seeds seeds, window $t0–$t1 s after the jar starts, settle $settle s"
     mesh_args=""
-    [ "$wall" = mesh ] && mesh_args=" --mesh-angle $mesh_angle --mesh-history $mesh_history"
+    [ "$wall" = mesh ] && mesh_args=" --mesh-angle $mesh_angle --mesh-history $mesh_history --mesh-edges $mesh_edges"
     echo "# command: bash tests/liggghts/cross_check.sh --seeds $seeds --cases \"$cases\" --preset $preset --wall $wall$mesh_args --window \"$window\"${reuse:+ --reuse-liggghts $reuse}"
-    if [ "$wall" = mesh ]; then echo "# mesh: $mesh (mesh_smooth_angle_deg $mesh_angle, mesh_history $mesh_history)"; fi
+    if [ "$wall" = mesh ]; then echo "# mesh: $mesh (mesh_smooth_angle_deg $mesh_angle, mesh_history $mesh_history, mesh_edges $mesh_edges)"; fi
     if [ -n "$reuse" ]; then echo "# LIGGGHTS runs reused from $reuse (inputs byte-identical, checked)"; fi
     if [ -n "$failed" ]; then echo "# not analysed, a run failed: $failed"; fi
     echo "# machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg); $elapsed s wall for all runs ($jobs at a time)"

@@ -23,6 +23,13 @@
 //! contacts; a ball on a seam of the flat face, or on the crease of two facets of the side wall,
 //! has one.
 //!
+//! With [`EdgeContacts::Liggghts`] step 2 is LIGGGHTS' instead: an edge or vertex contact is
+//! kept exactly when that edge or vertex is *active* on its triangle ([`TriMesh::edge_active`],
+//! [`TriMesh::vertex_active`]; LIGGGHTS' `tri_mesh_I.h` skips inactive features), whatever
+//! the neighbours touch, and nothing is merged. Step 1 is unchanged (LIGGGHTS' coplanar
+//! de-duplication in `fix_contact_history_mesh_I.h` with the smooth angle as its coplanarity),
+//! except that ties between edge or vertex contacts go to the higher triangle index.
+//!
 //! Which side counts: a ball touches a triangle when |c − q| < r and c is in front of the
 //! triangle's plane (n·c − n·v0 > 0), or, for the face region only, behind it by less than r (a
 //! ball pushed part-way through is pushed back out along n, with distance n·c − n·v0 < 0, as the
@@ -30,7 +37,7 @@
 
 use super::index::TriGrid;
 use super::trimesh::TriMesh;
-use super::{MeshError, MeshOptions};
+use super::{EdgeContacts, MeshError, MeshOptions};
 use crate::math::{sqrt, Vec3};
 
 /// Where on a triangle the closest point lies.
@@ -150,6 +157,7 @@ const FOOT_TOLERANCE: f64 = 1e-9;
 pub struct MeshWall<const T: usize, const G: usize, const R: usize> {
     mesh: TriMesh<T>,
     grid: TriGrid<G, R>,
+    edges: EdgeContacts,
 }
 
 impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
@@ -161,7 +169,7 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     /// Indexes a validated mesh for balls up to `opts.max_ball_radius_m`.
     pub fn from_mesh(mesh: TriMesh<T>, opts: &MeshOptions) -> Result<Self, MeshError> {
         let grid = TriGrid::new(&mesh, opts)?;
-        Ok(MeshWall { mesh, grid })
+        Ok(MeshWall { mesh, grid, edges: opts.edge_contacts })
     }
 
     pub fn mesh(&self) -> &TriMesh<T> {
@@ -294,7 +302,11 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             if let Some(k) = slot {
                 let (kc, ko) = (key(&c), key(&out[k]));
                 let (cf, of) = (c.region == Region::Face, out[k].region == Region::Face);
-                let nearer = kc < ko - tie || (kc <= ko + tie && (cf & !of || cf == of && c.triangle < out[k].triangle));
+                // (Edge or vertex ties under LIGGGHTS' rule go to the higher triangle index, the
+                // one a shared vertex is active on.)
+                let lower_wins = cf || self.edges == EdgeContacts::Nearest;
+                let first = if lower_wins { c.triangle < out[k].triangle } else { c.triangle > out[k].triangle };
+                let nearer = kc < ko - tie || (kc <= ko + tie && (cf & !of || cf == of && first));
                 if nearer {
                     out[k] = c;
                 }
@@ -323,19 +335,29 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             }
         }
         // 2. Across patches: drop edge/vertex contacts covered by a neighbour's face contact,
-        // merge coincident edge/vertex contacts.
+        // merge coincident edge/vertex contacts (LIGGGHTS' rule: drop those whose edge or vertex
+        // is inactive on their triangle).
+        let liggghts = self.edges == EdgeContacts::Liggghts;
         let mut k = 0;
         while k < n {
             let c = out[k];
             let drop = c.region != Region::Face
-                && out[..n].iter().enumerate().any(|(j, o)| {
+                && if liggghts {
+                    match c.region {
+                        Region::Edge(e) => !m.edge_active(c.triangle as usize, e as usize),
+                        Region::Vertex(v) => !m.vertex_active(c.triangle as usize, v as usize),
+                        Region::Face => false,
+                    }
+                } else {
+                out[..n].iter().enumerate().any(|(j, o)| {
                     j != k
                         && if o.region == Region::Face {
                             self.shares_feature(c, o.triangle as usize)
                         } else {
                             (o.point - c.point).norm2() <= SAME_POINT_M * SAME_POINT_M && o.triangle < c.triangle
                         }
-                });
+                })
+                };
             if drop {
                 out.copy_within(k + 1..n, k);
                 n -= 1;

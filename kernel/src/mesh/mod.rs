@@ -96,14 +96,38 @@ pub struct MeshOptions {
     /// Default 20° (a 16-segment semicircle has 11.25° between facets; the stadium's faces meet
     /// its side at 90°). [`MeshOptions::LIGGGHTS_COPLANAR_RAD`] groups only coplanar triangles,
     /// as LIGGGHTS does: each facet of a curved wall is then its own patch and a ball in a
-    /// concave crease has two face contacts, as in LIGGGHTS (which also keeps, unlike us, the
-    /// edge contact of the crease's owning triangle beside a face contact of its neighbour).
+    /// concave crease has two face contacts, as in LIGGGHTS (which also keeps the edge contact
+    /// of the crease's owning triangle beside a face contact of its neighbour: that is
+    /// [`EdgeContacts::Liggghts`]).
     pub smooth_angle_rad: f64,
     /// The largest ball radius the grid must answer for [m] (its reach). Queries with a larger
     /// radius are refused by [`MeshWall::check_ball`]; the query itself does not check.
     pub max_ball_radius_m: f64,
     /// Grid cell edge [m]; 0 chooses the smallest cube edge whose cells fit the grid capacity.
     pub cell_size_m: f64,
+    /// Which edge and vertex contacts count beside the face contacts (`mesh_edges`).
+    pub edge_contacts: EdgeContacts,
+}
+
+/// Which edge and vertex contacts a ball has with a mesh, beside its face contacts (module
+/// [`contact`], step 2 of the de-duplication).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum EdgeContacts {
+    /// The nearest points only: an edge or vertex contact is dropped when a neighbouring
+    /// triangle that shares the edge or vertex has a face contact (the ball's nearest point on
+    /// the surface there is that face's), and coincident ones are merged. The default.
+    #[default]
+    Nearest,
+    /// LIGGGHTS' rule (`surface_mesh_I.h`, `handleSharedEdge` and `handleCorner`;
+    /// `tri_mesh_I.h` skips inactive features): an edge shared by two triangles that are not
+    /// coplanar (normals more than the smooth angle apart) is *active* on the one with the
+    /// higher index only, an edge shared by coplanar triangles on neither; a vertex is active
+    /// on the highest-index triangle around it only, and on none when two of the edges there
+    /// are colinear or none of them is active. An edge or vertex contact counts exactly when its
+    /// feature is active on its triangle, whatever the neighbours touch: a ball near a concave
+    /// crease, touching one facet's face, has a second contact with the crease edge when that
+    /// edge belongs to the other facet.
+    Liggghts,
 }
 
 impl MeshOptions {
@@ -119,6 +143,7 @@ impl MeshOptions {
             smooth_angle_rad: 20.0 * PI / 180.0,
             max_ball_radius_m,
             cell_size_m: 0.0,
+            edge_contacts: EdgeContacts::Nearest,
         }
     }
 }

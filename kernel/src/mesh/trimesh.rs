@@ -37,6 +37,9 @@ pub struct TriMesh<const T: usize> {
     pub(crate) vid: [[u32; 3]; T],
     pub(crate) nbr: [[u32; 3]; T],
     pub(crate) patch: [u32; T],
+    /// LIGGGHTS' feature activity ([`super::EdgeContacts::Liggghts`]): bit k, edge k active on
+    /// this triangle; bit 3 + k, vertex k active.
+    pub(crate) active: [u8; T],
     pub(crate) line: [u32; T],
     pub(crate) n_vertices: usize,
     pub(crate) n_patches: usize,
@@ -63,6 +66,7 @@ impl<const T: usize> TriMesh<T> {
             vid: [[0; 3]; T],
             nbr: [[NONE; 3]; T],
             patch: [0; T],
+            active: [0; T],
             line: [0; T],
             n_vertices: 0,
             n_patches: 0,
@@ -183,8 +187,68 @@ impl<const T: usize> TriMesh<T> {
         if !(vol < 0.0) {
             return Err(MeshError::InvertedNormals { signed_volume_m3: -vol });
         }
+        self.features(corners, cos(opts.smooth_angle_rad));
         self.patches(corners, cos(opts.smooth_angle_rad));
         Ok(())
+    }
+
+    /// LIGGGHTS' feature activity (`surface_mesh_I.h`: `handleSharedEdge`, `handleCorner`),
+    /// with our smooth angle as its coplanarity (`curvature`) tolerance: the edge between t and
+    /// its neighbour u is active on max(t, u) when n_t·n_u < cos(smooth angle), on neither
+    /// otherwise; vertex k of t is active when t is the highest index around it, some edge of
+    /// those triangles at the vertex is active, and no two of those edges (to different far
+    /// ends) are colinear (|ê_a·ê_b| > cos(smooth angle)). Construction only.
+    fn features(&mut self, corners: &mut [u32], cos_smooth: f64) {
+        let len = self.len;
+        for t in 0..len {
+            let mut bits = 0u8;
+            for k in 0..3 {
+                let u = self.nbr[t][k] as usize;
+                if self.n[t].dot(self.n[u]) < cos_smooth && t > u {
+                    bits |= 1 << k;
+                }
+            }
+            self.active[t] = bits;
+        }
+        let vid = |c: u32, m: &Self| m.vid[c as usize / 3][c as usize % 3];
+        corners.sort_unstable_by(|&x, &y| vid(x, self).cmp(&vid(y, self)).then(x.cmp(&y)));
+        let mut start = 0;
+        while start < corners.len() {
+            let id = vid(corners[start], self);
+            let end = start + corners[start..].iter().take_while(|&&c| vid(c, self) == id).count();
+            let fan = &corners[start..end];
+            // The corner with the highest triangle index; any active edge at the vertex (edge
+            // j leaves vertex j, edge j + 2 arrives at it); colinear edges to different ends.
+            let top = fan.iter().copied().max().unwrap_or(0);
+            let any_edge = fan.iter().any(|&c| {
+                let (u, j) = (c as usize / 3, c as usize % 3);
+                self.active[u] & (1 << j | 1 << ((j + 2) % 3)) != 0
+            });
+            let mut colinear = false;
+            for (a, &ca) in fan.iter().enumerate() {
+                for &cb in &fan[a..] {
+                    for ea in [1, 2] {
+                        for eb in [1, 2] {
+                            let (ua, ja) = (ca as usize / 3, ca as usize % 3);
+                            let (ub, jb) = (cb as usize / 3, cb as usize % 3);
+                            let (fa, fb) = ((ja + ea) % 3, (jb + eb) % 3);
+                            if self.vid[ua][fa] == self.vid[ub][fb] {
+                                continue;
+                            }
+                            let p = self.v[ua][ja];
+                            let (da, db) = (self.v[ua][fa] - p, self.v[ub][fb] - p);
+                            let c = da.dot(db) / (da.norm() * db.norm());
+                            colinear |= c.abs() > cos_smooth;
+                        }
+                    }
+                }
+            }
+            if any_edge && !colinear {
+                let (t, j) = (top as usize / 3, top as usize % 3);
+                self.active[t] |= 1 << (3 + j);
+            }
+            start = end;
+        }
     }
 
     /// Vertex welding: corners sorted by x; each takes the id of an earlier corner (in that order)
@@ -373,6 +437,14 @@ impl<const T: usize> TriMesh<T> {
     /// Smallest concave radius of curvature inside a patch [m] (∞ if none) and where.
     pub fn concave_radius(&self) -> (f64, usize, usize) {
         self.concave_radius
+    }
+    /// Whether edge k of triangle t is active in LIGGGHTS' sense ([`super::EdgeContacts`]).
+    pub fn edge_active(&self, t: usize, k: usize) -> bool {
+        self.active[t] & (1 << k) != 0
+    }
+    /// Whether vertex k of triangle t is active in LIGGGHTS' sense ([`super::EdgeContacts`]).
+    pub fn vertex_active(&self, t: usize, k: usize) -> bool {
+        self.active[t] & (1 << (3 + k)) != 0
     }
     /// Whether triangle t has welded vertex `id`.
     #[inline(always)]
