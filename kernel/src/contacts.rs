@@ -1,5 +1,5 @@
 //! Contact tables with per-contact history: ball–ball pairs (the neighbour list, whose entries
-//! carry the history of the contacts among them) and the three wall slots of every ball.
+//! carry the history of the contacts among them) and the [`WALL_SLOTS`] wall slots of every ball.
 
 use crate::collisions::CollisionAccumulator;
 use crate::law::lanes::{F4, V4};
@@ -73,20 +73,27 @@ impl<H: Copy + Default, const C: usize> Default for PairTable<H, C> {
     }
 }
 
-/// The wall contacts of every ball: slot k of ball i is its contact with `Wall::ALL[k]`.
+/// Wall slots per ball: the analytic wall uses the first three (slot k: `Wall::ALL[k]`), a mesh
+/// wall all four (one de-duplicated mesh contact each: a 10 mm ball in the curved end of the
+/// 64-segment stadium with LIGGGHTS' per-facet rule touches four facets). Four is what the open
+/// contacts' `(ball << 2) | slot` encoding holds.
+pub const WALL_SLOTS: usize = 4;
+
+/// The wall contacts of every ball: slot k of ball i is its contact with `Wall::ALL[k]` (analytic
+/// wall), or one mesh contact (mesh wall).
 #[derive(Clone, Copy, Debug)]
 pub struct WallTable<H: Copy, const N: usize> {
-    pub active: [[bool; 3]; N],
-    pub history: [[H; 3]; N],
-    pub collision: [[CollisionAccumulator; 3]; N],
+    pub active: [[bool; WALL_SLOTS]; N],
+    pub history: [[H; WALL_SLOTS]; N],
+    pub collision: [[CollisionAccumulator; WALL_SLOTS]; N],
 }
 
 impl<H: Copy + Default, const N: usize> WallTable<H, N> {
     pub fn new() -> Self {
         WallTable {
-            active: [[false; 3]; N],
-            history: [[H::default(); 3]; N],
-            collision: [[CollisionAccumulator::default(); 3]; N],
+            active: [[false; WALL_SLOTS]; N],
+            history: [[H::default(); WALL_SLOTS]; N],
+            collision: [[CollisionAccumulator::default(); WALL_SLOTS]; N],
         }
     }
 }

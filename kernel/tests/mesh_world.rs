@@ -268,23 +268,74 @@ fn a_mesh_world_resumed_from_a_snapshot_is_bit_identical() {
     });
 }
 
+/// A stadium mesh of `segments` per semicircle with LIGGGHTS' coplanar patches (every facet of
+/// the curved end its own patch), leaked, its grid reaching 1.2 R.
+fn coplanar(segments: usize) -> &'static dyn WallMesh {
+    let opts = MeshOptions { smooth_angle_rad: MeshOptions::LIGGGHTS_COPLANAR_RAD, ..MeshOptions::new(1.2 * R_BALL) };
+    match segments {
+        64 => Box::leak(Box::new(MeshWall::<524, 4096, 131072>::from_mesh(stadium(&JAR, 64, &opts).unwrap(), &opts).unwrap())),
+        256 => Box::leak(Box::new(MeshWall::<2060, 4096, 524288>::from_mesh(stadium(&JAR, 256, &opts).unwrap(), &opts).unwrap())),
+        _ => unreachable!(),
+    }
+}
+
+/// A ball 20 µm from the back face and from the curved end at its apex (y = 0, a vertex of the
+/// end), thrown into that corner at `speed` m/s along −x and along −z.
+fn into_the_corner(speed: f64) -> BallInit {
+    let gap = 2e-5;
+    let p = Vec3::new(-HALF_L - (R_JAR - R_BALL - gap), 0.0, -HALF_D + R_BALL + gap);
+    ball(p, Vec3::new(-speed, 0.0, -speed), Vec3::ZERO)
+}
+
 #[test]
 fn a_ball_touching_more_patches_than_slots_is_a_step_error() {
     big_stack(|| {
         // LIGGGHTS' coplanar patches on 256 segments: every facet of the curved end its own
         // patch, 0.25 mm wide. A ball driven at 1.5 m/s into the corner of the back face and the
-        // curved end overlaps the face and three or more facets: more than its three slots.
-        let opts = MeshOptions { smooth_angle_rad: MeshOptions::LIGGGHTS_COPLANAR_RAD, ..MeshOptions::new(1.2 * R_BALL) };
-        let m: &'static dyn WallMesh =
-            Box::leak(Box::new(MeshWall::<2060, 4096, 524288>::from_mesh(stadium(&JAR, 256, &opts).unwrap(), &opts).unwrap()));
-        let gap = 2e-5;
-        let p = Vec3::new(-HALF_L - (R_JAR - R_BALL - gap), 0.0, -HALF_D + R_BALL + gap);
-        let mut w = world(cfg(Vec3::ZERO), Some((m, HistoryCarry::WithinPatch)), &[ball(p, Vec3::new(-1.5, 0.0, -1.5), Vec3::ZERO)]);
+        // curved end overlaps the face and four or more facets: more than its four slots.
+        let mut w = world(cfg(Vec3::ZERO), Some((coplanar(256), HistoryCarry::WithinPatch)), &[into_the_corner(1.5)]);
         let e = (0..2000).find_map(|_| w.step().err()).expect("the step must refuse");
         match e {
-            millstone_kernel::StepError::WallContacts { ball: 0, found, capacity: 3, .. } => assert!(found > 3),
+            millstone_kernel::StepError::WallContacts { ball: 0, found, capacity: 4, .. } => assert!(found > 4),
             other => panic!("{other:?}"),
         }
         assert!(e.to_string().contains("smooth patches"), "{e}");
+    });
+}
+
+#[test]
+fn a_ball_on_four_patches_uses_four_slots_closes_the_ledger_and_resumes_bit_for_bit() {
+    big_stack(|| {
+        // LIGGGHTS' coplanar patches on the shipped 64 segments, history reset per triangle (the
+        // cross-check's facet contacts): a ball thrown at 4.2 m/s into the corner of the back
+        // face and the curved end, at a vertex of the end (y = 0), overlaps the face and three
+        // facets at once: four contacts, one slot each.
+        let m = coplanar(64);
+        let mut w = world(cfg(Vec3::ZERO), Some((m, HistoryCarry::PerTriangle)), &[into_the_corner(3.0)]);
+        let e0 = w.ledger().now.total();
+        let mut at_four = None;
+        for k in 0..3000 {
+            w.step().unwrap();
+            let open = w.counters().open_ball_wall;
+            assert!(open <= 4, "step {k}: {open} open wall contacts");
+            if open == 4 && at_four.is_none() {
+                let mut tape = Tape::default();
+                w.visit_state(&mut tape).unwrap();
+                at_four = Some((k, tape));
+            }
+        }
+        let (k4, mut tape) = at_four.expect("four wall contacts at once");
+        // No jar work: what the ball had is stored, dissipated or the tangential springs' term.
+        let l = w.ledger();
+        assert!(l.total.dissipated() > 0.1 * e0, "dissipated {:e} J of {e0:e} J", l.total.dissipated());
+        assert!(l.residual().abs() < 1e-3 * e0, "residual {:e} J of {e0:e} J", l.residual());
+        // Resumed from the state with four open contacts (their keys and histories): the same bits.
+        let mut resumed = world(cfg(Vec3::ZERO), Some((m, HistoryCarry::PerTriangle)), &[]);
+        tape.read = Some(0);
+        resumed.visit_state(&mut tape).unwrap();
+        assert_eq!(tape.read, Some(tape.values.len()));
+        resumed.run(3000 - 1 - k4 as u64).unwrap();
+        assert_eq!(resumed.state_hash(), w.state_hash());
+        assert_eq!(resumed.collisions(), w.collisions());
     });
 }

@@ -14,8 +14,9 @@ use millstone_kernel::snapshot::StateVisitor;
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"MSTNCKPT";
-/// Bump when the layout or the set of visited values changes.
-pub const FORMAT_VERSION: u32 = 2;
+/// Bump when the layout or the set of visited values changes. 3: a mesh wall's four wall slots
+/// per ball (2 had three; an analytic world's values are the same).
+pub const FORMAT_VERSION: u32 = 3;
 
 /// What the lab keeps besides the kernel state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

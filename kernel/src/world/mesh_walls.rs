@@ -3,15 +3,16 @@
 //! [`World::wall_tests`], so the wall laws, the ledger pass, the jar's force and Eq. (24) torque
 //! and the collision counting are the analytic wall's, unchanged.
 //!
-//! **Slots.** A ball has three wall slots (the analytic wall's, [`crate::contacts::WallTable`]).
+//! **Slots.** A ball has four wall slots ([`crate::contacts::WALL_SLOTS`]; the analytic wall uses three).
 //! With a mesh, a slot holds one de-duplicated mesh contact (one per smooth patch, module
 //! [`crate::mesh::contact`]) and stores its history key: the patch, or the triangle when the
 //! history is reset per triangle ([`HistoryCarry`]). From one step to the next a contact keeps its
 //! slot (its tangential history and its collision accumulator) while its key is found again; a
 //! key no longer found ends the contact (its collision is counted); a new key takes the lowest
 //! free slot, the new contacts taken in increasing key order. The open contacts of a ball are
-//! emitted in slot order, balls in index order. A ball touching more than three patches at once
-//! is an error ([`StepError::WallContacts`]); the stadium's corners have two.
+//! emitted in slot order, balls in index order. A ball touching more than four patches at once
+//! is an error ([`StepError::WallContacts`]); the stadium's corners have two, a 10 mm ball in the
+//! curved end with LIGGGHTS' per-facet rule up to four.
 //!
 //! **Per-ball triangle lists** (a Verlet list of the wall). Each ball keeps the triangles within
 //! r + s of where it was, in the jar frame, when the list was built, s = min(¼ × skin fraction ×
@@ -44,7 +45,10 @@ const OVERFLOW: u8 = u8::MAX;
 /// (shorter lists against more rebuilds; docs/mesh.md).
 const LIST_SKIN: f64 = 0.25;
 /// Wall slots per ball.
-const SLOTS: usize = 3;
+const SLOTS: usize = crate::contacts::WALL_SLOTS;
+/// Contacts a query may find before the de-duplication across patches drops the covered edge
+/// and vertex ones: its output holds them all, so that the count it returns is exact.
+const QUERY: usize = 4 * SLOTS;
 
 /// A world's mesh wall and its per-ball state.
 pub(super) struct MeshWalls<const N: usize> {
@@ -148,7 +152,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let stale = ms.stale;
         ms.stale = false;
         let mut open = 0usize;
-        let mut out = [MeshContact::NONE; SLOTS + 1];
+        let mut out = [MeshContact::NONE; QUERY];
         let x4 = [F4::splat(x_jar.x), F4::splat(x_jar.y), F4::splat(x_jar.z)];
         let skin2 = F4::splat(skin * skin);
         let mut a = 0usize;
@@ -169,7 +173,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let moved2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                 let clear = moved2.cmp_lt(lane(&ms.clear2)) & moved2.cmp_le(skin2);
                 let act = &w.active[a..a + LANES];
-                let open_before = arr4(|l| (act[l][0] | act[l][1] | act[l][2]) as u32);
+                let open_before = arr4(|l| (act[l][0] | act[l][1] | act[l][2] | act[l][3]) as u32);
                 busy = !(clear.move_mask() as u32) & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
             }
             while busy != 0 {
@@ -195,7 +199,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let len = ms.len[i];
                 let act = w.active[i];
                 // Cheap reject: still clear of the whole mesh (an empty list is clear for the skin).
-                if moved2 < ms.clear2[i] && !(act[0] | act[1] | act[2]) {
+                if moved2 < ms.clear2[i] && !(act[0] | act[1] | act[2] | act[3]) {
                     continue;
                 }
                 let found = if len == OVERFLOW || skin == 0.0 {
@@ -205,7 +209,12 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     // the head of the sorted list.
                     let reach = ((ri + sqrt(moved2)) as f32) * (1.0 + 2.4e-7);
                     let l = len as usize;
-                    mesh.contacts_listed(&ms.list[i][..l], &ms.lower[i][..l], reach, p, ri, &mut out)
+                    let lower = &ms.lower[i][..l];
+                    let mut head = 0;
+                    while head < l && lower[head] < reach {
+                        head += 1;
+                    }
+                    mesh.contacts_among(&ms.list[i][..head], p, ri, &mut out)
                 };
                 // The common case: one contact, kept in the slot that holds its key, no other
                 // slot open (what the general path below does then, without its searches).

@@ -25,7 +25,7 @@ pub use collision_log::LoggedRunError;
 
 use crate::collision_log::CollisionLog;
 use crate::collisions::CollisionStats;
-use crate::contacts::{PairTable, ScratchX4, WallTable};
+use crate::contacts::{PairTable, ScratchX4, WallTable, WALL_SLOTS};
 use crate::error::{CommandError, ConfigError, StepError};
 use crate::detect;
 use crate::fill;
@@ -70,12 +70,12 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     /// The pair laws' block buffers, one per half.
     pair_blocks: [ball_ball::PairBlock<L::History>; 2],
     /// Open wall contacts of this step, in ball then slot order: (ball << 2) | slot, and what
-    /// the ledger pass needs of each (3 per ball at most, stored flat).
-    wall_open: [[u32; 3]; N],
+    /// the ledger pass needs of each ([`WALL_SLOTS`] per ball at most, stored flat).
+    wall_open: [[u32; WALL_SLOTS]; N],
     wall_scratch: [ScratchX4; N],
     /// Overlap and normal of the open wall contacts of this step (the wall tests' output).
-    wall_delta: [[f64; 3]; N],
-    wall_normal: [[Vec3; 3]; N],
+    wall_delta: [[f64; WALL_SLOTS]; N],
+    wall_normal: [[Vec3; WALL_SLOTS]; N],
     n_wall_open: usize,
     walls: WallTable<L::History, N>,
     /// The triangle-mesh wall, if any (it replaces the analytic walls), and its per-ball state.
@@ -138,10 +138,10 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             pair_scratch: [ScratchX4::default(); C],
             pair_out: [ball_ball::PairOut::default(); C],
             pair_blocks: [ball_ball::PairBlock::new(), ball_ball::PairBlock::new()],
-            wall_open: [[0; 3]; N],
+            wall_open: [[0; WALL_SLOTS]; N],
             wall_scratch: [ScratchX4::default(); N],
-            wall_delta: [[0.0; 3]; N],
-            wall_normal: [[Vec3::ZERO; 3]; N],
+            wall_delta: [[0.0; WALL_SLOTS]; N],
+            wall_normal: [[Vec3::ZERO; WALL_SLOTS]; N],
             n_wall_open: 0,
             walls: WallTable::new(),
             mesh: mesh_walls::MeshWalls::new(),
@@ -368,7 +368,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             }
         }
         for i in 0..self.balls.len {
-            for slot in 0..3 {
+            for slot in 0..WALL_SLOTS {
                 if self.walls.active[i][slot] {
                     c.ball_wall.record(&self.walls.collision[i][slot], self.step);
                 }

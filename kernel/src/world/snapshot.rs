@@ -1,6 +1,8 @@
 //! Save and restore the complete dynamic state through one visitor.
 
 use super::World;
+use crate::contacts::WALL_SLOTS;
+use crate::jar::Wall;
 use crate::law::ContactLaw;
 use crate::snapshot::{SnapshotError, StateVisitor, Visit};
 
@@ -92,10 +94,12 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         }
         self.needs_rebuild = true;
 
-        // Wall contacts.
+        // Wall contacts: the slots the wall uses (the analytic wall's three, a mesh's four), so
+        // an analytic world's layout is the one it had with three slots.
         let w = &mut self.walls;
+        let slots = if self.mesh.wall.is_some() { WALL_SLOTS } else { Wall::ALL.len() };
         for i in 0..self.balls.len {
-            for slot in 0..3 {
+            for slot in 0..slots {
                 v.bool(&mut w.active[i][slot]);
                 if w.active[i][slot] {
                     w.history[i][slot].visit(v);
