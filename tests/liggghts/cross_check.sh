@@ -23,7 +23,8 @@
 #                        surface_mesh_I.h; nearest: the nearest points only)
 #     --reuse-liggghts DIR  take the LIGGGHTS runs from an earlier work folder DIR (its set-up
 #                        files and physics.in must be byte-identical to these, checked; the
-#                        LIGGGHTS side depends on neither millstone's wall nor its preset)
+#                        LIGGGHTS side depends on neither millstone's wall nor its preset);
+#                        a seed not in DIR is run
 #     --window "T0 T1"   the measured window, seconds after the jar starts (default "0.1 0.5")
 #     --settle S         settling with the jar at rest (default 0.1, as the set-up)
 #     --jobs J           runs at a time (default 2)
@@ -140,7 +141,7 @@ one() {
     local code="$1" c="$2" s="$3"
     read -r n pack d e mu mur rpm skin binsz <<<"$(args_of "$c")"
     local tag="${c}_s${s}"
-    if [ "$code" = liggghts ] && [ -n "$reuse" ]; then
+    if [ "$code" = liggghts ] && [ -n "$reuse" ] && [ -f "$reuse/lig_$tag.log" ]; then
         for f in "lig_$tag.log" "lig_$tag.out" "pair_$tag.dump" "wall_$tag.dump"; do
             cp "$reuse/$f" "$work/$f" || { echo "cross_check: --reuse-liggghts: no $reuse/$f" >&2; return 1; }
         done
@@ -229,7 +230,7 @@ done
     [ "$wall" = mesh ] && mesh_args=" --mesh-angle $mesh_angle --mesh-history $mesh_history --mesh-edges $mesh_edges"
     echo "# command: bash tests/liggghts/cross_check.sh --seeds $seeds --cases \"$cases\" --preset $preset --wall $wall$mesh_args --window \"$window\"${reuse:+ --reuse-liggghts $reuse}"
     if [ "$wall" = mesh ]; then echo "# mesh: $mesh (mesh_smooth_angle_deg $mesh_angle, mesh_history $mesh_history, mesh_edges $mesh_edges)"; fi
-    if [ -n "$reuse" ]; then echo "# LIGGGHTS runs reused from $reuse (inputs byte-identical, checked)"; fi
+    if [ -n "$reuse" ]; then echo "# LIGGGHTS runs reused from $reuse where it has them (inputs byte-identical, checked), the others run"; fi
     if [ -n "$failed" ]; then echo "# not analysed, a run failed: $failed"; fi
     echo "# machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg); $elapsed s wall for all runs ($jobs at a time)"
     echo "# millstone $version; $( (cd "$work" && liggghts -h 2>/dev/null || true) | grep -m1 -o 'LIGGGHTS-PUBLIC [0-9.]*')"
