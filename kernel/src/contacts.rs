@@ -74,10 +74,24 @@ impl<H: Copy + Default, const C: usize> Default for PairTable<H, C> {
 }
 
 /// Wall slots per ball: the analytic wall uses the first three (slot k: `Wall::ALL[k]`), a mesh
-/// wall all four (one de-duplicated mesh contact each: a 10 mm ball in the curved end of the
-/// 64-segment stadium with LIGGGHTS' per-facet rule touches four facets). Four is what the open
-/// contacts' `(ball << 2) | slot` encoding holds.
-pub const WALL_SLOTS: usize = 4;
+/// wall up to all eight (one de-duplicated mesh contact each: in case lc on the 64-segment
+/// stadium with LIGGGHTS' per-facet rule a 10 mm ball touches up to five patches at once, a face
+/// and four facets of the curved end). The open contacts are keyed [`wall_key`].
+pub const WALL_SLOTS: usize = 8;
+/// Bits of the slot in a [`wall_key`].
+const SLOT_BITS: u32 = WALL_SLOTS.trailing_zeros();
+const _: () = assert!(1 << SLOT_BITS == WALL_SLOTS && (65_536u64 << SLOT_BITS) <= 1u64 << 32);
+
+/// Key of an open wall contact, ball `i`, slot `s`: (i << 3) | s.
+#[inline(always)]
+pub fn wall_key(i: usize, s: usize) -> u32 {
+    ((i as u32) << SLOT_BITS) | s as u32
+}
+/// The ball and the slot of a [`wall_key`].
+#[inline(always)]
+pub fn wall_key_parts(k: u32) -> (usize, usize) {
+    ((k >> SLOT_BITS) as usize, (k & (WALL_SLOTS as u32 - 1)) as usize)
+}
 
 /// The wall contacts of every ball: slot k of ball i is its contact with `Wall::ALL[k]` (analytic
 /// wall), or one mesh contact (mesh wall).

@@ -291,12 +291,12 @@ fn into_the_corner(speed: f64) -> BallInit {
 fn a_ball_touching_more_patches_than_slots_is_a_step_error() {
     big_stack(|| {
         // LIGGGHTS' coplanar patches on 256 segments: every facet of the curved end its own
-        // patch, 0.25 mm wide. A ball driven at 1.5 m/s into the corner of the back face and the
-        // curved end overlaps the face and four or more facets: more than its four slots.
-        let mut w = world(cfg(Vec3::ZERO), Some((coplanar(256), HistoryCarry::WithinPatch)), &[into_the_corner(1.5)]);
+        // patch, 0.25 mm wide. A ball thrown at 7.1 m/s into the corner of the back face and the
+        // curved end overlaps the face and eight or more facets: more than its eight slots.
+        let mut w = world(cfg(Vec3::ZERO), Some((coplanar(256), HistoryCarry::WithinPatch)), &[into_the_corner(5.0)]);
         let e = (0..2000).find_map(|_| w.step().err()).expect("the step must refuse");
         match e {
-            millstone_kernel::StepError::WallContacts { ball: 0, found, capacity: 4, .. } => assert!(found > 4),
+            millstone_kernel::StepError::WallContacts { ball: 0, found, capacity: 8, .. } => assert!(found > 8, "{found}"),
             other => panic!("{other:?}"),
         }
         assert!(e.to_string().contains("smooth patches"), "{e}");

@@ -14,9 +14,9 @@ use millstone_kernel::snapshot::StateVisitor;
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"MSTNCKPT";
-/// Bump when the layout or the set of visited values changes. 3: a mesh wall's four wall slots
-/// per ball (2 had three; an analytic world's values are the same).
-pub const FORMAT_VERSION: u32 = 3;
+/// Bump when the layout or the set of visited values changes. 4: a mesh wall's eight wall slots
+/// per ball (3 had four, 2 three; an analytic world's values are the same in all three).
+pub const FORMAT_VERSION: u32 = 4;
 
 /// What the lab keeps besides the kernel state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -87,16 +87,16 @@ fn bad_checkpoints_are_refused() {
         std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
         let e = millstone_lab::checkpoint::load(&cut, None).err().unwrap().to_string();
         assert!(e.contains("cut.bin") && e.contains("checksum"), "{e}");
-        // Another version of the format: the one before (three wall slots per ball).
+        // Another version of the format: the one before (four wall slots per ball).
         let mut v = bytes.clone();
-        v[8] = 2;
+        v[8] = 3;
         let n = v.len();
         let sum = millstone_lab::scenario::fnv1a(&v[..n - 8]);
         v[n - 8..].copy_from_slice(&sum.to_le_bytes());
         let ver = dir.join("ver.bin");
         std::fs::write(&ver, &v).unwrap();
         let e = millstone_lab::checkpoint::load(&ver, None).err().unwrap().to_string();
-        assert!(e.contains("ver.bin") && e.contains("`format_version` = 2: expected 3"), "{e}");
+        assert!(e.contains("ver.bin") && e.contains("`format_version` = 3: expected 4"), "{e}");
         // Not a checkpoint at all.
         let e = millstone_lab::checkpoint::load(&scen, None).err().unwrap().to_string();
         assert!(e.contains("not a millstone checkpoint"), "{e}");

@@ -4,6 +4,7 @@
 
 use super::lanes_io::{gather, live_mask, scratch_x4, LaneSum, LaneSumV};
 use super::World;
+use crate::contacts::{wall_key, wall_key_parts};
 use crate::error::StepError;
 use crate::law::lanes::{arr4, f4, neg, KinematicsX4, F4, LANES, V4};
 use wide::CmpLt;
@@ -74,7 +75,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                         w.history[i][slot] = L::History::default();
                         w.collision[i][slot] = self.collision_log.open_wall(step_no, b, i, nrm[slot][l], self.jar_drift_velocity);
                     }
-                    self.wall_open.as_flattened_mut()[open] = ((i as u32) << 2) | slot as u32;
+                    self.wall_open.as_flattened_mut()[open] = wall_key(i, slot);
                     self.wall_delta.as_flattened_mut()[open] = delta;
                     self.wall_normal.as_flattened_mut()[open] = nrm[slot][l];
                     open += 1;
@@ -117,7 +118,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let live = (n_open - a).min(LANES);
             let k: [usize; LANES] = arr4(|l| a + l.min(live - 1));
             let key = arr4(|l| self.wall_open.as_flattened()[k[l]]);
-            let (ball, slot) = (arr4(|l| (key[l] >> 2) as usize), arr4(|l| (key[l] & 3) as usize));
+            let (ball, slot) = (arr4(|l| wall_key_parts(key[l]).0), arr4(|l| wall_key_parts(key[l]).1));
             let nrm = V4::from_lanes(arr4(|l| self.wall_normal.as_flattened()[k[l]]));
             let ri = f4(|l| b.radius[ball[l]]);
             let wi = gather(&b.angular_velocity, ball);

@@ -4,7 +4,7 @@
 use super::lanes_io::{gather, live_mask, LaneSum};
 use super::World;
 use crate::collisions::CollisionAccumulator;
-use crate::contacts::{key_i, key_j, ScratchX4};
+use crate::contacts::{key_i, key_j, wall_key_parts, ScratchX4};
 use crate::law::lanes::{arr4, neg, F4, LANES, V4};
 use crate::law::ContactLaw;
 use crate::ledger::{Channels, Flows};
@@ -53,7 +53,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         while a < n_wall {
             let live = (n_wall - a).min(LANES);
             let key = arr4(|l| self.wall_open.as_flattened()[a + l.min(live - 1)]);
-            let (ball, slot) = (arr4(|l| (key[l] >> 2) as usize), arr4(|l| (key[l] & 3) as usize));
+            let (ball, slot) = (arr4(|l| wall_key_parts(key[l]).0), arr4(|l| wall_key_parts(key[l]).1));
             let sc = &self.wall_scratch[a / LANES];
             let wi = gather(mw, ball);
             let v_rel = gather(mv, ball).sub(uu).sub(wi.scale(sc.lever_i).cross(sc.normal));

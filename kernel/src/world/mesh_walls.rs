@@ -3,16 +3,16 @@
 //! [`World::wall_tests`], so the wall laws, the ledger pass, the jar's force and Eq. (24) torque
 //! and the collision counting are the analytic wall's, unchanged.
 //!
-//! **Slots.** A ball has four wall slots ([`crate::contacts::WALL_SLOTS`]; the analytic wall uses three).
+//! **Slots.** A ball has eight wall slots ([`crate::contacts::WALL_SLOTS`]; the analytic wall uses three).
 //! With a mesh, a slot holds one de-duplicated mesh contact (one per smooth patch, module
 //! [`crate::mesh::contact`]) and stores its history key: the patch, or the triangle when the
 //! history is reset per triangle ([`HistoryCarry`]). From one step to the next a contact keeps its
 //! slot (its tangential history and its collision accumulator) while its key is found again; a
 //! key no longer found ends the contact (its collision is counted); a new key takes the lowest
 //! free slot, the new contacts taken in increasing key order. The open contacts of a ball are
-//! emitted in slot order, balls in index order. A ball touching more than four patches at once
+//! emitted in slot order, balls in index order. A ball touching more than eight patches at once
 //! is an error ([`StepError::WallContacts`]); the stadium's corners have two, a 10 mm ball in the
-//! curved end with LIGGGHTS' per-facet rule up to four.
+//! curved end with LIGGGHTS' per-facet rule up to five (case lc).
 //!
 //! **Per-ball triangle lists** (a Verlet list of the wall). Each ball keeps the triangles within
 //! r + s of where it was, in the jar frame, when the list was built, s = min(¼ × skin fraction ×
@@ -29,6 +29,7 @@
 use super::World;
 use crate::law::lanes::{arr4, F4, LANES};
 use wide::{CmpLe, CmpLt};
+use crate::contacts::wall_key;
 use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
 use crate::ledger::Channels;
@@ -48,7 +49,7 @@ const LIST_SKIN: f64 = 0.25;
 const SLOTS: usize = crate::contacts::WALL_SLOTS;
 /// Contacts a query may find before the de-duplication across patches drops the covered edge
 /// and vertex ones: its output holds them all, so that the count it returns is exact.
-const QUERY: usize = 4 * SLOTS;
+const QUERY: usize = 2 * SLOTS;
 
 /// A world's mesh wall and its per-ball state.
 pub(super) struct MeshWalls<const N: usize> {
@@ -173,7 +174,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let moved2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                 let clear = moved2.cmp_lt(lane(&ms.clear2)) & moved2.cmp_le(skin2);
                 let act = &w.active[a..a + LANES];
-                let open_before = arr4(|l| (act[l][0] | act[l][1] | act[l][2] | act[l][3]) as u32);
+                let open_before = arr4(|l| (act[l] != [false; SLOTS]) as u32);
                 busy = !(clear.move_mask() as u32) & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
             }
             while busy != 0 {
@@ -199,7 +200,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let len = ms.len[i];
                 let act = w.active[i];
                 // Cheap reject: still clear of the whole mesh (an empty list is clear for the skin).
-                if moved2 < ms.clear2[i] && !(act[0] | act[1] | act[2] | act[3]) {
+                if moved2 < ms.clear2[i] && act == [false; SLOTS] {
                     continue;
                 }
                 let found = if len == OVERFLOW || skin == 0.0 {
@@ -220,13 +221,15 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 // slot open (what the general path below does then, without its searches).
                 if found == 1 {
                     let (c, k) = (&out[0], out[0].history_key(carry));
-                    let only = |s: usize| act[s] && ms.key[i][s] == k && (0..SLOTS).all(|u| u == s || !act[u]);
-                    if let Some(s) = (0..SLOTS).find(|&s| only(s)) {
+                    // The open slots as the bytes of one word: exactly one open, slot s.
+                    let bytes = u64::from_le_bytes(act.map(u8::from));
+                    let s = (bytes.trailing_zeros() / 8) as usize;
+                    if bytes.is_power_of_two() && ms.key[i][s] == k {
                         let delta = ri - c.distance;
                         if !(delta < ri) {
                             return Err(StepError::Escaped { ball: i, step: step_no });
                         }
-                        self.wall_open.as_flattened_mut()[open] = ((i as u32) << 2) | s as u32;
+                        self.wall_open.as_flattened_mut()[open] = wall_key(i, s);
                         self.wall_delta.as_flattened_mut()[open] = delta;
                         self.wall_normal.as_flattened_mut()[open] = c.normal;
                         open += 1;
@@ -271,7 +274,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 }
                 for (s, a) in at.iter().enumerate() {
                     if let Some((delta, nrm)) = *a {
-                        self.wall_open.as_flattened_mut()[open] = ((i as u32) << 2) | s as u32;
+                        self.wall_open.as_flattened_mut()[open] = wall_key(i, s);
                         self.wall_delta.as_flattened_mut()[open] = delta;
                         self.wall_normal.as_flattened_mut()[open] = nrm;
                         open += 1;

@@ -69,7 +69,7 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     pair_out: [ball_ball::PairOut; C],
     /// The pair laws' block buffers, one per half.
     pair_blocks: [ball_ball::PairBlock<L::History>; 2],
-    /// Open wall contacts of this step, in ball then slot order: (ball << 2) | slot, and what
+    /// Open wall contacts of this step, in ball then slot order ([`crate::contacts::wall_key`]), and what
     /// the ledger pass needs of each ([`WALL_SLOTS`] per ball at most, stored flat).
     wall_open: [[u32; WALL_SLOTS]; N],
     wall_scratch: [ScratchX4; N],
