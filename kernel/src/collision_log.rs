@@ -22,8 +22,10 @@ pub const LOG_CAPACITY: usize = 4096;
 pub struct FinishedCollision {
     /// Ball i (the lower index of a pair).
     pub ball: u32,
-    /// Ball j of a ball–ball collision, or the wall slot of a ball–wall one (the index into
-    /// [`crate::Wall::ALL`]: 0 back face, 1 front face, 2 side).
+    /// Ball j of a ball–ball collision, or the wall slot of a ball–wall one: on the analytic
+    /// wall the index into [`crate::Wall::ALL`] (0 back face, 1 front face, 2 side); on a mesh
+    /// wall the slot (0..[`crate::contacts::WALL_SLOTS`]) the contact held, one per patch touched
+    /// at once, lowest free first.
     pub other: u32,
     /// A ball–wall collision.
     pub wall: bool,

@@ -2,7 +2,10 @@
 //! from the kernel's collision log ([`millstone_kernel::collision_log`]).
 //!
 //! Columns: `kind` (`ball_ball`, `ball_wall`), `ball`, `other` (the second ball's index, or the
-//! wall: `back`, `front`, `side`), `phase` (where the collision ended: `settle`, `ramp`, `drive`),
+//! wall: `back`, `front`, `side` on the analytic jar; on a mesh wall (`[jar] mesh_file`) `mesh:S`,
+//! S the ball's wall slot the contact held, one per smooth patch touched at once, lowest free
+//! first: which face or facet it was is not recorded), `phase` (where the collision ended:
+//! `settle`, `ramp`, `drive`),
 //! `start_s`, `end_s` (the step of first touch and the step it was found separated, × dt, the
 //! times of series.csv's `t_s`), `duration_s`, `impact_normal_m_s` (approach speed at the contact
 //! point at the first step), `impact_tangential_m_s`, `normal_j` (E_n, normal damping),
@@ -31,18 +34,20 @@ pub struct CollisionCsv {
     dt: f64,
     settle_steps: u64,
     drive_start: u64,
+    /// The walls are a mesh: a wall collision is named by its slot.
+    mesh: bool,
 }
 
 impl CollisionCsv {
-    /// Creates (truncates) `path` and writes the header.
-    pub fn create(path: &Path, dt: f64, settle_steps: u64, drive_start: u64) -> Result<CollisionCsv, LabError> {
+    /// Creates (truncates) `path` and writes the header; `mesh`: the run's walls are a mesh.
+    pub fn create(path: &Path, dt: f64, settle_steps: u64, drive_start: u64, mesh: bool) -> Result<CollisionCsv, LabError> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(io(dir))?;
         }
         let f = std::fs::File::create(path).map_err(io(path))?;
         let mut out = std::io::BufWriter::new(f);
         out.write_all(HEADER.as_bytes()).map_err(io(path))?;
-        Ok(CollisionCsv { path: path.to_path_buf(), out, pending: Vec::new(), rows: 0, dt, settle_steps, drive_start })
+        Ok(CollisionCsv { path: path.to_path_buf(), out, pending: Vec::new(), rows: 0, dt, settle_steps, drive_start, mesh })
     }
 
     /// Rows written so far.
@@ -59,7 +64,11 @@ impl CollisionCsv {
         use std::fmt::Write as _;
         let mut text = String::with_capacity(160 * self.pending.len());
         for r in self.pending.drain(..) {
-            let other = if r.wall { WALLS.get(r.other as usize).copied().unwrap_or("?").to_string() } else { r.other.to_string() };
+            let other = match (r.wall, self.mesh) {
+                (true, true) => format!("mesh:{}", r.other),
+                (true, false) => WALLS.get(r.other as usize).copied().unwrap_or("?").to_string(),
+                (false, _) => r.other.to_string(),
+            };
             let phase = if r.end_step > self.drive_start {
                 "drive"
             } else if r.end_step > self.settle_steps {
@@ -92,5 +101,35 @@ impl CollisionCsv {
     pub fn finish(&mut self) -> Result<(), LabError> {
         self.write_pending()?;
         self.out.flush().map_err(io(&self.path))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wall_row(slot: u32) -> FinishedCollision {
+        FinishedCollision { ball: 5, other: slot, wall: true, start_step: 10, end_step: 20, ..FinishedCollision::default() }
+    }
+
+    /// The `other` column of each row written for these records.
+    fn others(mesh: bool, records: &[FinishedCollision]) -> Vec<String> {
+        let path = std::env::temp_dir().join(format!("millstone_collisions_csv_{}_{mesh}.csv", std::process::id()));
+        let mut c = CollisionCsv::create(&path, 1e-6, 0, 0, mesh).unwrap();
+        c.pending.extend_from_slice(records);
+        c.finish().unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        text.lines().skip(1).map(|l| l.split(',').nth(2).unwrap().to_string()).collect()
+    }
+
+    #[test]
+    fn walls_are_named_by_what_they_are() {
+        let ball = FinishedCollision { ball: 1, other: 7, ..FinishedCollision::default() };
+        let rows = [wall_row(0), wall_row(2), wall_row(3), wall_row(7), ball];
+        // Analytic jar: its three walls by name (a slot beyond them cannot occur: `?`).
+        assert_eq!(others(false, &rows), ["back", "side", "?", "?", "7"]);
+        // Mesh: the slot, whatever its index; a ball by its index.
+        assert_eq!(others(true, &rows), ["mesh:0", "mesh:2", "mesh:3", "mesh:7", "7"]);
     }
 }

@@ -108,7 +108,7 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
 
     let mut collisions = match &opts.collisions {
         Some(_) if resumed => return Err(no_collisions_on_resume()),
-        Some(p) => Some(crate::collisions_csv::CollisionCsv::create(p, dt, run.settle_steps, run.drive_start())?),
+        Some(p) => Some(crate::collisions_csv::CollisionCsv::create(p, dt, run.settle_steps, run.drive_start(), run.world.mesh().is_some())?),
         None => None,
     };
 

@@ -120,3 +120,27 @@ fn a_run_on_the_shipped_mesh_closes_its_ledger() {
     assert!(wall > 10, "ball-wall collisions {wall}");
     assert!(work > 0.0 && residual.abs() < 2e-3 * work, "residual {residual:e} of W_jar {work:e} J");
 }
+
+/// `--collisions` on a mesh: a wall collision is named by the slot it held (`mesh:S`), not by the
+/// analytic jar's walls.
+#[test]
+fn collisions_csv_names_mesh_walls_by_slot() {
+    let d = tmp("mesh_collisions");
+    let p = scenario(&d, &format!("mesh_file = \"{SHIPPED}\"\nmesh_history = \"reset\""), 0.01);
+    let csv = d.join("collisions.csv");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_millstone"))
+        .arg("run")
+        .arg(&p)
+        .arg("--out")
+        .arg(d.join("out"))
+        .arg("--collisions")
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let walls: Vec<&str> = text.lines().skip(1).filter(|l| l.starts_with("ball_wall,")).map(|l| l.split(',').nth(2).unwrap()).collect();
+    assert!(walls.len() > 10, "{} wall collisions", walls.len());
+    let slot = |o: &str| o.strip_prefix("mesh:").and_then(|s| s.parse::<usize>().ok());
+    assert!(walls.iter().all(|o| slot(o).is_some_and(|s| s < millstone_kernel::contacts::WALL_SLOTS)), "{walls:?}");
+}
