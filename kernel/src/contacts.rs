@@ -75,8 +75,8 @@ impl<H: Copy + Default, const C: usize> Default for PairTable<H, C> {
 
 /// Wall slots per ball: the analytic wall uses the first three (slot k: `Wall::ALL[k]`), a mesh
 /// wall up to all eight (one de-duplicated mesh contact each: in case lc on the 64-segment
-/// stadium with LIGGGHTS' per-facet rule a 10 mm ball touches up to five patches at once, a face
-/// and four facets of the curved end). The open contacts are keyed [`wall_key`].
+/// stadium with LIGGGHTS' per-facet rule a 10 mm ball touches five patches at once in a hard
+/// impact: with four slots two of three seeds stopped). The open contacts are keyed [`wall_key`].
 pub const WALL_SLOTS: usize = 8;
 /// Bits of the slot in a [`wall_key`].
 const SLOT_BITS: u32 = WALL_SLOTS.trailing_zeros();

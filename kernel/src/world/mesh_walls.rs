@@ -12,7 +12,7 @@
 //! free slot, the new contacts taken in increasing key order. The open contacts of a ball are
 //! emitted in slot order, balls in index order. A ball touching more than eight patches at once
 //! is an error ([`StepError::WallContacts`]); the stadium's corners have two, a 10 mm ball in the
-//! curved end with LIGGGHTS' per-facet rule up to five (case lc).
+//! curved end with LIGGGHTS' per-facet rule five (case lc).
 //!
 //! **Per-ball triangle lists** (a Verlet list of the wall). Each ball keeps the triangles within
 //! r + s of where it was, in the jar frame, when the list was built, s = min(¼ × skin fraction ×
