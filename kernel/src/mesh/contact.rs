@@ -200,19 +200,6 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
         self.query::<false, _>(cand, centre, radius, out)
     }
 
-    /// The world's query: [`MeshWall::contacts_among`] over the head of a per-ball list from
-    /// [`MeshWall::near_triangles`] sorted by its lower bounds, the entries whose bound is
-    /// below `cut`, into the world's four contacts (its three slots and one to see an
-    /// overflow). The same contacts, bit for bit.
-    #[inline]
-    pub fn contacts_listed(&self, list: &[u32], lower: &[f32], cut: f32, centre: Vec3, radius: f64, out: &mut [MeshContact; 4]) -> usize {
-        let mut k = 0;
-        while k < lower.len() && lower[k] < cut {
-            k += 1;
-        }
-        self.query::<false, _>(&list[..k], centre, radius, out)
-    }
-
     /// The query over `cand`; `F32_FIRST`: the f32 rejection before the exact edge test (worth
     /// it over a grid cell, most of whose triangles are far; not over a per-ball list, whose
     /// triangles that pass the plane test mostly touch). The same contacts either way (the f32

@@ -43,8 +43,6 @@ pub trait WallMesh: Sync {
     fn contacts(&self, centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize;
     /// [`MeshWall::contacts_among`].
     fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize;
-    /// [`MeshWall::contacts_listed`].
-    fn contacts_listed(&self, list: &[u32], lower: &[f32], cut: f32, centre: Vec3, radius: f64, out: &mut [MeshContact; 4]) -> usize;
     /// [`MeshWall::near_triangles`].
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)>;
     /// The largest ball radius (plus skin) the grid answers for [m].
@@ -63,10 +61,6 @@ impl<const T: usize, const G: usize, const R: usize> WallMesh for MeshWall<T, G,
     #[inline]
     fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
         MeshWall::contacts_among(self, cand, centre, radius, out)
-    }
-    #[inline]
-    fn contacts_listed(&self, list: &[u32], lower: &[f32], cut: f32, centre: Vec3, radius: f64, out: &mut [MeshContact; 4]) -> usize {
-        MeshWall::contacts_listed(self, list, lower, cut, centre, radius, out)
     }
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)> {
         MeshWall::near_triangles(self, centre, reach, out, lower)
