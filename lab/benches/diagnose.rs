@@ -46,6 +46,8 @@ fn profile(name: &str, r: &Report, cpu_s: f64) {
     for c in &r.candidates {
         sims += c.evaluations;
         eprintln!("  {:<22} {:>4} simulations of the fit runs, {:>6.1} s, {} starts: {}", c.cause, c.evaluations, c.wall_time_s, c.starts, c.note);
+        let by: Vec<String> = c.evaluations_by_stage.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        eprintln!("  {:<22} by stage: {}", "", by.join(", "));
     }
     eprintln!("  {sims} simulations of the fit runs in all (dt/2 runs count twice)");
 }

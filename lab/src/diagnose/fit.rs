@@ -27,8 +27,8 @@ pub(crate) struct Context<'a> {
     pub heldout_runs: Vec<usize>,
     /// Residuals of frames up to this time only [s] (the fits' continuation in the horizon).
     pub t_limit: f64,
-    /// Threads that simulate the fit runs of one residual evaluation side by side (1 inside
-    /// the candidates fitted in parallel; all cores for a fit that runs alone).
+    /// Threads that simulate the fit runs of one residual evaluation side by side (all cores,
+    /// also inside the candidates fitted in parallel: a form left alone keeps them busy).
     pub threads: usize,
 }
 
@@ -115,6 +115,8 @@ pub(crate) struct Fitted {
     pub levels: Vec<Level>,
     pub starts: usize,
     pub evaluations: usize,
+    /// `evaluations` by stage of the fit.
+    pub stages: Stages,
     pub wall_time_s: f64,
     pub status: String,
 }
@@ -136,8 +138,37 @@ pub(crate) struct Skipped {
     pub wall_time_s: f64,
 }
 
-/// Counts simulations.
-struct Counter(usize);
+/// Counts simulations of the fit runs (in units of one at the fit's step), by stage of the fit.
+#[derive(Default)]
+struct Counter {
+    total: usize,
+    by_stage: Stages,
+}
+
+impl Counter {
+    fn add(&mut self, stage: &'static str, k: usize) {
+        self.total += k;
+        add_stage(&mut self.by_stage, stage, k);
+    }
+}
+
+/// Simulations per stage of a fit (`scan`, `identifiability`, `lm_early`, `lm`, `bound_refit`,
+/// `phase_grids_dt`, `phase_grids_dt2`, `refit_dt2`, `gauss_newton_dt2`, `fit_and_heldout`,
+/// `refine_levels`, `refine_final`), in units of one simulation of the fit runs at the fit's step.
+pub(crate) type Stages = std::collections::BTreeMap<&'static str, usize>;
+
+pub(crate) fn add_stage(s: &mut Stages, stage: &'static str, k: usize) {
+    *s.entry(stage).or_insert(0) += k;
+}
+
+/// The sum of two stage counts.
+pub(crate) fn merge_stages(a: &Stages, b: &Stages) -> Stages {
+    let mut out = a.clone();
+    for (k, v) in b {
+        add_stage(&mut out, k, *v);
+    }
+    out
+}
 
 /// Fits one candidate on the fit runs, in the form `form` (the extension's variant; its values
 /// are ignored). `from` is the fitted `misfit`: every extension also starts from its
@@ -146,10 +177,12 @@ pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, form: Extension, from: 
     let t0 = Instant::now();
     let mut excluded: Vec<Param> = vec![];
     let mut evaluations = 0;
+    let mut stages = Stages::new();
     loop {
         let f = fit_form(ctx, cause, form, from, &excluded)?;
         let Ok(mut f) = f else { return Ok(f) };
         evaluations += f.evaluations;
+        stages = merge_stages(&stages, &f.stages);
         // A candidate with several extension parameters (air drag: quadratic and linear) takes
         // the simpler form when some of them are indistinguishable from zero and others are not:
         // those are held at 0 and the rest refitted.
@@ -167,6 +200,7 @@ pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, form: Extension, from: 
             continue;
         }
         f.evaluations = evaluations;
+        f.stages = stages;
         f.wall_time_s = t0.elapsed().as_secs_f64();
         return Ok(Ok(f));
     }
@@ -176,10 +210,15 @@ pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, form: Extension, from: 
 fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>, excluded: &[Param]) -> Result<Result<Fitted, Skipped>, DiagnoseError> {
     let t0 = Instant::now();
     let lab = ModelSpec::baseline(ctx.exp.baseline());
-    let mut n = Counter(0);
+    let mut n = Counter::default();
+    // The scan's residuals, kept for the best start's identifiability check below.
+    let scanned_res: std::cell::RefCell<Vec<(ModelSpec, Vec<f64>)>> = std::cell::RefCell::new(vec![]);
     let chi2_of = |m: &ModelSpec, n: &mut Counter| -> Result<f64, DiagnoseError> {
-        n.0 += 1;
-        Ok(ctx.residuals(m)?.iter().map(|v| v * v).sum())
+        n.add("scan", 1);
+        let r = ctx.residuals(m)?;
+        let c = r.iter().map(|v| v * v).sum();
+        scanned_res.borrow_mut().push((*m, r));
+        Ok(c)
     };
     let exts: Vec<Param> = extension_params_of(&form).into_iter().filter(|p| !excluded.contains(p)).collect();
     // Coefficients the candidate does not refit stay at the lab's values.
@@ -240,8 +279,15 @@ fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>,
     // the 0.6 of a drop's scale).
     let mut params: Vec<Param> = refitted_coefficients(cause);
     params.extend(exts.iter().copied());
-    let r0 = ctx.residuals(&start)?;
-    n.0 += 1;
+    let cached = scanned_res.borrow().iter().find(|(m, _)| *m == start).map(|(_, r)| r.clone());
+    drop(scanned_res);
+    let r0 = match cached {
+        Some(r) => r,
+        None => {
+            n.add("identifiability", 1);
+            ctx.residuals(&start)?
+        }
+    };
     let mut kept = vec![];
     let mut fixed: Vec<(Param, f64, &'static str)> = excluded.iter().map(|&p| (p, 0.0, "indistinguishable from zero (the simpler form)")).collect();
     for &p in &params {
@@ -254,7 +300,7 @@ fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>,
         let mut m = start;
         m.set(p, (v + h).clamp(lo, hi));
         let r1 = ctx.residuals(&m)?;
-        n.0 += 1;
+        n.add("identifiability", 1);
         let norm = (r0.iter().zip(&r1).map(|(a, b)| (b - a).powi(2)).sum::<f64>()).sqrt() * p.scale() / h.abs();
         let sigma_u = if norm > 0.0 { 1.0 / norm } else { f64::INFINITY };
         let reference = if exts.contains(&p) { p.scale().max(v.abs()) } else { p.scale() };
@@ -264,7 +310,7 @@ fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>,
             fixed.push((p, lab_value(&lab, p), "not determined by these runs"));
         }
     }
-    let skip = |note: String, n: &Counter| Ok(Err(Skipped { cause, note, evaluations: n.0, wall_time_s: t0.elapsed().as_secs_f64() }));
+    let skip = |note: String, n: &Counter| Ok(Err(Skipped { cause, note, evaluations: n.total, wall_time_s: t0.elapsed().as_secs_f64() }));
     if !exts.is_empty() && !exts.iter().any(|p| kept.contains(p)) {
         let keys: Vec<&str> = exts.iter().map(|p| p.key()).collect();
         return skip(format!("not identifiable in this rig: `{}` has no measurable effect on these runs", keys.join("`, `")), &n);
@@ -282,7 +328,7 @@ fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>,
     for s in &starts {
         let mut s = *s;
         hold(&mut s, &fixed);
-        let f = fit_from(ctx, &s, &kept, &mut n)?;
+        let f = fit_from(ctx, &s, &kept, &mut n, "")?;
         if best.as_ref().map(|(b, _)| f.chi2 < b.chi2).unwrap_or(true) {
             best = Some((f, s));
         }
@@ -319,10 +365,10 @@ fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>,
             base.set(p, v);
         }
         hold(&mut base, &fixed);
-        fit = fit_from(ctx, &base, &kept, &mut n)?;
+        fit = fit_from(ctx, &base, &kept, &mut n, "bound_refit")?;
     }
     let f = finish(ctx, cause, &base, kept, fit, fixed, &mut n)?;
-    Ok(Ok(Fitted { starts: starts.len(), evaluations: n.0, wall_time_s: t0.elapsed().as_secs_f64(), ..f }))
+    Ok(Ok(Fitted { starts: starts.len(), evaluations: n.total, wall_time_s: t0.elapsed().as_secs_f64(), ..f }))
 }
 
 /// The tail of a fit at `ctx`'s step, from the LM solution `fit` over `kept` on `base`: the
@@ -340,7 +386,8 @@ fn finish(
     // The residuals' autocorrelation time at the solution inflates the covariance.
     let tau = stats::pooled_autocorrelation_time(&ctx.series(&fit.residuals));
     let model = set_all(base, &kept, &fit.theta);
-    let levels = vec![phase_level(ctx, &model, &fit, ctx.settings.dt, n)?, phase_level(ctx, &model, &fit, 0.5 * ctx.settings.dt, n)?];
+    let (half_level, r_half) = phase_level_with(ctx, &model, &fit, 0.5 * ctx.settings.dt, n)?;
+    let levels = vec![phase_level(ctx, &model, &fit, ctx.settings.dt, n)?, half_level];
     // At the fit's own step the grid-phase estimate is joined by the earlier one: twice the
     // shift of a 6-iteration LM refit at dt/2 and twice the Gauss–Newton shift between the two
     // steps' residuals on the fit's own grid. The refit moves along weakly determined directions
@@ -349,10 +396,20 @@ fn finish(
     let half = Context { settings: SimSettings { dt: 0.5 * ctx.settings.dt, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
     let (scale, lower, upper) = box_of(&kept);
     let half_opt = lm::LmOptions { max_iterations: 6, ..lm::LmOptions::default() };
-    let refit = lm::fit(|theta: &[f64]| half.residuals(&set_all(base, &kept, theta)), &fit.theta, &scale, &lower, &upper, &half_opt)?;
-    n.0 += 2 * refit.evaluations;
-    let r_half = half.residuals(&model)?;
-    n.0 += 2;
+    // Its first evaluation, at the fit's θ, is the unshifted grid of the dt/2 level.
+    let mut first = Some(r_half.clone());
+    let refit = lm::fit(
+        |theta: &[f64]| match first.take().filter(|_| theta == fit.theta.as_slice()) {
+            Some(r) => Ok(r),
+            None => half.residuals(&set_all(base, &kept, theta)),
+        },
+        &fit.theta,
+        &scale,
+        &lower,
+        &upper,
+        &half_opt,
+    )?;
+    n.add("refit_dt2", 2 * (refit.evaluations - 1));
     let shift: Vec<f64> = gauss_newton_step(&fit, &r_half).iter().zip(gauss_newton_step(&fit, &fit.residuals)).map(|(a, b)| a - b).collect();
     let sigma_num: Vec<f64> = numerical_error(&fit.theta, &levels, 0)
         .iter()
@@ -360,9 +417,12 @@ fn finish(
         .zip(&shift)
         .map(|((g, (a, b)), l)| g.max(2.0 * (a - b).abs()).max(2.0 * l.abs()))
         .collect();
-    let (fit_sse, heldout_res) = fit_and_heldout(ctx, &model)?;
+    // The fit runs at the solution are the fit's last residuals; only the held-out runs are simulated.
+    let fit_sse = fit.chi2 * ctx.sigma_total.powi(2);
+    let held = Context { fit_runs: vec![], heldout_runs: ctx.heldout_runs.clone(), ..*ctx };
+    let (_, heldout_res) = fit_and_heldout(&held, &model)?;
     let heldout_sse = heldout_res.iter().map(|r| sse(r)).sum();
-    n.0 += 1;
+    n.add("heldout", 1);
     let sigma_stat: Vec<f64> = fit.sigma.iter().map(|s| s * tau.max(1.0).sqrt()).collect();
     let sigma = sigma_stat.iter().zip(&sigma_num).map(|(a, b)| (a * a + b * b).sqrt()).collect();
     Ok(Fitted {
@@ -382,7 +442,8 @@ fn finish(
         lm: fit.clone(),
         levels,
         starts: 0,
-        evaluations: n.0,
+        evaluations: n.total,
+        stages: std::mem::take(&mut n.by_stage),
         wall_time_s: 0.0,
         status: fit.status.to_string(),
     })
@@ -422,7 +483,13 @@ fn fit_and_heldout(ctx: &Context, model: &ModelSpec) -> Result<(f64, Vec<Vec<[f6
 /// The Gauss–Newton minima of `fit` (at `model`) for the fit runs simulated on the
 /// [`GRID_PHASES`] grids at step `dt`, averaged; the fit's own grid reuses its residuals.
 fn phase_level(ctx: &Context, model: &ModelSpec, fit: &lm::LmFit, dt: f64, n: &mut Counter) -> Result<Level, DiagnoseError> {
+    Ok(phase_level_with(ctx, model, fit, dt, n)?.0)
+}
+
+/// [`phase_level`], and the residuals on the unshifted grid at `dt`.
+fn phase_level_with(ctx: &Context, model: &ModelSpec, fit: &lm::LmFit, dt: f64, n: &mut Counter) -> Result<(Level, Vec<f64>), DiagnoseError> {
     let mut minima: Vec<Vec<f64>> = vec![];
+    let mut unshifted = vec![];
     for f in GRID_PHASES {
         let own = f == 0.0 && dt == ctx.settings.dt;
         let r = if own {
@@ -430,15 +497,19 @@ fn phase_level(ctx: &Context, model: &ModelSpec, fit: &lm::LmFit, dt: f64, n: &m
         } else {
             let c = Context { settings: SimSettings { dt: dt * (1.0 - f), ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
             // Simulations counted in units of one at the fit's step.
-            n.0 += (ctx.settings.dt / dt).round() as usize;
+            let stage = if dt == ctx.settings.dt { "phase_grids_dt" } else if dt == 0.5 * ctx.settings.dt { "phase_grids_dt2" } else { "refine_levels" };
+            n.add(stage, (ctx.settings.dt / dt).round() as usize);
             c.residuals(model)?
         };
         minima.push(fit.theta.iter().zip(gauss_newton_step(fit, &r)).map(|(t, s)| t + s).collect());
+        if f == 0.0 {
+            unshifted = r;
+        }
     }
     let k = minima.len() as f64;
     let mean: Vec<f64> = (0..fit.theta.len()).map(|a| minima.iter().map(|m| m[a]).sum::<f64>() / k).collect();
     let var = (0..fit.theta.len()).map(|a| minima.iter().map(|m| (m[a] - mean[a]).powi(2)).sum::<f64>() / (k - 1.0)).collect();
-    Ok(Level { dt, mean, var })
+    Ok((Level { dt, mean, var }, unshifted))
 }
 
 /// The simulation's own error in the parameters reported at level `at` of `levels` (0: the
@@ -510,7 +581,7 @@ pub(crate) const REFINE_MIN_DT_S: f64 = 2.375e-7;
 pub(crate) fn refine(ctx: &Context, f: Fitted) -> Result<Fitted, DiagnoseError> {
     let t0 = Instant::now();
     let mut f = f;
-    let mut n = Counter(0);
+    let mut n = Counter::default();
     let (coarse_dt, coarse_model) = (f.dt_s, f.model);
     let mut at = 0;
     while f.sigma_num.iter().zip(&f.sigma_stat).any(|(num, stat)| num > stat) && f.levels[at + 1].dt >= REFINE_MIN_DT_S * 0.999 {
@@ -532,13 +603,14 @@ pub(crate) fn refine(ctx: &Context, f: Fitted) -> Result<Fitted, DiagnoseError> 
     let fine = Context { settings: SimSettings { dt, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), ..*ctx };
     f.model = set_all(&coarse_model, &f.params, &theta);
     let (fit_sse, heldout_res) = fit_and_heldout(&fine, &f.model)?;
-    n.0 += (coarse_dt / dt).round() as usize;
+    n.add("refine_final", (coarse_dt / dt).round() as usize);
     f.fit_sse = fit_sse;
     f.fit_chi2 = fit_sse / ctx.sigma_total.powi(2);
     f.heldout_sse = heldout_res.iter().map(|r| sse(r)).sum();
     f.heldout_res = heldout_res;
     f.dt_s = dt;
-    f.evaluations += n.0;
+    f.evaluations += n.total;
+    f.stages = merge_stages(&f.stages, &n.by_stage);
     f.wall_time_s += t0.elapsed().as_secs_f64();
     f.status = format!(
         "{}; refined at dt = {dt:.3e} s (numerical error above the statistical one at {coarse_dt:.3e} s): the phase-mean Gauss–Newton minimum there, linearised from the fit",
@@ -583,15 +655,15 @@ fn box_of(params: &[Param]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 /// LM from `start` over `params`, with a continuation in the horizon: the first 40 % of the
 /// runs' time first (oscillation phases have not yet drifted apart, so the start is inside the
 /// basin of the minimum), then all of it from there.
-fn fit_from(ctx: &Context, start: &ModelSpec, params: &[Param], n: &mut Counter) -> Result<lm::LmFit, DiagnoseError> {
+fn fit_from(ctx: &Context, start: &ModelSpec, params: &[Param], n: &mut Counter, stage: &'static str) -> Result<lm::LmFit, DiagnoseError> {
     let theta0: Vec<f64> = params.iter().map(|&p| start.get(p)).collect();
     let (scale, lower, upper) = box_of(params);
     let t_last = ctx.fit_runs.iter().map(|&k| ctx.meas.runs[k].t.last().copied().unwrap_or(0.0)).fold(0.0, f64::max);
     let early = Context { t_limit: 0.4 * t_last, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
     let pre_opt = lm::LmOptions { max_iterations: 8, ..lm::LmOptions::default() };
     let pre = lm::fit(|theta: &[f64]| early.residuals(&set_all(start, params, theta)), &theta0, &scale, &lower, &upper, &pre_opt)?;
-    n.0 += pre.evaluations;
+    n.add(if stage.is_empty() { "lm_early" } else { stage }, pre.evaluations);
     let fit = lm::fit(|theta: &[f64]| ctx.residuals(&set_all(start, params, theta)), &pre.theta, &scale, &lower, &upper, &lm::LmOptions::default())?;
-    n.0 += fit.evaluations;
+    n.add(if stage.is_empty() { "lm" } else { stage }, fit.evaluations);
     Ok(fit)
 }

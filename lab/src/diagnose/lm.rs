@@ -5,7 +5,9 @@
 //! residuals come from simulations, which have no derivatives), with steps large enough that a
 //! step's effect stands above the simulation's own round-off; each iteration solves the damped
 //! normal equations (JᵀJ + λ diag(JᵀJ)) δ = −Jᵀr as the least-squares problem
-//! [J; √λ D] δ ≈ [−r; 0] by QR, and keeps the step if χ² falls (λ ÷ 3) or retries with λ × 4.
+//! [J; √λ D] δ ≈ [−r; 0] by QR, and keeps the step if χ² falls (λ ÷ 3) or retries with
+//! λ ← max(4 λ, 1) (at least half the step: not the same step again); a step whose gain in the
+//! linear model, χ² − |r + J δ|², is below the tolerance is not tried (converged).
 //! The covariance of the estimate is (JᵀJ)⁻¹ at the solution (σ² = 1 in these units), scaled by
 //! χ²/ν when that exceeds 1 (a model that does not fit has less certain parameters).
 
@@ -118,6 +120,15 @@ pub fn fit<E>(
                 t[c] += d[(c, 0)] * scale[c];
             }
             clamp(&mut t);
+            // The gain the linear model promises for this (clamped) step, χ² − |r + J δ|²: a step
+            // that cannot gain the tolerance is not simulated (on the rough χ² of a simulation, a
+            // rejected step is retried with more damping, and the retries' gains shrink with it).
+            let tolerance = opt.chi2_tolerance.max(opt.chi2_relative * chi2);
+            let promised = chi2 - (0..n).map(|i| (r[i] + (0..p).map(|c| jac[(i, c)] * (t[c] - theta[c]) / scale[c]).sum::<f64>()).powi(2)).sum::<f64>();
+            if !(promised >= tolerance) {
+                status = "converged (the promised χ² gain is below tolerance)";
+                break;
+            }
             let rt = f(&t)?;
             evaluations += 1;
             let chi2_t = sq(&rt);
@@ -133,10 +144,15 @@ pub fn fit<E>(
                 }
                 break;
             }
-            lambda *= 4.0;
+            // Rejected: damp until the step is at most about half the Gauss–Newton one (with
+            // Marquardt's diagonal scaling a direction's step is ~1/(1 + λ) of it), so that a
+            // retry is a different step, not the same one again.
+            lambda = (lambda * 4.0).max(1.0);
         }
         if !accepted {
-            status = "converged (no step lowers χ²)";
+            if !status.starts_with("converged (the promised") {
+                status = "converged (no step lowers χ²)";
+            }
             break;
         }
         jac = jacobian(&mut f, &theta, &r, &mut evaluations)?;

@@ -392,9 +392,11 @@ fn candidates_stage(ctx: &Context, threads: usize, say: &dyn Fn(String)) -> Resu
         .chain([(Cause::RestitutionVelocity, Extension::RestitutionPlastic { yield_pressure_pa: 1e7 })])
         .collect();
     let mut results = vec![Ok(first)];
-    // The forms side by side, each simulating its runs one after the other.
-    let one = Context { fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), threads: 1, ..*ctx };
-    let mut by_form = par_map(&forms, threads, |&(c, f)| fit_candidate(&one, c, f, from.as_ref()));
+    // The forms side by side, each simulating its runs side by side too (up to threads² threads
+    // on the cores): the forms' costs differ by up to 10× (a candidate not identifiable in the
+    // rig stops after its scan), and a form left alone at the end keeps every core busy.
+    let each = Context { fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), threads, ..*ctx };
+    let mut by_form = par_map(&forms, threads, |&(c, f)| fit_candidate(&each, c, f, from.as_ref()));
     let plastic = by_form.pop().expect("the plastic form")?;
     let viscoelastic_at = forms.iter().position(|(c, _)| *c == Cause::RestitutionVelocity).expect("restitution_velocity");
     let viscoelastic = std::mem::replace(&mut by_form[viscoelastic_at], Ok(Err(Skipped { cause: Cause::RestitutionVelocity, note: String::new(), evaluations: 0, wall_time_s: 0.0 })))?;
@@ -404,6 +406,7 @@ fn candidates_stage(ctx: &Context, threads: usize, say: &dyn Fn(String)) -> Resu
             let (mut w, other) = if pc < vc { (p.clone(), "viscoelastic") } else { (v.clone(), "plastic") };
             w.status = format!("{}; form {} (fit χ² {:.1}; the {other} form {:.1})", w.status, form_name(&w.model.extension), vc.min(pc), vc.max(pc));
             w.evaluations = v.evaluations + p.evaluations;
+            w.stages = fit::merge_stages(&v.stages, &p.stages);
             w.wall_time_s = v.wall_time_s + p.wall_time_s;
             let _ = (&mut v, &mut p);
             Ok(w)
@@ -755,6 +758,7 @@ fn build_report(
                 note,
                 starts: f.starts,
                 evaluations: f.evaluations,
+                evaluations_by_stage: f.stages.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
                 wall_time_s: f.wall_time_s,
             });
         } else if let Some(s) = skipped.iter().find(|s| s.cause == c) {
@@ -781,6 +785,7 @@ fn build_report(
                 note: s.note.clone(),
                 starts: 0,
                 evaluations: s.evaluations,
+                evaluations_by_stage: BTreeMap::new(),
                 wall_time_s: s.wall_time_s,
             });
         }

@@ -81,6 +81,8 @@ pub struct CandidateReport {
     /// Starts of the multi-start fit.
     pub starts: usize,
     pub evaluations: usize,
+    /// `evaluations` by stage of the fit (scan, LM, σ_num's grids and refit, refinement).
+    pub evaluations_by_stage: BTreeMap<String, usize>,
     pub wall_time_s: f64,
 }
 
