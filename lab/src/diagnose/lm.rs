@@ -5,9 +5,10 @@
 //! residuals come from simulations, which have no derivatives), with steps large enough that a
 //! step's effect stands above the simulation's own round-off; each iteration solves the damped
 //! normal equations (JᵀJ + λ diag(JᵀJ)) δ = −Jᵀr as the least-squares problem
-//! [J; √λ D] δ ≈ [−r; 0] by QR, and keeps the step if χ² falls (λ ÷ 3) or retries with
-//! λ ← max(4 λ, 1) (at least half the step: not the same step again); a step whose gain in the
-//! linear model, χ² − |r + J δ|², is below the tolerance is not tried (converged).
+//! [J; √λ D] δ ≈ [−r; 0] by QR, and keeps the step if χ² falls (λ ÷ 3) or retries with λ × 4
+//! (with one parameter λ ← max(4 λ, 1), half the step: λ × 4 would retry the same step); a step
+//! whose gain in the linear model, χ² − |r + J δ|², is below the tolerance is not tried
+//! (converged).
 //! The covariance of the estimate is (JᵀJ)⁻¹ at the solution (σ² = 1 in these units), scaled by
 //! χ²/ν when that exceeds 1 (a model that does not fit has less certain parameters).
 
@@ -144,10 +145,12 @@ pub fn fit<E>(
                 }
                 break;
             }
-            // Rejected: damp until the step is at most about half the Gauss–Newton one (with
-            // Marquardt's diagonal scaling a direction's step is ~1/(1 + λ) of it), so that a
-            // retry is a different step, not the same one again.
-            lambda = (lambda * 4.0).max(1.0);
+            // Rejected: a retry must be a different step. With several parameters λ × 4 turns
+            // the step towards the gradient (in a narrow valley, a small λ already shortens the
+            // step along the valley: `diagnose_causes::hidden_air_drag` needs those steps); with
+            // one parameter the damped step is the same step scaled by 1/(1 + λ), so λ × 4 from
+            // 1e-3 would retry it at 0.996, 0.98, 0.94 of its length: it jumps to λ ≥ 1 (half).
+            lambda = if p == 1 { (lambda * 4.0).max(1.0) } else { lambda * 4.0 };
         }
         if !accepted {
             if !status.starts_with("converged (the promised") {
