@@ -77,8 +77,8 @@ fn coverage_small() {
 }
 
 /// The requirement: 20 sets of three drops (8, 15 and 25 cm, 0.45 s; 2 fit runs, 1 held out),
-/// at least 85 % covered. Measured 2026-12-17 (commit 7d75f3f, stopped by the session's
-/// deadline): 17 of the first 18 covered (the 85 % met whatever sets 18, 19 give) (set 2 at 2.20 σ), ~3 min per set at load 10–21.
+/// at least 85 % covered. Measured 2026-12-17 to its end (commit 91d75c4): 19 of 20 covered
+/// (set 2 at 2.21 σ), 2 275 s wall at load 6–13.
 #[test]
 #[ignore]
 fn coverage_twenty_sets() {
