@@ -17,27 +17,7 @@ fn controller_holds_dissipated_power_within_5_percent() {
     let dir = scratch("closed-loop");
     // The paper's reference charge (24 balls of 10 mm, 10 % fill, calibrated): at 600 rpm it
     // dissipates about 6 W, so the controller must find the speed (about 755 rpm) itself.
-    std::fs::write(
-        dir.join("bridge.toml"),
-        r#"
-[scenario]
-ball_diameter_m = 0.010
-fill_ratio = 0.10
-coefficients = "calibrated"
-rpm = 600
-settle_s = 0.2
-[run]
-duration_s = 5.2
-[ros.rates_hz]
-dissipation = 20
-[dissipation]
-window_s = 0.25
-samples_per_window = 5
-[shm]
-enabled = false
-"#,
-    )
-    .unwrap();
+    std::fs::write(dir.join("bridge.toml"), reference_charge_config(600.0, 0.2, 5.2)).unwrap();
     let ctl = env!("CARGO_BIN_EXE_millstone-controller");
     let script = closed_loop_script(ctl, TARGET_W);
     let (ok, out) = in_netns(&dir, &script, 240);

@@ -29,29 +29,7 @@ const START_RPM: f64 = 600.0;
 #[ignore]
 fn target_step_convergence_and_overshoot() {
     let dir = scratch("controller-step");
-    std::fs::write(
-        dir.join("bridge.toml"),
-        format!(
-            r#"
-[scenario]
-ball_diameter_m = 0.010
-fill_ratio = 0.10
-coefficients = "calibrated"
-rpm = {START_RPM}
-settle_s = {SETTLE_S}
-[run]
-duration_s = {DURATION_S}
-[ros.rates_hz]
-dissipation = 20
-[dissipation]
-window_s = 0.25
-samples_per_window = 5
-[shm]
-enabled = false
-"#
-        ),
-    )
-    .unwrap();
+    std::fs::write(dir.join("bridge.toml"), reference_charge_config(START_RPM, SETTLE_S, DURATION_S)).unwrap();
     let ctl = env!("CARGO_BIN_EXE_millstone-controller");
     let script = with_bridge(&format!(
         "{ctl} --target-power {FIRST_W} --exit-when-settled 8 --duration 600 > first.jsonl 2> first.err\n\

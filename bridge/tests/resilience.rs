@@ -76,18 +76,12 @@ while True:
 
 fn config(prefix: &str) -> String {
     format!(
-        r#"
-[scenario]
-ball_diameter_m = 0.010
-fill_ratio = 0.10
-coefficients = "calibrated"
-rpm = 600
-settle_s = 0.05
-[run]
+        r#"{}[run]
 duration_s = {DURATION_S}
 [shm]
 service_prefix = "{prefix}"
-"#
+"#,
+        reference_charge_scenario(600.0, 0.05)
     )
 }
 

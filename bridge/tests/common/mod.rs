@@ -143,6 +143,40 @@ kill -TERM $C; wait $C; echo $? > controller.rc
 }
 
 /// [`with_bridge`] with one `millstone-controller --target-power W` (controller.jsonl, controller.err).
+/// The bridge.toml of the closed-loop tests: the paper's reference charge (24 balls of 10 mm,
+/// 10 % fill, calibrated) from `rpm` after `settle_s` of settling, for `duration_s`, the
+/// dissipated power on ROS at 20 Hz over 0.25 s windows (5 samples each), no shared memory.
+pub fn reference_charge_config(rpm: f64, settle_s: f64, duration_s: f64) -> String {
+    format!(
+        r#"{}[run]
+duration_s = {duration_s}
+[ros.rates_hz]
+dissipation = 20
+[dissipation]
+window_s = 0.25
+samples_per_window = 5
+[shm]
+enabled = false
+"#,
+        reference_charge_scenario(rpm, settle_s)
+    )
+}
+
+/// The `[scenario]` table of the paper's reference charge (24 balls of 10 mm, 10 % fill,
+/// calibrated) at `rpm` after `settle_s` of settling.
+pub fn reference_charge_scenario(rpm: f64, settle_s: f64) -> String {
+    format!(
+        r#"
+[scenario]
+ball_diameter_m = 0.010
+fill_ratio = 0.10
+coefficients = "calibrated"
+rpm = {rpm}
+settle_s = {settle_s}
+"#
+    )
+}
+
 pub fn closed_loop_script(controller_exe: &str, target_w: f64) -> String {
     with_bridge(&format!("{controller_exe} --target-power {target_w} > controller.jsonl 2> controller.err &\nC=$!"))
 }
