@@ -211,7 +211,7 @@ impl<const T: usize> TriMesh<T> {
             self.active[t] = bits;
         }
         let vid = |c: u32, m: &Self| m.vid[c as usize / 3][c as usize % 3];
-        corners.sort_unstable_by(|&x, &y| vid(x, self).cmp(&vid(y, self)).then(x.cmp(&y)));
+        self.sort_corners_by_vertex(corners);
         let mut start = 0;
         while start < corners.len() {
             let id = vid(corners[start], self);
@@ -292,7 +292,7 @@ impl<const T: usize> TriMesh<T> {
     fn edges(&mut self, corners: &mut [u32]) -> Result<(), MeshError> {
         let len = self.len;
         let vid = |c: u32, m: &Self| m.vid[c as usize / 3][c as usize % 3];
-        corners.sort_unstable_by(|&x, &y| vid(x, self).cmp(&vid(y, self)).then(x.cmp(&y)));
+        self.sort_corners_by_vertex(corners);
         for t in 0..len {
             for k in 0..3 {
                 let a = self.vid[t][k];
@@ -329,6 +329,13 @@ impl<const T: usize> TriMesh<T> {
             }
         }
         Ok(())
+    }
+
+    /// Corners (3 t + k) sorted by their welded vertex id, then by corner: the corners of one
+    /// vertex are one run.
+    fn sort_corners_by_vertex(&self, corners: &mut [u32]) {
+        let vid = |c: u32| self.vid[c as usize / 3][c as usize % 3];
+        corners.sort_unstable_by(|&x, &y| vid(x).cmp(&vid(y)).then(x.cmp(&y)));
     }
 
     /// Smooth patches: connected components of the graph whose edges join triangles across a
