@@ -38,7 +38,9 @@
 use super::index::TriGrid;
 use super::trimesh::TriMesh;
 use super::{EdgeContacts, MeshError, MeshOptions};
+use crate::law::lanes::{F4, LANES};
 use crate::math::{sqrt, Vec3};
+use wide::{CmpGt, CmpLe, CmpLt};
 
 /// Where on a triangle the closest point lies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -151,6 +153,155 @@ const SAME_POINT_M: f64 = 1e-12;
 /// perpendicular on the plane counts as the face's.
 const FOOT_TOLERANCE: f64 = 1e-9;
 
+/// Entries of a per-ball triangle list cached side by side ([`ListHead`]).
+pub const HEAD: usize = 8;
+const HEAD_GROUPS: usize = HEAD / LANES;
+
+/// The first [`HEAD`] triangles of a per-ball list with their planes, four to a group, one
+/// triangle per lane: for [`MeshWall::contacts_in_head`], which tests four at a time.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
+pub struct ListHead {
+    /// Per group, 16 components of four triangles: the plane (n_x, n_y, n_z, n·v0), then the
+    /// three edge planes ([`TriMesh`]'s `edge_planes`) in the same form; a component's four
+    /// lanes are one aligned [`F4`] load.
+    lanes: [[[f64; LANES]; 16]; HEAD_GROUPS],
+    /// The triangles and their patches (u32::MAX past the list's end).
+    triangle: [u32; HEAD],
+    patch: [u32; HEAD],
+}
+
+impl ListHead {
+    /// Nothing cached: every lane fails the plane test.
+    pub const EMPTY: ListHead = {
+        let mut g = [[0.0; LANES]; 16];
+        g[3] = [f64::NEG_INFINITY; LANES];
+        ListHead { lanes: [g; HEAD_GROUPS], triangle: [u32::MAX; HEAD], patch: [u32::MAX; HEAD] }
+    };
+
+    /// The plane and edge tests of the first `groups` groups of four cached triangles, four
+    /// lanes at a time: the scalar query's tests (|dp| < r, then dp² + s_max² < r², s_max the
+    /// largest positive edge-line distance) with the same arithmetic, so the same bits.
+    /// Writes `t` (its entries past the groups tested keep stale values, never read: their
+    /// bits are clear).
+    #[inline(always)]
+    pub fn test(&self, groups: usize, centre: Vec3, radius: f64, t: &mut HeadTest) {
+        t.pass = 0;
+        t.face = 0;
+        let (cx, cy, cz) = (F4::splat(centre.x), F4::splat(centre.y), F4::splat(centre.z));
+        let (r, r2) = (F4::splat(radius), F4::splat(radius * radius));
+        for g in 0..groups.min(HEAD_GROUPS) {
+            let lane = |c: usize| F4::from(self.lanes[g][c]);
+            let plane = |k: usize| lane(4 * k) * cx + lane(4 * k + 1) * cy + lane(4 * k + 2) * cz - lane(4 * k + 3);
+            let (dp, s0, s1, s2) = (plane(0), plane(1), plane(2), plane(3));
+            let s_max = s0.fast_max(s1).fast_max(s2).fast_max(F4::ZERO);
+            // (No NaN here: finite planes and centre; +∞ past the list's end fails.)
+            let pass = dp.cmp_lt(r) & dp.cmp_gt(-r) & (dp * dp + s_max * s_max).cmp_lt(r2);
+            let face = s0.cmp_le(F4::ZERO) & s1.cmp_le(F4::ZERO) & s2.cmp_le(F4::ZERO);
+            t.pass |= (pass.move_mask() as u32) << (LANES * g);
+            t.face |= (face.move_mask() as u32) << (LANES * g);
+            let at = LANES * g..LANES * (g + 1);
+            t.dp[at.clone()].copy_from_slice(&dp.to_array());
+            t.s[0][at.clone()].copy_from_slice(&s0.to_array());
+            t.s[1][at.clone()].copy_from_slice(&s1.to_array());
+            t.s[2][at].copy_from_slice(&s2.to_array());
+        }
+    }
+
+    /// The query's answer without the query, when it is one face contact: the entry whose
+    /// face contact [`MeshWall::contacts_tested`] (with nothing past the cache) returns, or
+    /// `None` when that needs the query (an entry that passed off its face region and was not
+    /// skipped, or passing entries on two patches). The query's own steps for face contacts of
+    /// one patch, in list order: an entry is skipped when the kept contact is nearer than its
+    /// plane ([`MeshWall::consider`]'s bound), else it replaces the kept one when nearer
+    /// (ties: the lower triangle id).
+    #[inline(always)]
+    pub fn one_face(&self, test: &HeadTest, radius: f64) -> Option<usize> {
+        let mut bits = test.pass;
+        if bits == 0 || bits & !test.face == bits {
+            return None;
+        }
+        let tie = 2.0 * radius * SAME_POINT_M;
+        let first = bits.trailing_zeros() as usize;
+        if test.face & (1 << first) == 0 {
+            return None;
+        }
+        bits &= bits - 1;
+        let mut best = first;
+        while bits != 0 {
+            let u = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            if self.patch[u] != self.patch[best] {
+                return None;
+            }
+            let (db, du) = (test.dp[best], test.dp[u]);
+            let (ko, lb) = (db * db.abs(), du * du);
+            if ko < lb - tie || (ko <= lb + tie && self.triangle[best] < self.triangle[u]) {
+                continue;
+            }
+            if test.face & (1 << u) == 0 {
+                return None;
+            }
+            let kc = du * du.abs();
+            if kc < ko - tie || (kc <= ko + tie && self.triangle[u] < self.triangle[best]) {
+                best = u;
+            }
+        }
+        Some(best)
+    }
+
+    /// Entry k's face contact (it passed `test` with its centre's projection inside the
+    /// triangle), as the query writes it.
+    #[inline(always)]
+    pub fn face_contact(&self, test: &HeadTest, k: usize, centre: Vec3) -> MeshContact {
+        let (g, l) = (k / LANES, k % LANES);
+        let nt = Vec3::new(self.lanes[g][0][l], self.lanes[g][1][l], self.lanes[g][2][l]);
+        let dp = test.dp[k];
+        MeshContact { distance: dp, normal: nt, point: centre - nt * dp, triangle: self.triangle[k], patch: self.patch[k], region: Region::Face }
+    }
+}
+
+/// The plane and edge tests of a [`ListHead`]'s entries ([`ListHead::test`]).
+#[derive(Clone, Copy, Debug)]
+pub struct HeadTest {
+    /// Bit k: entry k passed (it may touch).
+    pub pass: u32,
+    /// Bit k: entry k's centre projection is inside its triangle (every edge-line distance ≤ 0).
+    pub face: u32,
+    /// Plane distance and edge-line distances of each entry tested [m].
+    dp: [f64; HEAD],
+    s: [[f64; HEAD]; 3],
+}
+
+impl HeadTest {
+    /// Nothing passed.
+    pub const NONE: HeadTest = HeadTest { pass: 0, face: 0, dp: [0.0; HEAD], s: [[0.0; HEAD]; 3] };
+}
+
+/// A query's running state: the contacts kept in `out[..n]`, the number found (beyond `n`
+/// when the output is full), r² and the tie width.
+struct Scan {
+    n: usize,
+    found: usize,
+    r2: f64,
+    tie: f64,
+}
+
+impl Scan {
+    #[inline(always)]
+    fn new(radius: f64) -> Self {
+        Scan { n: 0, found: 0, r2: radius * radius, tie: 2.0 * radius * SAME_POINT_M }
+    }
+}
+
+/// How kept contacts compare while scanning: `distance` holds dp (signed) for a face contact
+/// and |c − q|² for an edge or vertex one (its normal unset: no square root until a contact is
+/// kept), so the key is dp |dp| or |c − q|², the squared distance (signed for a face).
+#[inline(always)]
+fn key(o: &MeshContact) -> f64 {
+    if o.region == Region::Face { o.distance * o.distance.abs() } else { o.distance }
+}
+
 /// A wall made of a triangle mesh: the mesh (`T` triangles), its grid (`G` cells, `R` triangle
 /// references) and the reach the grid was built for.
 #[derive(Clone, Debug)]
@@ -200,115 +351,184 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
         self.query::<false, _>(cand, centre, radius, out)
     }
 
-    /// The query over `cand`; `F32_FIRST`: the f32 rejection before the exact edge test (worth
-    /// it over a grid cell, most of whose triangles are far; not over a per-ball list, whose
-    /// triangles that pass the plane test mostly touch). The same contacts either way (the f32
-    /// test is conservative).
+    /// Like [`MeshWall::contacts_among`] over a per-ball list whose first [`HEAD`] entries are
+    /// cached in `head` ([`MeshWall::fill_head`]) and were tested by [`ListHead::test`] into
+    /// `test`: the cached triangles that passed, then the list's entries `rest` past the cache
+    /// one by one. The same contacts as [`MeshWall::contacts_among`] over the same triangles (the
+    /// lanes compute each test as the scalar code does; the triangles that pass are taken in
+    /// list order).
+    #[inline]
+    pub fn contacts_tested<O: AsMut<[MeshContact]> + ?Sized>(
+        &self,
+        head: &ListHead,
+        test: &HeadTest,
+        rest: &[u32],
+        centre: Vec3,
+        radius: f64,
+        out: &mut O,
+    ) -> usize {
+        let out = out.as_mut();
+        let mut q = Scan::new(radius);
+        let mut bits = test.pass;
+        while bits != 0 {
+            let k = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let s = [test.s[0][k], test.s[1][k], test.s[2][k]];
+            self.consider(&mut q, head.triangle[k] as usize, test.dp[k], s, centre, radius, out);
+        }
+        for &t in rest {
+            self.test_one::<false>(&mut q, t as usize, centre, radius, out);
+        }
+        self.finish(q, centre, out)
+    }
+
+    /// Caches the first [`HEAD`] entries of a per-ball list in `head` for
+    /// [`MeshWall::contacts_in_head`] (entries past the list's end never touch).
+    pub fn fill_head(&self, list: &[u32], head: &mut ListHead) {
+        let m = &self.mesh;
+        for k in 0..HEAD {
+            let (g, l) = (k / LANES, k % LANES);
+            // Past the end: a plane at +∞ (dp = +∞ fails |dp| < r).
+            let (pl, ep, t) = match list.get(k) {
+                Some(&t) => (m.plane[t as usize], m.edge_planes[t as usize], t),
+                None => ([0.0, 0.0, 0.0, f64::NEG_INFINITY], [[0.0; 4]; 3], u32::MAX),
+            };
+            for c in 0..4 {
+                head.lanes[g][c][l] = pl[c];
+                for e in 0..3 {
+                    head.lanes[g][4 + 4 * e + c][l] = ep[e][c];
+                }
+            }
+            head.triangle[k] = t;
+            head.patch[k] = if t == u32::MAX { u32::MAX } else { m.patch[t as usize] };
+        }
+    }
+
+    /// The query over `cand` one triangle at a time; `F32_FIRST`: the f32 rejection before the
+    /// exact edge test (worth it over a grid cell, most of whose triangles are far; not over a
+    /// per-ball list, whose triangles that pass the plane test mostly touch). The same contacts
+    /// either way (the f32 test is conservative).
     #[inline]
     fn query<const F32_FIRST: bool, O: AsMut<[MeshContact]> + ?Sized>(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut O) -> usize {
-        // NOTE: generic over the output so that the world's fixed [MeshContact; 4] is known
-        // in length here (no run-time length arithmetic); the same code for any slice.
+        // NOTE: generic over the output so that the world's fixed output is known in length
+        // here (no run-time length arithmetic); the same code for any slice.
         let out = out.as_mut();
         if cand.is_empty() {
             return 0;
         }
-        let m = &self.mesh;
-        let r2 = radius * radius;
-        // NOTE: while scanning, `distance` holds dp (signed) for face contacts and |c − q|² for
-        // edge/vertex ones (their normal unset): no square root until a contact is kept. They
-        // compare by key = dp |dp| or |c − q|² (both the squared distance, signed for a face).
-        let key = |o: &MeshContact| if o.region == Region::Face { o.distance * o.distance.abs() } else { o.distance };
-        let tie = 2.0 * radius * SAME_POINT_M;
-        let mut n = 0usize;
-        let mut found = 0usize;
-        // f32 copies for the first rejection; every bound widened by the rounding margin.
-        let (cx, cy, cz) = (centre.x as f32, centre.y as f32, centre.z as f32);
-        // Shrinking each f32 distance by the margin before squaring keeps the test conservative.
-        let m_32 = m.f32_margin as f32;
-        let r2_32 = (radius as f32) * (radius as f32) * (1.0 + 1e-6);
+        let mut q = Scan::new(radius);
         for &t in cand {
-            let t = t as usize;
-            let pl = &m.plane[t];
-            let dp = pl[0] * centre.x + pl[1] * centre.y + pl[2] * centre.z - pl[3];
-            if dp >= radius || dp <= -radius {
-                continue;
-            }
-            // Every point of t is at least |dp| from the centre: a kept contact of this patch
-            // nearer (or a face contact as near: it wins the tie) cannot be beaten.
-            let patch = m.patch[t];
-            let slot = out[..n].iter().position(|o| o.patch == patch);
-            if let Some(k) = slot {
-                let (ko, lb) = (key(&out[k]), dp * dp);
-                if ko < lb - tie || (ko <= lb + tie && out[k].region == Region::Face && out[k].triangle < t as u32) {
-                    continue;
-                }
-            }
-            // The triangle lies in its plane on the inner side of each edge line, so its
-            // distance from c is at least √(dp² + s_k²) for every s_k > 0 (s_k: how far c's
-            // projection is beyond edge k). First in f32 from the triangle's 64-byte line, each
-            // distance shrunk by the rounding margin (conservative).
-            if F32_FIRST {
-                let h = &m.hot[t];
-                let e = |k: usize| h[4 + 4 * k] * cx + h[5 + 4 * k] * cy + h[6 + 4 * k] * cz - h[7 + 4 * k];
-                let b = e(0).max(e(1)).max(e(2)) - m_32;
-                if b > 0.0 && (dp * dp) as f32 + b * b >= r2_32 {
-                    continue;
-                }
-            }
-            let nt = Vec3::new(pl[0], pl[1], pl[2]);
-            // Edge planes: reject when the centre is more than r beyond an edge's line; all
-            // three inside is the face region (no closest-point search then).
-            let ep = &m.edge_planes[t];
-            let s = |k: usize| ep[k][0] * centre.x + ep[k][1] * centre.y + ep[k][2] * centre.z - ep[k][3];
-            let (s0, s1, s2) = (s(0), s(1), s(2));
-            let s_max = s0.max(s1).max(s2).max(0.0);
-            if dp * dp + s_max * s_max >= r2 {
-                continue;
-            }
-            let c = if s0 <= 0.0 && s1 <= 0.0 && s2 <= 0.0 {
-                MeshContact { distance: dp, normal: nt, point: centre - nt * dp, triangle: t as u32, patch, region: Region::Face }
-            } else {
-                let (q, region) = closest_point(centre, m.v[t]);
-                let d = centre - q;
-                let d2 = d.norm2();
-                if region != Region::Face && (dp <= 0.0 || d2 >= r2) {
-                    continue;
-                }
-                // A nearest point on the boundary that is (to round-off) the foot of the
-                // perpendicular, e.g. a ball above a seam of a flat face, is the face's
-                // contact: exact distance and normal.
-                let lateral = d - nt * dp;
-                let tol = FOOT_TOLERANCE * radius;
-                if region == Region::Face || lateral.norm2() <= tol * tol {
-                    MeshContact { distance: dp, normal: nt, point: q, triangle: t as u32, patch, region: Region::Face }
-                } else {
-                    MeshContact { distance: d2, normal: Vec3::ZERO, point: q, triangle: t as u32, patch, region }
-                }
-            };
-            // 1. One contact per patch: the nearest (ties: face, then the lower triangle id).
-            if let Some(k) = slot {
-                let (kc, ko) = (key(&c), key(&out[k]));
-                let (cf, of) = (c.region == Region::Face, out[k].region == Region::Face);
-                // (Edge or vertex ties under LIGGGHTS' rule go to the higher triangle index, the
-                // one a shared vertex is active on.)
-                let lower_wins = cf || self.edges == EdgeContacts::Nearest;
-                let first = if lower_wins { c.triangle < out[k].triangle } else { c.triangle > out[k].triangle };
-                let nearer = kc < ko - tie || (kc <= ko + tie && (cf & !of || cf == of && first));
-                if nearer {
-                    out[k] = c;
-                }
-                continue;
-            }
-            found += 1;
-            if n < out.len() {
-                out[n] = c;
-                n += 1;
-            } else if let Some((k, _)) = out.iter().enumerate().max_by(|a, b| key(a.1).total_cmp(&key(b.1))) {
-                if key(&c) < key(&out[k]) {
-                    out[k] = c;
-                }
+            self.test_one::<F32_FIRST>(&mut q, t as usize, centre, radius, out);
+        }
+        self.finish(q, centre, out)
+    }
+
+    /// The plane and edge tests of triangle t, then [`MeshWall::consider`] if it passes them.
+    #[inline(always)]
+    fn test_one<const F32_FIRST: bool>(&self, q: &mut Scan, t: usize, centre: Vec3, radius: f64, out: &mut [MeshContact]) {
+        let m = &self.mesh;
+        let pl = &m.plane[t];
+        let dp = pl[0] * centre.x + pl[1] * centre.y + pl[2] * centre.z - pl[3];
+        if dp >= radius || dp <= -radius {
+            return;
+        }
+        // The triangle lies in its plane on the inner side of each edge line, so its distance
+        // from c is at least √(dp² + s_k²) for every s_k > 0 (s_k: how far c's projection is
+        // beyond edge k). First in f32 from the triangle's 64-byte line, each distance shrunk by
+        // the rounding margin (conservative).
+        if F32_FIRST {
+            let (cx, cy, cz) = (centre.x as f32, centre.y as f32, centre.z as f32);
+            let r2_32 = (radius as f32) * (radius as f32) * (1.0 + 1e-6);
+            let h = &m.hot[t];
+            let e = |k: usize| h[4 + 4 * k] * cx + h[5 + 4 * k] * cy + h[6 + 4 * k] * cz - h[7 + 4 * k];
+            let b = e(0).max(e(1)).max(e(2)) - m.f32_margin as f32;
+            if b > 0.0 && (dp * dp) as f32 + b * b >= r2_32 {
+                return;
             }
         }
+        // Edge planes: reject when the centre is more than r beyond an edge's line.
+        let ep = &m.edge_planes[t];
+        let s = |k: usize| ep[k][0] * centre.x + ep[k][1] * centre.y + ep[k][2] * centre.z - ep[k][3];
+        let (s0, s1, s2) = (s(0), s(1), s(2));
+        let s_max = s0.max(s1).max(s2).max(0.0);
+        if dp * dp + s_max * s_max >= q.r2 {
+            return;
+        }
+        self.consider(q, t, dp, [s0, s1, s2], centre, radius, out);
+    }
+
+    /// Triangle t, which passed the plane test (|dp| < r) and the edge test (dp² + s_max² < r²)
+    /// with plane distance dp and edge-line distances s: its contact, if any, merged into `out`
+    /// (one per patch, the nearest).
+    #[inline(always)]
+    fn consider(&self, q: &mut Scan, t: usize, dp: f64, s: [f64; 3], centre: Vec3, radius: f64, out: &mut [MeshContact]) {
+        let m = &self.mesh;
+        let n = q.n;
+        let tie = q.tie;
+        // Every point of t is at least |dp| from the centre: a kept contact of this patch
+        // nearer (or a face contact as near: it wins the tie) cannot be beaten.
+        let patch = m.patch[t];
+        let slot = out[..n].iter().position(|o| o.patch == patch);
+        if let Some(k) = slot {
+            let (ko, lb) = (key(&out[k]), dp * dp);
+            if ko < lb - tie || (ko <= lb + tie && out[k].region == Region::Face && out[k].triangle < t as u32) {
+                return;
+            }
+        }
+        let pl = &m.plane[t];
+        let nt = Vec3::new(pl[0], pl[1], pl[2]);
+        // All three edge distances inside: the face region (no closest-point search then).
+        let c = if s[0] <= 0.0 && s[1] <= 0.0 && s[2] <= 0.0 {
+            MeshContact { distance: dp, normal: nt, point: centre - nt * dp, triangle: t as u32, patch, region: Region::Face }
+        } else {
+            let (qp, region) = closest_point(centre, m.v[t]);
+            let d = centre - qp;
+            let d2 = d.norm2();
+            if region != Region::Face && (dp <= 0.0 || d2 >= q.r2) {
+                return;
+            }
+            // A nearest point on the boundary that is (to round-off) the foot of the
+            // perpendicular, e.g. a ball above a seam of a flat face, is the face's contact:
+            // exact distance and normal.
+            let lateral = d - nt * dp;
+            let tol = FOOT_TOLERANCE * radius;
+            if region == Region::Face || lateral.norm2() <= tol * tol {
+                MeshContact { distance: dp, normal: nt, point: qp, triangle: t as u32, patch, region: Region::Face }
+            } else {
+                MeshContact { distance: d2, normal: Vec3::ZERO, point: qp, triangle: t as u32, patch, region }
+            }
+        };
+        // 1. One contact per patch: the nearest (ties: face, then the lower triangle id).
+        if let Some(k) = slot {
+            let (kc, ko) = (key(&c), key(&out[k]));
+            let (cf, of) = (c.region == Region::Face, out[k].region == Region::Face);
+            // (Edge or vertex ties under LIGGGHTS' rule go to the higher triangle index, the one
+            // a shared vertex is active on.)
+            let lower_wins = cf || self.edges == EdgeContacts::Nearest;
+            let first = if lower_wins { c.triangle < out[k].triangle } else { c.triangle > out[k].triangle };
+            let nearer = kc < ko - tie || (kc <= ko + tie && (cf & !of || cf == of && first));
+            if nearer {
+                out[k] = c;
+            }
+            return;
+        }
+        q.found += 1;
+        if n < out.len() {
+            out[n] = c;
+            q.n = n + 1;
+        } else if let Some((k, _)) = out.iter().enumerate().max_by(|a, b| key(a.1).total_cmp(&key(b.1))) {
+            if key(&c) < key(&out[k]) {
+                out[k] = c;
+            }
+        }
+    }
+
+    /// After the scan: the kept edge and vertex contacts' distance and normal, then step 2 of
+    /// the de-duplication (module doc). Returns the number found.
+    #[inline(always)]
+    fn finish(&self, q: Scan, centre: Vec3, out: &mut [MeshContact]) -> usize {
+        let m = &self.mesh;
+        let (mut n, mut found) = (q.n, q.found);
         // Face contacts only (the common case): nothing more to do.
         if out[..n].iter().all(|o| o.region == Region::Face) {
             return found;

@@ -28,7 +28,7 @@ pub mod index;
 pub mod stl;
 mod trimesh;
 
-pub use contact::{HistoryCarry, MeshContact, MeshWall, Region};
+pub use contact::{HeadTest, HistoryCarry, ListHead, MeshContact, MeshWall, Region, HEAD};
 pub use index::TriGrid;
 pub use trimesh::{stadium, TriMesh};
 
@@ -41,8 +41,10 @@ use core::fmt;
 pub trait WallMesh: Sync {
     /// [`MeshWall::contacts`].
     fn contacts(&self, centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize;
-    /// [`MeshWall::contacts_among`].
-    fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize;
+    /// [`MeshWall::contacts_tested`].
+    fn contacts_tested(&self, head: &ListHead, test: &HeadTest, rest: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize;
+    /// [`MeshWall::fill_head`].
+    fn fill_head(&self, list: &[u32], head: &mut ListHead);
     /// [`MeshWall::near_triangles`].
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)>;
     /// The largest ball radius (plus skin) the grid answers for [m].
@@ -59,8 +61,11 @@ impl<const T: usize, const G: usize, const R: usize> WallMesh for MeshWall<T, G,
         MeshWall::contacts(self, centre, radius, out)
     }
     #[inline]
-    fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
-        MeshWall::contacts_among(self, cand, centre, radius, out)
+    fn contacts_tested(&self, head: &ListHead, test: &HeadTest, rest: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
+        MeshWall::contacts_tested(self, head, test, rest, centre, radius, out)
+    }
+    fn fill_head(&self, list: &[u32], head: &mut ListHead) {
+        MeshWall::fill_head(self, list, head)
     }
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)> {
         MeshWall::near_triangles(self, centre, reach, out, lower)

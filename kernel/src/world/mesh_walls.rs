@@ -34,7 +34,7 @@ use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
 use crate::ledger::Channels;
 use crate::math::{sqrt, Vec3};
-use crate::mesh::{HistoryCarry, MeshContact, WallMesh};
+use crate::mesh::{HeadTest, HistoryCarry, ListHead, MeshContact, WallMesh, HEAD};
 use crate::state::Axes;
 
 /// Triangles a ball's list holds (beyond: the grid's cell is read).
@@ -50,6 +50,8 @@ const SLOTS: usize = crate::contacts::WALL_SLOTS;
 /// Contacts a query may find before the de-duplication across patches drops the covered edge
 /// and vertex ones: its output holds them all, so that the count it returns is exact.
 const QUERY: usize = 2 * SLOTS;
+// The query below reads the cached head as two groups of four.
+const _: () = assert!(HEAD == 2 * LANES);
 
 /// A world's mesh wall and its per-ball state.
 pub(super) struct MeshWalls<const N: usize> {
@@ -58,6 +60,8 @@ pub(super) struct MeshWalls<const N: usize> {
     /// History key of each open wall slot (patch or triangle).
     pub(super) key: [[u32; SLOTS]; N],
     list: [[u32; MESH_LIST]; N],
+    /// The first [`HEAD`] entries of each list with their planes, side by side.
+    head: [ListHead; N],
     /// Lower bound of each listed triangle's distance from `built_at` [m]; the list is sorted by it.
     lower: [[f32; MESH_LIST]; N],
     len: [u8; N],
@@ -81,6 +85,7 @@ impl<const N: usize> MeshWalls<N> {
             carry: HistoryCarry::WithinPatch,
             key: [[0; SLOTS]; N],
             list: [[0; MESH_LIST]; N],
+            head: [ListHead::EMPTY; N],
             lower: [[0.0; MESH_LIST]; N],
             len: [0; N],
             clear2: [-1.0; N],
@@ -154,6 +159,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         ms.stale = false;
         let mut open = 0usize;
         let mut out = [MeshContact::NONE; QUERY];
+        let mut test = HeadTest::NONE;
         let x4 = [F4::splat(x_jar.x), F4::splat(x_jar.y), F4::splat(x_jar.z)];
         let skin2 = F4::splat(skin * skin);
         let mut a = 0usize;
@@ -193,6 +199,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     };
                     if len != OVERFLOW {
                         sort_by_lower(&mut ms.list[i][..len as usize], &mut ms.lower[i][..len as usize]);
+                        mesh.fill_head(&ms.list[i][..len as usize], &mut ms.head[i]);
                     }
                     ms.len[i] = len;
                     ms.clear2[i] = clear2;
@@ -207,15 +214,31 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     mesh.contacts(p, ri, &mut out)
                 } else {
                     // Only the triangles that were nearer than r + the distance moved can touch:
-                    // the head of the sorted list.
+                    // the head of the sorted list. Its first HEAD entries are cached four to a
+                    // group: the first group always, the second when the head reaches it; past
+                    // the cache, the head's entries one by one.
                     let reach = ((ri + sqrt(moved2)) as f32) * (1.0 + 2.4e-7);
                     let l = len as usize;
                     let lower = &ms.lower[i][..l];
-                    let mut head = 0;
-                    while head < l && lower[head] < reach {
-                        head += 1;
+                    let groups = if l > LANES && lower[LANES] < reach { 2 } else { 1 };
+                    let cached = l.min(HEAD);
+                    let mut end = cached;
+                    while end < l && lower[end] < reach {
+                        end += 1;
                     }
-                    mesh.contacts_among(&ms.list[i][..head], p, ri, &mut out)
+                    let (head, rest) = (&ms.head[i], &ms.list[i][cached..end]);
+                    head.test(groups, p, ri, &mut test);
+                    // Nothing past the cache and the answer one face contact (the query's own
+                    // steps, ListHead::one_face) or none: no call.
+                    let one = if rest.is_empty() { head.one_face(&test, ri) } else { None };
+                    if let Some(k) = one {
+                        out[0] = head.face_contact(&test, k, p);
+                        1
+                    } else if rest.is_empty() && test.pass == 0 {
+                        0
+                    } else {
+                        mesh.contacts_tested(head, &test, rest, p, ri, &mut out)
+                    }
                 };
                 // The common case: one contact, kept in the slot that holds its key, no other
                 // slot open (what the general path below does then, without its searches).
