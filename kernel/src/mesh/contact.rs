@@ -210,28 +210,48 @@ impl ListHead {
 
     /// The query's answer without the query, when it is one face contact: the entry whose
     /// face contact [`MeshWall::contacts_tested`] (with nothing past the cache) returns, or
-    /// `None` when that needs the query (an entry that passed off its face region and was not
-    /// skipped, or passing entries on two patches). The query's own steps for face contacts of
-    /// one patch, in list order: an entry is skipped when the kept contact is nearer than its
-    /// plane ([`MeshWall::consider`]'s bound), else it replaces the kept one when nearer
-    /// (ties: the lower triangle id).
+    /// `None` when that needs the query. Every passing entry must be on one patch. The query's
+    /// own steps in list order ([`MeshWall::consider`]): a face entry is skipped when the kept
+    /// contact is nearer than its plane, else replaces the kept one when nearer (ties: the lower
+    /// triangle id). An entry off its face region (edge-line distance s_max > 0) is decided
+    /// without its closest point when its lower bound dp² + s_max² settles it: its nearest point
+    /// q is then at least that far (|c − q|² ≥ dp² + s_max², and the lateral offset ≥ s_max,
+    /// so it is not taken for the face's foot), so after the first face entry it cannot be
+    /// nearer than the kept face contact, and before it that face entry replaces it. The bound
+    /// is shrunk by 1e-13 r² against round-off (the tie width is 2r × 1e-12 m).
     #[inline(always)]
     pub fn one_face(&self, test: &HeadTest, radius: f64) -> Option<usize> {
-        let mut bits = test.pass;
-        if bits == 0 || bits & !test.face == bits {
+        let face = test.pass & test.face;
+        if face == 0 {
             return None;
         }
         let tie = 2.0 * radius * SAME_POINT_M;
-        let first = bits.trailing_zeros() as usize;
-        if test.face & (1 << first) == 0 {
-            return None;
+        let foot = 2.0 * FOOT_TOLERANCE * radius;
+        let margin = 1e-13 * radius * radius;
+        // Lower bound of an off-face entry's squared distance, when it is off its face's foot.
+        let bound = |u: usize| {
+            let s_max = test.s[0][u].max(test.s[1][u]).max(test.s[2][u]);
+            let dp = test.dp[u];
+            if s_max > foot { Some(dp * dp + s_max * s_max - margin) } else { None }
+        };
+        let first = face.trailing_zeros() as usize;
+        let patch = self.patch[first];
+        let d_first = test.dp[first];
+        let mut before = test.pass & ((1 << first) - 1);
+        while before != 0 {
+            let u = before.trailing_zeros() as usize;
+            before &= before - 1;
+            match bound(u) {
+                Some(lb) if self.patch[u] == patch && d_first * d_first <= lb + tie => {}
+                _ => return None,
+            }
         }
-        bits &= bits - 1;
         let mut best = first;
+        let mut bits = test.pass & !((2 << first) - 1);
         while bits != 0 {
             let u = bits.trailing_zeros() as usize;
             bits &= bits - 1;
-            if self.patch[u] != self.patch[best] {
+            if self.patch[u] != patch {
                 return None;
             }
             let (db, du) = (test.dp[best], test.dp[u]);
@@ -239,8 +259,11 @@ impl ListHead {
             if ko < lb - tie || (ko <= lb + tie && self.triangle[best] < self.triangle[u]) {
                 continue;
             }
-            if test.face & (1 << u) == 0 {
-                return None;
+            if face & (1 << u) == 0 {
+                match bound(u) {
+                    Some(lb) if lb >= ko - tie => continue,
+                    _ => return None,
+                }
             }
             let kc = du * du.abs();
             if kc < ko - tie || (kc <= ko + tie && self.triangle[u] < self.triangle[best]) {
