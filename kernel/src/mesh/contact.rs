@@ -154,7 +154,7 @@ const SAME_POINT_M: f64 = 1e-12;
 const FOOT_TOLERANCE: f64 = 1e-9;
 
 /// Entries of a per-ball triangle list cached side by side ([`ListHead`]).
-pub const HEAD: usize = 8;
+pub const HEAD: usize = 12;
 const HEAD_GROUPS: usize = HEAD / LANES;
 
 /// The first [`HEAD`] triangles of a per-ball list with their planes, four to a group, one
@@ -179,33 +179,43 @@ impl ListHead {
         ListHead { lanes: [g; HEAD_GROUPS], triangle: [u32::MAX; HEAD], patch: [u32::MAX; HEAD] }
     };
 
-    /// The plane and edge tests of the first `groups` groups of four cached triangles, four
+    /// The plane and edge tests of the first `groups` (1 to 3) groups of four cached triangles, four
     /// lanes at a time: the scalar query's tests (|dp| < r, then dp² + s_max² < r², s_max the
     /// largest positive edge-line distance) with the same arithmetic, so the same bits.
     /// Writes `t` (its entries past the groups tested keep stale values, never read: their
     /// bits are clear).
     #[inline(always)]
     pub fn test(&self, groups: usize, centre: Vec3, radius: f64, t: &mut HeadTest) {
+        let c = [F4::splat(centre.x), F4::splat(centre.y), F4::splat(centre.z)];
+        let r = [F4::splat(radius), F4::splat(radius * radius)];
         t.pass = 0;
         t.face = 0;
-        let (cx, cy, cz) = (F4::splat(centre.x), F4::splat(centre.y), F4::splat(centre.z));
-        let (r, r2) = (F4::splat(radius), F4::splat(radius * radius));
-        for g in 0..groups.min(HEAD_GROUPS) {
-            let lane = |c: usize| F4::from(self.lanes[g][c]);
-            let plane = |k: usize| lane(4 * k) * cx + lane(4 * k + 1) * cy + lane(4 * k + 2) * cz - lane(4 * k + 3);
-            let (dp, s0, s1, s2) = (plane(0), plane(1), plane(2), plane(3));
-            let s_max = s0.fast_max(s1).fast_max(s2).fast_max(F4::ZERO);
-            // (No NaN here: finite planes and centre; +∞ past the list's end fails.)
-            let pass = dp.cmp_lt(r) & dp.cmp_gt(-r) & (dp * dp + s_max * s_max).cmp_lt(r2);
-            let face = s0.cmp_le(F4::ZERO) & s1.cmp_le(F4::ZERO) & s2.cmp_le(F4::ZERO);
-            t.pass |= (pass.move_mask() as u32) << (LANES * g);
-            t.face |= (face.move_mask() as u32) << (LANES * g);
-            let at = LANES * g..LANES * (g + 1);
-            t.dp[at.clone()].copy_from_slice(&dp.to_array());
-            t.s[0][at.clone()].copy_from_slice(&s0.to_array());
-            t.s[1][at.clone()].copy_from_slice(&s1.to_array());
-            t.s[2][at].copy_from_slice(&s2.to_array());
+        self.test_group::<0>(c, r, t);
+        if groups > 1 {
+            self.test_group::<1>(c, r, t);
         }
+        if groups > 2 {
+            self.test_group::<2>(c, r, t);
+        }
+    }
+
+    /// Group G of [`ListHead::test`] (r: radius and its square, in lanes).
+    #[inline(always)]
+    fn test_group<const G: usize>(&self, [cx, cy, cz]: [F4; 3], [r, r2]: [F4; 2], t: &mut HeadTest) {
+        let lane = |c: usize| F4::from(self.lanes[G][c]);
+        let plane = |k: usize| lane(4 * k) * cx + lane(4 * k + 1) * cy + lane(4 * k + 2) * cz - lane(4 * k + 3);
+        let (dp, s0, s1, s2) = (plane(0), plane(1), plane(2), plane(3));
+        let s_max = s0.fast_max(s1).fast_max(s2).fast_max(F4::ZERO);
+        // (No NaN here: finite planes and centre; +∞ past the list's end fails.)
+        let pass = dp.cmp_lt(r) & dp.cmp_gt(-r) & (dp * dp + s_max * s_max).cmp_lt(r2);
+        let face = s0.cmp_le(F4::ZERO) & s1.cmp_le(F4::ZERO) & s2.cmp_le(F4::ZERO);
+        t.pass |= (pass.move_mask() as u32) << (LANES * G);
+        t.face |= (face.move_mask() as u32) << (LANES * G);
+        let at = LANES * G..LANES * (G + 1);
+        t.dp[at.clone()].copy_from_slice(&dp.to_array());
+        t.s[0][at.clone()].copy_from_slice(&s0.to_array());
+        t.s[1][at.clone()].copy_from_slice(&s1.to_array());
+        t.s[2][at].copy_from_slice(&s2.to_array());
     }
 
     /// The query's answer without the query, when it is one face contact: the entry whose

@@ -50,8 +50,8 @@ const SLOTS: usize = crate::contacts::WALL_SLOTS;
 /// Contacts a query may find before the de-duplication across patches drops the covered edge
 /// and vertex ones: its output holds them all, so that the count it returns is exact.
 const QUERY: usize = 2 * SLOTS;
-// The query below reads the cached head as two groups of four.
-const _: () = assert!(HEAD == 2 * LANES);
+// The query below reads the cached head as three groups of four.
+const _: () = assert!(HEAD == 3 * LANES);
 
 /// A world's mesh wall and its per-ball state.
 pub(super) struct MeshWalls<const N: usize> {
@@ -215,12 +215,12 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 } else {
                     // Only the triangles that were nearer than r + the distance moved can touch:
                     // the head of the sorted list. Its first HEAD entries are cached four to a
-                    // group: the first group always, the second when the head reaches it; past
+                    // group: the first group always, the others when the head reaches them; past
                     // the cache, the head's entries one by one.
                     let reach = ((ri + sqrt(moved2)) as f32) * (1.0 + 2.4e-7);
                     let l = len as usize;
                     let lower = &ms.lower[i][..l];
-                    let groups = if l > LANES && lower[LANES] < reach { 2 } else { 1 };
+                    let groups = 1 + (l > LANES && lower[LANES] < reach) as usize + (l > 2 * LANES && lower[2 * LANES] < reach) as usize;
                     let cached = l.min(HEAD);
                     let mut end = cached;
                     while end < l && lower[end] < reach {
