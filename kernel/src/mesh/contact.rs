@@ -287,10 +287,24 @@ impl ListHead {
     /// triangle), as the query writes it.
     #[inline(always)]
     pub fn face_contact(&self, test: &HeadTest, k: usize, centre: Vec3) -> MeshContact {
-        let (g, l) = (k / LANES, k % LANES);
-        let nt = Vec3::new(self.lanes[g][0][l], self.lanes[g][1][l], self.lanes[g][2][l]);
-        let dp = test.dp[k];
+        let (dp, nt) = self.face_distance(test, k);
         MeshContact { distance: dp, normal: nt, point: centre - nt * dp, triangle: self.triangle[k], patch: self.patch[k], region: Region::Face }
+    }
+
+    /// Entry k's face contact's distance and normal ([`ListHead::face_contact`]).
+    #[inline(always)]
+    pub fn face_distance(&self, test: &HeadTest, k: usize) -> (f64, Vec3) {
+        let (g, l) = (k / LANES, k % LANES);
+        (test.dp[k], Vec3::new(self.lanes[g][0][l], self.lanes[g][1][l], self.lanes[g][2][l]))
+    }
+
+    /// Entry k's [`MeshContact::history_key`].
+    #[inline(always)]
+    pub fn history_key(&self, k: usize, carry: HistoryCarry) -> u32 {
+        match carry {
+            HistoryCarry::WithinPatch => self.patch[k],
+            HistoryCarry::PerTriangle => self.triangle[k],
+        }
     }
 }
 

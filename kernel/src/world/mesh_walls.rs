@@ -232,6 +232,19 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     // steps, ListHead::one_face) or none: no call.
                     let one = if rest.is_empty() { head.one_face(&test, ri) } else { None };
                     if let Some(k) = one {
+                        // Kept in its slot: booked from the cache (the fast path below).
+                        if let Some(s) = kept_slot(&act, &ms.key[i], head.history_key(k, carry)) {
+                            let (distance, normal) = head.face_distance(&test, k);
+                            let delta = ri - distance;
+                            if !(delta < ri) {
+                                return Err(StepError::Escaped { ball: i, step: step_no });
+                            }
+                            self.wall_open.as_flattened_mut()[open] = wall_key(i, s);
+                            self.wall_delta.as_flattened_mut()[open] = delta;
+                            self.wall_normal.as_flattened_mut()[open] = normal;
+                            open += 1;
+                            continue;
+                        }
                         out[0] = head.face_contact(&test, k, p);
                         1
                     } else if rest.is_empty() && test.pass == 0 {
@@ -243,11 +256,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 // The common case: one contact, kept in the slot that holds its key, no other
                 // slot open (what the general path below does then, without its searches).
                 if found == 1 {
-                    let (c, k) = (&out[0], out[0].history_key(carry));
-                    // The open slots as the bytes of one word: exactly one open, slot s.
-                    let bytes = u64::from_le_bytes(act.map(u8::from));
-                    let s = (bytes.trailing_zeros() / 8) as usize;
-                    if bytes.is_power_of_two() && ms.key[i][s] == k {
+                    let c = &out[0];
+                    if let Some(s) = kept_slot(&act, &ms.key[i], c.history_key(carry)) {
                         let delta = ri - c.distance;
                         if !(delta < ri) {
                             return Err(StepError::Escaped { ball: i, step: step_no });
@@ -310,6 +320,16 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         self.counters.open_ball_wall = open as u64;
         Ok(())
     }
+}
+
+/// The slot that keeps a ball's one contact with history key `key`: the only open slot, when
+/// it holds that key.
+#[inline(always)]
+fn kept_slot(act: &[bool; SLOTS], keys: &[u32; SLOTS], key: u32) -> Option<usize> {
+    // The open slots as the bytes of one word: exactly one open, slot s.
+    let bytes = u64::from_le_bytes(act.map(u8::from));
+    let s = (bytes.trailing_zeros() / 8) as usize;
+    (bytes.is_power_of_two() && keys[s] == key).then_some(s)
 }
 
 /// Insertion sort of a per-ball list by its lower bounds (at most [`MESH_LIST`], at rebuilds).
