@@ -433,13 +433,10 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     /// [`MeshWall::contacts_in_head`] (entries past the list's end never touch).
     pub fn fill_head(&self, list: &[u32], head: &mut ListHead) {
         let m = &self.mesh;
-        for k in 0..HEAD {
+        let n = list.len().min(HEAD);
+        for (k, &t) in list[..n].iter().enumerate() {
             let (g, l) = (k / LANES, k % LANES);
-            // Past the end: a plane at +∞ (dp = +∞ fails |dp| < r).
-            let (pl, ep, t) = match list.get(k) {
-                Some(&t) => (m.plane[t as usize], m.edge_planes[t as usize], t),
-                None => ([0.0, 0.0, 0.0, f64::NEG_INFINITY], [[0.0; 4]; 3], u32::MAX),
-            };
+            let (pl, ep) = (&m.plane[t as usize], &m.edge_planes[t as usize]);
             for c in 0..4 {
                 head.lanes[g][c][l] = pl[c];
                 for e in 0..3 {
@@ -447,7 +444,13 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
                 }
             }
             head.triangle[k] = t;
-            head.patch[k] = if t == u32::MAX { u32::MAX } else { m.patch[t as usize] };
+            head.patch[k] = m.patch[t as usize];
+        }
+        // Past the end: n·v0 = −∞, so dp = +∞ fails |dp| < r whatever the other components.
+        for k in n..HEAD {
+            head.lanes[k / LANES][3][k % LANES] = f64::NEG_INFINITY;
+            head.triangle[k] = u32::MAX;
+            head.patch[k] = u32::MAX;
         }
     }
 
