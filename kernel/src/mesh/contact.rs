@@ -628,7 +628,9 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
 
     /// The triangles that may lie within `reach` of `centre` (jar frame), for a per-ball list
     /// (a Verlet list of the wall): written to `out` in the grid cell's order, with a lower bound
-    /// of the distance from `centre` to the whole mesh (≤ `reach`). The list is a superset of the
+    /// of the distance from `centre` to the whole mesh (≤ the grid's reach: the cell lists every
+    /// triangle within the grid's reach of its points, and the nearest of those is at least the
+    /// smallest of their lower bounds). The list is a superset of the
     /// triangles nearer than `reach`, by the query's own lower bounds of a triangle's distance
     /// (the plane distance dp, and beyond an edge line √(dp² + s²)); `reach` ≤ the grid's reach.
     /// `None` when more than `out.len()` qualify (query the grid then). `lower[k]` ≤ the
@@ -636,7 +638,7 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     pub fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)> {
         let m = &self.mesh;
         let r2 = reach * reach;
-        let mut nearest2 = r2;
+        let mut nearest2 = self.grid.reach() * self.grid.reach();
         let mut n = 0usize;
         for &t in self.grid.candidates(centre) {
             let pl = &m.plane[t as usize];
@@ -650,8 +652,8 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
                 // f32 rounds to nearest (relative 2^-24): shrunk by 2^-22 it stays below.
                 *lower.get_mut(n)? = (sqrt(d2) as f32) * (1.0 - 2.4e-7);
                 n += 1;
-                nearest2 = nearest2.min(d2);
             }
+            nearest2 = nearest2.min(d2);
         }
         Some((n, sqrt(nearest2)))
     }

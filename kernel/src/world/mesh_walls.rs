@@ -28,7 +28,7 @@
 
 use super::World;
 use crate::law::lanes::{arr4, F4, LANES};
-use wide::{CmpLe, CmpLt};
+use wide::CmpLt;
 use crate::contacts::wall_key;
 use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
@@ -161,12 +161,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let mut out = [MeshContact::NONE; QUERY];
         let mut test = HeadTest::NONE;
         let x4 = [F4::splat(x_jar.x), F4::splat(x_jar.y), F4::splat(x_jar.z)];
-        let skin2 = F4::splat(skin * skin);
         let mut a = 0usize;
         while a < n {
             let live = (n - a).min(LANES);
-            // Four balls at a time, the lanes that need more than the cheap reject below: a
-            // list to rebuild, or not clear of the mesh, or a contact open. The same
+            // Four balls at a time, the lanes that need more than the cheap reject below: not
+            // clear of the mesh, or a contact open. The same
             // expressions lane by lane as the per-ball tests (the same bits); bit l: ball a + l.
             let mut busy = (1u32 << live) - 1;
             if live == LANES && !stale {
@@ -178,7 +177,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     lane(&pos.z) - x4[2] - lane(&at.z),
                 ];
                 let moved2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                let clear = moved2.cmp_lt(lane(&ms.clear2)) & moved2.cmp_le(skin2);
+                let clear = moved2.cmp_lt(lane(&ms.clear2));
                 let act = &w.active[a..a + LANES];
                 let open_before = arr4(|l| (act[l] != [false; SLOTS]) as u32);
                 busy = !(clear.move_mask() as u32) & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
@@ -189,6 +188,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let p = b.position.get(i) - x_jar;
                 let ri = b.radius[i];
                 let mut moved2 = (p - ms.built_at.get(i)).norm2();
+                let act = w.active[i];
+                // Cheap reject: still clear of the whole mesh, however far it has moved.
+                if !stale && moved2 < ms.clear2[i] && act == [false; SLOTS] {
+                    continue;
+                }
                 if stale || !(moved2 <= skin * skin) {
                     ms.built_at.set(i, p);
                     moved2 = 0.0;
@@ -205,8 +209,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     ms.clear2[i] = clear2;
                 }
                 let len = ms.len[i];
-                let act = w.active[i];
-                // Cheap reject: still clear of the whole mesh (an empty list is clear for the skin).
+                // Clear of the mesh from the list's new build.
                 if moved2 < ms.clear2[i] && act == [false; SLOTS] {
                     continue;
                 }
