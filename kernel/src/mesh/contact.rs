@@ -208,14 +208,13 @@ impl ListHead {
         let s_max = s0.fast_max(s1).fast_max(s2).fast_max(F4::ZERO);
         // (No NaN here: finite planes and centre; +∞ past the list's end fails.)
         let pass = dp.cmp_lt(r) & dp.cmp_gt(-r) & (dp * dp + s_max * s_max).cmp_lt(r2);
-        let face = s0.cmp_le(F4::ZERO) & s1.cmp_le(F4::ZERO) & s2.cmp_le(F4::ZERO);
+        // Every edge-line distance ≤ 0: the largest with 0 is ≤ 0.
+        let face = s_max.cmp_le(F4::ZERO);
         t.pass |= (pass.move_mask() as u32) << (LANES * G);
         t.face |= (face.move_mask() as u32) << (LANES * G);
         let at = LANES * G..LANES * (G + 1);
         t.dp[at.clone()].copy_from_slice(&dp.to_array());
-        t.s[0][at.clone()].copy_from_slice(&s0.to_array());
-        t.s[1][at.clone()].copy_from_slice(&s1.to_array());
-        t.s[2][at].copy_from_slice(&s2.to_array());
+        t.s_max[at].copy_from_slice(&s_max.to_array());
     }
 
     /// The query's answer without the query, when it is one face contact: the entry whose
@@ -240,8 +239,7 @@ impl ListHead {
         let margin = 1e-13 * radius * radius;
         // Lower bound of an off-face entry's squared distance, when it is off its face's foot.
         let bound = |u: usize| {
-            let s_max = test.s[0][u].max(test.s[1][u]).max(test.s[2][u]);
-            let dp = test.dp[u];
+            let (dp, s_max) = (test.dp[u], test.s_max[u]);
             if s_max > foot { Some(dp * dp + s_max * s_max - margin) } else { None }
         };
         let first = face.trailing_zeros() as usize;
@@ -315,14 +313,14 @@ pub struct HeadTest {
     pub pass: u32,
     /// Bit k: entry k's centre projection is inside its triangle (every edge-line distance ≤ 0).
     pub face: u32,
-    /// Plane distance and edge-line distances of each entry tested [m].
+    /// Plane distance and largest edge-line distance (≥ 0) of each entry tested [m].
     dp: [f64; HEAD],
-    s: [[f64; HEAD]; 3],
+    s_max: [f64; HEAD],
 }
 
 impl HeadTest {
     /// Nothing passed.
-    pub const NONE: HeadTest = HeadTest { pass: 0, face: 0, dp: [0.0; HEAD], s: [[0.0; HEAD]; 3] };
+    pub const NONE: HeadTest = HeadTest { pass: 0, face: 0, dp: [0.0; HEAD], s_max: [0.0; HEAD] };
 }
 
 /// A query's running state: the contacts kept in `out[..n]`, the number found (beyond `n`
@@ -420,8 +418,8 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
         while bits != 0 {
             let k = bits.trailing_zeros() as usize;
             bits &= bits - 1;
-            let s = [test.s[0][k], test.s[1][k], test.s[2][k]];
-            self.consider(&mut q, head.triangle[k] as usize, test.dp[k], s, centre, radius, out);
+            let face = test.face & (1 << k) != 0;
+            self.consider(&mut q, head.triangle[k] as usize, test.dp[k], face, centre, radius, out);
         }
         for &t in rest {
             self.test_one::<false>(&mut q, t as usize, centre, radius, out);
@@ -504,14 +502,15 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
         if dp * dp + s_max * s_max >= q.r2 {
             return;
         }
-        self.consider(q, t, dp, [s0, s1, s2], centre, radius, out);
+        self.consider(q, t, dp, s_max <= 0.0, centre, radius, out);
     }
 
     /// Triangle t, which passed the plane test (|dp| < r) and the edge test (dp² + s_max² < r²)
-    /// with plane distance dp and edge-line distances s: its contact, if any, merged into `out`
+    /// with plane distance dp, `face` when every edge-line distance is ≤ 0 (the centre projects into
+    /// the triangle): its contact, if any, merged into `out`
     /// (one per patch, the nearest).
     #[inline(always)]
-    fn consider(&self, q: &mut Scan, t: usize, dp: f64, s: [f64; 3], centre: Vec3, radius: f64, out: &mut [MeshContact]) {
+    fn consider(&self, q: &mut Scan, t: usize, dp: f64, face: bool, centre: Vec3, radius: f64, out: &mut [MeshContact]) {
         let m = &self.mesh;
         let n = q.n;
         let tie = q.tie;
@@ -528,7 +527,7 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
         let pl = &m.plane[t];
         let nt = Vec3::new(pl[0], pl[1], pl[2]);
         // All three edge distances inside: the face region (no closest-point search then).
-        let c = if s[0] <= 0.0 && s[1] <= 0.0 && s[2] <= 0.0 {
+        let c = if face {
             MeshContact { distance: dp, normal: nt, point: centre - nt * dp, triangle: t as u32, patch, region: Region::Face }
         } else {
             let (qp, region) = closest_point(centre, m.v[t]);
