@@ -168,29 +168,36 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             // clear of the mesh, or a contact open. The same
             // expressions lane by lane as the per-ball tests (the same bits); bit l: ball a + l.
             let mut busy = (1u32 << live) - 1;
+            // Jar-frame centres and squared displacements since the build, when computed here.
+            let mut lanes: Option<[[f64; LANES]; 4]> = None;
             if live == LANES && !stale {
                 let lane = |v: &[f64; N]| F4::from(<[f64; LANES]>::try_from(&v[a..a + LANES]).unwrap());
                 let (pos, at) = (&b.position, &ms.built_at);
-                let d = [
-                    lane(&pos.x) - x4[0] - lane(&at.x),
-                    lane(&pos.y) - x4[1] - lane(&at.y),
-                    lane(&pos.z) - x4[2] - lane(&at.z),
-                ];
+                let p = [lane(&pos.x) - x4[0], lane(&pos.y) - x4[1], lane(&pos.z) - x4[2]];
+                let d = [p[0] - lane(&at.x), p[1] - lane(&at.y), p[2] - lane(&at.z)];
                 let moved2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                 let clear = moved2.cmp_lt(lane(&ms.clear2));
                 let act = &w.active[a..a + LANES];
                 let open_before = arr4(|l| (act[l] != [false; SLOTS]) as u32);
                 busy = !(clear.move_mask() as u32) & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
+                lanes = Some([p[0].to_array(), p[1].to_array(), p[2].to_array(), moved2.to_array()]);
             }
             while busy != 0 {
-                let i = a + busy.trailing_zeros() as usize;
+                let l = busy.trailing_zeros() as usize;
+                let i = a + l;
                 busy &= busy - 1;
-                let p = b.position.get(i) - x_jar;
                 let ri = b.radius[i];
-                let mut moved2 = (p - ms.built_at.get(i)).norm2();
+                let (p, mut moved2) = match &lanes {
+                    Some(v) => (Vec3::new(v[0][l], v[1][l], v[2][l]), v[3][l]),
+                    None => {
+                        let p = b.position.get(i) - x_jar;
+                        (p, (p - ms.built_at.get(i)).norm2())
+                    }
+                };
                 let act = w.active[i];
-                // Cheap reject: still clear of the whole mesh, however far it has moved.
-                if !stale && moved2 < ms.clear2[i] && act == [false; SLOTS] {
+                // Cheap reject: still clear of the whole mesh, however far it has moved (the
+                // lanes above did it for their balls).
+                if lanes.is_none() && !stale && moved2 < ms.clear2[i] && act == [false; SLOTS] {
                     continue;
                 }
                 if stale || !(moved2 <= skin * skin) {
