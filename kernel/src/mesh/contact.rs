@@ -319,6 +319,16 @@ pub struct HeadTest {
 }
 
 impl HeadTest {
+    /// The smallest lower bound dp² + s_max² of the squared distance to the first `k` entries'
+    /// triangles (entries past the list's end: +∞).
+    pub fn nearest2(&self, k: usize) -> f64 {
+        let mut d2 = f64::INFINITY;
+        for (dp, s) in self.dp[..k].iter().zip(&self.s_max[..k]) {
+            d2 = d2.min(dp * dp + s * s);
+        }
+        d2
+    }
+
     /// Nothing passed.
     pub const NONE: HeadTest = HeadTest { pass: 0, face: 0, dp: [0.0; HEAD], s_max: [0.0; HEAD] };
 }

@@ -65,11 +65,14 @@ pub(super) struct MeshWalls<const N: usize> {
     /// Lower bound of each listed triangle's distance from `built_at` [m]; the list is sorted by it.
     lower: [[f32; MESH_LIST]; N],
     len: [u8; N],
-    /// (D − r)² for the distance D ≥ the list's lower bound from `built_at` to the mesh: a ball
-    /// that has moved less than D − r since the build touches nothing (−1: query every step).
+    /// (D − r)² for a lower bound D of the distance from `clear_at` to the mesh: a ball that
+    /// has moved less than D − r from there touches nothing (−1: query every step).
     clear2: [f64; N],
     /// Jar-frame centre at the list's build.
     built_at: Axes<N>,
+    /// Where `clear2` was measured from: the build, or the last query that found the ball
+    /// clear of every triangle it tested.
+    clear_at: Axes<N>,
     /// Skin the lists were built with [m]; every list is rebuilt when it changes.
     skin: f64,
     /// Every list must be rebuilt (new mesh, new balls, restored state).
@@ -90,6 +93,7 @@ impl<const N: usize> MeshWalls<N> {
             len: [0; N],
             clear2: [-1.0; N],
             built_at: Axes::ZERO,
+            clear_at: Axes::ZERO,
             skin: 0.0,
             stale: true,
             checked_radius: 0.0,
@@ -172,11 +176,12 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let mut lanes: Option<[[f64; LANES]; 4]> = None;
             if live == LANES && !stale {
                 let lane = |v: &[f64; N]| F4::from(<[f64; LANES]>::try_from(&v[a..a + LANES]).unwrap());
-                let (pos, at) = (&b.position, &ms.built_at);
+                let (pos, at, ca) = (&b.position, &ms.built_at, &ms.clear_at);
                 let p = [lane(&pos.x) - x4[0], lane(&pos.y) - x4[1], lane(&pos.z) - x4[2]];
                 let d = [p[0] - lane(&at.x), p[1] - lane(&at.y), p[2] - lane(&at.z)];
                 let moved2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                let clear = moved2.cmp_lt(lane(&ms.clear2));
+                let e = [p[0] - lane(&ca.x), p[1] - lane(&ca.y), p[2] - lane(&ca.z)];
+                let clear = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).cmp_lt(lane(&ms.clear2));
                 let act = &w.active[a..a + LANES];
                 let open_before = arr4(|l| (act[l] != [false; SLOTS]) as u32);
                 busy = !(clear.move_mask() as u32) & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
@@ -187,21 +192,22 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let i = a + l;
                 busy &= busy - 1;
                 let ri = b.radius[i];
+                let act = w.active[i];
                 let (p, mut moved2) = match &lanes {
                     Some(v) => (Vec3::new(v[0][l], v[1][l], v[2][l]), v[3][l]),
                     None => {
                         let p = b.position.get(i) - x_jar;
+                        // Cheap reject: still clear of the whole mesh, however far it has
+                        // moved (the lanes above did it for their balls).
+                        if !stale && (p - ms.clear_at.get(i)).norm2() < ms.clear2[i] && act == [false; SLOTS] {
+                            continue;
+                        }
                         (p, (p - ms.built_at.get(i)).norm2())
                     }
                 };
-                let act = w.active[i];
-                // Cheap reject: still clear of the whole mesh, however far it has moved (the
-                // lanes above did it for their balls).
-                if lanes.is_none() && !stale && moved2 < ms.clear2[i] && act == [false; SLOTS] {
-                    continue;
-                }
                 if stale || !(moved2 <= skin * skin) {
                     ms.built_at.set(i, p);
+                    ms.clear_at.set(i, p);
                     moved2 = 0.0;
                     let (len, clear2) = match mesh.near_triangles(p, ri + skin, &mut ms.list[i], &mut ms.lower[i]) {
                         Some((k, d)) if d > ri => (k as u8, (d - ri) * (d - ri)),
@@ -258,6 +264,23 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                         out[0] = head.face_contact(&test, k, p);
                         1
                     } else if rest.is_empty() && test.pass == 0 {
+                        // Clear of every triangle tested: how far from here it stays clear.
+                        if moved2 > 0.0 && act == [false; SLOTS] {
+                            let tested = (LANES * groups).min(l);
+                            let m = sqrt(moved2);
+                            // Untested list entries are at least lower − m away, the rest of
+                            // the mesh r + s − m (the list holds every triangle nearer than
+                            // r + s to the build).
+                            let mut d = ri + skin - m;
+                            if tested < l {
+                                d = d.min(lower[tested] as f64 - m);
+                            }
+                            let d = d.min(sqrt(test.nearest2(tested))) * (1.0 - 1e-9);
+                            if d > ri {
+                                ms.clear_at.set(i, p);
+                                ms.clear2[i] = (d - ri) * (d - ri);
+                            }
+                        }
                         0
                     } else {
                         mesh.contacts_tested(head, &test, rest, p, ri, &mut out)
