@@ -10,7 +10,7 @@ mod mesh_support;
 use common::Tape;
 use mesh_support::{big_stack, JAR};
 use millstone_kernel::law::HertzMindlin;
-use millstone_kernel::mesh::{stadium, HistoryCarry, MeshOptions, MeshWall, WallMesh};
+use millstone_kernel::mesh::{stadium, EdgeContacts, HistoryCarry, MeshOptions, MeshWall, WallMesh};
 use millstone_kernel::{BallInit, Coefficients, ConfigError, Vec3, World, WorldConfig};
 
 type W = World<32, 512, HertzMindlin>;
@@ -162,11 +162,27 @@ fn swinging_in_the_curved_end_converges_to_the_analytic_swing() {
     });
 }
 
+/// The 64-segment stadium with LIGGGHTS' rules: coplanar patches (each facet its own, so a
+/// ball in the curved end meets several) and LIGGGHTS' edge activity.
+fn mesh_liggghts(reach: f64) -> &'static dyn WallMesh {
+    let opts = MeshOptions {
+        smooth_angle_rad: MeshOptions::LIGGGHTS_COPLANAR_RAD,
+        edge_contacts: EdgeContacts::Liggghts,
+        ..MeshOptions::new(reach)
+    };
+    Box::leak(Box::new(MeshWall::<524, 4096, 131072>::from_mesh(stadium(&JAR, 64, &opts).unwrap(), &opts).unwrap()))
+}
+
 /// 24 balls of 10 mm driven at 600 rpm in the 64-segment mesh.
 fn driven(reach: f64, carry: HistoryCarry, steps: u64) -> Box<W> {
+    driven_in(mesh(64, reach), carry, steps)
+}
+
+/// 24 balls of 10 mm driven at 600 rpm in `m`.
+fn driven_in(m: &'static dyn WallMesh, carry: HistoryCarry, steps: u64) -> Box<W> {
     let c = WorldConfig { grid_every: 0, ..WorldConfig::default() };
     let mut w = Box::new(W::new(c, c.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
-    w.set_mesh(mesh(64, reach), carry).unwrap();
+    w.set_mesh(m, carry).unwrap();
     w.fill(24, 0.01, 7).unwrap();
     w.run(20_000).unwrap();
     w.set_rpm(600.0).unwrap();
@@ -187,6 +203,20 @@ fn per_ball_lists_give_the_grid_querys_bits_and_the_ledger_closes_on_the_orbitin
         let l = w.ledger();
         let (res, work) = (l.residual(), l.total.jar_work);
         assert!(work > 0.0 && res.abs() < 2e-3 * work, "residual {res:e} J of W_jar {work:e} J");
+    });
+}
+
+#[test]
+fn per_ball_lists_give_the_grid_querys_bits_with_liggghts_rules() {
+    big_stack(|| {
+        // Every facet its own patch: balls in the curved end meet two or three patches, off-face
+        // entries and corners take the query's general path; per triangle and carried.
+        for carry in [HistoryCarry::PerTriangle, HistoryCarry::WithinPatch] {
+            let listed = driven_in(mesh_liggghts(1.2 * R_BALL), carry, 40_000);
+            let direct = driven_in(mesh_liggghts(R_BALL), carry, 40_000);
+            assert_eq!(listed.state_hash(), direct.state_hash(), "{carry:?}");
+            assert!(listed.collisions().ball_wall.count > 20, "{carry:?}: {}", listed.collisions().ball_wall.count);
+        }
     });
 }
 

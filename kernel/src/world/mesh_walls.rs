@@ -220,12 +220,12 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     }
                     ms.len[i] = len;
                     ms.clear2[i] = clear2;
+                    // Clear of the mesh from the list's new build (clear2 measured from here).
+                    if 0.0 < clear2 && act == [false; SLOTS] {
+                        continue;
+                    }
                 }
                 let len = ms.len[i];
-                // Clear of the mesh from the list's new build.
-                if moved2 < ms.clear2[i] && act == [false; SLOTS] {
-                    continue;
-                }
                 let found = if len == OVERFLOW || skin == 0.0 {
                     mesh.contacts(p, ri, &mut out)
                 } else {
