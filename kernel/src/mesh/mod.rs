@@ -18,17 +18,21 @@
 //! - [`TriMesh`]: welded vertices, edge table, validation (open, non-manifold, inconsistent or
 //!   inverted orientation, degenerate triangles), smooth patches; [`stadium`] generates the jar;
 //! - [`index::TriGrid`]: the spatial index;
-//! - [`MeshWall`]: mesh + index and the contact query [`MeshWall::contacts`] (module [`contact`]).
+//! - [`MeshWall`]: mesh + index and the contact query [`MeshWall::contacts`] (module [`contact`]);
+//! - [`ListHead`]: a per-ball list's first triangles cached for tests four at a time (module
+//!   [`head`]).
 //!
 //! The mesh does not deform; the world moves the ball centre into the jar frame (p − x_jar) and
 //! queries there.
 
 pub mod contact;
+pub mod head;
 pub mod index;
 pub mod stl;
 mod trimesh;
 
-pub use contact::{HeadTest, HistoryCarry, ListHead, MeshContact, MeshWall, Region, HEAD};
+pub use contact::{HistoryCarry, MeshContact, MeshWall, Region};
+pub use head::{HeadTest, ListHead, HEAD};
 pub use index::TriGrid;
 pub use trimesh::{stadium, TriMesh};
 
