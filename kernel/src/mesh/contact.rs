@@ -259,7 +259,7 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     }
 
     /// Caches the first [`HEAD`] entries of a per-ball list in `head` for
-    /// [`MeshWall::contacts_in_head`] (entries past the list's end never touch).
+    /// [`ListHead::test`] and [`MeshWall::contacts_tested`] (entries past the list's end never touch).
     pub fn fill_head(&self, list: &[u32], head: &mut ListHead) {
         let m = &self.mesh;
         let n = list.len().min(HEAD);

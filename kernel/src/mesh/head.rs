@@ -18,7 +18,7 @@ pub const HEAD: usize = 12;
 const HEAD_GROUPS: usize = HEAD / LANES;
 
 /// The first [`HEAD`] triangles of a per-ball list with their planes, four to a group, one
-/// triangle per lane: for [`MeshWall::contacts_in_head`], which tests four at a time.
+/// triangle per lane: tested four at a time by [`ListHead::test`], queried by [`MeshWall::contacts_tested`].
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(32))]
 pub struct ListHead {
@@ -80,7 +80,7 @@ impl ListHead {
     /// The query's answer without the query, when it is one face contact: the entry whose
     /// face contact [`MeshWall::contacts_tested`] (with nothing past the cache) returns, or
     /// `None` when that needs the query. Every passing entry must be on one patch. The query's
-    /// own steps in list order ([`MeshWall::consider`]): a face entry is skipped when the kept
+    /// own steps in list order (`MeshWall::consider`): a face entry is skipped when the kept
     /// contact is nearer than its plane, else replaces the kept one when nearer (ties: the lower
     /// triangle id). An entry off its face region (edge-line distance s_max > 0) is decided
     /// without its closest point when its lower bound dp² + s_max² settles it: its nearest point

@@ -18,13 +18,24 @@
 //! r + s of where it was, in the jar frame, when the list was built, s = min(¼ × skin fraction ×
 //! the largest radius, the grid's reach − the largest radius); while the ball has moved less than
 //! s (in the jar frame) no other triangle can be within r, so the query reads the list only. The
-//! build also bounds the ball's distance D to the whole mesh from below: while it has moved less
-//! than D − r it touches nothing and costs one distance test (the cheap reject). The list is
-//! sorted by each triangle's lower bound; only its head nearer than r + the distance moved is
-//! queried. The contacts are the same as the grid
-//! query's, bit for bit (the query does not depend on the order or the superset of its
-//! candidates), so the results do not depend on s. A list longer than [`MESH_LIST`] falls back to
-//! the grid's cell for that ball until it is rebuilt.
+//! list is sorted by each triangle's lower bound; only its head nearer than r + the distance
+//! moved is queried. The contacts are the same as the grid query's, bit for bit (the query does
+//! not depend on the order or the superset of its candidates), so the results do not depend on
+//! s. A list longer than [`MESH_LIST`] falls back to the grid's cell for that ball until it is
+//! rebuilt.
+//!
+//! **The list's head** ([`ListHead`], module [`crate::mesh::head`]): its first [`HEAD`]
+//! triangles' planes side by side, tested four at a time; when the answer is one face contact
+//! (the common case: a ball on the wall) it is taken from the cache by the query's own steps
+//! ([`ListHead::one_face`]) and a contact kept in its slot is booked from there; otherwise the
+//! query runs over the tested entries ([`WallMesh::contacts_tested`]).
+//!
+//! **Clear of the mesh** (the cheap reject): a lower bound D of the ball's distance to the whole
+//! mesh, from the build (over every triangle of the grid cell, up to the grid's reach) or from a
+//! query that found the ball clear of every triangle it tested (the tested entries' own bounds,
+//! the untested entries' bounds less the distance moved, r + s less it for the rest): while the
+//! ball has moved less than D − r from where D was measured it touches nothing, costs one
+//! distance test four balls at a time, and its list is not rebuilt however far it moves.
 
 use super::World;
 use crate::law::lanes::{arr4, F4, LANES};
