@@ -101,76 +101,107 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         timer: &mut impl StageTimer,
     ) {
         timer.enter(Stage::WallLaws);
+        let n_open = self.n_wall_open;
+        let mut s = WallSums::ZERO;
+        // The full chunks with `live` a constant (no lane masked or repeated, the scatter a
+        // fixed four lanes), then the last, partial one. Instructions per open contact
+        // (callgrind, `mesh_profile CASE 2000 1 mesh|analytic`, the same bits): mesh (a)
+        // 266 → 263, (b) 229 → 213; analytic (a) 258 → 250, (b) 228 → 212.
+        let mut a = 0usize;
+        while a + LANES <= n_open {
+            self.wall_chunk(a, LANES, &mut s);
+            a += LANES;
+        }
+        if a < n_open {
+            self.wall_chunk(a, n_open - a, &mut s);
+        }
+        *wall_damp += s.damp.total();
+        *wall_spring += s.spring.total();
+        *torque_eq24 += s.eq24.total();
+        *elastic += s.stored.total();
+        ch.sliding += s.slip.total();
+        ch.spring_term += s.spring_term.total();
+    }
+
+    /// The wall laws on the open wall contacts a … a + live − 1 (live ≤ 4), side by side; the
+    /// lanes past the last contact repeat it and are neither summed nor scattered.
+    #[inline(always)]
+    fn wall_chunk(&mut self, a: usize, live: usize, s: &mut WallSums) {
         let dt = self.cfg.dt;
         let inv_dt = 1.0 / dt;
         let law = &self.laws.ball_wall;
         let u = V4::splat(self.jar_drift_velocity);
-        let centre = self.jar.orbit_centre;
+        let c4 = V4::splat(self.jar.orbit_centre);
         let b = &mut self.balls;
         let w = &mut self.walls;
-        let n_open = self.n_wall_open;
-        // Per-lane sums (lanes_io::LaneSum), added to the step's totals at the end.
-        let (mut s_damp, mut s_spring) = (LaneSumV::ZERO, LaneSumV::ZERO);
-        let (mut s_eq24, mut s_stored, mut s_slip, mut s_spring_term) = (LaneSum::ZERO, LaneSum::ZERO, LaneSum::ZERO, LaneSum::ZERO);
-        let c4 = V4::splat(centre);
-        let mut a = 0usize;
-        while a < n_open {
-            let live = (n_open - a).min(LANES);
-            let k: [usize; LANES] = arr4(|l| a + l.min(live - 1));
-            let key = arr4(|l| self.wall_open.as_flattened()[k[l]]);
-            let (ball, slot) = (arr4(|l| wall_key_parts(key[l]).0), arr4(|l| wall_key_parts(key[l]).1));
-            let nrm = V4::from_lanes(arr4(|l| self.wall_normal.as_flattened()[k[l]]));
-            let ri = f4(|l| b.radius[ball[l]]);
-            let wi = gather(&b.angular_velocity, ball);
-            let v_rel = gather(&b.velocity, ball).sub(u).sub(wi.scale(ri).cross(nrm));
-            let v_n = v_rel.dot(nrm);
-            let kin = KinematicsX4 {
-                delta_n: f4(|l| self.wall_delta.as_flattened()[k[l]]),
-                normal: nrm,
-                v_n,
-                v_t: v_rel.sub(nrm.scale(v_n)),
-                omega_rel: wi,
-                r_eff: ri,
-                m_eff: f4(|l| b.mass[ball[l]]),
-                lever_i: ri,
-                lever_j: F4::ZERO,
-                inertia_eff: f4(|l| b.inertia[ball[l]]),
-                dt,
-                inv_dt,
-            };
-            let mut hist: [L::History; LANES] = arr4(|l| w.history[ball[l]][slot[l]]);
-            let out = law.evaluate_x4(&mut hist, &kin);
-            let f = nrm.scale(out.f_normal()).add(out.tangential.force);
-            let arm = nrm.cross(out.tangential.force);
-            let torque = arm.scale(neg(ri)).add(out.rolling.torque_i);
-            let damp = nrm.scale(out.normal.f_damping).add(out.tangential.damping);
-            // Eq. (24): the ball's force on the jar (−f) at the contact point, about the orbit
-            // centre: ((x − n R) − c) × (−f), its z component.
-            let arm24 = gather(&b.position, ball).sub(nrm.scale(ri)).sub(c4);
-            let eq24 = arm24.x * neg(f.y) - arm24.y * neg(f.x);
-            let mask = live_mask(live);
-            s_damp.add(damp, mask);
-            s_spring.add(f.sub(damp), mask);
-            s_eq24.add(eq24, mask);
-            s_stored.add(out.stored(), mask);
-            s_slip.add(out.tangential.slip, mask);
-            s_spring_term.add(out.tangential.spring_term, mask);
-            self.wall_scratch[a / LANES] = scratch_x4(&out, nrm, ri, F4::ZERO);
-            let (f, torque, slip) = (f.lanes(), torque.lanes(), out.tangential.slip.to_array());
-            for l in 0..live {
-                let (i, s) = (ball[l], slot[l]);
-                w.history[i][s] = hist[l];
-                b.force.add(i, f[l]);
-                b.torque.add(i, torque[l]);
-                w.collision[i][s].sliding += slip[l];
-            }
-            a += live;
+        let k: [usize; LANES] = arr4(|l| a + l.min(live - 1));
+        let key = arr4(|l| self.wall_open.as_flattened()[k[l]]);
+        let (ball, slot) = (arr4(|l| wall_key_parts(key[l]).0), arr4(|l| wall_key_parts(key[l]).1));
+        let nrm = V4::from_lanes(arr4(|l| self.wall_normal.as_flattened()[k[l]]));
+        let ri = f4(|l| b.radius[ball[l]]);
+        let wi = gather(&b.angular_velocity, ball);
+        let v_rel = gather(&b.velocity, ball).sub(u).sub(wi.scale(ri).cross(nrm));
+        let v_n = v_rel.dot(nrm);
+        let kin = KinematicsX4 {
+            delta_n: f4(|l| self.wall_delta.as_flattened()[k[l]]),
+            normal: nrm,
+            v_n,
+            v_t: v_rel.sub(nrm.scale(v_n)),
+            omega_rel: wi,
+            r_eff: ri,
+            m_eff: f4(|l| b.mass[ball[l]]),
+            lever_i: ri,
+            lever_j: F4::ZERO,
+            inertia_eff: f4(|l| b.inertia[ball[l]]),
+            dt,
+            inv_dt,
+        };
+        let mut hist: [L::History; LANES] = arr4(|l| w.history[ball[l]][slot[l]]);
+        let out = law.evaluate_x4(&mut hist, &kin);
+        let f = nrm.scale(out.f_normal()).add(out.tangential.force);
+        let arm = nrm.cross(out.tangential.force);
+        let torque = arm.scale(neg(ri)).add(out.rolling.torque_i);
+        let damp = nrm.scale(out.normal.f_damping).add(out.tangential.damping);
+        // Eq. (24): the ball's force on the jar (−f) at the contact point, about the orbit
+        // centre: ((x − n R) − c) × (−f), its z component.
+        let arm24 = gather(&b.position, ball).sub(nrm.scale(ri)).sub(c4);
+        let eq24 = arm24.x * neg(f.y) - arm24.y * neg(f.x);
+        let mask = live_mask(live);
+        s.damp.add(damp, mask);
+        s.spring.add(f.sub(damp), mask);
+        s.eq24.add(eq24, mask);
+        s.stored.add(out.stored(), mask);
+        s.slip.add(out.tangential.slip, mask);
+        s.spring_term.add(out.tangential.spring_term, mask);
+        self.wall_scratch[a / LANES] = scratch_x4(&out, nrm, ri, F4::ZERO);
+        let (f, torque, slip) = (f.lanes(), torque.lanes(), out.tangential.slip.to_array());
+        for l in 0..live {
+            let (i, s) = (ball[l], slot[l]);
+            w.history[i][s] = hist[l];
+            b.force.add(i, f[l]);
+            b.torque.add(i, torque[l]);
+            w.collision[i][s].sliding += slip[l];
         }
-        *wall_damp += s_damp.total();
-        *wall_spring += s_spring.total();
-        *torque_eq24 += s_eq24.total();
-        *elastic += s_stored.total();
-        ch.sliding += s_slip.total();
-        ch.spring_term += s_spring_term.total();
     }
+}
+
+/// The wall laws' per-lane sums (lanes_io::LaneSum), added to the step's totals at the end.
+struct WallSums {
+    damp: LaneSumV,
+    spring: LaneSumV,
+    eq24: LaneSum,
+    stored: LaneSum,
+    slip: LaneSum,
+    spring_term: LaneSum,
+}
+
+impl WallSums {
+    const ZERO: WallSums = WallSums {
+        damp: LaneSumV::ZERO,
+        spring: LaneSumV::ZERO,
+        eq24: LaneSum::ZERO,
+        stored: LaneSum::ZERO,
+        slip: LaneSum::ZERO,
+        spring_term: LaneSum::ZERO,
+    };
 }
