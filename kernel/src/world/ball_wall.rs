@@ -136,7 +136,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let w = &mut self.walls;
         let k: [usize; LANES] = arr4(|l| a + l.min(live - 1));
         let key = arr4(|l| self.wall_open.as_flattened()[k[l]]);
-        let (ball, slot) = (arr4(|l| wall_key_parts(key[l]).0), arr4(|l| wall_key_parts(key[l]).1));
+        let ball = arr4(|l| wall_key_parts(key[l]).0);
+        // The key i·WALL_SLOTS + s is the index of ball i's slot s in the flattened wall
+        // table: one index instead of two (callgrind, per open contact: mesh (a) 263 → 251,
+        // (b) 213 → 204; analytic (a) 250 → 239, (b) 212 → 203).
+        let entry = arr4(|l| key[l] as usize);
         let nrm = V4::from_lanes(arr4(|l| self.wall_normal.as_flattened()[k[l]]));
         let ri = f4(|l| b.radius[ball[l]]);
         let wi = gather(&b.angular_velocity, ball);
@@ -156,7 +160,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             dt,
             inv_dt,
         };
-        let mut hist: [L::History; LANES] = arr4(|l| w.history[ball[l]][slot[l]]);
+        let mut hist: [L::History; LANES] = arr4(|l| w.history.as_flattened()[entry[l]]);
         let out = law.evaluate_x4(&mut hist, &kin);
         let f = nrm.scale(out.f_normal()).add(out.tangential.force);
         let arm = nrm.cross(out.tangential.force);
@@ -176,11 +180,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         self.wall_scratch[a / LANES] = scratch_x4(&out, nrm, ri, F4::ZERO);
         let (f, torque, slip) = (f.lanes(), torque.lanes(), out.tangential.slip.to_array());
         for l in 0..live {
-            let (i, s) = (ball[l], slot[l]);
-            w.history[i][s] = hist[l];
+            let (i, e) = (ball[l], entry[l]);
+            w.history.as_flattened_mut()[e] = hist[l];
             b.force.add(i, f[l]);
             b.torque.add(i, torque[l]);
-            w.collision[i][s].sliding += slip[l];
+            w.collision.as_flattened_mut()[e].sliding += slip[l];
         }
     }
 }
