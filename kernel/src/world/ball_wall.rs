@@ -2,13 +2,13 @@
 //! then the bookkeeping of the lanes that touch or had a contact), and the laws on the open contacts, four side
 //! by side, with the jar's force and torque.
 
-use super::lanes_io::{gather, live_mask, scratch_x4, LaneSum, LaneSumV};
+use super::lanes_io::{gather, live_mask, scratch_lane, scratch_x4, LaneSum, LaneSumV};
 use super::World;
-use crate::contacts::{wall_key, wall_key_parts};
+use crate::contacts::{wall_key, wall_key_parts, ScratchX4};
 use crate::error::StepError;
 use crate::law::lanes::{arr4, f4, neg, KinematicsX4, F4, LANES, V4};
 use wide::CmpLt;
-use crate::law::ContactLaw;
+use crate::law::{ContactLaw, Kinematics};
 use crate::ledger::Channels;
 use crate::math::Vec3;
 use crate::profile::{Stage, StageTimer};
@@ -112,8 +112,19 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             self.wall_chunk(a, LANES, &mut s);
             a += LANES;
         }
-        if a < n_open {
-            self.wall_chunk(a, n_open - a, &mut s);
+        match n_open - a {
+            0 => {}
+            // One or two left: one at a time through the scalar law. A partial chunk costs
+            // as much as a full one (≈ 800 instructions), a scalar contact ≈ 350. Per open
+            // contact: mesh (a) 251 → 238, (b) 204 → 200; analytic (a) 239 → 227, (b) 203 →
+            // 199 (three left, scalar too: (a) 257, worse; only one: (a) 245).
+            rest @ (1 | 2) => {
+                self.wall_scratch[a / LANES] = ScratchX4::default();
+                for l in 0..rest {
+                    self.wall_one(a, l, &mut s);
+                }
+            }
+            rest => self.wall_chunk(a, rest, &mut s),
         }
         *wall_damp += s.damp.total();
         *wall_spring += s.spring.total();
@@ -186,6 +197,57 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             b.torque.add(i, torque[l]);
             w.collision.as_flattened_mut()[e].sliding += slip[l];
         }
+    }
+}
+
+impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
+    /// [`World::wall_chunk`]'s lane l for open wall contact a + l alone, through the scalar
+    /// law: the same operations in the same order as the lane (and `evaluate` gives the bits
+    /// of a lane of `evaluate_x4`, test `conformance::lanes_match_scalar_bit_for_bit`), into
+    /// lane l of the sums and of the chunk's scratch.
+    #[inline(always)]
+    fn wall_one(&mut self, a: usize, l: usize, s: &mut WallSums) {
+        let dt = self.cfg.dt;
+        let (u, c) = (self.jar_drift_velocity, self.jar.orbit_centre);
+        let b = &mut self.balls;
+        let w = &mut self.walls;
+        let key = self.wall_open.as_flattened()[a + l];
+        let (i, e) = (wall_key_parts(key).0, key as usize);
+        let nrm = self.wall_normal.as_flattened()[a + l];
+        let ri = b.radius[i];
+        let wi = b.angular_velocity.get(i);
+        let v_rel = b.velocity.get(i) - u - (wi * ri).cross(nrm);
+        let v_n = v_rel.dot(nrm);
+        let kin = Kinematics {
+            delta_n: self.wall_delta.as_flattened()[a + l],
+            normal: nrm,
+            v_n,
+            v_t: v_rel - nrm * v_n,
+            omega_rel: wi,
+            r_eff: ri,
+            m_eff: b.mass[i],
+            lever_i: ri,
+            lever_j: 0.0,
+            inertia_eff: b.inertia[i],
+            dt,
+            inv_dt: 1.0 / dt,
+        };
+        let out = self.laws.ball_wall.evaluate(&mut w.history.as_flattened_mut()[e], &kin);
+        let t = &out.tangential;
+        let f = nrm * out.f_normal() + t.force;
+        let torque = nrm.cross(t.force) * -ri + out.rolling.torque_i;
+        let damp = nrm * out.normal.f_damping + t.damping;
+        let arm24 = b.position.get(i) - nrm * ri - c;
+        s.damp.add_lane(l, damp);
+        s.spring.add_lane(l, f - damp);
+        s.eq24.add_lane(l, arm24.x * -f.y - arm24.y * -f.x);
+        s.stored.add_lane(l, out.stored());
+        s.slip.add_lane(l, t.slip);
+        s.spring_term.add_lane(l, t.spring_term);
+        scratch_lane(&mut self.wall_scratch[a / LANES], l, &out, nrm, ri, 0.0);
+        b.force.add(i, f);
+        b.torque.add(i, torque);
+        w.collision.as_flattened_mut()[e].sliding += t.slip;
     }
 }
 
