@@ -2,7 +2,7 @@
 //! then the bookkeeping of the lanes that touch or had a contact), and the laws on the open contacts, four side
 //! by side, with the jar's force and torque.
 
-use super::lanes_io::{gather, live_mask, scratch_lane, scratch_x4, LaneSum, LaneSumV};
+use super::lanes_io::{gather, live_mask, scratch_x4, wall_scratch_lane, LaneSum, LaneSumV};
 use super::World;
 use crate::contacts::{wall_key, wall_key_parts, ScratchX4};
 use crate::error::StepError;
@@ -188,7 +188,12 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         s.stored.add(out.stored(), mask);
         s.slip.add(out.tangential.slip, mask);
         s.spring_term.add(out.tangential.spring_term, mask);
-        self.wall_scratch[a / LANES] = scratch_x4(&out, nrm, ri, F4::ZERO);
+        // The wall does not turn: the ledger pass dots torque_j with a zero angular velocity
+        // (±0 for any finite torque_j, which only the sign of a zero term can tell, and the
+        // ledger's sums start at +0 and so are never −0: the same bits), so it is stored as
+        // zero and the law's torque_j is never computed. Per open contact: mesh (a) 238 →
+        // 229, (b) 200 → 192; analytic (a) 227 → 218, (b) 199 → 191.
+        self.wall_scratch[a / LANES] = ScratchX4 { torque_j: V4::ZERO, ..scratch_x4(&out, nrm, ri, F4::ZERO) };
         let (f, torque, slip) = (f.lanes(), torque.lanes(), out.tangential.slip.to_array());
         for l in 0..live {
             let (i, e) = (ball[l], entry[l]);
@@ -244,7 +249,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         s.stored.add_lane(l, out.stored());
         s.slip.add_lane(l, t.slip);
         s.spring_term.add_lane(l, t.spring_term);
-        scratch_lane(&mut self.wall_scratch[a / LANES], l, &out, nrm, ri, 0.0);
+        wall_scratch_lane(&mut self.wall_scratch[a / LANES], l, &out, nrm, ri);
         b.force.add(i, f);
         b.torque.add(i, torque);
         w.collision.as_flattened_mut()[e].sliding += t.slip;

@@ -33,16 +33,15 @@ pub(super) fn scratch_x4(out: &ContactOutputX4, normal: V4, lever_i: F4, lever_j
     }
 }
 
-/// Lane l of [`scratch_x4`] from one contact's scalar output.
+/// Lane l of a wall contact's [`scratch_x4`] from its scalar output; lever_j and torque_j are
+/// left as they are (zero for a wall: see `World::wall_chunk`).
 #[inline(always)]
-pub(super) fn scratch_lane(sc: &mut ScratchX4, l: usize, out: &ContactOutput, normal: Vec3, lever_i: f64, lever_j: f64) {
+pub(super) fn wall_scratch_lane(sc: &mut ScratchX4, l: usize, out: &ContactOutput, normal: Vec3, lever_i: f64) {
     set_lane(&mut sc.normal, l, normal);
     sc.lever_i.as_array_mut()[l] = lever_i;
-    sc.lever_j.as_array_mut()[l] = lever_j;
     sc.f_damp_n.as_array_mut()[l] = out.normal.f_damping;
     set_lane(&mut sc.f_damp_t, l, out.tangential.damping);
     set_lane(&mut sc.torque_i, l, out.rolling.torque_i);
-    set_lane(&mut sc.torque_j, l, out.rolling.torque_j);
 }
 
 /// Lane l of a [`V4`] set to `v`.
