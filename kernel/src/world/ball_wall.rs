@@ -2,13 +2,13 @@
 //! then the bookkeeping of the lanes that touch or had a contact), and the laws on the open contacts, four side
 //! by side, with the jar's force and torque.
 
-use super::lanes_io::{gather, live_mask, scratch_x4, wall_scratch_lane, LaneSum, LaneSumV};
+use super::lanes_io::{gather, live_mask, scratch_x4, LaneSum, LaneSumV};
 use super::World;
 use crate::contacts::{wall_key, wall_key_parts, ScratchX4};
 use crate::error::StepError;
 use crate::law::lanes::{arr4, f4, neg, KinematicsX4, F4, LANES, V4};
 use wide::CmpLt;
-use crate::law::{ContactLaw, Kinematics};
+use crate::law::ContactLaw;
 use crate::ledger::Channels;
 use crate::math::Vec3;
 use crate::profile::{Stage, StageTimer};
@@ -106,25 +106,18 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         // The full chunks with `live` a constant (no lane masked or repeated, the scatter a
         // fixed four lanes), then the last, partial one. Instructions per open contact
         // (callgrind, `mesh_profile CASE 2000 1 mesh|analytic`, the same bits): mesh (a)
-        // 266 → 263, (b) 229 → 213; analytic (a) 258 → 250, (b) 228 → 212.
+        // 266 → 263, (b) 229 → 213; analytic (a) 258 → 250, (b) 228 → 212. Tried and
+        // dropped: the last one or two contacts through the scalar law (the same bits, mesh
+        // (a) 241 → 229 instructions per contact, (b) 196 → 192), slower in time (wall laws
+        // over wall tests, `mesh_profile ab 20000 3`, medians of 5 interleaved runs: (a)
+        // analytic 1.65 → 1.81, mesh 0.53 → 0.57; the scalar law's branches).
         let mut a = 0usize;
         while a + LANES <= n_open {
             self.wall_chunk(a, LANES, &mut s);
             a += LANES;
         }
-        match n_open - a {
-            0 => {}
-            // One or two left: one at a time through the scalar law. A partial chunk costs
-            // as much as a full one (≈ 800 instructions), a scalar contact ≈ 350. Per open
-            // contact: mesh (a) 251 → 238, (b) 204 → 200; analytic (a) 239 → 227, (b) 203 →
-            // 199 (three left, scalar too: (a) 257, worse; only one: (a) 245).
-            rest @ (1 | 2) => {
-                self.wall_scratch[a / LANES] = ScratchX4::default();
-                for l in 0..rest {
-                    self.wall_one(a, l, &mut s);
-                }
-            }
-            rest => self.wall_chunk(a, rest, &mut s),
+        if a < n_open {
+            self.wall_chunk(a, n_open - a, &mut s);
         }
         *wall_damp += s.damp.total();
         *wall_spring += s.spring.total();
@@ -191,8 +184,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         // The wall does not turn: the ledger pass dots torque_j with a zero angular velocity
         // (±0 for any finite torque_j, which only the sign of a zero term can tell, and the
         // ledger's sums start at +0 and so are never −0: the same bits), so it is stored as
-        // zero and the law's torque_j is never computed. Per open contact: mesh (a) 238 →
-        // 229, (b) 200 → 192; analytic (a) 227 → 218, (b) 199 → 191.
+        // zero and the law's torque_j is never computed. Per open contact: mesh (a) 251 →
+        // 241, (b) 204 → 196; analytic (a) 239 → 230, (b) 203 → 195.
         self.wall_scratch[a / LANES] = ScratchX4 { torque_j: V4::ZERO, ..scratch_x4(&out, nrm, ri, F4::ZERO) };
         let (f, torque, slip) = (f.lanes(), torque.lanes(), out.tangential.slip.to_array());
         for l in 0..live {
@@ -202,57 +195,6 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             b.torque.add(i, torque[l]);
             w.collision.as_flattened_mut()[e].sliding += slip[l];
         }
-    }
-}
-
-impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
-    /// [`World::wall_chunk`]'s lane l for open wall contact a + l alone, through the scalar
-    /// law: the same operations in the same order as the lane (and `evaluate` gives the bits
-    /// of a lane of `evaluate_x4`, test `conformance::lanes_match_scalar_bit_for_bit`), into
-    /// lane l of the sums and of the chunk's scratch.
-    #[inline(always)]
-    fn wall_one(&mut self, a: usize, l: usize, s: &mut WallSums) {
-        let dt = self.cfg.dt;
-        let (u, c) = (self.jar_drift_velocity, self.jar.orbit_centre);
-        let b = &mut self.balls;
-        let w = &mut self.walls;
-        let key = self.wall_open.as_flattened()[a + l];
-        let (i, e) = (wall_key_parts(key).0, key as usize);
-        let nrm = self.wall_normal.as_flattened()[a + l];
-        let ri = b.radius[i];
-        let wi = b.angular_velocity.get(i);
-        let v_rel = b.velocity.get(i) - u - (wi * ri).cross(nrm);
-        let v_n = v_rel.dot(nrm);
-        let kin = Kinematics {
-            delta_n: self.wall_delta.as_flattened()[a + l],
-            normal: nrm,
-            v_n,
-            v_t: v_rel - nrm * v_n,
-            omega_rel: wi,
-            r_eff: ri,
-            m_eff: b.mass[i],
-            lever_i: ri,
-            lever_j: 0.0,
-            inertia_eff: b.inertia[i],
-            dt,
-            inv_dt: 1.0 / dt,
-        };
-        let out = self.laws.ball_wall.evaluate(&mut w.history.as_flattened_mut()[e], &kin);
-        let t = &out.tangential;
-        let f = nrm * out.f_normal() + t.force;
-        let torque = nrm.cross(t.force) * -ri + out.rolling.torque_i;
-        let damp = nrm * out.normal.f_damping + t.damping;
-        let arm24 = b.position.get(i) - nrm * ri - c;
-        s.damp.add_lane(l, damp);
-        s.spring.add_lane(l, f - damp);
-        s.eq24.add_lane(l, arm24.x * -f.y - arm24.y * -f.x);
-        s.stored.add_lane(l, out.stored());
-        s.slip.add_lane(l, t.slip);
-        s.spring_term.add_lane(l, t.spring_term);
-        wall_scratch_lane(&mut self.wall_scratch[a / LANES], l, &out, nrm, ri);
-        b.force.add(i, f);
-        b.torque.add(i, torque);
-        w.collision.as_flattened_mut()[e].sliding += t.slip;
     }
 }
 

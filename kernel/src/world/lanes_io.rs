@@ -2,7 +2,6 @@
 //! the law stages leave the ledger pass of each chunk of four contacts.
 
 use crate::contacts::ScratchX4;
-use crate::law::ContactOutput;
 use crate::law::lanes::{f4, select, ContactOutputX4, F4, LANES, V4};
 use wide::CmpLt;
 use crate::math::Vec3;
@@ -33,25 +32,6 @@ pub(super) fn scratch_x4(out: &ContactOutputX4, normal: V4, lever_i: F4, lever_j
     }
 }
 
-/// Lane l of a wall contact's [`scratch_x4`] from its scalar output; lever_j and torque_j are
-/// left as they are (zero for a wall: see `World::wall_chunk`).
-#[inline(always)]
-pub(super) fn wall_scratch_lane(sc: &mut ScratchX4, l: usize, out: &ContactOutput, normal: Vec3, lever_i: f64) {
-    set_lane(&mut sc.normal, l, normal);
-    sc.lever_i.as_array_mut()[l] = lever_i;
-    sc.f_damp_n.as_array_mut()[l] = out.normal.f_damping;
-    set_lane(&mut sc.f_damp_t, l, out.tangential.damping);
-    set_lane(&mut sc.torque_i, l, out.rolling.torque_i);
-}
-
-/// Lane l of a [`V4`] set to `v`.
-#[inline(always)]
-fn set_lane(x: &mut V4, l: usize, v: Vec3) {
-    x.x.as_array_mut()[l] = v.x;
-    x.y.as_array_mut()[l] = v.y;
-    x.z.as_array_mut()[l] = v.z;
-}
-
 /// A mask of the first `live` lanes (all bits set), for [`LaneSum::add`].
 #[inline(always)]
 pub(super) fn live_mask(live: usize) -> F4 {
@@ -77,13 +57,6 @@ impl LaneSum {
         self.0 += select(mask, v, F4::ZERO);
     }
 
-    /// Adds one contact's value to lane l alone: what `add` does to that lane (the others
-    /// add +0, a no-op on these sums).
-    #[inline(always)]
-    pub(super) fn add_lane(&mut self, l: usize, v: f64) {
-        self.0.as_array_mut()[l] += v;
-    }
-
     /// The sum of the lanes.
     #[inline(always)]
     pub(super) fn total(self) -> f64 {
@@ -102,12 +75,6 @@ impl LaneSumV {
     #[inline(always)]
     pub(super) fn add(&mut self, v: V4, mask: F4) {
         self.0 = self.0.add(V4::select(mask, v, V4::ZERO));
-    }
-
-    #[inline(always)]
-    pub(super) fn add_lane(&mut self, l: usize, v: Vec3) {
-        let sum = self.0.lane(l) + v;
-        set_lane(&mut self.0, l, sum);
     }
 
     #[inline(always)]
