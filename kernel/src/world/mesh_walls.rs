@@ -52,10 +52,11 @@ use crate::state::Axes;
 pub const MESH_LIST: usize = 60;
 /// `len` of a list that overflowed.
 const OVERFLOW: u8 = u8::MAX;
-/// The lists' skin as a fraction of the neighbour list's (0.05 R by default): callgrind, case
-/// (b) over 2000 steps, wall tests 97.0 M instructions at 0.25, 100.3 M at 0.5, 107.0 M at 1
-/// (shorter lists against more rebuilds; docs/mesh.md).
-const LIST_SKIN: f64 = 0.25;
+/// The lists' skin as a fraction of the neighbour list's (0.05 R by default): shorter heads
+/// against more rebuilds. Callgrind, wall tests + laws per open wall contact over 2000 driven
+/// steps, cases (a) and (b): 0.125: 609, 611; 0.1875: 606, 583; 0.25: 616, 572; 0.375: 636, 567;
+/// the smallest worst case of the two against their targets, 619 and 626 (docs/mesh.md).
+const LIST_SKIN: f64 = 0.1875;
 /// Wall slots per ball.
 const SLOTS: usize = crate::contacts::WALL_SLOTS;
 /// Contacts a query may find before the de-duplication across patches drops the covered edge
