@@ -5,7 +5,7 @@
 mod mesh_support;
 use mesh_support::*;
 use millstone_kernel::mesh::contact::closest_point;
-use millstone_kernel::mesh::{stadium, stl, EdgeContacts, HeadTest, HistoryCarry, ListHead, MeshContact, MeshError, MeshOptions, MeshWall, Region, TriMesh, HEAD};
+use millstone_kernel::mesh::{stadium, stl, HistoryCarry, MeshContact, MeshError, MeshOptions, MeshWall, Region, TriMesh};
 use millstone_kernel::{Vec3, Wall};
 use std::f64::consts::PI;
 
@@ -595,98 +595,5 @@ fn liggghts_edges_add_the_crease_edge_of_the_owning_facet() {
         }
         // Both owners occur along the arc (the rule is tested both ways).
         assert!(with_edge > 10 && without > 10, "{with_edge} {without}");
-    });
-}
-
-/// The world's path over a per-ball list, written out as the world runs it: the list built
-/// within r + s of `p0` and sorted by its lower bounds, its head cached, then at `p` (less than s
-/// from `p0`) the lane test of the groups the head reaches, the answer from the cache when it
-/// is one face contact (`ListHead::one_face`), none when nothing passed, else the query over the
-/// tested entries and the head past the cache.
-fn listed<const T: usize, const G: usize, const R: usize>(w: &MeshWall<T, G, R>, p0: Vec3, p: Vec3, r: f64, s: f64) -> Option<Vec<MeshContact>> {
-    let (mut list, mut lower) = ([0u32; 60], [0f32; 60]);
-    let (n, _) = w.near_triangles(p0, r + s, &mut list, &mut lower)?;
-    let mut idx: Vec<usize> = (0..n).collect();
-    idx.sort_by(|&a, &b| lower[a].total_cmp(&lower[b]));
-    let (list, lower): (Vec<u32>, Vec<f32>) = idx.iter().map(|&k| (list[k], lower[k])).unzip();
-    let mut head = ListHead::EMPTY;
-    w.fill_head(&list, &mut head);
-    let reach = ((r + (p - p0).norm()) as f32) * (1.0 + 2.4e-7);
-    let groups = 1 + (n > 4 && lower[4] < reach) as usize + (n > 8 && lower[8] < reach) as usize;
-    let cached = n.min(HEAD);
-    let end = cached + lower[cached..].iter().take_while(|&&l| l < reach).count();
-    let mut t = HeadTest::NONE;
-    head.test(groups, p, r, &mut t);
-    let rest = &list[cached..end];
-    if rest.is_empty() {
-        if let Some(k) = head.one_face(&t, r) {
-            return Some(vec![head.face_contact(&t, k, p)]);
-        }
-        if t.pass == 0 {
-            return Some(vec![]);
-        }
-    }
-    let mut out = [MeshContact::NONE; 16];
-    let k = w.contacts_tested(&head, &t, rest, p, r, &mut out);
-    Some(out[..k].to_vec())
-}
-
-/// The listed path against the grid's query, field by field and bit for bit (contacts in key
-/// order, as the world books them), at `points` random centres in `lo..hi` with a random
-/// displacement up to the skin; returns how many gave contacts and how many gave two or more.
-fn listed_matches_grid<const T: usize, const G: usize, const R: usize>(w: &MeshWall<T, G, R>, lo: Vec3, hi: Vec3, r: f64, s: f64, points: usize, seed: u64) -> (usize, usize) {
-    let mut rng = Rng::new(seed);
-    let (mut touching, mut several) = (0, 0);
-    let bits = |c: &MeshContact| {
-        (c.distance.to_bits(), c.normal.x.to_bits(), c.normal.y.to_bits(), c.normal.z.to_bits(), c.point.x.to_bits(), c.point.y.to_bits(), c.point.z.to_bits(), c.triangle, c.patch, c.region)
-    };
-    // Random centres, then centres over the middle of every edge (seams and creases: ties
-    // between the triangles on either side), pressed in by a tenth of the radius.
-    let m = w.mesh();
-    let seams = (0..m.len()).flat_map(|t| (0..3).map(move |k| (t, k)));
-    let centres: Vec<Vec3> = (0..points)
-        .map(|_| Vec3::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y), rng.range(lo.z, hi.z)))
-        .chain(seams.map(|(t, k)| {
-            let v = m.triangle(t);
-            (v[k] + v[(k + 1) % 3]) * 0.5 + m.normal(t) * (0.9 * r)
-        }))
-        .collect();
-    for (j, &c) in centres.iter().enumerate() {
-        let d = Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
-        let d = d * (s * rng.next() / d.norm().max(1.0) / 3f64.sqrt());
-        // Random centres: the list built there, queried a little away; seam centres: queried
-        // exactly there, the list built a little away.
-        let (p0, p) = if j < points { (c, c + d) } else { (c + d, c) };
-        let Some(mut a) = listed(w, p0, p, r, s) else { continue };
-        let mut out = [MeshContact::NONE; 16];
-        let k = w.contacts(p, r, &mut out);
-        if k > out.len() {
-            continue;
-        }
-        let mut b = out[..k].to_vec();
-        a.sort_by_key(|c| (c.patch, c.triangle));
-        b.sort_by_key(|c| (c.patch, c.triangle));
-        assert_eq!(a.iter().map(bits).collect::<Vec<_>>(), b.iter().map(bits).collect::<Vec<_>>(), "at {p:?} (list from {p0:?})");
-        touching += !b.is_empty() as usize;
-        several += (b.len() > 1) as usize;
-    }
-    (touching, several)
-}
-
-#[test]
-fn the_cached_lane_path_gives_the_querys_contacts_bit_for_bit() {
-    big_stack(|| {
-        let (lo, hi) = (Vec3::new(-0.036, -0.021, -0.026), Vec3::new(0.036, 0.021, 0.026));
-        for (angle, edges) in [(opts().smooth_angle_rad, EdgeContacts::Nearest), (MeshOptions::LIGGGHTS_COPLANAR_RAD, EdgeContacts::Liggghts)] {
-            let o = MeshOptions { smooth_angle_rad: angle, edge_contacts: edges, max_ball_radius_m: 1.2 * BALL_R, ..opts() };
-            let w = Box::new(MeshWall::<524, 4096, 131072>::from_mesh(stadium(&JAR, 64, &o).unwrap(), &o).unwrap());
-            let (touching, several) = listed_matches_grid(&*w, lo, hi, BALL_R, 0.2 * BALL_R, 40_000, 11);
-            assert!(touching > 2000 && several > 50, "{edges:?}: {touching} touching, {several} with several contacts");
-            // The L prism's reflex edge: edge contacts that win, merged or dropped.
-            let o = MeshOptions { edge_contacts: edges, ..MeshOptions::new(0.0025) };
-            let w = MeshWall::<24, 4096, 65536>::from_mesh(TriMesh::from_triangles(&l_prism(), &o).unwrap(), &o).unwrap();
-            let (touching, several) = listed_matches_grid(&w, Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.02, 0.02, 0.02), 0.002, 0.0005, 40_000, 12);
-            assert!(touching > 5000 && several > 500, "L prism {edges:?}: {touching} touching, {several} with several contacts");
-        }
     });
 }

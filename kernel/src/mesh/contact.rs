@@ -35,11 +35,9 @@
 //! ball pushed part-way through is pushed back out along n, with distance n·c − n·v0 < 0, as the
 //! analytic wall does with its negative distances).
 
-use super::head::{HeadTest, ListHead, HEAD};
 use super::index::TriGrid;
 use super::trimesh::TriMesh;
 use super::{EdgeContacts, MeshError, MeshOptions};
-use crate::law::lanes::LANES;
 use crate::math::{sqrt, Vec3};
 
 /// Where on a triangle the closest point lies.
@@ -148,35 +146,10 @@ pub fn closest_point(p: Vec3, [a, b, c]: [Vec3; 3]) -> (Vec3, Region) {
 }
 
 /// Distances within this are one point (merging) or a tie (patch choice) [m].
-pub(super) const SAME_POINT_M: f64 = 1e-12;
+const SAME_POINT_M: f64 = 1e-12;
 /// An edge or vertex nearest point within this fraction of the radius from the foot of the
 /// perpendicular on the plane counts as the face's.
-pub(super) const FOOT_TOLERANCE: f64 = 1e-9;
-
-
-/// A query's running state: the contacts kept in `out[..n]`, the number found (beyond `n`
-/// when the output is full), r² and the tie width.
-struct Scan {
-    n: usize,
-    found: usize,
-    r2: f64,
-    tie: f64,
-}
-
-impl Scan {
-    #[inline(always)]
-    fn new(radius: f64) -> Self {
-        Scan { n: 0, found: 0, r2: radius * radius, tie: 2.0 * radius * SAME_POINT_M }
-    }
-}
-
-/// How kept contacts compare while scanning: `distance` holds dp (signed) for a face contact
-/// and |c − q|² for an edge or vertex one (its normal unset: no square root until a contact is
-/// kept), so the key is dp |dp| or |c − q|², the squared distance (signed for a face).
-#[inline(always)]
-fn key(o: &MeshContact) -> f64 {
-    if o.region == Region::Face { o.distance * o.distance.abs() } else { o.distance }
-}
+const FOOT_TOLERANCE: f64 = 1e-9;
 
 /// A wall made of a triangle mesh: the mesh (`T` triangles), its grid (`G` cells, `R` triangle
 /// references) and the reach the grid was built for.
@@ -227,188 +200,115 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
         self.query::<false, _>(cand, centre, radius, out)
     }
 
-    /// Like [`MeshWall::contacts_among`] over a per-ball list whose first [`HEAD`] entries are
-    /// cached in `head` ([`MeshWall::fill_head`]) and were tested by [`ListHead::test`] into
-    /// `test`: the cached triangles that passed, then the list's entries `rest` past the cache
-    /// one by one. The same contacts as [`MeshWall::contacts_among`] over the same triangles (the
-    /// lanes compute each test as the scalar code does; the triangles that pass are taken in
-    /// list order).
-    #[inline]
-    pub fn contacts_tested<O: AsMut<[MeshContact]> + ?Sized>(
-        &self,
-        head: &ListHead,
-        test: &HeadTest,
-        rest: &[u32],
-        centre: Vec3,
-        radius: f64,
-        out: &mut O,
-    ) -> usize {
-        let out = out.as_mut();
-        let mut q = Scan::new(radius);
-        let mut bits = test.pass;
-        while bits != 0 {
-            let k = bits.trailing_zeros() as usize;
-            bits &= bits - 1;
-            let face = test.face & (1 << k) != 0;
-            self.consider(&mut q, head.triangle[k] as usize, test.dp[k], face, centre, radius, out);
-        }
-        for &t in rest {
-            self.test_one::<false>(&mut q, t as usize, centre, radius, out);
-        }
-        self.finish(q, centre, out)
-    }
-
-    /// Caches the first [`HEAD`] entries of a per-ball list in `head` for
-    /// [`ListHead::test`] and [`MeshWall::contacts_tested`] (entries past the list's end never touch).
-    pub fn fill_head(&self, list: &[u32], head: &mut ListHead) {
-        let m = &self.mesh;
-        let n = list.len().min(HEAD);
-        for (k, &t) in list[..n].iter().enumerate() {
-            let (g, l) = (k / LANES, k % LANES);
-            let (pl, ep) = (&m.plane[t as usize], &m.edge_planes[t as usize]);
-            for c in 0..4 {
-                head.lanes[g][c][l] = pl[c];
-                for e in 0..3 {
-                    head.lanes[g][4 + 4 * e + c][l] = ep[e][c];
-                }
-            }
-            head.triangle[k] = t;
-            head.patch[k] = m.patch[t as usize];
-        }
-        // Past the end: n·v0 = −∞, so dp = +∞ fails |dp| < r whatever the other components.
-        for k in n..HEAD {
-            head.lanes[k / LANES][3][k % LANES] = f64::NEG_INFINITY;
-            head.triangle[k] = u32::MAX;
-            head.patch[k] = u32::MAX;
-        }
-    }
-
-    /// The query over `cand` one triangle at a time; `F32_FIRST`: the f32 rejection before the
-    /// exact edge test (worth it over a grid cell, most of whose triangles are far; not over a
-    /// per-ball list, whose triangles that pass the plane test mostly touch). The same contacts
-    /// either way (the f32 test is conservative).
+    /// The query over `cand`; `F32_FIRST`: the f32 rejection before the exact edge test (worth
+    /// it over a grid cell, most of whose triangles are far; not over a per-ball list, whose
+    /// triangles that pass the plane test mostly touch). The same contacts either way (the f32
+    /// test is conservative).
     #[inline]
     fn query<const F32_FIRST: bool, O: AsMut<[MeshContact]> + ?Sized>(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut O) -> usize {
-        // NOTE: generic over the output so that the world's fixed output is known in length
-        // here (no run-time length arithmetic); the same code for any slice.
+        // NOTE: generic over the output so that the world's fixed [MeshContact; 4] is known
+        // in length here (no run-time length arithmetic); the same code for any slice.
         let out = out.as_mut();
         if cand.is_empty() {
             return 0;
         }
-        let mut q = Scan::new(radius);
+        let m = &self.mesh;
+        let r2 = radius * radius;
+        // NOTE: while scanning, `distance` holds dp (signed) for face contacts and |c − q|² for
+        // edge/vertex ones (their normal unset): no square root until a contact is kept. They
+        // compare by key = dp |dp| or |c − q|² (both the squared distance, signed for a face).
+        let key = |o: &MeshContact| if o.region == Region::Face { o.distance * o.distance.abs() } else { o.distance };
+        let tie = 2.0 * radius * SAME_POINT_M;
+        let mut n = 0usize;
+        let mut found = 0usize;
+        // f32 copies for the first rejection; every bound widened by the rounding margin.
+        let (cx, cy, cz) = (centre.x as f32, centre.y as f32, centre.z as f32);
+        // Shrinking each f32 distance by the margin before squaring keeps the test conservative.
+        let m_32 = m.f32_margin as f32;
+        let r2_32 = (radius as f32) * (radius as f32) * (1.0 + 1e-6);
         for &t in cand {
-            self.test_one::<F32_FIRST>(&mut q, t as usize, centre, radius, out);
-        }
-        self.finish(q, centre, out)
-    }
-
-    /// The plane and edge tests of triangle t, then [`MeshWall::consider`] if it passes them.
-    #[inline(always)]
-    fn test_one<const F32_FIRST: bool>(&self, q: &mut Scan, t: usize, centre: Vec3, radius: f64, out: &mut [MeshContact]) {
-        let m = &self.mesh;
-        let pl = &m.plane[t];
-        let dp = pl[0] * centre.x + pl[1] * centre.y + pl[2] * centre.z - pl[3];
-        if dp >= radius || dp <= -radius {
-            return;
-        }
-        // The triangle lies in its plane on the inner side of each edge line, so its distance
-        // from c is at least √(dp² + s_k²) for every s_k > 0 (s_k: how far c's projection is
-        // beyond edge k). First in f32 from the triangle's 64-byte line, each distance shrunk by
-        // the rounding margin (conservative).
-        if F32_FIRST {
-            let (cx, cy, cz) = (centre.x as f32, centre.y as f32, centre.z as f32);
-            let r2_32 = (radius as f32) * (radius as f32) * (1.0 + 1e-6);
-            let h = &m.hot[t];
-            let e = |k: usize| h[4 + 4 * k] * cx + h[5 + 4 * k] * cy + h[6 + 4 * k] * cz - h[7 + 4 * k];
-            let b = e(0).max(e(1)).max(e(2)) - m.f32_margin as f32;
-            if b > 0.0 && (dp * dp) as f32 + b * b >= r2_32 {
-                return;
+            let t = t as usize;
+            let pl = &m.plane[t];
+            let dp = pl[0] * centre.x + pl[1] * centre.y + pl[2] * centre.z - pl[3];
+            if dp >= radius || dp <= -radius {
+                continue;
             }
-        }
-        // Edge planes: reject when the centre is more than r beyond an edge's line.
-        let ep = &m.edge_planes[t];
-        let s = |k: usize| ep[k][0] * centre.x + ep[k][1] * centre.y + ep[k][2] * centre.z - ep[k][3];
-        let (s0, s1, s2) = (s(0), s(1), s(2));
-        let s_max = s0.max(s1).max(s2).max(0.0);
-        if dp * dp + s_max * s_max >= q.r2 {
-            return;
-        }
-        self.consider(q, t, dp, s_max <= 0.0, centre, radius, out);
-    }
-
-    /// Triangle t, which passed the plane test (|dp| < r) and the edge test (dp² + s_max² < r²)
-    /// with plane distance dp, `face` when every edge-line distance is ≤ 0 (the centre projects into
-    /// the triangle): its contact, if any, merged into `out`
-    /// (one per patch, the nearest).
-    #[inline(always)]
-    fn consider(&self, q: &mut Scan, t: usize, dp: f64, face: bool, centre: Vec3, radius: f64, out: &mut [MeshContact]) {
-        let m = &self.mesh;
-        let n = q.n;
-        let tie = q.tie;
-        // Every point of t is at least |dp| from the centre: a kept contact of this patch
-        // nearer (or a face contact as near: it wins the tie) cannot be beaten.
-        let patch = m.patch[t];
-        let slot = out[..n].iter().position(|o| o.patch == patch);
-        if let Some(k) = slot {
-            let (ko, lb) = (key(&out[k]), dp * dp);
-            if ko < lb - tie || (ko <= lb + tie && out[k].region == Region::Face && out[k].triangle < t as u32) {
-                return;
+            // Every point of t is at least |dp| from the centre: a kept contact of this patch
+            // nearer (or a face contact as near: it wins the tie) cannot be beaten.
+            let patch = m.patch[t];
+            let slot = out[..n].iter().position(|o| o.patch == patch);
+            if let Some(k) = slot {
+                let (ko, lb) = (key(&out[k]), dp * dp);
+                if ko < lb - tie || (ko <= lb + tie && out[k].region == Region::Face && out[k].triangle < t as u32) {
+                    continue;
+                }
             }
-        }
-        let pl = &m.plane[t];
-        let nt = Vec3::new(pl[0], pl[1], pl[2]);
-        // All three edge distances inside: the face region (no closest-point search then).
-        let c = if face {
-            MeshContact { distance: dp, normal: nt, point: centre - nt * dp, triangle: t as u32, patch, region: Region::Face }
-        } else {
-            let (qp, region) = closest_point(centre, m.v[t]);
-            let d = centre - qp;
-            let d2 = d.norm2();
-            if region != Region::Face && (dp <= 0.0 || d2 >= q.r2) {
-                return;
+            // The triangle lies in its plane on the inner side of each edge line, so its
+            // distance from c is at least √(dp² + s_k²) for every s_k > 0 (s_k: how far c's
+            // projection is beyond edge k). First in f32 from the triangle's 64-byte line, each
+            // distance shrunk by the rounding margin (conservative).
+            if F32_FIRST {
+                let h = &m.hot[t];
+                let e = |k: usize| h[4 + 4 * k] * cx + h[5 + 4 * k] * cy + h[6 + 4 * k] * cz - h[7 + 4 * k];
+                let b = e(0).max(e(1)).max(e(2)) - m_32;
+                if b > 0.0 && (dp * dp) as f32 + b * b >= r2_32 {
+                    continue;
+                }
             }
-            // A nearest point on the boundary that is (to round-off) the foot of the
-            // perpendicular, e.g. a ball above a seam of a flat face, is the face's contact:
-            // exact distance and normal.
-            let lateral = d - nt * dp;
-            let tol = FOOT_TOLERANCE * radius;
-            if region == Region::Face || lateral.norm2() <= tol * tol {
-                MeshContact { distance: dp, normal: nt, point: qp, triangle: t as u32, patch, region: Region::Face }
+            let nt = Vec3::new(pl[0], pl[1], pl[2]);
+            // Edge planes: reject when the centre is more than r beyond an edge's line; all
+            // three inside is the face region (no closest-point search then).
+            let ep = &m.edge_planes[t];
+            let s = |k: usize| ep[k][0] * centre.x + ep[k][1] * centre.y + ep[k][2] * centre.z - ep[k][3];
+            let (s0, s1, s2) = (s(0), s(1), s(2));
+            let s_max = s0.max(s1).max(s2).max(0.0);
+            if dp * dp + s_max * s_max >= r2 {
+                continue;
+            }
+            let c = if s0 <= 0.0 && s1 <= 0.0 && s2 <= 0.0 {
+                MeshContact { distance: dp, normal: nt, point: centre - nt * dp, triangle: t as u32, patch, region: Region::Face }
             } else {
-                MeshContact { distance: d2, normal: Vec3::ZERO, point: qp, triangle: t as u32, patch, region }
+                let (q, region) = closest_point(centre, m.v[t]);
+                let d = centre - q;
+                let d2 = d.norm2();
+                if region != Region::Face && (dp <= 0.0 || d2 >= r2) {
+                    continue;
+                }
+                // A nearest point on the boundary that is (to round-off) the foot of the
+                // perpendicular, e.g. a ball above a seam of a flat face, is the face's
+                // contact: exact distance and normal.
+                let lateral = d - nt * dp;
+                let tol = FOOT_TOLERANCE * radius;
+                if region == Region::Face || lateral.norm2() <= tol * tol {
+                    MeshContact { distance: dp, normal: nt, point: q, triangle: t as u32, patch, region: Region::Face }
+                } else {
+                    MeshContact { distance: d2, normal: Vec3::ZERO, point: q, triangle: t as u32, patch, region }
+                }
+            };
+            // 1. One contact per patch: the nearest (ties: face, then the lower triangle id).
+            if let Some(k) = slot {
+                let (kc, ko) = (key(&c), key(&out[k]));
+                let (cf, of) = (c.region == Region::Face, out[k].region == Region::Face);
+                // (Edge or vertex ties under LIGGGHTS' rule go to the higher triangle index, the
+                // one a shared vertex is active on.)
+                let lower_wins = cf || self.edges == EdgeContacts::Nearest;
+                let first = if lower_wins { c.triangle < out[k].triangle } else { c.triangle > out[k].triangle };
+                let nearer = kc < ko - tie || (kc <= ko + tie && (cf & !of || cf == of && first));
+                if nearer {
+                    out[k] = c;
+                }
+                continue;
             }
-        };
-        // 1. One contact per patch: the nearest (ties: face, then the lower triangle id).
-        if let Some(k) = slot {
-            let (kc, ko) = (key(&c), key(&out[k]));
-            let (cf, of) = (c.region == Region::Face, out[k].region == Region::Face);
-            // (Edge or vertex ties under LIGGGHTS' rule go to the higher triangle index, the one
-            // a shared vertex is active on.)
-            let lower_wins = cf || self.edges == EdgeContacts::Nearest;
-            let first = if lower_wins { c.triangle < out[k].triangle } else { c.triangle > out[k].triangle };
-            let nearer = kc < ko - tie || (kc <= ko + tie && (cf & !of || cf == of && first));
-            if nearer {
-                out[k] = c;
+            found += 1;
+            if n < out.len() {
+                out[n] = c;
+                n += 1;
+            } else if let Some((k, _)) = out.iter().enumerate().max_by(|a, b| key(a.1).total_cmp(&key(b.1))) {
+                if key(&c) < key(&out[k]) {
+                    out[k] = c;
+                }
             }
-            return;
         }
-        q.found += 1;
-        if n < out.len() {
-            out[n] = c;
-            q.n = n + 1;
-        } else if let Some((k, _)) = out.iter().enumerate().max_by(|a, b| key(a.1).total_cmp(&key(b.1))) {
-            if key(&c) < key(&out[k]) {
-                out[k] = c;
-            }
-        }
-    }
-
-    /// After the scan: the kept edge and vertex contacts' distance and normal, then step 2 of
-    /// the de-duplication (module doc). Returns the number found.
-    #[inline(always)]
-    fn finish(&self, q: Scan, centre: Vec3, out: &mut [MeshContact]) -> usize {
-        let m = &self.mesh;
-        let (mut n, mut found) = (q.n, q.found);
         // Face contacts only (the common case): nothing more to do.
         if out[..n].iter().all(|o| o.region == Region::Face) {
             return found;
@@ -458,9 +358,7 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
 
     /// The triangles that may lie within `reach` of `centre` (jar frame), for a per-ball list
     /// (a Verlet list of the wall): written to `out` in the grid cell's order, with a lower bound
-    /// of the distance from `centre` to the whole mesh (≤ the grid's reach: the cell lists every
-    /// triangle within the grid's reach of its points, and the nearest of those is at least the
-    /// smallest of their lower bounds). The list is a superset of the
+    /// of the distance from `centre` to the whole mesh (≤ `reach`). The list is a superset of the
     /// triangles nearer than `reach`, by the query's own lower bounds of a triangle's distance
     /// (the plane distance dp, and beyond an edge line √(dp² + s²)); `reach` ≤ the grid's reach.
     /// `None` when more than `out.len()` qualify (query the grid then). `lower[k]` ≤ the
@@ -468,7 +366,7 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     pub fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)> {
         let m = &self.mesh;
         let r2 = reach * reach;
-        let mut nearest2 = self.grid.reach() * self.grid.reach();
+        let mut nearest2 = r2;
         let mut n = 0usize;
         for &t in self.grid.candidates(centre) {
             let pl = &m.plane[t as usize];
@@ -482,8 +380,8 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
                 // f32 rounds to nearest (relative 2^-24): shrunk by 2^-22 it stays below.
                 *lower.get_mut(n)? = (sqrt(d2) as f32) * (1.0 - 2.4e-7);
                 n += 1;
+                nearest2 = nearest2.min(d2);
             }
-            nearest2 = nearest2.min(d2);
         }
         Some((n, sqrt(nearest2)))
     }

@@ -18,21 +18,17 @@
 //! - [`TriMesh`]: welded vertices, edge table, validation (open, non-manifold, inconsistent or
 //!   inverted orientation, degenerate triangles), smooth patches; [`stadium`] generates the jar;
 //! - [`index::TriGrid`]: the spatial index;
-//! - [`MeshWall`]: mesh + index and the contact query [`MeshWall::contacts`] (module [`contact`]);
-//! - [`ListHead`]: a per-ball list's first triangles cached for tests four at a time (module
-//!   [`head`]).
+//! - [`MeshWall`]: mesh + index and the contact query [`MeshWall::contacts`] (module [`contact`]).
 //!
 //! The mesh does not deform; the world moves the ball centre into the jar frame (p − x_jar) and
 //! queries there.
 
 pub mod contact;
-pub mod head;
 pub mod index;
 pub mod stl;
 mod trimesh;
 
 pub use contact::{HistoryCarry, MeshContact, MeshWall, Region};
-pub use head::{HeadTest, ListHead, HEAD};
 pub use index::TriGrid;
 pub use trimesh::{stadium, TriMesh};
 
@@ -45,10 +41,8 @@ use core::fmt;
 pub trait WallMesh: Sync {
     /// [`MeshWall::contacts`].
     fn contacts(&self, centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize;
-    /// [`MeshWall::contacts_tested`].
-    fn contacts_tested(&self, head: &ListHead, test: &HeadTest, rest: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize;
-    /// [`MeshWall::fill_head`].
-    fn fill_head(&self, list: &[u32], head: &mut ListHead);
+    /// [`MeshWall::contacts_among`].
+    fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize;
     /// [`MeshWall::near_triangles`].
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)>;
     /// The largest ball radius (plus skin) the grid answers for [m].
@@ -65,11 +59,8 @@ impl<const T: usize, const G: usize, const R: usize> WallMesh for MeshWall<T, G,
         MeshWall::contacts(self, centre, radius, out)
     }
     #[inline]
-    fn contacts_tested(&self, head: &ListHead, test: &HeadTest, rest: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
-        MeshWall::contacts_tested(self, head, test, rest, centre, radius, out)
-    }
-    fn fill_head(&self, list: &[u32], head: &mut ListHead) {
-        MeshWall::fill_head(self, list, head)
+    fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize {
+        MeshWall::contacts_among(self, cand, centre, radius, out)
     }
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)> {
         MeshWall::near_triangles(self, centre, reach, out, lower)

@@ -18,52 +18,38 @@
 //! r + s of where it was, in the jar frame, when the list was built, s = min(¼ × skin fraction ×
 //! the largest radius, the grid's reach − the largest radius); while the ball has moved less than
 //! s (in the jar frame) no other triangle can be within r, so the query reads the list only. The
-//! list is sorted by each triangle's lower bound; only its head nearer than r + the distance
-//! moved is queried. The contacts are the same as the grid query's, bit for bit (the query does
-//! not depend on the order or the superset of its candidates), so the results do not depend on
-//! s. A list longer than [`MESH_LIST`] falls back to the grid's cell for that ball until it is
-//! rebuilt.
-//!
-//! **The list's head** ([`ListHead`], module [`crate::mesh::head`]): its first [`HEAD`]
-//! triangles' planes side by side, tested four at a time; when the answer is one face contact
-//! (the common case: a ball on the wall) it is taken from the cache by the query's own steps
-//! ([`ListHead::one_face`]) and a contact kept in its slot is booked from there; otherwise the
-//! query runs over the tested entries ([`WallMesh::contacts_tested`]).
-//!
-//! **Clear of the mesh** (the cheap reject): a lower bound D of the ball's distance to the whole
-//! mesh, from the build (over every triangle of the grid cell, up to the grid's reach) or from a
-//! query that found the ball clear of every triangle it tested (the tested entries' own bounds,
-//! the untested entries' bounds less the distance moved, r + s less it for the rest): while the
-//! ball has moved less than D − r from where D was measured it touches nothing, costs one
-//! distance test four balls at a time, and its list is not rebuilt however far it moves.
+//! build also bounds the ball's distance D to the whole mesh from below: while it has moved less
+//! than D − r it touches nothing and costs one distance test (the cheap reject). The list is
+//! sorted by each triangle's lower bound; only its head nearer than r + the distance moved is
+//! queried. The contacts are the same as the grid
+//! query's, bit for bit (the query does not depend on the order or the superset of its
+//! candidates), so the results do not depend on s. A list longer than [`MESH_LIST`] falls back to
+//! the grid's cell for that ball until it is rebuilt.
 
 use super::World;
 use crate::law::lanes::{arr4, F4, LANES};
-use wide::CmpLt;
+use wide::{CmpLe, CmpLt};
 use crate::contacts::wall_key;
 use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
 use crate::ledger::Channels;
 use crate::math::{sqrt, Vec3};
-use crate::mesh::{HeadTest, HistoryCarry, ListHead, MeshContact, WallMesh, HEAD};
+use crate::mesh::{HistoryCarry, MeshContact, WallMesh};
 use crate::state::Axes;
 
 /// Triangles a ball's list holds (beyond: the grid's cell is read).
 pub const MESH_LIST: usize = 60;
 /// `len` of a list that overflowed.
 const OVERFLOW: u8 = u8::MAX;
-/// The lists' skin as a fraction of the neighbour list's (0.05 R by default): shorter heads
-/// against more rebuilds. Callgrind, wall tests + laws per open wall contact over 2000 driven
-/// steps, cases (a) and (b): 0.125: 609, 611; 0.1875: 606, 583; 0.25: 616, 572; 0.375: 636, 567;
-/// the smallest worst case of the two against their targets, 619 and 626 (docs/mesh.md).
-const LIST_SKIN: f64 = 0.1875;
+/// The lists' skin as a fraction of the neighbour list's (0.05 R by default): callgrind, case
+/// (b) over 2000 steps, wall tests 97.0 M instructions at 0.25, 100.3 M at 0.5, 107.0 M at 1
+/// (shorter lists against more rebuilds; docs/mesh.md).
+const LIST_SKIN: f64 = 0.25;
 /// Wall slots per ball.
 const SLOTS: usize = crate::contacts::WALL_SLOTS;
 /// Contacts a query may find before the de-duplication across patches drops the covered edge
 /// and vertex ones: its output holds them all, so that the count it returns is exact.
 const QUERY: usize = 2 * SLOTS;
-// The query below reads the cached head as three groups of four.
-const _: () = assert!(HEAD == 3 * LANES);
 
 /// A world's mesh wall and its per-ball state.
 pub(super) struct MeshWalls<const N: usize> {
@@ -72,19 +58,14 @@ pub(super) struct MeshWalls<const N: usize> {
     /// History key of each open wall slot (patch or triangle).
     pub(super) key: [[u32; SLOTS]; N],
     list: [[u32; MESH_LIST]; N],
-    /// The first [`HEAD`] entries of each list with their planes, side by side.
-    head: [ListHead; N],
     /// Lower bound of each listed triangle's distance from `built_at` [m]; the list is sorted by it.
     lower: [[f32; MESH_LIST]; N],
     len: [u8; N],
-    /// (D − r)² for a lower bound D of the distance from `clear_at` to the mesh: a ball that
-    /// has moved less than D − r from there touches nothing (−1: query every step).
+    /// (D − r)² for the distance D ≥ the list's lower bound from `built_at` to the mesh: a ball
+    /// that has moved less than D − r since the build touches nothing (−1: query every step).
     clear2: [f64; N],
     /// Jar-frame centre at the list's build.
     built_at: Axes<N>,
-    /// Where `clear2` was measured from: the build, or the last query that found the ball
-    /// clear of every triangle it tested.
-    clear_at: Axes<N>,
     /// Skin the lists were built with [m]; every list is rebuilt when it changes.
     skin: f64,
     /// Every list must be rebuilt (new mesh, new balls, restored state).
@@ -100,12 +81,10 @@ impl<const N: usize> MeshWalls<N> {
             carry: HistoryCarry::WithinPatch,
             key: [[0; SLOTS]; N],
             list: [[0; MESH_LIST]; N],
-            head: [ListHead::EMPTY; N],
             lower: [[0.0; MESH_LIST]; N],
             len: [0; N],
             clear2: [-1.0; N],
             built_at: Axes::ZERO,
-            clear_at: Axes::ZERO,
             skin: 0.0,
             stale: true,
             checked_radius: 0.0,
@@ -175,51 +154,37 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         ms.stale = false;
         let mut open = 0usize;
         let mut out = [MeshContact::NONE; QUERY];
-        let mut test = HeadTest::NONE;
         let x4 = [F4::splat(x_jar.x), F4::splat(x_jar.y), F4::splat(x_jar.z)];
+        let skin2 = F4::splat(skin * skin);
         let mut a = 0usize;
         while a < n {
             let live = (n - a).min(LANES);
-            // Four balls at a time, the lanes that need more than the cheap reject below: not
-            // clear of the mesh, or a contact open. The same
+            // Four balls at a time, the lanes that need more than the cheap reject below: a
+            // list to rebuild, or not clear of the mesh, or a contact open. The same
             // expressions lane by lane as the per-ball tests (the same bits); bit l: ball a + l.
             let mut busy = (1u32 << live) - 1;
-            // Jar-frame centres and squared displacements since the build, when computed here.
-            let mut lanes: Option<[[f64; LANES]; 4]> = None;
             if live == LANES && !stale {
                 let lane = |v: &[f64; N]| F4::from(<[f64; LANES]>::try_from(&v[a..a + LANES]).unwrap());
-                let (pos, at, ca) = (&b.position, &ms.built_at, &ms.clear_at);
-                let p = [lane(&pos.x) - x4[0], lane(&pos.y) - x4[1], lane(&pos.z) - x4[2]];
-                let d = [p[0] - lane(&at.x), p[1] - lane(&at.y), p[2] - lane(&at.z)];
+                let (pos, at) = (&b.position, &ms.built_at);
+                let d = [
+                    lane(&pos.x) - x4[0] - lane(&at.x),
+                    lane(&pos.y) - x4[1] - lane(&at.y),
+                    lane(&pos.z) - x4[2] - lane(&at.z),
+                ];
                 let moved2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                let e = [p[0] - lane(&ca.x), p[1] - lane(&ca.y), p[2] - lane(&ca.z)];
-                let clear = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).cmp_lt(lane(&ms.clear2));
+                let clear = moved2.cmp_lt(lane(&ms.clear2)) & moved2.cmp_le(skin2);
                 let act = &w.active[a..a + LANES];
                 let open_before = arr4(|l| (act[l] != [false; SLOTS]) as u32);
                 busy = !(clear.move_mask() as u32) & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
-                lanes = Some([p[0].to_array(), p[1].to_array(), p[2].to_array(), moved2.to_array()]);
             }
             while busy != 0 {
-                let l = busy.trailing_zeros() as usize;
-                let i = a + l;
+                let i = a + busy.trailing_zeros() as usize;
                 busy &= busy - 1;
+                let p = b.position.get(i) - x_jar;
                 let ri = b.radius[i];
-                let act = w.active[i];
-                let (p, mut moved2) = match &lanes {
-                    Some(v) => (Vec3::new(v[0][l], v[1][l], v[2][l]), v[3][l]),
-                    None => {
-                        let p = b.position.get(i) - x_jar;
-                        // Cheap reject: still clear of the whole mesh, however far it has
-                        // moved (the lanes above did it for their balls).
-                        if !stale && (p - ms.clear_at.get(i)).norm2() < ms.clear2[i] && act == [false; SLOTS] {
-                            continue;
-                        }
-                        (p, (p - ms.built_at.get(i)).norm2())
-                    }
-                };
+                let mut moved2 = (p - ms.built_at.get(i)).norm2();
                 if stale || !(moved2 <= skin * skin) {
                     ms.built_at.set(i, p);
-                    ms.clear_at.set(i, p);
                     moved2 = 0.0;
                     let (len, clear2) = match mesh.near_triangles(p, ri + skin, &mut ms.list[i], &mut ms.lower[i]) {
                         Some((k, d)) if d > ri => (k as u8, (d - ri) * (d - ri)),
@@ -228,81 +193,38 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     };
                     if len != OVERFLOW {
                         sort_by_lower(&mut ms.list[i][..len as usize], &mut ms.lower[i][..len as usize]);
-                        mesh.fill_head(&ms.list[i][..len as usize], &mut ms.head[i]);
                     }
                     ms.len[i] = len;
                     ms.clear2[i] = clear2;
-                    // Clear of the mesh from the list's new build (clear2 measured from here).
-                    if 0.0 < clear2 && act == [false; SLOTS] {
-                        continue;
-                    }
                 }
                 let len = ms.len[i];
+                let act = w.active[i];
+                // Cheap reject: still clear of the whole mesh (an empty list is clear for the skin).
+                if moved2 < ms.clear2[i] && act == [false; SLOTS] {
+                    continue;
+                }
                 let found = if len == OVERFLOW || skin == 0.0 {
                     mesh.contacts(p, ri, &mut out)
                 } else {
                     // Only the triangles that were nearer than r + the distance moved can touch:
-                    // the head of the sorted list. Its first HEAD entries are cached four to a
-                    // group: the first group always, the others when the head reaches them; past
-                    // the cache, the head's entries one by one.
+                    // the head of the sorted list.
                     let reach = ((ri + sqrt(moved2)) as f32) * (1.0 + 2.4e-7);
                     let l = len as usize;
                     let lower = &ms.lower[i][..l];
-                    let groups = 1 + (l > LANES && lower[LANES] < reach) as usize + (l > 2 * LANES && lower[2 * LANES] < reach) as usize;
-                    let cached = l.min(HEAD);
-                    let mut end = cached;
-                    while end < l && lower[end] < reach {
-                        end += 1;
+                    let mut head = 0;
+                    while head < l && lower[head] < reach {
+                        head += 1;
                     }
-                    let (head, rest) = (&ms.head[i], &ms.list[i][cached..end]);
-                    head.test(groups, p, ri, &mut test);
-                    // Nothing past the cache and the answer one face contact (the query's own
-                    // steps, ListHead::one_face) or none: no call.
-                    let one = if rest.is_empty() { head.one_face(&test, ri) } else { None };
-                    if let Some(k) = one {
-                        // Kept in its slot: booked from the cache (the fast path below).
-                        if let Some(s) = kept_slot(&act, &ms.key[i], head.history_key(k, carry)) {
-                            let (distance, normal) = head.face_distance(&test, k);
-                            let delta = ri - distance;
-                            if !(delta < ri) {
-                                return Err(StepError::Escaped { ball: i, step: step_no });
-                            }
-                            self.wall_open.as_flattened_mut()[open] = wall_key(i, s);
-                            self.wall_delta.as_flattened_mut()[open] = delta;
-                            self.wall_normal.as_flattened_mut()[open] = normal;
-                            open += 1;
-                            continue;
-                        }
-                        out[0] = head.face_contact(&test, k, p);
-                        1
-                    } else if rest.is_empty() && test.pass == 0 {
-                        // Clear of every triangle tested: how far from here it stays clear.
-                        if moved2 > 0.0 && act == [false; SLOTS] {
-                            let tested = (LANES * groups).min(l);
-                            let m = sqrt(moved2);
-                            // Untested list entries are at least lower − m away, the rest of
-                            // the mesh r + s − m (the list holds every triangle nearer than
-                            // r + s to the build).
-                            let mut d = ri + skin - m;
-                            if tested < l {
-                                d = d.min(lower[tested] as f64 - m);
-                            }
-                            let d = d.min(sqrt(test.nearest2(tested))) * (1.0 - 1e-9);
-                            if d > ri {
-                                ms.clear_at.set(i, p);
-                                ms.clear2[i] = (d - ri) * (d - ri);
-                            }
-                        }
-                        0
-                    } else {
-                        mesh.contacts_tested(head, &test, rest, p, ri, &mut out)
-                    }
+                    mesh.contacts_among(&ms.list[i][..head], p, ri, &mut out)
                 };
                 // The common case: one contact, kept in the slot that holds its key, no other
                 // slot open (what the general path below does then, without its searches).
                 if found == 1 {
-                    let c = &out[0];
-                    if let Some(s) = kept_slot(&act, &ms.key[i], c.history_key(carry)) {
+                    let (c, k) = (&out[0], out[0].history_key(carry));
+                    // The open slots as the bytes of one word: exactly one open, slot s.
+                    let bytes = u64::from_le_bytes(act.map(u8::from));
+                    let s = (bytes.trailing_zeros() / 8) as usize;
+                    if bytes.is_power_of_two() && ms.key[i][s] == k {
                         let delta = ri - c.distance;
                         if !(delta < ri) {
                             return Err(StepError::Escaped { ball: i, step: step_no });
@@ -365,16 +287,6 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         self.counters.open_ball_wall = open as u64;
         Ok(())
     }
-}
-
-/// The slot that keeps a ball's one contact with history key `key`: the only open slot, when
-/// it holds that key.
-#[inline(always)]
-fn kept_slot(act: &[bool; SLOTS], keys: &[u32; SLOTS], key: u32) -> Option<usize> {
-    // The open slots as the bytes of one word: exactly one open, slot s.
-    let bytes = u64::from_le_bytes(act.map(u8::from));
-    let s = (bytes.trailing_zeros() / 8) as usize;
-    (bytes.is_power_of_two() && keys[s] == key).then_some(s)
 }
 
 /// Insertion sort of a per-ball list by its lower bounds (at most [`MESH_LIST`], at rebuilds).
