@@ -597,3 +597,90 @@ fn liggghts_edges_add_the_crease_edge_of_the_owning_facet() {
         assert!(with_edge > 10 && without > 10, "{with_edge} {without}");
     });
 }
+
+/// A certified answer (`MeshWall::certify`) holds wherever it says: from centres near the walls
+/// (on the flat faces' fans, the curved facets and their creases, the corners, the L prism's
+/// concave and convex edges), the answer over the centre's list, no contact or one face
+/// contact, is certified for ρ; at points up to ρ away in every direction the grid's own query
+/// gives the same answer, bit for bit: nothing, or the face contact of the same triangle as
+/// `face_contact` computes it (the world books exactly that, module `world::mesh_walls`).
+#[test]
+fn a_certified_answer_is_the_querys_within_its_distance() {
+    big_stack(|| {
+        // Reach 1.2 R: the lists' skin (0.05 R here) fits.
+        let o = MeshOptions::new(1.2 * BALL_R);
+        let stadium_wall = Box::new(MeshWall::<524, 4096, 131072>::from_mesh(stadium(&JAR, 64, &o).unwrap(), &o).unwrap());
+        let lo = MeshOptions { edge_contacts: millstone_kernel::mesh::EdgeContacts::Liggghts, smooth_angle_rad: MeshOptions::LIGGGHTS_COPLANAR_RAD, ..o };
+        let liggghts_wall = Box::new(MeshWall::<524, 4096, 131072>::from_mesh(stadium(&JAR, 64, &lo).unwrap(), &lo).unwrap());
+        let po = MeshOptions::new(0.004);
+        let prism = MeshWall::<24, 4096, 65536>::from_mesh(TriMesh::from_triangles(&l_prism(), &po).unwrap(), &po).unwrap();
+        fn check<const T: usize, const G: usize, const R: usize>(w: &MeshWall<T, G, R>, r: f64, seed: u64) -> (usize, usize, usize) {
+            let mut rng = Rng::new(seed);
+            let (mut faces, mut empties, mut points) = (0, 0, 0);
+            let skin = 0.05 * r;
+            let mut out = [MeshContact::NONE; 16];
+            for _ in 0..20_000 {
+                // A centre in front of a random triangle, from overlapping to just clear.
+                let t = (rng.next() * w.mesh().len() as f64) as usize % w.mesh().len();
+                let [a, b, c] = w.mesh().triangle(t);
+                let (u, v) = (rng.next(), rng.next());
+                let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
+                let p0 = a + (b - a) * u + (c - a) * v + w.mesh().normal(t) * (r * rng.range(0.995, 1.01));
+                if !w.contains_point(p0) {
+                    continue;
+                }
+                let mut list = [0u32; 60];
+                let mut lower = [0f32; 60];
+                let Some((n, _)) = w.near_triangles(p0, r + skin, &mut list, &mut lower) else { continue };
+                let list = &list[..n];
+                let found = w.contacts_among(list, p0, r, &mut out);
+                let face = match found {
+                    0 => None,
+                    1 if out[0].region == Region::Face => Some(list.iter().position(|&t| t == out[0].triangle).unwrap()),
+                    _ => continue,
+                };
+                // As the world caps it: within the skin of the list's centre.
+                let rho = w.certify(list, face, p0, r).min(0.99 * skin);
+                if rho == 0.0 {
+                    continue;
+                }
+                match face {
+                    Some(_) => faces += 1,
+                    None => empties += 1,
+                }
+                for k in 0..8 {
+                    let dir = Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+                    let along = if k < 4 { 0.999 } else { rng.next() };
+                    let p = p0 + dir * (rho * along / dir.norm());
+                    let n = w.contacts(p, r, &mut out);
+                    points += 1;
+                    match face {
+                        None => assert_eq!(n, 0, "certified empty at {p0:?} (ρ {rho:e}), {n} contacts at {p:?}: {:?}", &out[..n]),
+                        Some(k) => {
+                            let Some(c) = w.face_contact(list[k], p, r) else { continue };
+                            assert_eq!(n, 1, "certified face {} at {p0:?} (ρ {rho:e}); at {p:?}: {:?}", list[k], &out[..n]);
+                            let same = |x: &MeshContact, y: &MeshContact| {
+                                x.distance.to_bits() == y.distance.to_bits()
+                                    && x.normal.to_array().map(f64::to_bits) == y.normal.to_array().map(f64::to_bits)
+                                    && x.triangle == y.triangle
+                                    && x.patch == y.patch
+                                    && x.region == y.region
+                            };
+                            assert!(same(&out[0], &c), "at {p:?}: the query's {:?}, certified {c:?}", out[0]);
+                        }
+                    }
+                }
+            }
+            (faces, empties, points)
+        }
+        for (name, (faces, empties, points)) in [
+            ("stadium, 20°", check(&stadium_wall, BALL_R, 1)),
+            ("stadium, 2.5 mm", check(&stadium_wall, 0.5 * BALL_R, 2)),
+            ("stadium, LIGGGHTS rules", check(&liggghts_wall, BALL_R, 3)),
+            ("L prism", check(&prism, 0.002, 4)),
+        ] {
+            // Most centres get a certificate of either kind (the test exercises both).
+            assert!(faces > 2_000 && empties > 2_000, "{name}: {faces} face and {empties} empty certificates, {points} points");
+        }
+    });
+}

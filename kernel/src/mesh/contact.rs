@@ -145,6 +145,50 @@ pub fn closest_point(p: Vec3, [a, b, c]: [Vec3; 3]) -> (Vec3, Region) {
     (a + ab * (vb * denom) + ac * (vc * denom), Region::Face)
 }
 
+/// How far a ball's centre may move while triangle u, of the patch of the ball's face contact
+/// t, stays a loser to t in the query whatever u's own tests say [m] (0: no such distance).
+/// `s_out`: how far the centre's projection lies beyond u's edge lines (max_k s_k), `d`:
+/// dp_u − dp_t, `rate`: |n_u − n_t| (the rate at which d changes with the centre), `dp_t`.
+/// Keys (the query's): u's |c − q|² ≥ f_u² = dp_u² + s_max² as an edge or vertex contact,
+/// dp_u² as a face contact; t's dp_t²; u loses while its key stays above t's by the tie rule.
+/// - As any contact: while d > 1.01 tie / r (then dp_u² − dp_t² = d (dp_u + dp_t) > tie for
+///   dp_t ≥ r/2): (d − 1.01 tie/r − 2 ε)/rate, for dp_t > 0.6 r (the world's ρ ≤ skin ≪ 0.1 r).
+/// - As an edge or vertex contact (s_out beyond the foot tolerance, so never a face contact):
+///   with s0 = s_out − foot tolerance, a = 2ε − d (how much nearer u's plane is), within a move
+///   ρ: s_max ≥ s0 − ρ, and dp_u² − dp_t² ≥ −2 (r + ρ) max(0, a + rate ρ). For a ≤ 0:
+///   min(s0, −a/rate); for a > 0 the smaller root of (s0 − ρ)² − 2 (r + ρ)(a + rate ρ) + tie/2
+///   = A ρ² + B ρ + C (A = 1 − 2 rate, B = −2 (s0 + a + r rate), C = s0² − 2 r a + tie/2),
+///   shrunk by 1e-3 (0 when C ≤ 0, or A ≤ 0: steeper than a patch allows).
+///
+/// The larger of the two.
+fn loser_margin(s_out: f64, d: f64, rate: f64, dp_t: f64, radius: f64, eps: f64) -> f64 {
+    let tie = 2.0 * radius * SAME_POINT_M;
+    let over = |x: f64| if rate > 0.0 { x / rate } else { f64::INFINITY };
+    let as_any = {
+        let h = d - 1.01 * tie / radius - 2.0 * eps;
+        if h > 0.0 && dp_t > 0.6 * radius { over(h) } else { 0.0 }
+    };
+    let s0 = s_out - FOOT_TOLERANCE * radius;
+    let as_edge = if !(s0 > 0.0) {
+        0.0
+    } else {
+        let a = 2.0 * eps - d;
+        if a <= 0.0 {
+            s0.min(over(-a))
+        } else {
+            let (qa, qb, qc) = (1.0 - 2.0 * rate, -2.0 * (s0 + a + radius * rate), s0 * s0 - 2.0 * radius * a + 0.5 * tie);
+            if qc > 0.0 && qa > 0.0 {
+                // (The smaller root, written without cancellation: 2C / (−B + √disc).)
+                let disc = (qb * qb - 4.0 * qa * qc).max(0.0);
+                (0.999 * (2.0 * qc / (-qb + sqrt(disc)))).min(s0)
+            } else {
+                0.0
+            }
+        }
+    };
+    as_any.max(as_edge)
+}
+
 /// Distances within this are one point (merging) or a tie (patch choice) [m].
 const SAME_POINT_M: f64 = 1e-12;
 /// An edge or vertex nearest point within this fraction of the radius from the foot of the
@@ -354,6 +398,100 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             }
         }
         found
+    }
+
+    /// How far the centre may move from `centre` while the query over `cand` keeps the answer
+    /// it has here, when that answer is no contact (`face` = None) or the one face contact of
+    /// `cand[k]` (`face` = Some(k)) [m]; 0 when there is no such distance to give.
+    ///
+    /// Within that distance ρ, every other triangle of `cand` stays rejected by the query's own
+    /// tests or loses to `cand[k]` within its patch, and `cand[k]` keeps its face region: the
+    /// query over any subset of `cand` that holds `cand[k]` then answers the face contact of
+    /// `cand[k]` when [`MeshWall::face_contact`] says it touches (a certified answer, module doc
+    /// of `world::mesh_walls`). The margins, each a distance its test's expression cannot cross
+    /// within ρ, less the round-off bound [`MeshWall::round_off`]:
+    /// - rejected by the plane test (|dp| ≥ r): |dp| − r (dp is 1-Lipschitz in the centre: a
+    ///   unit normal);
+    /// - rejected by the bound test (dp² + s_max² ≥ r²): 0.7 (√(dp² + s_max²) − r) (dp and
+    ///   s_max are 1-Lipschitz, the norm of the pair √2-Lipschitz, 0.7 < 1/√2);
+    /// - `cand[k]` in its face region: −max_j s_j;
+    /// - another triangle u of the same patch that passes both tests (a coplanar neighbour near
+    ///   the seam, a fan's thin wedges): it loses while it stays out of its face region (margin
+    ///   max_j s_j(u)) and its plane stays no nearer than t's by more than the tie allows:
+    ///   h = dp_u − dp_t > −tie/(4r) (its key |c − q|² ≥ dp_u² then stays above t's dp_t² − tie),
+    ///   h changing at the rate |n_u − n_t| only (tiny for coplanar triangles): margin
+    ///   (h + tie/(4r) − 2 round-off) / |n_u − n_t|.
+    ///
+    /// Any other triangle that passes both tests (another patch's) gives 0. Costs about one
+    /// query's plane and edge tests.
+    pub fn certify(&self, cand: &[u32], face: Option<usize>, centre: Vec3, radius: f64) -> f64 {
+        let m = &self.mesh;
+        let r2 = radius * radius;
+        let eps = self.round_off();
+        let plane_distance = |pl: &[f64; 4]| pl[0] * centre.x + pl[1] * centre.y + pl[2] * centre.z - pl[3];
+        // The face's plane, distance and patch (for the losers of its patch).
+        let (nt, dp_t, patch_t) = match face {
+            Some(k) => {
+                let pl = &m.plane[cand[k] as usize];
+                (Vec3::new(pl[0], pl[1], pl[2]), plane_distance(pl), m.patch[cand[k] as usize])
+            }
+            None => (Vec3::ZERO, 0.0, u32::MAX),
+        };
+        let mut rho = f64::INFINITY;
+        for (j, &t) in cand.iter().enumerate() {
+            let t = t as usize;
+            let pl = &m.plane[t];
+            let dp = plane_distance(pl);
+            let ep = &m.edge_planes[t];
+            let s = |k: usize| ep[k][0] * centre.x + ep[k][1] * centre.y + ep[k][2] * centre.z - ep[k][3];
+            let s_out = s(0).max(s(1)).max(s(2));
+            let rejected = if dp >= radius || dp <= -radius {
+                dp.abs() - radius
+            } else {
+                let s_max = s_out.max(0.0);
+                let f2 = dp * dp + s_max * s_max;
+                if f2 >= r2 { 0.7 * (sqrt(f2) - radius) } else { 0.0 }
+            };
+            let margin = if Some(j) == face {
+                -s_out
+            } else if m.patch[t] == patch_t {
+                // Rejected, or a loser to t whatever the tests say: the larger margin.
+                let rate = (Vec3::new(pl[0], pl[1], pl[2]) - nt).norm();
+                rejected.max(loser_margin(s_out, dp - dp_t, rate, dp_t, radius, eps))
+            } else {
+                rejected
+            };
+            // NOTE: `!(margin > rho)` also takes a NaN, which then gives 0 below.
+            if !(margin > rho) {
+                rho = margin;
+            }
+        }
+        let rho = rho - eps;
+        if rho > 0.0 { rho } else { 0.0 }
+    }
+
+    /// The face contact of triangle t for a ball at `centre` with `radius`, as the query gives
+    /// it when the centre lies in t's face region and t touches: the same expressions, the same
+    /// bits; None when t does not touch (the query's plane and bound tests).
+    #[inline]
+    pub fn face_contact(&self, t: u32, centre: Vec3, radius: f64) -> Option<MeshContact> {
+        let m = &self.mesh;
+        let pl = &m.plane[t as usize];
+        let dp = pl[0] * centre.x + pl[1] * centre.y + pl[2] * centre.z - pl[3];
+        // The face region's s_max is 0: the query's bound test is dp² + 0² ≥ r².
+        if dp >= radius || dp <= -radius || dp * dp + 0.0 * 0.0 >= radius * radius {
+            return None;
+        }
+        let nt = Vec3::new(pl[0], pl[1], pl[2]);
+        Some(MeshContact { distance: dp, normal: nt, point: centre - nt * dp, triangle: t, patch: m.patch[t as usize], region: Region::Face })
+    }
+
+    /// Bound on the round-off of a plane or edge-plane distance of a centre in the mesh's
+    /// bounds [m]: 1e-12 × (the bounds' diagonal + their largest coordinate), some 10³ times the
+    /// few ulps (2.2e-16 relative) the four-term expression can lose.
+    #[inline]
+    pub fn round_off(&self) -> f64 {
+        1e-6 * self.mesh.f32_margin
     }
 
     /// The triangles that may lie within `reach` of `centre` (jar frame), for a per-ball list

@@ -45,6 +45,12 @@ pub trait WallMesh: Sync {
     fn contacts_among(&self, cand: &[u32], centre: Vec3, radius: f64, out: &mut [MeshContact]) -> usize;
     /// [`MeshWall::near_triangles`].
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)>;
+    /// [`MeshWall::certify`].
+    fn certify(&self, cand: &[u32], face: Option<usize>, centre: Vec3, radius: f64) -> f64;
+    /// [`MeshWall::face_contact`].
+    fn face_contact(&self, t: u32, centre: Vec3, radius: f64) -> Option<MeshContact>;
+    /// Triangle t's plane (n_x, n_y, n_z, n·v0), as the query reads it.
+    fn plane(&self, t: u32) -> [f64; 4];
     /// The largest ball radius (plus skin) the grid answers for [m].
     fn reach(&self) -> f64;
     /// [`MeshWall::contains_ball`].
@@ -64,6 +70,16 @@ impl<const T: usize, const G: usize, const R: usize> WallMesh for MeshWall<T, G,
     }
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)> {
         MeshWall::near_triangles(self, centre, reach, out, lower)
+    }
+    fn certify(&self, cand: &[u32], face: Option<usize>, centre: Vec3, radius: f64) -> f64 {
+        MeshWall::certify(self, cand, face, centre, radius)
+    }
+    #[inline]
+    fn face_contact(&self, t: u32, centre: Vec3, radius: f64) -> Option<MeshContact> {
+        MeshWall::face_contact(self, t, centre, radius)
+    }
+    fn plane(&self, t: u32) -> [f64; 4] {
+        self.mesh().plane[t as usize]
     }
     fn reach(&self) -> f64 {
         self.grid().reach()

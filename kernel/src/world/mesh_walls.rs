@@ -25,6 +25,20 @@
 //! query's, bit for bit (the query does not depend on the order or the superset of its
 //! candidates), so the results do not depend on s. A list longer than [`MESH_LIST`] falls back to
 //! the grid's cell for that ball until it is rebuilt.
+//!
+//! **Certified answers** (most steps of most balls near the wall). When the query's answer is no
+//! contact, or one face contact, [`WallMesh::certify`] gives a distance ρ within which the centre
+//! may move and the query's answer keeps that form: every other triangle that could enter the
+//! head stays rejected by the query's own tests, or stays a loser to the face within its patch,
+//! and the face's triangle keeps its face region. While the ball stays within ρ of where it was
+//! certified, the answer is read from there: nothing, or the face contact computed from the
+//! face's plane kept with the certificate, by the query's own expressions (its distance, normal
+//! and plane and bound tests), so the same bits; when that face no longer touches, the query
+//! runs. ρ ≤ half the lists' skin, and ρ ≤ 0.99 (s − the distance moved since the list's build):
+//! the centre stays within the list's reach, so a certificate is about the mesh near it, not
+//! about the list, and holds across rebuilds; the list is rebuilt only when a query must run.
+//! Tested against the grid's query at points up to ρ away (tests/mesh.rs) and, in the world,
+//! listed against direct over whole driven runs (tests/mesh_world.rs).
 
 use super::World;
 use crate::law::lanes::{arr4, F4, LANES};
@@ -34,17 +48,24 @@ use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
 use crate::ledger::Channels;
 use crate::math::{sqrt, Vec3};
-use crate::mesh::{HistoryCarry, MeshContact, WallMesh};
+use crate::mesh::{HistoryCarry, MeshContact, Region, WallMesh};
 use crate::state::Axes;
 
 /// Triangles a ball's list holds (beyond: the grid's cell is read).
 pub const MESH_LIST: usize = 60;
 /// `len` of a list that overflowed.
 const OVERFLOW: u8 = u8::MAX;
+/// `cert_face` of a certified answer with no contact.
+const NO_FACE: u32 = u32::MAX;
 /// The lists' skin as a fraction of the neighbour list's (0.05 R by default): callgrind, case
 /// (b) over 2000 steps, wall tests 97.0 M instructions at 0.25, 100.3 M at 0.5, 107.0 M at 1
 /// (shorter lists against more rebuilds; docs/mesh.md).
 const LIST_SKIN: f64 = 0.25;
+/// The largest distance a certified answer holds, as a fraction of the lists' skin: it bounds
+/// the entries a certificate reads (those that can join the head meanwhile). Callgrind, wall
+/// tests + laws per open wall contact (a, b): 0.25: 556, 606; 0.5: 549, 610 (list skin 0.25);
+/// list skin 0.5: 562, 600; list skin 1: 591, 620.
+const CERT_CAP: f64 = 0.5;
 /// Wall slots per ball.
 const SLOTS: usize = crate::contacts::WALL_SLOTS;
 /// Contacts a query may find before the de-duplication across patches drops the covered edge
@@ -66,6 +87,13 @@ pub(super) struct MeshWalls<const N: usize> {
     clear2: [f64; N],
     /// Jar-frame centre at the list's build.
     built_at: Axes<N>,
+    /// The last certified answer ([`WallMesh::certify`]): where it was given (jar frame), ρ² (−1:
+    /// none), the face contact's triangle (`NO_FACE`: no contact), its plane and its patch.
+    cert_at: Axes<N>,
+    cert_r2: [f64; N],
+    cert_face: [u32; N],
+    cert_plane: [[f64; 4]; N],
+    cert_patch: [u32; N],
     /// Skin the lists were built with [m]; every list is rebuilt when it changes.
     skin: f64,
     /// Every list must be rebuilt (new mesh, new balls, restored state).
@@ -85,6 +113,11 @@ impl<const N: usize> MeshWalls<N> {
             len: [0; N],
             clear2: [-1.0; N],
             built_at: Axes::ZERO,
+            cert_at: Axes::ZERO,
+            cert_r2: [-1.0; N],
+            cert_face: [NO_FACE; N],
+            cert_plane: [[0.0; 4]; N],
+            cert_patch: [0; N],
             skin: 0.0,
             stale: true,
             checked_radius: 0.0,
@@ -182,41 +215,76 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 busy &= busy - 1;
                 let p = b.position.get(i) - x_jar;
                 let ri = b.radius[i];
-                let mut moved2 = (p - ms.built_at.get(i)).norm2();
-                if stale || !(moved2 <= skin * skin) {
-                    ms.built_at.set(i, p);
-                    moved2 = 0.0;
-                    let (len, clear2) = match mesh.near_triangles(p, ri + skin, &mut ms.list[i], &mut ms.lower[i]) {
-                        Some((k, d)) if d > ri => (k as u8, (d - ri) * (d - ri)),
-                        Some((k, _)) => (k as u8, -1.0),
-                        None => (OVERFLOW, -1.0),
-                    };
-                    if len != OVERFLOW {
-                        sort_by_lower(&mut ms.list[i][..len as usize], &mut ms.lower[i][..len as usize]);
-                    }
-                    ms.len[i] = len;
-                    ms.clear2[i] = clear2;
-                }
-                let len = ms.len[i];
                 let act = w.active[i];
-                // Cheap reject: still clear of the whole mesh (an empty list is clear for the skin).
-                if moved2 < ms.clear2[i] && act == [false; SLOTS] {
+                // The certified answer (module doc), while the centre is within ρ of where it
+                // was given: about the mesh near there, it holds whatever the list.
+                let certified = !stale && (p - ms.cert_at.get(i)).norm2() < ms.cert_r2[i];
+                let answer = match (certified, ms.cert_face[i]) {
+                    (false, _) => None,
+                    (true, NO_FACE) => Some(0),
+                    // The face contact, if it touches: WallMesh::face_contact's expressions on
+                    // the face's plane kept here.
+                    (true, t) => {
+                        let pl = &ms.cert_plane[i];
+                        let dp = pl[0] * p.x + pl[1] * p.y + pl[2] * p.z - pl[3];
+                        if dp >= ri || dp <= -ri || dp * dp + 0.0 * 0.0 >= ri * ri {
+                            None
+                        } else {
+                            let nt = Vec3::new(pl[0], pl[1], pl[2]);
+                            let patch = ms.cert_patch[i];
+                            out[0] = MeshContact { distance: dp, normal: nt, point: p - nt * dp, triangle: t, patch, region: Region::Face };
+                            Some(1)
+                        }
+                    }
+                };
+                let found = match answer {
+                    Some(found) => found,
+                    None => {
+                        let mut moved2 = (p - ms.built_at.get(i)).norm2();
+                        if stale || !(moved2 <= skin * skin) {
+                            ms.built_at.set(i, p);
+                            moved2 = 0.0;
+                            let (len, clear2) = match mesh.near_triangles(p, ri + skin, &mut ms.list[i], &mut ms.lower[i]) {
+                                Some((k, d)) if d > ri => (k as u8, (d - ri) * (d - ri)),
+                                Some((k, _)) => (k as u8, -1.0),
+                                None => (OVERFLOW, -1.0),
+                            };
+                            if len != OVERFLOW {
+                                sort_by_lower(&mut ms.list[i][..len as usize], &mut ms.lower[i][..len as usize]);
+                            }
+                            ms.len[i] = len;
+                            ms.clear2[i] = clear2;
+                            ms.cert_r2[i] = -1.0;
+                        }
+                        let len = ms.len[i];
+                        // Cheap reject: still clear of the whole mesh (an empty list is clear for
+                        // the skin).
+                        if moved2 < ms.clear2[i] && act == [false; SLOTS] {
+                            continue;
+                        }
+                        if len == OVERFLOW || skin == 0.0 {
+                            mesh.contacts(p, ri, &mut out)
+                        } else {
+                            // Only the triangles that were nearer than r + the distance moved can
+                            // touch: the head of the sorted list.
+                            let reach = ((ri + sqrt(moved2)) as f32) * (1.0 + 2.4e-7);
+                            let l = len as usize;
+                            let (list, lower) = (&ms.list[i][..l], &ms.lower[i][..l]);
+                            let (found, cert) = query_list(mesh, list, lower, reach, sqrt(moved2), skin, p, ri, &mut out);
+                            ms.cert_at.set(i, p);
+                            ms.cert_r2[i] = cert.rho * cert.rho;
+                            ms.cert_face[i] = cert.face;
+                            if cert.face != NO_FACE {
+                                ms.cert_plane[i] = mesh.plane(cert.face);
+                                ms.cert_patch[i] = out[0].patch;
+                            }
+                            found
+                        }
+                    }
+                };
+                if found == 0 && act == [false; SLOTS] {
                     continue;
                 }
-                let found = if len == OVERFLOW || skin == 0.0 {
-                    mesh.contacts(p, ri, &mut out)
-                } else {
-                    // Only the triangles that were nearer than r + the distance moved can touch:
-                    // the head of the sorted list.
-                    let reach = ((ri + sqrt(moved2)) as f32) * (1.0 + 2.4e-7);
-                    let l = len as usize;
-                    let lower = &ms.lower[i][..l];
-                    let mut head = 0;
-                    while head < l && lower[head] < reach {
-                        head += 1;
-                    }
-                    mesh.contacts_among(&ms.list[i][..head], p, ri, &mut out)
-                };
                 // The common case: one contact, kept in the slot that holds its key, no other
                 // slot open (what the general path below does then, without its searches).
                 if found == 1 {
@@ -287,6 +355,45 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         self.counters.open_ball_wall = open as u64;
         Ok(())
     }
+}
+
+/// A certified answer of [`query_list`]: ρ [m] (0: none), the face contact's triangle
+/// (`NO_FACE`: no contact) and its index in the list, the head's length.
+struct Cert {
+    rho: f64,
+    face: u32,
+}
+
+/// The query over the head of a per-ball list (the entries whose lower bound is below `reach`),
+/// and, when its answer is no contact or one face contact, how far that answer holds
+/// ([`WallMesh::certify`]).
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn query_list(mesh: &dyn WallMesh, list: &[u32], lower: &[f32], reach: f32, moved: f64, skin: f64, p: Vec3, r: f64, out: &mut [MeshContact]) -> (usize, Cert) {
+    let cap = CERT_CAP * skin;
+    let mut head = 0;
+    while head < list.len() && lower[head] < reach {
+        head += 1;
+    }
+    let cand = &list[..head];
+    let found = mesh.contacts_among(cand, p, r, out);
+    let face = match found {
+        0 => None,
+        1 if out[0].region == Region::Face => cand.iter().position(|&t| t == out[0].triangle),
+        _ => return (found, Cert { rho: 0.0, face: NO_FACE }),
+    };
+    // Over the entries that can enter the head while the centre moves less than `cap` from
+    // here (the head grows with the distance moved from the list's build); ρ ≤ `cap`.
+    let reach_cert = ((r + moved + 1.01 * cap) as f32) * (1.0 + 2.4e-7);
+    let mut end = head;
+    while end < list.len() && lower[end] < reach_cert {
+        end += 1;
+    }
+    // Within ρ ≤ 0.99 (skin − moved) the centre stays within the skin of the list's build: every
+    // triangle within r of it is listed, and those past `end` are farther than r (the rest are
+    // rejected by the query's tests anyway).
+    let rho = mesh.certify(&list[..end], face, p, r).min(cap).min(0.99 * (skin - moved));
+    (found, Cert { rho, face: face.map_or(NO_FACE, |k| list[k]) })
 }
 
 /// Insertion sort of a per-ball list by its lower bounds (at most [`MESH_LIST`], at rebuilds).
