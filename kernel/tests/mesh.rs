@@ -632,7 +632,11 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
                 let mut list = [0u32; 60];
                 let mut lower = [0f32; 60];
                 let Some((n, _)) = w.near_triangles(p0, r + skin, &mut list, &mut lower) else { continue };
-                let list = &list[..n];
+                // Sorted by the lower bounds, as the world's lists (built here at p0: moved 0).
+                let mut by_lower: Vec<(f32, u32)> = lower[..n].iter().copied().zip(list[..n].iter().copied()).collect();
+                by_lower.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let (lower, list): (Vec<f32>, Vec<u32>) = by_lower.into_iter().unzip();
+                let list = &list[..];
                 let found = w.contacts_among(list, p0, r, &mut out);
                 let face = match found {
                     0 => None,
@@ -640,7 +644,7 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
                     _ => continue,
                 };
                 // As the world caps it: within the skin of the list's centre.
-                let rho = w.certify(list, face, p0, r).min(0.99 * skin);
+                let rho = w.certify(list, &lower, 0.0, face, p0, r).min(0.99 * skin);
                 if rho == 0.0 {
                     continue;
                 }

@@ -422,9 +422,14 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     ///   h changing at the rate |n_u − n_t| only (tiny for coplanar triangles): margin
     ///   (h + tie/(4r) − 2 round-off) / |n_u − n_t|.
     ///
-    /// Any other triangle that passes both tests (another patch's) gives 0. Costs about one
-    /// query's plane and edge tests.
-    pub fn certify(&self, cand: &[u32], face: Option<usize>, centre: Vec3, radius: f64) -> f64 {
+    /// Any other triangle that passes both tests (another patch's) gives 0.
+    ///
+    /// `cand` is a per-ball list sorted by `lower` (ascending), `lower[k]` a lower bound of the
+    /// distance from the list's centre b to `cand[k]`, and `moved` = |centre − b|: an entry with
+    /// lower − r − moved ≥ ρ so far is farther than r from every point within ρ (so are all
+    /// after it: the scan stops), and one whose plane test alone gives a margin ≥ ρ so far needs
+    /// no edge test: neither can make ρ smaller.
+    pub fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, face: Option<usize>, centre: Vec3, radius: f64) -> f64 {
         let m = &self.mesh;
         let r2 = radius * radius;
         let eps = self.round_off();
@@ -438,10 +443,18 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             None => (Vec3::ZERO, 0.0, u32::MAX),
         };
         let mut rho = f64::INFINITY;
+        let base = radius + moved;
         for (j, &t) in cand.iter().enumerate() {
+            // (Margins 1e-9 relative and 1e-12 m over the round-off of `base`.)
+            if lower[j] as f64 - base >= rho * (1.0 + 1e-9) + 1e-12 {
+                break;
+            }
             let t = t as usize;
             let pl = &m.plane[t];
             let dp = plane_distance(pl);
+            if Some(j) != face && (dp >= radius || dp <= -radius) && dp.abs() - radius >= rho {
+                continue;
+            }
             let ep = &m.edge_planes[t];
             let s = |k: usize| ep[k][0] * centre.x + ep[k][1] * centre.y + ep[k][2] * centre.z - ep[k][3];
             let s_out = s(0).max(s(1)).max(s(2));

@@ -46,7 +46,7 @@ pub trait WallMesh: Sync {
     /// [`MeshWall::near_triangles`].
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)>;
     /// [`MeshWall::certify`].
-    fn certify(&self, cand: &[u32], face: Option<usize>, centre: Vec3, radius: f64) -> f64;
+    fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, face: Option<usize>, centre: Vec3, radius: f64) -> f64;
     /// [`MeshWall::face_contact`].
     fn face_contact(&self, t: u32, centre: Vec3, radius: f64) -> Option<MeshContact>;
     /// Triangle t's plane (n_x, n_y, n_z, n·v0), as the query reads it.
@@ -71,8 +71,8 @@ impl<const T: usize, const G: usize, const R: usize> WallMesh for MeshWall<T, G,
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)> {
         MeshWall::near_triangles(self, centre, reach, out, lower)
     }
-    fn certify(&self, cand: &[u32], face: Option<usize>, centre: Vec3, radius: f64) -> f64 {
-        MeshWall::certify(self, cand, face, centre, radius)
+    fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, face: Option<usize>, centre: Vec3, radius: f64) -> f64 {
+        MeshWall::certify(self, cand, lower, moved, face, centre, radius)
     }
     #[inline]
     fn face_contact(&self, t: u32, centre: Vec3, radius: f64) -> Option<MeshContact> {

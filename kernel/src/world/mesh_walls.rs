@@ -392,7 +392,7 @@ fn query_list(mesh: &dyn WallMesh, list: &[u32], lower: &[f32], reach: f32, move
     // Within ρ ≤ 0.99 (skin − moved) the centre stays within the skin of the list's build: every
     // triangle within r of it is listed, and those past `end` are farther than r (the rest are
     // rejected by the query's tests anyway).
-    let rho = mesh.certify(&list[..end], face, p, r).min(cap).min(0.99 * (skin - moved));
+    let rho = mesh.certify(&list[..end], &lower[..end], moved, face, p, r).min(cap).min(0.99 * (skin - moved));
     (found, Cert { rho, face: face.map_or(NO_FACE, |k| list[k]) })
 }
 
