@@ -265,8 +265,12 @@ fn history_keys_follow_the_patch_or_the_triangle() {
 /// An L-shaped prism (units 1 cm, depth 2 cm): its reflex edge at (1, 1) is convex seen from
 /// the balls, the one place where two patches meet at an edge contact.
 fn l_prism() -> Vec<[Vec3; 3]> {
+    prism([(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 2.0), (0.0, 2.0)])
+}
+
+/// A prism 2 cm deep over a hexagon in cm whose vertex 3 sees the others (an L, a step).
+fn prism(poly: [(f64, f64); 6]) -> Vec<[Vec3; 3]> {
     let s = 0.01;
-    let poly = [(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 2.0), (0.0, 2.0)];
     let cap = [[3, 4, 5], [3, 5, 0], [3, 0, 1], [3, 1, 2]];
     let (z0, z1) = (0.0, 2.0 * s);
     let p = |i: usize, z: f64| Vec3::new(poly[i].0 * s, poly[i].1 * s, z);
@@ -613,8 +617,13 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
         let lo = MeshOptions { edge_contacts: millstone_kernel::mesh::EdgeContacts::Liggghts, smooth_angle_rad: MeshOptions::LIGGGHTS_COPLANAR_RAD, ..o };
         let liggghts_wall = Box::new(MeshWall::<524, 4096, 131072>::from_mesh(stadium(&JAR, 64, &lo).unwrap(), &lo).unwrap());
         let po = MeshOptions::new(0.004);
-        let prism = MeshWall::<24, 4096, 65536>::from_mesh(TriMesh::from_triangles(&l_prism(), &po).unwrap(), &po).unwrap();
-        fn check<const T: usize, const G: usize, const R: usize>(w: &MeshWall<T, G, R>, r: f64, seed: u64) -> (usize, usize, usize) {
+        let l_wall = MeshWall::<24, 4096, 65536>::from_mesh(TriMesh::from_triangles(&l_prism(), &po).unwrap(), &po).unwrap();
+        // A 50 µm step in the ceiling: parallel planes closer than the skin, both in one list
+        // (the watched plane must take the nearer).
+        let step = prism([(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 1.005), (0.0, 1.005)]);
+        let step_wall = MeshWall::<24, 4096, 65536>::from_mesh(TriMesh::from_triangles(&step, &po).unwrap(), &po).unwrap();
+        // Centres in front of random triangles, or (`around`) anywhere in a box.
+        fn check<const T: usize, const G: usize, const R: usize>(w: &MeshWall<T, G, R>, r: f64, seed: u64, around: Option<(Vec3, Vec3)>) -> (usize, usize, usize) {
             let mut rng = Rng::new(seed);
             let (mut faces, mut empties, mut points) = (0, 0, 0);
             let skin = 0.05 * r;
@@ -625,7 +634,13 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
                 let [a, b, c] = w.mesh().triangle(t);
                 let (u, v) = (rng.next(), rng.next());
                 let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
-                let p0 = a + (b - a) * u + (c - a) * v + w.mesh().normal(t) * (r * rng.range(0.995, 1.01));
+                let p0 = match around {
+                    Some((lo, hi)) => Vec3::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y), rng.range(lo.z, hi.z)),
+                    None => a + (b - a) * u + (c - a) * v + w.mesh().normal(t) * (r * rng.range(0.995, 1.01)),
+                };
+                if around.is_some() && !(w.distance_to_mesh(p0) > 0.5 * r) {
+                    continue;
+                }
                 if !w.contains_point(p0) {
                     continue;
                 }
@@ -644,7 +659,8 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
                     _ => continue,
                 };
                 // As the world caps it: within the skin of the list's centre.
-                let rho = w.certify(list, &lower, 0.0, face, p0, r).min(0.99 * skin);
+                let (rho, watch) = w.certify(list, &lower, 0.0, 0.99 * skin, face, p0, r);
+                let rho = rho.min(0.99 * skin);
                 if rho == 0.0 {
                     continue;
                 }
@@ -655,7 +671,12 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
                 for k in 0..8 {
                     let dir = Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
                     let along = if k < 4 { 0.999 } else { rng.next() };
-                    let p = p0 + dir * (rho * along / dir.norm());
+                    let d = dir * (rho * along / dir.norm());
+                    // (Within the watched plane's bound too; past it, the certificate is not read.)
+                    if !(watch[0] * d.x + watch[1] * d.y + watch[2] * d.z < watch[3]) {
+                        continue;
+                    }
+                    let p = p0 + d;
                     let n = w.contacts(p, r, &mut out);
                     points += 1;
                     match face {
@@ -678,13 +699,15 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
             (faces, empties, points)
         }
         for (name, (faces, empties, points)) in [
-            ("stadium, 20°", check(&stadium_wall, BALL_R, 1)),
-            ("stadium, 2.5 mm", check(&stadium_wall, 0.5 * BALL_R, 2)),
-            ("stadium, LIGGGHTS rules", check(&liggghts_wall, BALL_R, 3)),
-            ("L prism", check(&prism, 0.002, 4)),
+            ("stadium, 20°", check(&stadium_wall, BALL_R, 1, None)),
+            ("stadium, 2.5 mm", check(&stadium_wall, 0.5 * BALL_R, 2, None)),
+            ("stadium, LIGGGHTS rules", check(&liggghts_wall, BALL_R, 3, None)),
+            ("L prism", check(&l_wall, 0.002, 4, None)),
+            ("step", check(&step_wall, 0.002, 5, None)),
+            ("under the step", check(&step_wall, 0.002, 6, Some((Vec3::new(0.006, 0.0075, 0.005), Vec3::new(0.014, 0.00805, 0.015))))),
         ] {
-            // Most centres get a certificate of either kind (the test exercises both).
-            assert!(faces > 2_000 && empties > 2_000, "{name}: {faces} face and {empties} empty certificates, {points} points");
+            // Many centres get a certificate of either kind (the test exercises both).
+            assert!(faces > 500 && empties > 500 && points > 50_000, "{name}: {faces} face and {empties} empty certificates, {points} points");
         }
     });
 }

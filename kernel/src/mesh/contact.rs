@@ -429,7 +429,16 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     /// lower − r − moved ≥ ρ so far is farther than r from every point within ρ (so are all
     /// after it: the scan stops), and one whose plane test alone gives a margin ≥ ρ so far needs
     /// no edge test: neither can make ρ smaller.
-    pub fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, face: Option<usize>, centre: Vec3, radius: f64) -> f64 {
+    ///
+    /// **The watched plane.** The first triangles rejected by their plane test that would make ρ
+    /// smaller, all with one plane side and one normal n (to 1e-9: a flat face's coplanar
+    /// triangles), are left out of ρ and watched instead, exactly as their test is linear: they
+    /// stay rejected while w·(c − centre) < m, w = −(side) n, m = their smallest |dp| − r less
+    /// 1e-9 ρ_max (the normals' spread over a move of at most `rho_max`) and the round-off (a
+    /// ball rolling along the side wall near a flat face keeps its certificate while it keeps
+    /// its height). Returned as [w_x, w_y, w_z, m]; m = ∞ when nothing is watched.
+    #[allow(clippy::too_many_arguments)]
+    pub fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, face: Option<usize>, centre: Vec3, radius: f64) -> (f64, [f64; 4]) {
         let m = &self.mesh;
         let r2 = radius * radius;
         let eps = self.round_off();
@@ -443,6 +452,7 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             None => (Vec3::ZERO, 0.0, u32::MAX),
         };
         let mut rho = f64::INFINITY;
+        let mut watch = [0.0, 0.0, 0.0, f64::INFINITY];
         let base = radius + moved;
         for (j, &t) in cand.iter().enumerate() {
             // (Margins 1e-9 relative and 1e-12 m over the round-off of `base`.)
@@ -452,8 +462,22 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             let t = t as usize;
             let pl = &m.plane[t];
             let dp = plane_distance(pl);
-            if Some(j) != face && (dp >= radius || dp <= -radius) && dp.abs() - radius >= rho {
-                continue;
+            if Some(j) != face && (dp >= radius || dp <= -radius) {
+                let margin = dp.abs() - radius;
+                if margin >= rho {
+                    continue;
+                }
+                // The watched plane: w = −(side) n, the first such plane's, or one within 1e-9.
+                let w = if dp >= radius { [-pl[0], -pl[1], -pl[2]] } else { [pl[0], pl[1], pl[2]] };
+                let spread = (w[0] - watch[0]).abs() + (w[1] - watch[1]).abs() + (w[2] - watch[2]).abs();
+                if watch[3] == f64::INFINITY || spread <= 1e-9 {
+                    if watch[3] == f64::INFINITY {
+                        watch = [w[0], w[1], w[2], margin];
+                    } else {
+                        watch[3] = watch[3].min(margin);
+                    }
+                    continue;
+                }
             }
             let ep = &m.edge_planes[t];
             let s = |k: usize| ep[k][0] * centre.x + ep[k][1] * centre.y + ep[k][2] * centre.z - ep[k][3];
@@ -480,7 +504,15 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             }
         }
         let rho = rho - eps;
-        if rho > 0.0 { rho } else { 0.0 }
+        if watch[3] != f64::INFINITY {
+            // (|n_u − n_w| ≤ their 1-norm spread ≤ 1e-9: 3e-9 ρ_max covers it, with the
+            // round-off of both plane distances.)
+            watch[3] -= 3e-9 * rho_max + 2.0 * eps;
+            if !(watch[3] > 0.0) {
+                return (0.0, watch);
+            }
+        }
+        (if rho > 0.0 { rho } else { 0.0 }, watch)
     }
 
     /// The face contact of triangle t for a ball at `centre` with `radius`, as the query gives

@@ -46,7 +46,8 @@ pub trait WallMesh: Sync {
     /// [`MeshWall::near_triangles`].
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)>;
     /// [`MeshWall::certify`].
-    fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, face: Option<usize>, centre: Vec3, radius: f64) -> f64;
+    #[allow(clippy::too_many_arguments)]
+    fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, face: Option<usize>, centre: Vec3, radius: f64) -> (f64, [f64; 4]);
     /// [`MeshWall::face_contact`].
     fn face_contact(&self, t: u32, centre: Vec3, radius: f64) -> Option<MeshContact>;
     /// Triangle t's plane (n_x, n_y, n_z, n·v0), as the query reads it.
@@ -71,8 +72,8 @@ impl<const T: usize, const G: usize, const R: usize> WallMesh for MeshWall<T, G,
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)> {
         MeshWall::near_triangles(self, centre, reach, out, lower)
     }
-    fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, face: Option<usize>, centre: Vec3, radius: f64) -> f64 {
-        MeshWall::certify(self, cand, lower, moved, face, centre, radius)
+    fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, face: Option<usize>, centre: Vec3, radius: f64) -> (f64, [f64; 4]) {
+        MeshWall::certify(self, cand, lower, moved, rho_max, face, centre, radius)
     }
     #[inline]
     fn face_contact(&self, t: u32, centre: Vec3, radius: f64) -> Option<MeshContact> {

@@ -62,10 +62,16 @@ const NO_FACE: u32 = u32::MAX;
 /// (shorter lists against more rebuilds; docs/mesh.md).
 const LIST_SKIN: f64 = 0.25;
 /// The largest distance a certified answer holds, as a fraction of the lists' skin: it bounds
-/// the entries a certificate reads (those that can join the head meanwhile). Callgrind, wall
-/// tests + laws per open wall contact (a, b): 0.25: 556, 606; 0.5: 549, 610 (list skin 0.25);
-/// list skin 0.5: 562, 600; list skin 1: 591, 620.
-const CERT_CAP: f64 = 0.5;
+/// the entries a certificate reads (those that can join the head meanwhile).
+const CERT_CAP: f64 = 1.0;
+/// A query that must run rebuilds the list first when the ball has moved more than this
+/// fraction of the skin since the list's build (not only past the skin), so that the new
+/// certificate has room: ρ ≤ 0.99 (s − moved). Callgrind, wall tests + laws per open wall contact
+/// (a, b), with the watched plane: CERT_CAP 1 and REBUILD_AT 0.5: 527, 572; 0.75: 529, 570;
+/// 1: 540, 582; CERT_CAP 0.5 with those: 534, 604; 533, 586; 542, 596. List skin 0.25; without
+/// the watched plane, CERT_CAP 0.5, REBUILD_AT 1: 536, 608 (0.25: 556, 606), list skin 0.5: 562,
+/// 600, list skin 1: 591, 620.
+const REBUILD_AT: f64 = 0.75;
 /// Wall slots per ball.
 const SLOTS: usize = crate::contacts::WALL_SLOTS;
 /// Contacts a query may find before the de-duplication across patches drops the covered edge
@@ -93,6 +99,7 @@ pub(super) struct MeshWalls<const N: usize> {
     cert_r2: [f64; N],
     cert_face: [u32; N],
     cert_plane: [[f64; 4]; N],
+    cert_watch: [[f64; 4]; N],
     cert_patch: [u32; N],
     /// Skin the lists were built with [m]; every list is rebuilt when it changes.
     skin: f64,
@@ -117,6 +124,7 @@ impl<const N: usize> MeshWalls<N> {
             cert_r2: [-1.0; N],
             cert_face: [NO_FACE; N],
             cert_plane: [[0.0; 4]; N],
+            cert_watch: [[0.0; 4]; N],
             cert_patch: [0; N],
             skin: 0.0,
             stale: true,
@@ -218,7 +226,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let act = w.active[i];
                 // The certified answer (module doc), while the centre is within ρ of where it
                 // was given: about the mesh near there, it holds whatever the list.
-                let certified = !stale && (p - ms.cert_at.get(i)).norm2() < ms.cert_r2[i];
+                let (d, wp) = (p - ms.cert_at.get(i), &ms.cert_watch[i]);
+                let certified = !stale && d.norm2() < ms.cert_r2[i] && wp[0] * d.x + wp[1] * d.y + wp[2] * d.z < wp[3];
                 let answer = match (certified, ms.cert_face[i]) {
                     (false, _) => None,
                     (true, NO_FACE) => Some(0),
@@ -241,7 +250,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     Some(found) => found,
                     None => {
                         let mut moved2 = (p - ms.built_at.get(i)).norm2();
-                        if stale || !(moved2 <= skin * skin) {
+                        if stale || !(moved2 <= REBUILD_AT * REBUILD_AT * skin * skin) {
                             ms.built_at.set(i, p);
                             moved2 = 0.0;
                             let (len, clear2) = match mesh.near_triangles(p, ri + skin, &mut ms.list[i], &mut ms.lower[i]) {
@@ -273,6 +282,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                             let (found, cert) = query_list(mesh, list, lower, reach, sqrt(moved2), skin, p, ri, &mut out);
                             ms.cert_at.set(i, p);
                             ms.cert_r2[i] = cert.rho * cert.rho;
+                            ms.cert_watch[i] = cert.watch;
                             ms.cert_face[i] = cert.face;
                             if cert.face != NO_FACE {
                                 ms.cert_plane[i] = mesh.plane(cert.face);
@@ -361,6 +371,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
 /// (`NO_FACE`: no contact) and its index in the list, the head's length.
 struct Cert {
     rho: f64,
+    watch: [f64; 4],
     face: u32,
 }
 
@@ -380,7 +391,7 @@ fn query_list(mesh: &dyn WallMesh, list: &[u32], lower: &[f32], reach: f32, move
     let face = match found {
         0 => None,
         1 if out[0].region == Region::Face => cand.iter().position(|&t| t == out[0].triangle),
-        _ => return (found, Cert { rho: 0.0, face: NO_FACE }),
+        _ => return (found, Cert { rho: 0.0, watch: [0.0; 4], face: NO_FACE }),
     };
     // Over the entries that can enter the head while the centre moves less than `cap` from
     // here (the head grows with the distance moved from the list's build); ρ ≤ `cap`.
@@ -392,8 +403,9 @@ fn query_list(mesh: &dyn WallMesh, list: &[u32], lower: &[f32], reach: f32, move
     // Within ρ ≤ 0.99 (skin − moved) the centre stays within the skin of the list's build: every
     // triangle within r of it is listed, and those past `end` are farther than r (the rest are
     // rejected by the query's tests anyway).
-    let rho = mesh.certify(&list[..end], &lower[..end], moved, face, p, r).min(cap).min(0.99 * (skin - moved));
-    (found, Cert { rho, face: face.map_or(NO_FACE, |k| list[k]) })
+    let rho_max = cap.min(0.99 * (skin - moved));
+    let (rho, watch) = mesh.certify(&list[..end], &lower[..end], moved, rho_max, face, p, r);
+    (found, Cert { rho: rho.min(rho_max), watch, face: face.map_or(NO_FACE, |k| list[k]) })
 }
 
 /// Insertion sort of a per-ball list by its lower bounds (at most [`MESH_LIST`], at rebuilds).
