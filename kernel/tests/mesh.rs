@@ -706,8 +706,10 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
             ("step", check(&step_wall, 0.002, 5, None)),
             ("under the step", check(&step_wall, 0.002, 6, Some((Vec3::new(0.006, 0.0075, 0.005), Vec3::new(0.014, 0.00805, 0.015))))),
         ] {
-            // Many centres get a certificate of either kind (the test exercises both).
-            assert!(faces > 500 && empties > 500 && points > 50_000, "{name}: {faces} face and {empties} empty certificates, {points} points");
+            // Most centres get a certificate of either kind (the test exercises both); the box
+            // around the step is mostly clear of the walls (few face certificates).
+            let min_faces = if name == "under the step" { 500 } else { 2_000 };
+            assert!(faces > min_faces && empties > 2_000, "{name}: {faces} face and {empties} empty certificates, {points} points");
         }
     });
 }

@@ -145,6 +145,22 @@ pub fn closest_point(p: Vec3, [a, b, c]: [Vec3; 3]) -> (Vec3, Region) {
     (a + ab * (vb * denom) + ac * (vc * denom), Region::Face)
 }
 
+/// The face contact of triangle t (plane (n, n·v0) = `plane`, in `patch`) for a ball at `centre`
+/// with `radius`, as the query gives it when the centre lies in t's face region and t touches:
+/// the query's expressions, the same bits; None when t does not touch (the query's plane and
+/// bound tests). The world's certified answers call it with the plane kept with the certificate.
+#[inline(always)]
+pub fn face_contact_on(plane: &[f64; 4], t: u32, patch: u32, centre: Vec3, radius: f64) -> Option<MeshContact> {
+    let pl = plane;
+    let dp = pl[0] * centre.x + pl[1] * centre.y + pl[2] * centre.z - pl[3];
+    // The face region's s_max is 0: the query's bound test is dp² + 0² ≥ r².
+    if dp >= radius || dp <= -radius || dp * dp + 0.0 * 0.0 >= radius * radius {
+        return None;
+    }
+    let nt = Vec3::new(pl[0], pl[1], pl[2]);
+    Some(MeshContact { distance: dp, normal: nt, point: centre - nt * dp, triangle: t, patch, region: Region::Face })
+}
+
 /// How far a ball's centre may move while triangle u, of the patch of the ball's face contact
 /// t, stays a loser to t in the query whatever u's own tests say [m] (0: no such distance).
 /// `s_out`: how far the centre's projection lies beyond u's edge lines (max_k s_k), `d`:
@@ -516,19 +532,10 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     }
 
     /// The face contact of triangle t for a ball at `centre` with `radius`, as the query gives
-    /// it when the centre lies in t's face region and t touches: the same expressions, the same
-    /// bits; None when t does not touch (the query's plane and bound tests).
+    /// it when the centre lies in t's face region ([`face_contact_on`] with t's plane).
     #[inline]
     pub fn face_contact(&self, t: u32, centre: Vec3, radius: f64) -> Option<MeshContact> {
-        let m = &self.mesh;
-        let pl = &m.plane[t as usize];
-        let dp = pl[0] * centre.x + pl[1] * centre.y + pl[2] * centre.z - pl[3];
-        // The face region's s_max is 0: the query's bound test is dp² + 0² ≥ r².
-        if dp >= radius || dp <= -radius || dp * dp + 0.0 * 0.0 >= radius * radius {
-            return None;
-        }
-        let nt = Vec3::new(pl[0], pl[1], pl[2]);
-        Some(MeshContact { distance: dp, normal: nt, point: centre - nt * dp, triangle: t, patch: m.patch[t as usize], region: Region::Face })
+        face_contact_on(&self.mesh.plane[t as usize], t, self.mesh.patch[t as usize], centre, radius)
     }
 
     /// Bound on the round-off of a plane or edge-plane distance of a centre in the mesh's

@@ -48,8 +48,6 @@ pub trait WallMesh: Sync {
     /// [`MeshWall::certify`].
     #[allow(clippy::too_many_arguments)]
     fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, face: Option<usize>, centre: Vec3, radius: f64) -> (f64, [f64; 4]);
-    /// [`MeshWall::face_contact`].
-    fn face_contact(&self, t: u32, centre: Vec3, radius: f64) -> Option<MeshContact>;
     /// Triangle t's plane (n_x, n_y, n_z, n·v0), as the query reads it.
     fn plane(&self, t: u32) -> [f64; 4];
     /// The largest ball radius (plus skin) the grid answers for [m].
@@ -74,10 +72,6 @@ impl<const T: usize, const G: usize, const R: usize> WallMesh for MeshWall<T, G,
     }
     fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, face: Option<usize>, centre: Vec3, radius: f64) -> (f64, [f64; 4]) {
         MeshWall::certify(self, cand, lower, moved, rho_max, face, centre, radius)
-    }
-    #[inline]
-    fn face_contact(&self, t: u32, centre: Vec3, radius: f64) -> Option<MeshContact> {
-        MeshWall::face_contact(self, t, centre, radius)
     }
     fn plane(&self, t: u32) -> [f64; 4] {
         self.mesh().plane[t as usize]

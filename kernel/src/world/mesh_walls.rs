@@ -33,10 +33,11 @@
 //! and the face's triangle keeps its face region. While the ball stays within ρ of where it was
 //! certified, the answer is read from there: nothing, or the face contact computed from the
 //! face's plane kept with the certificate, by the query's own expressions (its distance, normal
-//! and plane and bound tests), so the same bits; when that face no longer touches, the query
-//! runs. ρ ≤ half the lists' skin, and ρ ≤ 0.99 (s − the distance moved since the list's build):
-//! the centre stays within the list's reach, so a certificate is about the mesh near it, not
-//! about the list, and holds across rebuilds; the list is rebuilt only when a query must run.
+//! and plane and bound tests, [`face_contact_on`]), so the same bits; when that face no longer
+//! touches, the query runs. ρ ≤ [`CERT_CAP`] × the lists' skin, and ρ ≤ 0.99 (s − the distance
+//! moved since the list's build): the centre stays within the list's reach, so a certificate is
+//! about the mesh near it, not about the list. The list is rebuilt only when a query must run
+//! (past [`REBUILD_AT`] of the skin, so that the new certificate has room).
 //! Tested against the grid's query at points up to ρ away (tests/mesh.rs) and, in the world,
 //! listed against direct over whole driven runs (tests/mesh_world.rs).
 
@@ -48,6 +49,7 @@ use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
 use crate::ledger::Channels;
 use crate::math::{sqrt, Vec3};
+use crate::mesh::contact::face_contact_on;
 use crate::mesh::{HistoryCarry, MeshContact, Region, WallMesh};
 use crate::state::Axes;
 
@@ -58,8 +60,9 @@ const OVERFLOW: u8 = u8::MAX;
 /// `cert_face` of a certified answer with no contact.
 const NO_FACE: u32 = u32::MAX;
 /// The lists' skin as a fraction of the neighbour list's (0.05 R by default): callgrind, case
-/// (b) over 2000 steps, wall tests 97.0 M instructions at 0.25, 100.3 M at 0.5, 107.0 M at 1
-/// (shorter lists against more rebuilds; docs/mesh.md).
+/// (b) over 2000 steps, before certified answers, wall tests 97.0 M instructions at 0.25, 100.3 M
+/// at 0.5, 107.0 M at 1 (shorter lists against more rebuilds; docs/mesh.md); with them, see
+/// [`REBUILD_AT`].
 const LIST_SKIN: f64 = 0.25;
 /// The largest distance a certified answer holds, as a fraction of the lists' skin: it bounds
 /// the entries a certificate reads (those that can join the head meanwhile).
@@ -231,20 +234,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let answer = match (certified, ms.cert_face[i]) {
                     (false, _) => None,
                     (true, NO_FACE) => Some(0),
-                    // The face contact, if it touches: WallMesh::face_contact's expressions on
-                    // the face's plane kept here.
-                    (true, t) => {
-                        let pl = &ms.cert_plane[i];
-                        let dp = pl[0] * p.x + pl[1] * p.y + pl[2] * p.z - pl[3];
-                        if dp >= ri || dp <= -ri || dp * dp + 0.0 * 0.0 >= ri * ri {
-                            None
-                        } else {
-                            let nt = Vec3::new(pl[0], pl[1], pl[2]);
-                            let patch = ms.cert_patch[i];
-                            out[0] = MeshContact { distance: dp, normal: nt, point: p - nt * dp, triangle: t, patch, region: Region::Face };
-                            Some(1)
-                        }
-                    }
+                    // The face contact, if it touches, on the face's plane kept here.
+                    (true, t) => face_contact_on(&ms.cert_plane[i], t, ms.cert_patch[i], p, ri).map(|c| {
+                        out[0] = c;
+                        1
+                    }),
                 };
                 let found = match answer {
                     Some(found) => found,
@@ -367,8 +361,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     }
 }
 
-/// A certified answer of [`query_list`]: ρ [m] (0: none), the face contact's triangle
-/// (`NO_FACE`: no contact) and its index in the list, the head's length.
+/// A certified answer of [`query_list`]: ρ [m] (0: none), the watched plane [w, m] (module doc
+/// of [`WallMesh::certify`]), the face contact's triangle (`NO_FACE`: no contact).
 struct Cert {
     rho: f64,
     watch: [f64; 4],
