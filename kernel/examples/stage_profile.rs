@@ -2,7 +2,8 @@
 //! ball, for the bench cases (a), (b), (c) in their driven steady state.
 //!
 //! Usage: `cargo run --release -p millstone-kernel --example stage_profile -- [CASES] [STEPS]`
-//! (CASES: any of `abc`, default all; STEPS default 20 000). The driven states are cached in
+//! (CASES: any of `abc`, default all; STEPS default 20 000; a 3rd argument `mesh`: the worlds
+//! with the shipped 64-segment mesh wall). The driven states are cached in
 //! /tmp (see `benches/common`). Stages are timed with the CPU's time-stamp counter, calibrated
 //! against the wall clock; the timer's own cost (measured with empty stages) is reported and
 //! the untimed step is timed too, so the sum can be checked against it.
@@ -21,6 +22,8 @@ fn main() {
             let args: Vec<String> = std::env::args().collect();
             let which = args.get(1).cloned().unwrap_or_else(|| "abc".into());
             let steps: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20_000);
+            // `mesh` as a 3rd argument: the worlds with the shipped mesh wall.
+            let mesh = args.get(3).is_some_and(|a| a == "mesh");
             let tpn = ticks_per_ns();
             // The timer's own cost: one enter + one exit with nothing between.
             let mut t = Tsc::default();
@@ -36,7 +39,7 @@ fn main() {
                 if !which.contains(tag) {
                     continue;
                 }
-                let mut w = common::driven_cached(case, tag);
+                let mut w = if mesh { common::driven_mesh_cached(case, tag) } else { common::driven_cached(case, tag) };
                 // Untimed steps first, then the same number timed stage by stage (steady state).
                 let t0 = Instant::now();
                 w.run(steps).unwrap();
