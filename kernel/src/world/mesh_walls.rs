@@ -43,7 +43,7 @@
 
 use super::World;
 use crate::law::lanes::{arr4, F4, LANES};
-use wide::{CmpLe, CmpLt};
+use wide::CmpLt;
 use crate::contacts::wall_key;
 use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
@@ -96,13 +96,14 @@ pub(super) struct MeshWalls<const N: usize> {
     clear2: [f64; N],
     /// Jar-frame centre at the list's build.
     built_at: Axes<N>,
-    /// The last certified answer ([`WallMesh::certify`]): where it was given (jar frame), ρ² (−1:
-    /// none), the face contact's triangle (`NO_FACE`: no contact), its plane and its patch.
+    /// The last certified answer ([`WallMesh::certify`]): where it was given (jar frame) and
+    /// ±ρ²: + when the answer is no contact and nothing is watched (the four-ball pass skips the
+    /// ball then, unless a contact is open), − otherwise (−0: none).
     cert_at: Axes<N>,
     cert_r2: [f64; N],
-    cert_face: [u32; N],
-    cert_plane: [[f64; 4]; N],
-    cert_watch: [[f64; 4]; N],
+    /// The rest of it, one cache line per ball ([`CertLine`]).
+    cert: [CertLine; N],
+    /// The face contact's patch.
     cert_patch: [u32; N],
     /// Skin the lists were built with [m]; every list is rebuilt when it changes.
     skin: f64,
@@ -124,10 +125,8 @@ impl<const N: usize> MeshWalls<N> {
             clear2: [-1.0; N],
             built_at: Axes::ZERO,
             cert_at: Axes::ZERO,
-            cert_r2: [-1.0; N],
-            cert_face: [NO_FACE; N],
-            cert_plane: [[0.0; 4]; N],
-            cert_watch: [[0.0; 4]; N],
+            cert_r2: [-0.0; N],
+            cert: [CertLine::NONE; N],
             cert_patch: [0; N],
             skin: 0.0,
             stale: true,
@@ -199,7 +198,6 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let mut open = 0usize;
         let mut out = [MeshContact::NONE; QUERY];
         let x4 = [F4::splat(x_jar.x), F4::splat(x_jar.y), F4::splat(x_jar.z)];
-        let skin2 = F4::splat(skin * skin);
         let mut a = 0usize;
         while a < n {
             let live = (n - a).min(LANES);
@@ -208,18 +206,20 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             // expressions lane by lane as the per-ball tests (the same bits); bit l: ball a + l.
             let mut busy = (1u32 << live) - 1;
             if live == LANES && !stale {
+                // Quiet: within a certificate of no contact with nothing watched (+ρ²), no
+                // contact open. The scalar path's expressions (the same bits).
                 let lane = |v: &[f64; N]| F4::from(<[f64; LANES]>::try_from(&v[a..a + LANES]).unwrap());
-                let (pos, at) = (&b.position, &ms.built_at);
+                let (pos, at) = (&b.position, &ms.cert_at);
                 let d = [
                     lane(&pos.x) - x4[0] - lane(&at.x),
                     lane(&pos.y) - x4[1] - lane(&at.y),
                     lane(&pos.z) - x4[2] - lane(&at.z),
                 ];
-                let moved2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                let clear = moved2.cmp_lt(lane(&ms.clear2)) & moved2.cmp_le(skin2);
+                let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                let within = d2.cmp_lt(lane(&ms.cert_r2)).move_mask() as u32;
                 let act = &w.active[a..a + LANES];
                 let open_before = arr4(|l| (act[l] != [false; SLOTS]) as u32);
-                busy = !(clear.move_mask() as u32) & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
+                busy = !within & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
             }
             while busy != 0 {
                 let i = a + busy.trailing_zeros() as usize;
@@ -229,16 +229,32 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let act = w.active[i];
                 // The certified answer (module doc), while the centre is within ρ of where it
                 // was given: about the mesh near there, it holds whatever the list.
-                let (d, wp) = (p - ms.cert_at.get(i), &ms.cert_watch[i]);
-                let certified = !stale && d.norm2() < ms.cert_r2[i] && wp[0] * d.x + wp[1] * d.y + wp[2] * d.z < wp[3];
-                let answer = match (certified, ms.cert_face[i]) {
+                let (d, cl) = (p - ms.cert_at.get(i), &ms.cert[i]);
+                let certified = !stale && d.norm2() < ms.cert_r2[i].abs() && cl.watched(d);
+                let answer = match (certified, cl.face) {
                     (false, _) => None,
                     (true, NO_FACE) => Some(0),
                     // The face contact, if it touches, on the face's plane kept here.
-                    (true, t) => face_contact_on(&ms.cert_plane[i], t, ms.cert_patch[i], p, ri).map(|c| {
-                        out[0] = c;
-                        1
-                    }),
+                    (true, t) => match face_contact_on(&cl.plane, t, ms.cert_patch[i], p, ri) {
+                        // Booked from this certificate before, in the slot that holds it, no
+                        // other slot open (`fast_word`): as the one-contact path below.
+                        Some(c) if u64::from_le_bytes(act.map(u8::from)) == cl.fast_word => {
+                            let delta = ri - c.distance;
+                            if !(delta < ri) {
+                                return Err(StepError::Escaped { ball: i, step: step_no });
+                            }
+                            self.wall_open.as_flattened_mut()[open] = cl.fast_key;
+                            self.wall_delta.as_flattened_mut()[open] = delta;
+                            self.wall_normal.as_flattened_mut()[open] = c.normal;
+                            open += 1;
+                            continue;
+                        }
+                        Some(c) => {
+                            out[0] = c;
+                            Some(1)
+                        }
+                        None => None,
+                    },
                 };
                 let found = match answer {
                     Some(found) => found,
@@ -257,7 +273,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                             }
                             ms.len[i] = len;
                             ms.clear2[i] = clear2;
-                            ms.cert_r2[i] = -1.0;
+                            // Clear of the whole mesh within D − r (≤ the skin): a certificate of
+                            // no contact, read by the four-ball pass.
+                            ms.cert_at.set(i, p);
+                            ms.cert_r2[i] = if clear2 > 0.0 { clear2.min(skin * skin) } else { -0.0 };
+                            ms.cert[i] = CertLine::NONE;
                         }
                         let len = ms.len[i];
                         // Cheap reject: still clear of the whole mesh (an empty list is clear for
@@ -274,12 +294,13 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                             let l = len as usize;
                             let (list, lower) = (&ms.list[i][..l], &ms.lower[i][..l]);
                             let (found, cert) = query_list(mesh, list, lower, reach, sqrt(moved2), skin, p, ri, &mut out);
+                            let quiet = cert.face == NO_FACE && cert.watch[3] == f64::INFINITY;
+                            let r2 = cert.rho * cert.rho;
                             ms.cert_at.set(i, p);
-                            ms.cert_r2[i] = cert.rho * cert.rho;
-                            ms.cert_watch[i] = cert.watch;
-                            ms.cert_face[i] = cert.face;
+                            ms.cert_r2[i] = if quiet { r2 } else { -r2 };
+                            ms.cert[i] = CertLine::new(&cert, cert.rho);
                             if cert.face != NO_FACE {
-                                ms.cert_plane[i] = mesh.plane(cert.face);
+                                ms.cert[i].plane = mesh.plane(cert.face);
                                 ms.cert_patch[i] = out[0].patch;
                             }
                             found
@@ -301,6 +322,13 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                         if !(delta < ri) {
                             return Err(StepError::Escaped { ball: i, step: step_no });
                         }
+                        // The certificate's face contact: the next steps within it may book it
+                        // from the certificate alone while the slots stay so.
+                        let cl = &mut ms.cert[i];
+                        if c.region == Region::Face && c.triangle == cl.face {
+                            cl.fast_word = bytes;
+                            cl.fast_key = wall_key(i, s);
+                        }
                         self.wall_open.as_flattened_mut()[open] = wall_key(i, s);
                         self.wall_delta.as_flattened_mut()[open] = delta;
                         self.wall_normal.as_flattened_mut()[open] = c.normal;
@@ -311,6 +339,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 if found > SLOTS {
                     return Err(StepError::WallContacts { ball: i, found, capacity: SLOTS, step: step_no });
                 }
+                // The slots change: the certificate's booking must be checked again.
+                ms.cert[i].fast_word = NO_FAST;
                 let cs = &mut out[..found];
                 cs.sort_unstable_by_key(|c| c.history_key(carry));
                 // Contacts whose key is gone end (their collision is counted).
@@ -359,6 +389,58 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         self.counters.open_ball_wall = open as u64;
         Ok(())
     }
+}
+
+/// `fast_word` of a certificate not booked yet: no `active` pattern (bytes 0 or 1) is all ones.
+const NO_FAST: u64 = u64::MAX;
+
+/// The last certified answer of a ball beyond where it was given and how far
+/// ([`MeshWalls::cert_at`]): one cache line, all the booking of its face contact reads.
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct CertLine {
+    /// The face contact's plane (n, n·v0), the mesh's (when `face` is not `NO_FACE`).
+    plane: [f64; 4],
+    /// The watched plane [w, m] ([`WallMesh::certify`]) in f32, m lowered for the rounding of w
+    /// and rounded down, so that w·d < m implies the f64 test; [0, 0, 0, ∞]: nothing watched.
+    watch: [f32; 4],
+    /// The `active` pattern (its bytes) with which the face contact was last booked from this
+    /// certificate in one slot, no other open, and that slot's wall key; `NO_FAST`: not yet.
+    /// Only the wall tests change the slots, and a change resets it.
+    fast_word: u64,
+    fast_key: u32,
+    /// The face contact's triangle (`NO_FACE`: no contact).
+    face: u32,
+}
+
+impl CertLine {
+    const NONE: CertLine = CertLine { plane: [0.0; 4], watch: [0.0, 0.0, 0.0, f32::INFINITY], fast_word: NO_FAST, fast_key: 0, face: NO_FACE };
+
+    /// The record of `cert` (its plane left to the caller). With |d| < ρ, the f32 normal
+    /// changes w·d by at most 2⁻²⁴ |w|₁ |d| < 1.1e-7 ρ: m is lowered by 2e-7 ρ, then rounded down.
+    fn new(cert: &Cert, rho: f64) -> CertLine {
+        let watch = if cert.watch[3] == f64::INFINITY {
+            [0.0, 0.0, 0.0, f32::INFINITY]
+        } else {
+            let [wx, wy, wz, m] = cert.watch;
+            [wx as f32, wy as f32, wz as f32, f32_below(m - 2e-7 * rho)]
+        };
+        CertLine { watch, face: cert.face, ..CertLine::NONE }
+    }
+
+    /// Whether a centre d from where the certificate was given (|d| < ρ) keeps the watched
+    /// plane's side.
+    #[inline(always)]
+    fn watched(&self, d: Vec3) -> bool {
+        let w = self.watch;
+        (w[0] as f64) * d.x + (w[1] as f64) * d.y + (w[2] as f64) * d.z < w[3] as f64
+    }
+}
+
+/// The largest f32 ≤ x (finite x).
+fn f32_below(x: f64) -> f32 {
+    let y = x as f32;
+    if (y as f64) <= x { y } else { y.next_down() }
 }
 
 /// A certified answer of [`query_list`]: ρ [m] (0: none), the watched plane [w, m] (module doc
