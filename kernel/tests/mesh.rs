@@ -604,10 +604,11 @@ fn liggghts_edges_add_the_crease_edge_of_the_owning_facet() {
 
 /// A certified answer (`MeshWall::certify`) holds wherever it says: from centres near the walls
 /// (on the flat faces' fans, the curved facets and their creases, the corners, the L prism's
-/// concave and convex edges), the answer over the centre's list, no contact or one face
-/// contact, is certified for ρ; at points up to ρ away in every direction the grid's own query
-/// gives the same answer, bit for bit: nothing, or the face contact of the same triangle as
-/// `face_contact` computes it (the world books exactly that, module `world::mesh_walls`).
+/// concave and convex edges), the answer over the centre's list, no contact or one or two face
+/// contacts (two patches: a corner), is certified for ρ; at points up to ρ away in every
+/// direction the grid's own query gives the same answer, bit for bit: nothing, or the face
+/// contacts of the same triangles as `face_contact` computes them (the world books exactly
+/// that, module `world::mesh_walls`).
 #[test]
 fn a_certified_answer_is_the_querys_within_its_distance() {
     big_stack(|| {
@@ -623,9 +624,9 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
         let step = prism([(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 1.005), (0.0, 1.005)]);
         let step_wall = MeshWall::<24, 4096, 65536>::from_mesh(TriMesh::from_triangles(&step, &po).unwrap(), &po).unwrap();
         // Centres in front of random triangles, or (`around`) anywhere in a box.
-        fn check<const T: usize, const G: usize, const R: usize>(w: &MeshWall<T, G, R>, r: f64, seed: u64, around: Option<(Vec3, Vec3)>) -> (usize, usize, usize) {
+        fn check<const T: usize, const G: usize, const R: usize>(w: &MeshWall<T, G, R>, r: f64, seed: u64, around: Option<(Vec3, Vec3)>, rim: bool) -> (usize, usize, usize, usize) {
             let mut rng = Rng::new(seed);
-            let (mut faces, mut empties, mut points) = (0, 0, 0);
+            let (mut faces, mut empties, mut points, mut corners) = (0, 0, 0, 0);
             let skin = 0.05 * r;
             let mut out = [MeshContact::NONE; 16];
             for _ in 0..20_000 {
@@ -634,10 +635,18 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
                 let [a, b, c] = w.mesh().triangle(t);
                 let (u, v) = (rng.next(), rng.next());
                 let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
-                let p0 = match around {
+                let mut p0 = match around {
                     Some((lo, hi)) => Vec3::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y), rng.range(lo.z, hi.z)),
                     None => a + (b - a) * u + (c - a) * v + w.mesh().normal(t) * (r * rng.range(0.995, 1.01)),
                 };
+                // At the rim: in front of the side wall and as near a cap (a corner).
+                if rim {
+                    if w.mesh().normal(t).z.abs() > 0.5 {
+                        continue;
+                    }
+                    let (lo, hi) = w.mesh().bounds();
+                    p0.z = if rng.next() < 0.5 { lo.z + r * rng.range(0.995, 1.01) } else { hi.z - r * rng.range(0.995, 1.01) };
+                }
                 if around.is_some() && !(w.distance_to_mesh(p0) > 0.5 * r) {
                     continue;
                 }
@@ -653,20 +662,20 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
                 let (lower, list): (Vec<f32>, Vec<u32>) = by_lower.into_iter().unzip();
                 let list = &list[..];
                 let found = w.contacts_among(list, p0, r, &mut out);
-                let face = match found {
-                    0 => None,
-                    1 if out[0].region == Region::Face => Some(list.iter().position(|&t| t == out[0].triangle).unwrap()),
-                    _ => continue,
-                };
+                if found > 2 || out[..found].iter().any(|c| c.region != Region::Face) {
+                    continue;
+                }
+                let face: Vec<usize> = out[..found].iter().map(|c| list.iter().position(|&t| t == c.triangle).unwrap()).collect();
                 // As the world caps it: within the skin of the list's centre.
-                let (rho, watch) = w.certify(list, &lower, 0.0, 0.99 * skin, face, p0, r);
+                let (rho, watch) = w.certify(list, &lower, 0.0, 0.99 * skin, &face, p0, r);
                 let rho = rho.min(0.99 * skin);
                 if rho == 0.0 {
                     continue;
                 }
-                match face {
-                    Some(_) => faces += 1,
-                    None => empties += 1,
+                match face.len() {
+                    0 => empties += 1,
+                    1 => faces += 1,
+                    _ => corners += 1,
                 }
                 for k in 0..8 {
                     let dir = Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
@@ -679,32 +688,41 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
                     let p = p0 + d;
                     let n = w.contacts(p, r, &mut out);
                     points += 1;
-                    match face {
-                        None => assert_eq!(n, 0, "certified empty at {p0:?} (ρ {rho:e}), {n} contacts at {p:?}: {:?}", &out[..n]),
-                        Some(k) => {
-                            let Some(c) = w.face_contact(list[k], p, r) else { continue };
-                            assert_eq!(n, 1, "certified face {} at {p0:?} (ρ {rho:e}); at {p:?}: {:?}", list[k], &out[..n]);
-                            let same = |x: &MeshContact, y: &MeshContact| {
-                                x.distance.to_bits() == y.distance.to_bits()
-                                    && x.normal.to_array().map(f64::to_bits) == y.normal.to_array().map(f64::to_bits)
-                                    && x.triangle == y.triangle
-                                    && x.patch == y.patch
-                                    && x.region == y.region
-                            };
-                            assert!(same(&out[0], &c), "at {p:?}: the query's {:?}, certified {c:?}", out[0]);
-                        }
+                    if face.is_empty() {
+                        assert_eq!(n, 0, "certified empty at {p0:?} (ρ {rho:e}), {n} contacts at {p:?}: {:?}", &out[..n]);
+                        continue;
+                    }
+                    // The world books the faces when each touches (else it queries).
+                    let certified: Option<Vec<MeshContact>> = face.iter().map(|&k| w.face_contact(list[k], p, r)).collect();
+                    let Some(certified) = certified else { continue };
+                    let faces_of = face.iter().map(|&k| list[k]).collect::<Vec<_>>();
+                    assert_eq!(n, face.len(), "certified faces {faces_of:?} at {p0:?} (ρ {rho:e}); at {p:?}: {:?}", &out[..n]);
+                    let same = |x: &MeshContact, y: &MeshContact| {
+                        x.distance.to_bits() == y.distance.to_bits()
+                            && x.normal.to_array().map(f64::to_bits) == y.normal.to_array().map(f64::to_bits)
+                            && x.triangle == y.triangle
+                            && x.patch == y.patch
+                            && x.region == y.region
+                    };
+                    for c in &certified {
+                        assert!(out[..n].iter().any(|o| same(o, c)), "at {p:?}: the query's {:?}, certified {c:?}", &out[..n]);
                     }
                 }
             }
-            (faces, empties, points)
+            (faces, empties, points, corners)
         }
-        for (name, (faces, empties, points)) in [
-            ("stadium, 20°", check(&stadium_wall, BALL_R, 1, None)),
-            ("stadium, 2.5 mm", check(&stadium_wall, 0.5 * BALL_R, 2, None)),
-            ("stadium, LIGGGHTS rules", check(&liggghts_wall, BALL_R, 3, None)),
-            ("L prism", check(&l_wall, 0.002, 4, None)),
-            ("step", check(&step_wall, 0.002, 5, None)),
-            ("under the step", check(&step_wall, 0.002, 6, Some((Vec3::new(0.006, 0.0075, 0.005), Vec3::new(0.014, 0.00805, 0.015))))),
+        // Corners: the side wall and a cap both touching (two face contacts, two patches).
+        for (name, r, seed) in [("rim", BALL_R, 7), ("rim, 2.5 mm", 0.5 * BALL_R, 8)] {
+            let (_, _, points, corners) = check(&stadium_wall, r, seed, None, true);
+            assert!(corners > 1_000, "{name}: {corners} corner certificates, {points} points");
+        }
+        for (name, (faces, empties, points, _)) in [
+            ("stadium, 20°", check(&stadium_wall, BALL_R, 1, None, false)),
+            ("stadium, 2.5 mm", check(&stadium_wall, 0.5 * BALL_R, 2, None, false)),
+            ("stadium, LIGGGHTS rules", check(&liggghts_wall, BALL_R, 3, None, false)),
+            ("L prism", check(&l_wall, 0.002, 4, None, false)),
+            ("step", check(&step_wall, 0.002, 5, None, false)),
+            ("under the step", check(&step_wall, 0.002, 6, Some((Vec3::new(0.006, 0.0075, 0.005), Vec3::new(0.014, 0.00805, 0.015))), false)),
         ] {
             // Most centres get a certificate of either kind (the test exercises both); the box
             // around the step is mostly clear of the walls (few face certificates).

@@ -417,14 +417,16 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     }
 
     /// How far the centre may move from `centre` while the query over `cand` keeps the answer
-    /// it has here, when that answer is no contact (`face` = None) or the one face contact of
-    /// `cand[k]` (`face` = Some(k)) [m]; 0 when there is no such distance to give.
+    /// it has here, when that answer is no contact (`faces` empty) or face contacts only, those
+    /// of `cand[k]` for k in `faces` (one per patch, as the query gives them) [m]; 0 when there
+    /// is no such distance to give.
     ///
     /// Within that distance ρ, every other triangle of `cand` stays rejected by the query's own
-    /// tests or loses to `cand[k]` within its patch, and `cand[k]` keeps its face region: the
-    /// query over any subset of `cand` that holds `cand[k]` then answers the face contact of
-    /// `cand[k]` when [`MeshWall::face_contact`] says it touches (a certified answer, module doc
-    /// of `world::mesh_walls`). The margins, each a distance its test's expression cannot cross
+    /// tests or loses within its patch to the face of that patch, and each face keeps its face
+    /// region: the query over any subset of `cand` that holds the faces then answers their face
+    /// contacts when [`MeshWall::face_contact`] says each touches (a certified answer, module doc
+    /// of `world::mesh_walls`; with face contacts only, the query's step across patches changes
+    /// nothing). The margins, each a distance its test's expression cannot cross
     /// within ρ, less the round-off bound [`MeshWall::round_off`]:
     /// - rejected by the plane test (|dp| ≥ r): |dp| − r (dp is 1-Lipschitz in the centre: a
     ///   unit normal);
@@ -454,18 +456,15 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     /// ball rolling along the side wall near a flat face keeps its certificate while it keeps
     /// its height). Returned as [w_x, w_y, w_z, m]; m = ∞ when nothing is watched.
     #[allow(clippy::too_many_arguments)]
-    pub fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, face: Option<usize>, centre: Vec3, radius: f64) -> (f64, [f64; 4]) {
+    pub fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, faces: &[usize], centre: Vec3, radius: f64) -> (f64, [f64; 4]) {
         let m = &self.mesh;
         let r2 = radius * radius;
         let eps = self.round_off();
         let plane_distance = |pl: &[f64; 4]| pl[0] * centre.x + pl[1] * centre.y + pl[2] * centre.z - pl[3];
-        // The face's plane, distance and patch (for the losers of its patch).
-        let (nt, dp_t, patch_t) = match face {
-            Some(k) => {
-                let pl = &m.plane[cand[k] as usize];
-                (Vec3::new(pl[0], pl[1], pl[2]), plane_distance(pl), m.patch[cand[k] as usize])
-            }
-            None => (Vec3::ZERO, 0.0, u32::MAX),
+        // Each face's plane, distance and patch (for the losers of its patch).
+        let face_of = |k: usize| {
+            let pl = &m.plane[cand[k] as usize];
+            (Vec3::new(pl[0], pl[1], pl[2]), plane_distance(pl), m.patch[cand[k] as usize])
         };
         let mut rho = f64::INFINITY;
         let mut watch = [0.0, 0.0, 0.0, f64::INFINITY];
@@ -478,7 +477,8 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             let t = t as usize;
             let pl = &m.plane[t];
             let dp = plane_distance(pl);
-            if Some(j) != face && (dp >= radius || dp <= -radius) {
+            let is_face = faces.contains(&j);
+            if !is_face && (dp >= radius || dp <= -radius) {
                 let margin = dp.abs() - radius;
                 if margin >= rho {
                     continue;
@@ -505,10 +505,12 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
                 let f2 = dp * dp + s_max * s_max;
                 if f2 >= r2 { 0.7 * (sqrt(f2) - radius) } else { 0.0 }
             };
-            let margin = if Some(j) == face {
+            let margin = if is_face {
                 -s_out
-            } else if m.patch[t] == patch_t {
-                // Rejected, or a loser to t whatever the tests say: the larger margin.
+            } else if let Some(&k) = faces.iter().find(|&&k| m.patch[cand[k] as usize] == m.patch[t]) {
+                // Rejected, or a loser to the face of its patch whatever the tests say: the
+                // larger margin.
+                let (nt, dp_t, _) = face_of(k);
                 let rate = (Vec3::new(pl[0], pl[1], pl[2]) - nt).norm();
                 rejected.max(loser_margin(s_out, dp - dp_t, rate, dp_t, radius, eps))
             } else {

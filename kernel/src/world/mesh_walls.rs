@@ -105,6 +105,9 @@ pub(super) struct MeshWalls<const N: usize> {
     cert: [CertLine; N],
     /// The face contact's patch.
     cert_patch: [u32; N],
+    /// A second face contact's plane and patch (another patch's; `CertLine::face2`).
+    cert_plane2: [[f64; 4]; N],
+    cert_patch2: [u32; N],
     /// Skin the lists were built with [m]; every list is rebuilt when it changes.
     skin: f64,
     /// Every list must be rebuilt (new mesh, new balls, restored state).
@@ -128,6 +131,8 @@ impl<const N: usize> MeshWalls<N> {
             cert_r2: [-0.0; N],
             cert: [CertLine::NONE; N],
             cert_patch: [0; N],
+            cert_plane2: [[0.0; 4]; N],
+            cert_patch2: [0; N],
             skin: 0.0,
             stale: true,
             checked_radius: 0.0,
@@ -243,16 +248,22 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                             if !(delta < ri) {
                                 return Err(StepError::Escaped { ball: i, step: step_no });
                             }
-                            self.wall_open.as_flattened_mut()[open] = cl.fast_key;
+                            self.wall_open.as_flattened_mut()[open] = wall_key(i, (cl.fast_word.trailing_zeros() / 8) as usize);
                             self.wall_delta.as_flattened_mut()[open] = delta;
                             self.wall_normal.as_flattened_mut()[open] = c.normal;
                             open += 1;
                             continue;
                         }
-                        Some(c) => {
+                        Some(c) if cl.face2 == NO_FACE => {
                             out[0] = c;
                             Some(1)
                         }
+                        // Two face contacts (two patches: a corner), when both touch.
+                        Some(c) => face_contact_on(&ms.cert_plane2[i], cl.face2, ms.cert_patch2[i], p, ri).map(|c2| {
+                            out[0] = c;
+                            out[1] = c2;
+                            2
+                        }),
                         None => None,
                     },
                 };
@@ -303,6 +314,10 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                                 ms.cert[i].plane = mesh.plane(cert.face);
                                 ms.cert_patch[i] = out[0].patch;
                             }
+                            if cert.face2 != NO_FACE {
+                                ms.cert_plane2[i] = mesh.plane(cert.face2);
+                                ms.cert_patch2[i] = out[1].patch;
+                            }
                             found
                         }
                     }
@@ -325,9 +340,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                         // The certificate's face contact: the next steps within it may book it
                         // from the certificate alone while the slots stay so.
                         let cl = &mut ms.cert[i];
-                        if c.region == Region::Face && c.triangle == cl.face {
+                        if c.region == Region::Face && c.triangle == cl.face && cl.face2 == NO_FACE {
                             cl.fast_word = bytes;
-                            cl.fast_key = wall_key(i, s);
                         }
                         self.wall_open.as_flattened_mut()[open] = wall_key(i, s);
                         self.wall_delta.as_flattened_mut()[open] = delta;
@@ -405,16 +419,17 @@ struct CertLine {
     /// and rounded down, so that w·d < m implies the f64 test; [0, 0, 0, ∞]: nothing watched.
     watch: [f32; 4],
     /// The `active` pattern (its bytes) with which the face contact was last booked from this
-    /// certificate in one slot, no other open, and that slot's wall key; `NO_FAST`: not yet.
-    /// Only the wall tests change the slots, and a change resets it.
+    /// certificate alone in its slot (one byte set: that slot), no other open; `NO_FAST`: not
+    /// yet. Only the wall tests change the slots, and a change resets it.
     fast_word: u64,
-    fast_key: u32,
-    /// The face contact's triangle (`NO_FACE`: no contact).
+    /// The face contact's triangle (`NO_FACE`: no contact), and a second one's, of another
+    /// patch (`NO_FACE`: none; its plane and patch in `cert_plane2`, `cert_patch2`).
     face: u32,
+    face2: u32,
 }
 
 impl CertLine {
-    const NONE: CertLine = CertLine { plane: [0.0; 4], watch: [0.0, 0.0, 0.0, f32::INFINITY], fast_word: NO_FAST, fast_key: 0, face: NO_FACE };
+    const NONE: CertLine = CertLine { plane: [0.0; 4], watch: [0.0, 0.0, 0.0, f32::INFINITY], fast_word: NO_FAST, face: NO_FACE, face2: NO_FACE };
 
     /// The record of `cert` (its plane left to the caller). With |d| < ρ, the f32 normal
     /// changes w·d by at most 2⁻²⁴ |w|₁ |d| < 1.1e-7 ρ: m is lowered by 2e-7 ρ, then rounded down.
@@ -425,7 +440,7 @@ impl CertLine {
             let [wx, wy, wz, m] = cert.watch;
             [wx as f32, wy as f32, wz as f32, f32_below(m - 2e-7 * rho)]
         };
-        CertLine { watch, face: cert.face, ..CertLine::NONE }
+        CertLine { watch, face: cert.face, face2: cert.face2, ..CertLine::NONE }
     }
 
     /// Whether a centre d from where the certificate was given (|d| < ρ) keeps the watched
@@ -444,11 +459,13 @@ fn f32_below(x: f64) -> f32 {
 }
 
 /// A certified answer of [`query_list`]: ρ [m] (0: none), the watched plane [w, m] (module doc
-/// of [`WallMesh::certify`]), the face contact's triangle (`NO_FACE`: no contact).
+/// of [`WallMesh::certify`]), the face contacts' triangles (`NO_FACE`: none), those of out[0]
+/// and out[1].
 struct Cert {
     rho: f64,
     watch: [f64; 4],
     face: u32,
+    face2: u32,
 }
 
 /// The query over the head of a per-ball list (the entries whose lower bound is below `reach`),
@@ -464,11 +481,19 @@ fn query_list(mesh: &dyn WallMesh, list: &[u32], lower: &[f32], reach: f32, move
     }
     let cand = &list[..head];
     let found = mesh.contacts_among(cand, p, r, out);
-    let face = match found {
-        0 => None,
-        1 if out[0].region == Region::Face => cand.iter().position(|&t| t == out[0].triangle),
-        _ => return (found, Cert { rho: 0.0, watch: [0.0; 4], face: NO_FACE }),
-    };
+    let none = Cert { rho: 0.0, watch: [0.0; 4], face: NO_FACE, face2: NO_FACE };
+    // No contact, or one or two face contacts (one per patch): their entries in the list.
+    if found > 2 || out[..found].iter().any(|c| c.region != Region::Face) {
+        return (found, none);
+    }
+    let mut faces = [0usize; 2];
+    for (k, c) in out[..found].iter().enumerate() {
+        match cand.iter().position(|&t| t == c.triangle) {
+            Some(j) => faces[k] = j,
+            None => return (found, none),
+        }
+    }
+    let faces = &faces[..found];
     // Over the entries that can enter the head while the centre moves less than `cap` from
     // here (the head grows with the distance moved from the list's build); ρ ≤ `cap`.
     let reach_cert = ((r + moved + 1.01 * cap) as f32) * (1.0 + 2.4e-7);
@@ -480,8 +505,9 @@ fn query_list(mesh: &dyn WallMesh, list: &[u32], lower: &[f32], reach: f32, move
     // triangle within r of it is listed, and those past `end` are farther than r (the rest are
     // rejected by the query's tests anyway).
     let rho_max = cap.min(0.99 * (skin - moved));
-    let (rho, watch) = mesh.certify(&list[..end], &lower[..end], moved, rho_max, face, p, r);
-    (found, Cert { rho: rho.min(rho_max), watch, face: face.map_or(NO_FACE, |k| list[k]) })
+    let (rho, watch) = mesh.certify(&list[..end], &lower[..end], moved, rho_max, faces, p, r);
+    let face = |k: usize| faces.get(k).map_or(NO_FACE, |&j| list[j]);
+    (found, Cert { rho: rho.min(rho_max), watch, face: face(0), face2: face(1) })
 }
 
 /// Insertion sort of a per-ball list by its lower bounds (at most [`MESH_LIST`], at rebuilds).
