@@ -112,12 +112,10 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         // over wall tests, `mesh_profile ab 20000 3`, medians of 5 interleaved runs: (a)
         // analytic 1.65 → 1.81, mesh 0.53 → 0.57; the scalar law's branches).
         let mut a = 0usize;
-        while a + LANES <= n_open {
-            self.wall_chunk(a, LANES, &mut s);
-            a += LANES;
-        }
-        if a < n_open {
-            self.wall_chunk(a, n_open - a, &mut s);
+        while a < n_open {
+            let live = (n_open - a).min(LANES);
+            self.wall_chunk(a, live, &mut s);
+            a += live;
         }
         *wall_damp += s.damp.total();
         *wall_spring += s.spring.total();
