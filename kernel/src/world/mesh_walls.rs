@@ -62,8 +62,10 @@ const NO_FACE: u32 = u32::MAX;
 /// The lists' skin as a fraction of the neighbour list's (0.05 R by default): callgrind, case
 /// (b) over 2000 steps, before certified answers, wall tests 97.0 M instructions at 0.25, 100.3 M
 /// at 0.5, 107.0 M at 1 (shorter lists against more rebuilds; docs/mesh.md); with them, see
-/// [`REBUILD_AT`].
-const LIST_SKIN: f64 = 0.25;
+/// [`REBUILD_AT`]. With certificates of two faces, wall tests + laws per step (a, b):
+/// instructions 5182, 40522 at 0.25; 5230, 38969 at 0.5; 5351, 39103 at 1; L1 data misses 43,
+/// 1121; 41, 1071; 39, 1051 (in (b) 6.1 rebuilds per step at 0.25, 3.1 at 0.5; 8.1 and 7.8 queries).
+const LIST_SKIN: f64 = 0.5;
 /// The largest distance a certified answer holds, as a fraction of the lists' skin: it bounds
 /// the entries a certificate reads (those that can join the head meanwhile).
 const CERT_CAP: f64 = 1.0;
