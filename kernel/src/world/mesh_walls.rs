@@ -77,6 +77,12 @@ const CERT_CAP: f64 = 1.0;
 /// the watched plane, CERT_CAP 0.5, REBUILD_AT 1: 536, 608 (0.25: 556, 606), list skin 0.5: 562,
 /// 600, list skin 1: 591, 620.
 const REBUILD_AT: f64 = 0.75;
+/// Balls per block of the wall tests' first pass (which balls need more than a quiet
+/// certificate), then their second: small, so that what the first read stays in L1 for the
+/// second. Callgrind, case (b), wall tests per step: mispredicted branches 260 (a loop over
+/// the busy lanes of every four balls) → 200 (one pass over all balls, then one loop), L1 data
+/// misses 510 → 574; in blocks of 64: 218 and 1071 in wall tests + laws (32: 225, 1072).
+const BUSY_BLOCK: usize = 64;
 /// Wall slots per ball.
 const SLOTS: usize = crate::contacts::WALL_SLOTS;
 /// Contacts a query may find before the de-duplication across patches drops the covered edge
@@ -205,32 +211,43 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let mut open = 0usize;
         let mut out = [MeshContact::NONE; QUERY];
         let x4 = [F4::splat(x_jar.x), F4::splat(x_jar.y), F4::splat(x_jar.z)];
-        let mut a = 0usize;
-        while a < n {
-            let live = (n - a).min(LANES);
-            // Four balls at a time, the lanes that need more than the cheap reject below: a
-            // list to rebuild, or not clear of the mesh, or a contact open. The same
-            // expressions lane by lane as the per-ball tests (the same bits); bit l: ball a + l.
-            let mut busy = (1u32 << live) - 1;
-            if live == LANES && !stale {
-                // Quiet: within a certificate of no contact with nothing watched (+ρ²), no
-                // contact open. The scalar path's expressions (the same bits).
-                let lane = |v: &[f64; N]| F4::from(<[f64; LANES]>::try_from(&v[a..a + LANES]).unwrap());
-                let (pos, at) = (&b.position, &ms.cert_at);
-                let d = [
-                    lane(&pos.x) - x4[0] - lane(&at.x),
-                    lane(&pos.y) - x4[1] - lane(&at.y),
-                    lane(&pos.z) - x4[2] - lane(&at.z),
-                ];
-                let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                let within = d2.cmp_lt(lane(&ms.cert_r2)).move_mask() as u32;
-                let act = &w.active[a..a + LANES];
-                let open_before = arr4(|l| (act[l] != [false; SLOTS]) as u32);
-                busy = !within & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
+        // Per block of BUSY_BLOCK balls, the balls that need more than a quiet certificate, in
+        // index order: four at a time, branch-free; then one loop over them (not one per four,
+        // whose length varies). The same expressions lane by lane as the per-ball tests (the
+        // same bits).
+        let mut a0 = 0usize;
+        while a0 < n {
+            let a1 = (a0 + BUSY_BLOCK).min(n);
+            let (mut busy_list, mut n_busy) = ([0u32; BUSY_BLOCK], 0usize);
+            let mut a = a0;
+            while a < a1 {
+                let live = (a1 - a).min(LANES);
+                let mut busy = (1u32 << live) - 1;
+                if live == LANES && !stale {
+                    // Quiet: within a certificate of no contact with nothing watched (+ρ²), no
+                    // contact open.
+                    let lane = |v: &[f64; N]| F4::from(<[f64; LANES]>::try_from(&v[a..a + LANES]).unwrap());
+                    let (pos, at) = (&b.position, &ms.cert_at);
+                    let d = [
+                        lane(&pos.x) - x4[0] - lane(&at.x),
+                        lane(&pos.y) - x4[1] - lane(&at.y),
+                        lane(&pos.z) - x4[2] - lane(&at.z),
+                    ];
+                    let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                    let within = d2.cmp_lt(lane(&ms.cert_r2)).move_mask() as u32;
+                    let act = &w.active[a..a + LANES];
+                    let open_before = arr4(|l| (act[l] != [false; SLOTS]) as u32);
+                    busy = !within & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
+                }
+                // (n_busy ≤ a + l − a0 < BUSY_BLOCK: in bounds.)
+                for l in 0..live {
+                    busy_list[n_busy] = (a + l) as u32;
+                    n_busy += ((busy >> l) & 1) as usize;
+                }
+                a += live;
             }
-            while busy != 0 {
-                let i = a + busy.trailing_zeros() as usize;
-                busy &= busy - 1;
+            for k in 0..n_busy {
+                let i = busy_list[k] as usize;
                 let p = b.position.get(i) - x_jar;
                 let ri = b.radius[i];
                 let act = w.active[i];
@@ -271,58 +288,10 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 };
                 let found = match answer {
                     Some(found) => found,
-                    None => {
-                        let mut moved2 = (p - ms.built_at.get(i)).norm2();
-                        if stale || !(moved2 <= REBUILD_AT * REBUILD_AT * skin * skin) {
-                            ms.built_at.set(i, p);
-                            moved2 = 0.0;
-                            let (len, clear2) = match mesh.near_triangles(p, ri + skin, &mut ms.list[i], &mut ms.lower[i]) {
-                                Some((k, d)) if d > ri => (k as u8, (d - ri) * (d - ri)),
-                                Some((k, _)) => (k as u8, -1.0),
-                                None => (OVERFLOW, -1.0),
-                            };
-                            if len != OVERFLOW {
-                                sort_by_lower(&mut ms.list[i][..len as usize], &mut ms.lower[i][..len as usize]);
-                            }
-                            ms.len[i] = len;
-                            ms.clear2[i] = clear2;
-                            // Clear of the whole mesh within D − r (≤ the skin): a certificate of
-                            // no contact, read by the four-ball pass.
-                            ms.cert_at.set(i, p);
-                            ms.cert_r2[i] = if clear2 > 0.0 { clear2.min(skin * skin) } else { -0.0 };
-                            ms.cert[i] = CertLine::NONE;
-                        }
-                        let len = ms.len[i];
-                        // Cheap reject: still clear of the whole mesh (an empty list is clear for
-                        // the skin).
-                        if moved2 < ms.clear2[i] && act == [false; SLOTS] {
-                            continue;
-                        }
-                        if len == OVERFLOW || skin == 0.0 {
-                            mesh.contacts(p, ri, &mut out)
-                        } else {
-                            // Only the triangles that were nearer than r + the distance moved can
-                            // touch: the head of the sorted list.
-                            let reach = ((ri + sqrt(moved2)) as f32) * (1.0 + 2.4e-7);
-                            let l = len as usize;
-                            let (list, lower) = (&ms.list[i][..l], &ms.lower[i][..l]);
-                            let (found, cert) = query_list(mesh, list, lower, reach, sqrt(moved2), skin, p, ri, &mut out);
-                            let quiet = cert.face == NO_FACE && cert.watch[3] == f64::INFINITY;
-                            let r2 = cert.rho * cert.rho;
-                            ms.cert_at.set(i, p);
-                            ms.cert_r2[i] = if quiet { r2 } else { -r2 };
-                            ms.cert[i] = CertLine::new(&cert, cert.rho);
-                            if cert.face != NO_FACE {
-                                ms.cert[i].plane = mesh.plane(cert.face);
-                                ms.cert_patch[i] = out[0].patch;
-                            }
-                            if cert.face2 != NO_FACE {
-                                ms.cert_plane2[i] = mesh.plane(cert.face2);
-                                ms.cert_patch2[i] = out[1].patch;
-                            }
-                            found
-                        }
-                    }
+                    None => match query_ball(mesh, ms, i, p, ri, skin, stale, act != [false; SLOTS], &mut out) {
+                        Some(found) => found,
+                        None => continue,
+                    },
                 };
                 if found == 0 && act == [false; SLOTS] {
                     continue;
@@ -399,11 +368,72 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     }
                 }
             }
-            a += live;
+            a0 = a1;
         }
         self.n_wall_open = open;
         self.counters.open_ball_wall = open as u64;
         Ok(())
+    }
+}
+
+/// The query of ball i at p (jar frame) with radius ri, when no certificate answers: the list
+/// rebuilt first if stale or past [`REBUILD_AT`] of the skin, then the cheap reject (None: clear
+/// of the mesh, no contact open), else the query over the list's head (or the grid's cell) and
+/// its certificate kept. Out of line: the hot path of the wall tests stays compact (callgrind,
+/// L1 instruction misses; see the commit).
+#[cold]
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usize, p: Vec3, ri: f64, skin: f64, stale: bool, open: bool, out: &mut [MeshContact; QUERY]) -> Option<usize> {
+    let mut moved2 = (p - ms.built_at.get(i)).norm2();
+    if stale || !(moved2 <= REBUILD_AT * REBUILD_AT * skin * skin) {
+        ms.built_at.set(i, p);
+        moved2 = 0.0;
+        let (len, clear2) = match mesh.near_triangles(p, ri + skin, &mut ms.list[i], &mut ms.lower[i]) {
+            Some((k, d)) if d > ri => (k as u8, (d - ri) * (d - ri)),
+            Some((k, _)) => (k as u8, -1.0),
+            None => (OVERFLOW, -1.0),
+        };
+        if len != OVERFLOW {
+            sort_by_lower(&mut ms.list[i][..len as usize], &mut ms.lower[i][..len as usize]);
+        }
+        ms.len[i] = len;
+        ms.clear2[i] = clear2;
+        // Clear of the whole mesh within D − r (≤ the skin): a certificate of
+        // no contact, read by the four-ball pass.
+        ms.cert_at.set(i, p);
+        ms.cert_r2[i] = if clear2 > 0.0 { clear2.min(skin * skin) } else { -0.0 };
+        ms.cert[i] = CertLine::NONE;
+    }
+    let len = ms.len[i];
+    // Cheap reject: still clear of the whole mesh (an empty list is clear for
+    // the skin).
+    if moved2 < ms.clear2[i] && !open {
+        return None;
+    }
+    if len == OVERFLOW || skin == 0.0 {
+        Some(mesh.contacts(p, ri, out))
+    } else {
+        // Only the triangles that were nearer than r + the distance moved can
+        // touch: the head of the sorted list.
+        let reach = ((ri + sqrt(moved2)) as f32) * (1.0 + 2.4e-7);
+        let l = len as usize;
+        let (list, lower) = (&ms.list[i][..l], &ms.lower[i][..l]);
+        let (found, cert) = query_list(mesh, list, lower, reach, sqrt(moved2), skin, p, ri, out);
+        let quiet = cert.face == NO_FACE && cert.watch[3] == f64::INFINITY;
+        let r2 = cert.rho * cert.rho;
+        ms.cert_at.set(i, p);
+        ms.cert_r2[i] = if quiet { r2 } else { -r2 };
+        ms.cert[i] = CertLine::new(&cert, cert.rho);
+        if cert.face != NO_FACE {
+            ms.cert[i].plane = mesh.plane(cert.face);
+            ms.cert_patch[i] = out[0].patch;
+        }
+        if cert.face2 != NO_FACE {
+            ms.cert_plane2[i] = mesh.plane(cert.face2);
+            ms.cert_patch2[i] = out[1].patch;
+        }
+        Some(found)
     }
 }
 
