@@ -681,8 +681,8 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
                     let dir = Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
                     let along = if k < 4 { 0.999 } else { rng.next() };
                     let d = dir * (rho * along / dir.norm());
-                    // (Within the watched plane's bound too; past it, the certificate is not read.)
-                    if !(watch[0] * d.x + watch[1] * d.y + watch[2] * d.z < watch[3]) {
+                    // (Within the watched planes' bounds too; past one, the certificate is not read.)
+                    if !watch.iter().all(|g| g[0] * d.x + g[1] * d.y + g[2] * d.z < g[3]) {
                         continue;
                     }
                     let p = p0 + d;

@@ -145,6 +145,10 @@ pub fn closest_point(p: Vec3, [a, b, c]: [Vec3; 3]) -> (Vec3, Region) {
     (a + ab * (vb * denom) + ac * (vc * denom), Region::Face)
 }
 
+/// Groups of coplanar triangles a certificate may watch instead of counting them in ρ
+/// ([`MeshWall::certify`]).
+pub const WATCHED: usize = 2;
+
 /// The face contact of triangle t (plane (n, n·v0) = `plane`, in `patch`) for a ball at `centre`
 /// with `radius`, as the query gives it when the centre lies in t's face region and t touches:
 /// the query's expressions, the same bits; None when t does not touch (the query's plane and
@@ -448,15 +452,17 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     /// after it: the scan stops), and one whose plane test alone gives a margin ≥ ρ so far needs
     /// no edge test: neither can make ρ smaller.
     ///
-    /// **The watched plane.** The first triangles rejected by their plane test that would make ρ
-    /// smaller, all with one plane side and one normal n (to 1e-9: a flat face's coplanar
-    /// triangles), are left out of ρ and watched instead, exactly as their test is linear: they
-    /// stay rejected while w·(c − centre) < m, w = −(side) n, m = their smallest |dp| − r less
-    /// 1e-9 ρ_max (the normals' spread over a move of at most `rho_max`) and the round-off (a
-    /// ball rolling along the side wall near a flat face keeps its certificate while it keeps
-    /// its height). Returned as [w_x, w_y, w_z, m]; m = ∞ when nothing is watched.
+    /// **The watched planes.** The first triangles rejected by their plane test that would make
+    /// ρ smaller, in up to [`WATCHED`] groups each with one plane side and one normal n (to
+    /// 1e-9: a flat face's coplanar triangles, or one facet), are left out of ρ and watched
+    /// instead, exactly as their test is linear: they stay rejected while w·(c − centre) < m,
+    /// w = −(side) n, m = their smallest |dp| − r less 1e-9 ρ_max (the normals' spread over a
+    /// move of at most `rho_max`) and the round-off (a ball rolling along the side wall near a
+    /// flat face keeps its certificate while it keeps its height; one moving along the curved
+    /// wall, clear of it, while it keeps its distance from the nearest two facets). Returned as
+    /// [w_x, w_y, w_z, m] each; m = ∞ for a group not used.
     #[allow(clippy::too_many_arguments)]
-    pub fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, faces: &[usize], centre: Vec3, radius: f64) -> (f64, [f64; 4]) {
+    pub fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, faces: &[usize], centre: Vec3, radius: f64) -> (f64, [[f64; 4]; WATCHED]) {
         let m = &self.mesh;
         let r2 = radius * radius;
         let eps = self.round_off();
@@ -466,8 +472,10 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             let pl = &m.plane[cand[k] as usize];
             (Vec3::new(pl[0], pl[1], pl[2]), plane_distance(pl), m.patch[cand[k] as usize])
         };
-        let mut rho = f64::INFINITY;
-        let mut watch = [0.0, 0.0, 0.0, f64::INFINITY];
+        // ρ so far starts at ρ_max (+ the round-off taken off at the end): an entry that cannot
+        // bind within ρ_max is skipped (or breaks the scan), and is not taken as the watched plane.
+        let mut rho = rho_max + eps;
+        let mut watch = [[0.0, 0.0, 0.0, f64::INFINITY]; WATCHED];
         let base = radius + moved;
         for (j, &t) in cand.iter().enumerate() {
             // (Margins 1e-9 relative and 1e-12 m over the round-off of `base`.)
@@ -483,14 +491,18 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
                 if margin >= rho {
                     continue;
                 }
-                // The watched plane: w = −(side) n, the first such plane's, or one within 1e-9.
+                // A watched plane: w = −(side) n, a group's whose normal is within 1e-9, or the
+                // first free group's.
                 let w = if dp >= radius { [-pl[0], -pl[1], -pl[2]] } else { [pl[0], pl[1], pl[2]] };
-                let spread = (w[0] - watch[0]).abs() + (w[1] - watch[1]).abs() + (w[2] - watch[2]).abs();
-                if watch[3] == f64::INFINITY || spread <= 1e-9 {
-                    if watch[3] == f64::INFINITY {
-                        watch = [w[0], w[1], w[2], margin];
+                let group = watch.iter().position(|g| {
+                    g[3] == f64::INFINITY || (w[0] - g[0]).abs() + (w[1] - g[1]).abs() + (w[2] - g[2]).abs() <= 1e-9
+                });
+                if let Some(k) = group {
+                    let g = &mut watch[k];
+                    if g[3] == f64::INFINITY {
+                        *g = [w[0], w[1], w[2], margin];
                     } else {
-                        watch[3] = watch[3].min(margin);
+                        g[3] = g[3].min(margin);
                     }
                     continue;
                 }
@@ -522,11 +534,11 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             }
         }
         let rho = rho - eps;
-        if watch[3] != f64::INFINITY {
+        for g in watch.iter_mut().filter(|g| g[3] != f64::INFINITY) {
             // (|n_u − n_w| ≤ their 1-norm spread ≤ 1e-9: 3e-9 ρ_max covers it, with the
             // round-off of both plane distances.)
-            watch[3] -= 3e-9 * rho_max + 2.0 * eps;
-            if !(watch[3] > 0.0) {
+            g[3] -= 3e-9 * rho_max + 2.0 * eps;
+            if !(g[3] > 0.0) {
                 return (0.0, watch);
             }
         }

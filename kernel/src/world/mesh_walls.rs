@@ -49,7 +49,7 @@ use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
 use crate::ledger::Channels;
 use crate::math::{sqrt, Vec3};
-use crate::mesh::contact::face_contact_on;
+use crate::mesh::contact::{face_contact_on, WATCHED};
 use crate::mesh::{HistoryCarry, MeshContact, Region, WallMesh};
 use crate::state::Axes;
 
@@ -109,11 +109,12 @@ pub(super) struct MeshWalls<const N: usize> {
     /// ball then, unless a contact is open), − otherwise (−0: none).
     cert_at: Axes<N>,
     cert_r2: [f64; N],
-    /// The rest of it, one cache line per ball ([`CertLine`]).
+    /// The rest of it: one cache line per ball ([`CertLine`]), and 16 bytes ([`CertTag`]).
     cert: [CertLine; N],
+    cert_tag: [CertTag; N],
     /// The face contact's patch.
     cert_patch: [u32; N],
-    /// A second face contact's plane and patch (another patch's; `CertLine::face2`).
+    /// A second face contact's plane and patch (another patch's; `CertTag::face2`).
     cert_plane2: [[f64; 4]; N],
     cert_patch2: [u32; N],
     /// Skin the lists were built with [m]; every list is rebuilt when it changes.
@@ -138,6 +139,7 @@ impl<const N: usize> MeshWalls<N> {
             cert_at: Axes::ZERO,
             cert_r2: [-0.0; N],
             cert: [CertLine::NONE; N],
+            cert_tag: [CertTag::NONE; N],
             cert_patch: [0; N],
             cert_plane2: [[0.0; 4]; N],
             cert_patch2: [0; N],
@@ -253,32 +255,32 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let act = w.active[i];
                 // The certified answer (module doc), while the centre is within ρ of where it
                 // was given: about the mesh near there, it holds whatever the list.
-                let (d, cl) = (p - ms.cert_at.get(i), &ms.cert[i]);
+                let (d, cl, tag) = (p - ms.cert_at.get(i), &ms.cert[i], &ms.cert_tag[i]);
                 let certified = !stale && d.norm2() < ms.cert_r2[i].abs() && cl.watched(d);
-                let answer = match (certified, cl.face) {
+                let answer = match (certified, tag.face) {
                     (false, _) => None,
                     (true, NO_FACE) => Some(0),
                     // The face contact, if it touches, on the face's plane kept here.
                     (true, t) => match face_contact_on(&cl.plane, t, ms.cert_patch[i], p, ri) {
                         // Booked from this certificate before, in the slot that holds it, no
                         // other slot open (`fast_word`): as the one-contact path below.
-                        Some(c) if u64::from_le_bytes(act.map(u8::from)) == cl.fast_word => {
+                        Some(c) if u64::from_le_bytes(act.map(u8::from)) == tag.fast_word => {
                             let delta = ri - c.distance;
                             if !(delta < ri) {
                                 return Err(StepError::Escaped { ball: i, step: step_no });
                             }
-                            self.wall_open.as_flattened_mut()[open] = wall_key(i, (cl.fast_word.trailing_zeros() / 8) as usize);
+                            self.wall_open.as_flattened_mut()[open] = wall_key(i, (tag.fast_word.trailing_zeros() / 8) as usize);
                             self.wall_delta.as_flattened_mut()[open] = delta;
                             self.wall_normal.as_flattened_mut()[open] = c.normal;
                             open += 1;
                             continue;
                         }
-                        Some(c) if cl.face2 == NO_FACE => {
+                        Some(c) if tag.face2 == NO_FACE => {
                             out[0] = c;
                             Some(1)
                         }
                         // Two face contacts (two patches: a corner), when both touch.
-                        Some(c) => face_contact_on(&ms.cert_plane2[i], cl.face2, ms.cert_patch2[i], p, ri).map(|c2| {
+                        Some(c) => face_contact_on(&ms.cert_plane2[i], tag.face2, ms.cert_patch2[i], p, ri).map(|c2| {
                             out[0] = c;
                             out[1] = c2;
                             2
@@ -310,9 +312,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                         }
                         // The certificate's face contact: the next steps within it may book it
                         // from the certificate alone while the slots stay so.
-                        let cl = &mut ms.cert[i];
-                        if c.region == Region::Face && c.triangle == cl.face && cl.face2 == NO_FACE {
-                            cl.fast_word = bytes;
+                        let tag = &mut ms.cert_tag[i];
+                        if c.region == Region::Face && c.triangle == tag.face && tag.face2 == NO_FACE {
+                            tag.fast_word = bytes;
                         }
                         self.wall_open.as_flattened_mut()[open] = wall_key(i, s);
                         self.wall_delta.as_flattened_mut()[open] = delta;
@@ -325,7 +327,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     return Err(StepError::WallContacts { ball: i, found, capacity: SLOTS, step: step_no });
                 }
                 // The slots change: the certificate's booking must be checked again.
-                ms.cert[i].fast_word = NO_FAST;
+                ms.cert_tag[i].fast_word = NO_FAST;
                 let cs = &mut out[..found];
                 cs.sort_unstable_by_key(|c| c.history_key(carry));
                 // Contacts whose key is gone end (their collision is counted).
@@ -404,6 +406,7 @@ fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usi
         ms.cert_at.set(i, p);
         ms.cert_r2[i] = if clear2 > 0.0 { clear2.min(skin * skin) } else { -0.0 };
         ms.cert[i] = CertLine::NONE;
+        ms.cert_tag[i] = CertTag::NONE;
     }
     let len = ms.len[i];
     // Cheap reject: still clear of the whole mesh (an empty list is clear for
@@ -420,11 +423,12 @@ fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usi
         let l = len as usize;
         let (list, lower) = (&ms.list[i][..l], &ms.lower[i][..l]);
         let (found, cert) = query_list(mesh, list, lower, reach, sqrt(moved2), skin, p, ri, out);
-        let quiet = cert.face == NO_FACE && cert.watch[3] == f64::INFINITY;
+        let quiet = cert.face == NO_FACE && cert.watch.iter().all(|g| g[3] == f64::INFINITY);
         let r2 = cert.rho * cert.rho;
         ms.cert_at.set(i, p);
         ms.cert_r2[i] = if quiet { r2 } else { -r2 };
         ms.cert[i] = CertLine::new(&cert, cert.rho);
+        ms.cert_tag[i] = CertTag { face: cert.face, face2: cert.face2, ..CertTag::NONE };
         if cert.face != NO_FACE {
             ms.cert[i].plane = mesh.plane(cert.face);
             ms.cert_patch[i] = out[0].patch;
@@ -441,15 +445,46 @@ fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usi
 const NO_FAST: u64 = u64::MAX;
 
 /// The last certified answer of a ball beyond where it was given and how far
-/// ([`MeshWalls::cert_at`]): one cache line, all the booking of its face contact reads.
+/// ([`MeshWalls::cert_at`]): what its tests and its face contact read, one cache line.
 #[derive(Clone, Copy)]
 #[repr(C, align(64))]
 struct CertLine {
-    /// The face contact's plane (n, n·v0), the mesh's (when `face` is not `NO_FACE`).
+    /// The face contact's plane (n, n·v0), the mesh's (when [`CertTag::face`] is not `NO_FACE`).
     plane: [f64; 4],
-    /// The watched plane [w, m] ([`WallMesh::certify`]) in f32, m lowered for the rounding of w
-    /// and rounded down, so that w·d < m implies the f64 test; [0, 0, 0, ∞]: nothing watched.
-    watch: [f32; 4],
+    /// The watched planes [w, m] ([`WallMesh::certify`]) in f32, m lowered for the rounding of
+    /// w and rounded down, so that w·d < m implies the f64 test; [0, 0, 0, ∞]: not used.
+    watch: [[f32; 4]; WATCHED],
+}
+
+impl CertLine {
+    const NONE: CertLine = CertLine { plane: [0.0; 4], watch: [[0.0, 0.0, 0.0, f32::INFINITY]; WATCHED] };
+
+    /// The record of `cert` (its plane left to the caller). With |d| < ρ, the f32 normal
+    /// changes w·d by at most 2⁻²⁴ |w|₁ |d| < 1.1e-7 ρ: m is lowered by 2e-7 ρ, then rounded down.
+    fn new(cert: &Cert, rho: f64) -> CertLine {
+        let watch = cert.watch.map(|g| {
+            if g[3] == f64::INFINITY {
+                [0.0, 0.0, 0.0, f32::INFINITY]
+            } else {
+                let [wx, wy, wz, m] = g;
+                [wx as f32, wy as f32, wz as f32, f32_below(m - 2e-7 * rho)]
+            }
+        });
+        CertLine { watch, ..CertLine::NONE }
+    }
+
+    /// Whether a centre d from where the certificate was given (|d| < ρ) keeps the watched
+    /// planes' sides.
+    #[inline(always)]
+    fn watched(&self, d: Vec3) -> bool {
+        let side = |w: &[f32; 4]| (w[0] as f64) * d.x + (w[1] as f64) * d.y + (w[2] as f64) * d.z < w[3] as f64;
+        side(&self.watch[0]) & side(&self.watch[1])
+    }
+}
+
+/// The rest of a certificate: its answer and the booking of its face contact (16 bytes).
+#[derive(Clone, Copy)]
+struct CertTag {
     /// The `active` pattern (its bytes) with which the face contact was last booked from this
     /// certificate alone in its slot (one byte set: that slot), no other open; `NO_FAST`: not
     /// yet. Only the wall tests change the slots, and a change resets it.
@@ -460,28 +495,8 @@ struct CertLine {
     face2: u32,
 }
 
-impl CertLine {
-    const NONE: CertLine = CertLine { plane: [0.0; 4], watch: [0.0, 0.0, 0.0, f32::INFINITY], fast_word: NO_FAST, face: NO_FACE, face2: NO_FACE };
-
-    /// The record of `cert` (its plane left to the caller). With |d| < ρ, the f32 normal
-    /// changes w·d by at most 2⁻²⁴ |w|₁ |d| < 1.1e-7 ρ: m is lowered by 2e-7 ρ, then rounded down.
-    fn new(cert: &Cert, rho: f64) -> CertLine {
-        let watch = if cert.watch[3] == f64::INFINITY {
-            [0.0, 0.0, 0.0, f32::INFINITY]
-        } else {
-            let [wx, wy, wz, m] = cert.watch;
-            [wx as f32, wy as f32, wz as f32, f32_below(m - 2e-7 * rho)]
-        };
-        CertLine { watch, face: cert.face, face2: cert.face2, ..CertLine::NONE }
-    }
-
-    /// Whether a centre d from where the certificate was given (|d| < ρ) keeps the watched
-    /// plane's side.
-    #[inline(always)]
-    fn watched(&self, d: Vec3) -> bool {
-        let w = self.watch;
-        (w[0] as f64) * d.x + (w[1] as f64) * d.y + (w[2] as f64) * d.z < w[3] as f64
-    }
+impl CertTag {
+    const NONE: CertTag = CertTag { fast_word: NO_FAST, face: NO_FACE, face2: NO_FACE };
 }
 
 /// The largest f32 ≤ x (finite x).
@@ -495,7 +510,7 @@ fn f32_below(x: f64) -> f32 {
 /// and out[1].
 struct Cert {
     rho: f64,
-    watch: [f64; 4],
+    watch: [[f64; 4]; WATCHED],
     face: u32,
     face2: u32,
 }
@@ -513,7 +528,7 @@ fn query_list(mesh: &dyn WallMesh, list: &[u32], lower: &[f32], reach: f32, move
     }
     let cand = &list[..head];
     let found = mesh.contacts_among(cand, p, r, out);
-    let none = Cert { rho: 0.0, watch: [0.0; 4], face: NO_FACE, face2: NO_FACE };
+    let none = Cert { rho: 0.0, watch: [[0.0; 4]; WATCHED], face: NO_FACE, face2: NO_FACE };
     // No contact, or one or two face contacts (one per patch): their entries in the list.
     if found > 2 || out[..found].iter().any(|c| c.region != Region::Face) {
         return (found, none);
