@@ -75,8 +75,11 @@ const CERT_CAP: f64 = 1.0;
 /// (a, b), with the watched plane: CERT_CAP 1 and REBUILD_AT 0.5: 527, 572; 0.75: 529, 570;
 /// 1: 540, 582; CERT_CAP 0.5 with those: 534, 604; 533, 586; 542, 596. List skin 0.25; without
 /// the watched plane, CERT_CAP 0.5, REBUILD_AT 1: 536, 608 (0.25: 556, 606), list skin 0.5: 562,
-/// 600, list skin 1: 591, 620.
-const REBUILD_AT: f64 = 0.75;
+/// 600, list skin 1: 591, 620. With list skin 0.5, two watched planes and certificates of two
+/// faces, wall tests + laws per step (a, b), instructions and mispredicted branches: 0.25:
+/// 5304, 39510, 20, 172; 0.35: 5284, 39279, 20, 173; 0.5: 5273, 38975, 20, 175; 0.75: 5297,
+/// 39037, 21, 183; 0.9: 5310, 39268, 21, 189 (L1 data misses 39–42, 1083–1107).
+const REBUILD_AT: f64 = 0.5;
 /// Balls per block of the wall tests' first pass (which balls need more than a quiet
 /// certificate), then their second: small, so that what the first read stays in L1 for the
 /// second. Callgrind, case (b), wall tests per step: mispredicted branches 260 (a loop over
