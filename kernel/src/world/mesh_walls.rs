@@ -112,9 +112,14 @@ pub(super) struct MeshWalls<const N: usize> {
     /// ball then, unless a contact is open), − otherwise (−0: none).
     cert_at: Axes<N>,
     cert_r2: [f64; N],
-    /// The rest of it: one cache line per ball ([`CertLine`]), and 16 bytes ([`CertTag`]).
+    /// The rest of it: one cache line per ball ([`CertLine`]), and its answer ([`CertTag`]).
     cert: [CertLine; N],
     cert_tag: [CertTag; N],
+    /// The slot in which the certificate's one face contact was last booked from it, alone
+    /// (`NO_SLOT`: not yet): while the slots stay so (only the wall tests change them, and a
+    /// change resets it), the next steps within the certificate book it reading no more than
+    /// this, the certificate's line and the ball.
+    cert_fast: [u8; N],
     /// The face contact's patch.
     cert_patch: [u32; N],
     /// A second face contact's plane and patch (another patch's; `CertTag::face2`).
@@ -143,6 +148,7 @@ impl<const N: usize> MeshWalls<N> {
             cert_r2: [-0.0; N],
             cert: [CertLine::NONE; N],
             cert_tag: [CertTag::NONE; N],
+            cert_fast: [NO_SLOT; N],
             cert_patch: [0; N],
             cert_plane2: [[0.0; 4]; N],
             cert_patch2: [0; N],
@@ -258,26 +264,33 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let act = w.active[i];
                 // The certified answer (module doc), while the centre is within ρ of where it
                 // was given: about the mesh near there, it holds whatever the list.
-                let (d, cl, tag) = (p - ms.cert_at.get(i), &ms.cert[i], &ms.cert_tag[i]);
+                let (d, cl) = (p - ms.cert_at.get(i), &ms.cert[i]);
                 let certified = !stale && d.norm2() < ms.cert_r2[i].abs() && cl.watched(d);
-                let answer = match (certified, tag.face) {
-                    (false, _) => None,
-                    (true, NO_FACE) => Some(0),
-                    // The face contact, if it touches, on the face's plane kept here.
-                    (true, t) => match face_contact_on(&cl.plane, t, ms.cert_patch[i], p, ri) {
-                        // Booked from this certificate before, in the slot that holds it, no
-                        // other slot open (`fast_word`): as the one-contact path below.
-                        Some(c) if u64::from_le_bytes(act.map(u8::from)) == tag.fast_word => {
+                // Booked from this certificate before, alone in slot `fast` (its one face
+                // contact), and the slots still so: the face contact, if it touches, on the
+                // face's plane kept here, as the one-contact path below books it.
+                let fast = ms.cert_fast[i];
+                if certified && fast != NO_SLOT {
+                    if let Some(c) = face_contact_on(&cl.plane, NO_FACE, 0, p, ri) {
+                        if u64::from_le_bytes(act.map(u8::from)) == 1u64 << (8 * fast) {
                             let delta = ri - c.distance;
                             if !(delta < ri) {
                                 return Err(StepError::Escaped { ball: i, step: step_no });
                             }
-                            self.wall_open.as_flattened_mut()[open] = wall_key(i, (tag.fast_word.trailing_zeros() / 8) as usize);
+                            self.wall_open.as_flattened_mut()[open] = wall_key(i, fast as usize);
                             self.wall_delta.as_flattened_mut()[open] = delta;
                             self.wall_normal.as_flattened_mut()[open] = c.normal;
                             open += 1;
                             continue;
                         }
+                    }
+                }
+                let tag = &ms.cert_tag[i];
+                let answer = match (certified, tag.face) {
+                    (false, _) => None,
+                    (true, NO_FACE) => Some(0),
+                    // The face contact, if it touches, on the face's plane kept here.
+                    (true, t) => match face_contact_on(&cl.plane, t, ms.cert_patch[i], p, ri) {
                         Some(c) if tag.face2 == NO_FACE => {
                             out[0] = c;
                             Some(1)
@@ -315,9 +328,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                         }
                         // The certificate's face contact: the next steps within it may book it
                         // from the certificate alone while the slots stay so.
-                        let tag = &mut ms.cert_tag[i];
+                        let tag = &ms.cert_tag[i];
                         if c.region == Region::Face && c.triangle == tag.face && tag.face2 == NO_FACE {
-                            tag.fast_word = bytes;
+                            ms.cert_fast[i] = s as u8;
                         }
                         self.wall_open.as_flattened_mut()[open] = wall_key(i, s);
                         self.wall_delta.as_flattened_mut()[open] = delta;
@@ -330,7 +343,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     return Err(StepError::WallContacts { ball: i, found, capacity: SLOTS, step: step_no });
                 }
                 // The slots change: the certificate's booking must be checked again.
-                ms.cert_tag[i].fast_word = NO_FAST;
+                ms.cert_fast[i] = NO_SLOT;
                 let cs = &mut out[..found];
                 cs.sort_unstable_by_key(|c| c.history_key(carry));
                 // Contacts whose key is gone end (their collision is counted).
@@ -410,6 +423,7 @@ fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usi
         ms.cert_r2[i] = if clear2 > 0.0 { clear2.min(skin * skin) } else { -0.0 };
         ms.cert[i] = CertLine::NONE;
         ms.cert_tag[i] = CertTag::NONE;
+        ms.cert_fast[i] = NO_SLOT;
     }
     let len = ms.len[i];
     // Cheap reject: still clear of the whole mesh (an empty list is clear for
@@ -431,7 +445,8 @@ fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usi
         ms.cert_at.set(i, p);
         ms.cert_r2[i] = if quiet { r2 } else { -r2 };
         ms.cert[i] = CertLine::new(&cert, cert.rho);
-        ms.cert_tag[i] = CertTag { face: cert.face, face2: cert.face2, ..CertTag::NONE };
+        ms.cert_tag[i] = CertTag { face: cert.face, face2: cert.face2 };
+        ms.cert_fast[i] = NO_SLOT;
         if cert.face != NO_FACE {
             ms.cert[i].plane = mesh.plane(cert.face);
             ms.cert_patch[i] = out[0].patch;
@@ -444,8 +459,8 @@ fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usi
     }
 }
 
-/// `fast_word` of a certificate not booked yet: no `active` pattern (bytes 0 or 1) is all ones.
-const NO_FAST: u64 = u64::MAX;
+/// `cert_fast` of a certificate not booked yet.
+const NO_SLOT: u8 = u8::MAX;
 
 /// The last certified answer of a ball beyond where it was given and how far
 /// ([`MeshWalls::cert_at`]): what its tests and its face contact read, one cache line.
@@ -485,13 +500,9 @@ impl CertLine {
     }
 }
 
-/// The rest of a certificate: its answer and the booking of its face contact (16 bytes).
+/// The rest of a certificate: its answer.
 #[derive(Clone, Copy)]
 struct CertTag {
-    /// The `active` pattern (its bytes) with which the face contact was last booked from this
-    /// certificate alone in its slot (one byte set: that slot), no other open; `NO_FAST`: not
-    /// yet. Only the wall tests change the slots, and a change resets it.
-    fast_word: u64,
     /// The face contact's triangle (`NO_FACE`: no contact), and a second one's, of another
     /// patch (`NO_FACE`: none; its plane and patch in `cert_plane2`, `cert_patch2`).
     face: u32,
@@ -499,7 +510,7 @@ struct CertTag {
 }
 
 impl CertTag {
-    const NONE: CertTag = CertTag { fast_word: NO_FAST, face: NO_FACE, face2: NO_FACE };
+    const NONE: CertTag = CertTag { face: NO_FACE, face2: NO_FACE };
 }
 
 /// The largest f32 ≤ x (finite x).
