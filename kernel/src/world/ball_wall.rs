@@ -185,13 +185,15 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         // zero and the law's torque_j is never computed. Per open contact: mesh (a) 251 →
         // 241, (b) 204 → 196; analytic (a) 239 → 230, (b) 203 → 195.
         self.wall_scratch[a / LANES] = ScratchX4 { torque_j: V4::ZERO, ..scratch_x4(&out, nrm, ri, F4::ZERO) };
-        let (f, torque, slip) = (f.lanes(), torque.lanes(), out.tangential.slip.to_array());
+        // The sliding work goes into the contacts' collisions in the ledger pass, which reads
+        // those collisions anyway (callgrind, case (b): 71 L1 data misses a step fewer here).
+        self.wall_slip[a / LANES] = out.tangential.slip.to_array();
+        let (f, torque) = (f.lanes(), torque.lanes());
         for l in 0..live {
             let (i, e) = (ball[l], entry[l]);
             w.history.as_flattened_mut()[e] = hist[l];
             b.force.add(i, f[l]);
             b.torque.add(i, torque[l]);
-            w.collision.as_flattened_mut()[e].sliding += slip[l];
         }
     }
 }

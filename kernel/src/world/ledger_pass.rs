@@ -1,5 +1,6 @@
 //! The ledger pass after the kick: every open contact's dissipation at the mid-step velocities,
-//! into the ledger's channels and the contact's collision accumulator.
+//! into the ledger's channels and the contact's collision accumulator (for a wall contact also
+//! the sliding work its law gave this step).
 
 use super::lanes_io::{gather, live_mask, LaneSum};
 use super::World;
@@ -59,8 +60,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let v_rel = gather(mv, ball).sub(uu).sub(wi.scale(sc.lever_i).cross(sc.normal));
             let e = dissipation(sc, v_rel, wi, V4::ZERO, dt);
             book_lanes(&mut sums, e, live);
+            let slip = &self.wall_slip[a / LANES];
             for l in 0..live {
-                book(&mut w.collision[ball[l]][slot[l]], e, l);
+                let acc = &mut w.collision[ball[l]][slot[l]];
+                acc.sliding += slip[l];
+                book(acc, e, l);
             }
             a += live;
         }
