@@ -51,7 +51,7 @@ use crate::ledger::Channels;
 use crate::math::{sqrt, Vec3};
 use crate::mesh::contact::{face_contact_on, WATCHED};
 use crate::mesh::{HistoryCarry, MeshContact, Region, WallMesh};
-use crate::state::Axes;
+use crate::state::{Axes, Pad};
 
 /// Triangles a ball's list holds (beyond: the grid's cell is read).
 pub const MESH_LIST: usize = 60;
@@ -107,11 +107,9 @@ pub(super) struct MeshWalls<const N: usize> {
     clear2: [f64; N],
     /// Jar-frame centre at the list's build.
     built_at: Axes<N>,
-    /// The last certified answer ([`WallMesh::certify`]): where it was given (jar frame) and
-    /// ±ρ²: + when the answer is no contact and nothing is watched (the four-ball pass skips the
-    /// ball then, unless a contact is open), − otherwise (−0: none).
-    cert_at: Axes<N>,
-    cert_r2: [f64; N],
+    /// The last certified answer ([`WallMesh::certify`]): where and how far, in f32
+    /// ([`CertBalls`]).
+    cert_at: CertBalls<N>,
     /// The rest of it: one cache line per ball ([`CertLine`]), and its answer ([`CertTag`]).
     cert: [CertLine; N],
     cert_tag: [CertTag; N],
@@ -144,8 +142,7 @@ impl<const N: usize> MeshWalls<N> {
             len: [0; N],
             clear2: [-1.0; N],
             built_at: Axes::ZERO,
-            cert_at: Axes::ZERO,
-            cert_r2: [-0.0; N],
+            cert_at: CertBalls::NONE,
             cert: [CertLine::NONE; N],
             cert_tag: [CertTag::NONE; N],
             cert_fast: [NO_SLOT; N],
@@ -238,14 +235,15 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     // Quiet: within a certificate of no contact with nothing watched (+ρ²), no
                     // contact open.
                     let lane = |v: &[f64; N]| F4::from(<[f64; LANES]>::try_from(&v[a..a + LANES]).unwrap());
+                    let lane32 = |v: &[f32; N]| F4::from(arr4(|l| v[a + l] as f64));
                     let (pos, at) = (&b.position, &ms.cert_at);
                     let d = [
-                        lane(&pos.x) - x4[0] - lane(&at.x),
-                        lane(&pos.y) - x4[1] - lane(&at.y),
-                        lane(&pos.z) - x4[2] - lane(&at.z),
+                        lane(&pos.x) - x4[0] - lane32(&at.x),
+                        lane(&pos.y) - x4[1] - lane32(&at.y),
+                        lane(&pos.z) - x4[2] - lane32(&at.z),
                     ];
                     let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                    let within = d2.cmp_lt(lane(&ms.cert_r2)).move_mask() as u32;
+                    let within = d2.cmp_lt(lane32(&at.r2)).move_mask() as u32;
                     let act = &w.active[a..a + LANES];
                     let open_before = arr4(|l| (act[l] != [false; SLOTS]) as u32);
                     busy = !within & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
@@ -264,8 +262,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let act = w.active[i];
                 // The certified answer (module doc), while the centre is within ρ of where it
                 // was given: about the mesh near there, it holds whatever the list.
-                let (d, cl) = (p - ms.cert_at.get(i), &ms.cert[i]);
-                let certified = !stale && d.norm2() < ms.cert_r2[i].abs() && cl.watched(d);
+                let (d, cl) = (p - ms.cert_at.centre(i), &ms.cert[i]);
+                let certified = !stale && d.norm2() < (ms.cert_at.r2[i] as f64).abs() && cl.watched(d);
                 // Booked from this certificate before, alone in slot `fast` (its one face
                 // contact), and the slots still so: the face contact, if it touches, on the
                 // face's plane kept here, as the one-contact path below books it.
@@ -419,8 +417,7 @@ fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usi
         ms.clear2[i] = clear2;
         // Clear of the whole mesh within D − r (≤ the skin): a certificate of
         // no contact, read by the four-ball pass.
-        ms.cert_at.set(i, p);
-        ms.cert_r2[i] = if clear2 > 0.0 { clear2.min(skin * skin) } else { -0.0 };
+        ms.cert_at.set(i, p, if clear2 > 0.0 { sqrt(clear2.min(skin * skin)) } else { 0.0 }, true);
         ms.cert[i] = CertLine::NONE;
         ms.cert_tag[i] = CertTag::NONE;
         ms.cert_fast[i] = NO_SLOT;
@@ -441,10 +438,8 @@ fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usi
         let (list, lower) = (&ms.list[i][..l], &ms.lower[i][..l]);
         let (found, cert) = query_list(mesh, list, lower, reach, sqrt(moved2), skin, p, ri, out);
         let quiet = cert.face == NO_FACE && cert.watch.iter().all(|g| g[3] == f64::INFINITY);
-        let r2 = cert.rho * cert.rho;
-        ms.cert_at.set(i, p);
-        ms.cert_r2[i] = if quiet { r2 } else { -r2 };
-        ms.cert[i] = CertLine::new(&cert, cert.rho);
+        let off = ms.cert_at.set(i, p, cert.rho, quiet);
+        ms.cert[i] = CertLine::new(&cert, cert.rho, off);
         ms.cert_tag[i] = CertTag { face: cert.face, face2: cert.face2 };
         ms.cert_fast[i] = NO_SLOT;
         if cert.face != NO_FACE {
@@ -477,15 +472,17 @@ struct CertLine {
 impl CertLine {
     const NONE: CertLine = CertLine { plane: [0.0; 4], watch: [[0.0, 0.0, 0.0, f32::INFINITY]; WATCHED] };
 
-    /// The record of `cert` (its plane left to the caller). With |d| < ρ, the f32 normal
-    /// changes w·d by at most 2⁻²⁴ |w|₁ |d| < 1.1e-7 ρ: m is lowered by 2e-7 ρ, then rounded down.
-    fn new(cert: &Cert, rho: f64) -> CertLine {
+    /// The record of `cert` (its plane left to the caller), given at a centre whose f32
+    /// rounding ([`CertBalls`]) is `off` away: d is measured from there, which moves w·d by up
+    /// to `off`; with |d| < ρ the f32 normal moves it by at most 2⁻²⁴ |w|₁ |d| < 1.1e-7 ρ. So m
+    /// is lowered by off + 2e-7 ρ, then rounded down.
+    fn new(cert: &Cert, rho: f64, off: f64) -> CertLine {
         let watch = cert.watch.map(|g| {
             if g[3] == f64::INFINITY {
                 [0.0, 0.0, 0.0, f32::INFINITY]
             } else {
                 let [wx, wy, wz, m] = g;
-                [wx as f32, wy as f32, wz as f32, f32_below(m - 2e-7 * rho)]
+                [wx as f32, wy as f32, wz as f32, f32_below(m - off - 2e-7 * rho)]
             }
         });
         CertLine { watch, ..CertLine::NONE }
@@ -511,6 +508,44 @@ struct CertTag {
 
 impl CertTag {
     const NONE: CertTag = CertTag { face: NO_FACE, face2: NO_FACE };
+}
+
+/// Where each ball's last certificate was given and how far it holds, in f32: 16 bytes a ball
+/// for the four-ball pass. The centre c is the certificate's centre p rounded to f32, and ρ'
+/// = ρ − |p − c| (1 + 1e-6): within ρ' of c is within ρ of p. `r2`: ±ρ'² rounded down, + when
+/// the answer is no contact and nothing is watched (the pass skips the ball then, unless a
+/// contact is open), − otherwise (−0: none).
+#[repr(C)]
+pub(super) struct CertBalls<const N: usize> {
+    x: [f32; N],
+    _pad_x: Pad,
+    y: [f32; N],
+    _pad_y: Pad,
+    z: [f32; N],
+    _pad_z: Pad,
+    r2: [f32; N],
+    _pad_r2: Pad,
+}
+
+impl<const N: usize> CertBalls<N> {
+    const NONE: Self = CertBalls { x: [0.0; N], _pad_x: Pad::LINE, y: [0.0; N], _pad_y: Pad::LINE, z: [0.0; N], _pad_z: Pad::LINE, r2: [-0.0; N], _pad_r2: Pad::LINE };
+
+    #[inline(always)]
+    fn centre(&self, i: usize) -> Vec3 {
+        Vec3::new(self.x[i] as f64, self.y[i] as f64, self.z[i] as f64)
+    }
+
+    /// Keeps ball i's certificate given at p for ρ (0: none); returns |p − c| (1 + 1e-6), the
+    /// offset its watched planes allow for.
+    fn set(&mut self, i: usize, p: Vec3, rho: f64, quiet: bool) -> f64 {
+        let c = [p.x as f32, p.y as f32, p.z as f32];
+        let off = (p - Vec3::new(c[0] as f64, c[1] as f64, c[2] as f64)).norm() * (1.0 + 1e-6);
+        let rho_c = rho - off;
+        let r2 = if rho_c > 0.0 { f32_below(rho_c * rho_c) } else { 0.0 };
+        (self.x[i], self.y[i], self.z[i]) = (c[0], c[1], c[2]);
+        self.r2[i] = if quiet { r2 } else { -r2 };
+        off
+    }
 }
 
 /// The largest f32 ≤ x (finite x).
