@@ -86,6 +86,23 @@ const REBUILD_AT: f64 = 0.5;
 /// the busy lanes of every four balls) → 200 (one pass over all balls, then one loop), L1 data
 /// misses 510 → 574; in blocks of 64: 218 and 1071 in wall tests + laws (32: 225, 1072).
 const BUSY_BLOCK: usize = 64;
+/// For each 4-bit mask, its set bits' positions in order (the rest: 0, stored and not counted).
+const BUSY_LANES: [[u8; LANES]; 16] = {
+    let mut t = [[0u8; LANES]; 16];
+    let mut m = 0;
+    while m < 16 {
+        let (mut k, mut l) = (0, 0);
+        while l < LANES {
+            if m >> l & 1 == 1 {
+                t[m][k] = l as u8;
+                k += 1;
+            }
+            l += 1;
+        }
+        m += 1;
+    }
+    t
+};
 /// Wall slots per ball.
 const SLOTS: usize = crate::contacts::WALL_SLOTS;
 /// Contacts a query may find before the de-duplication across patches drops the covered edge
@@ -248,11 +265,13 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     let open_before = arr4(|l| (act[l] != [false; SLOTS]) as u32);
                     busy = !within & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
                 }
-                // (n_busy ≤ a + l − a0 < BUSY_BLOCK: in bounds.)
-                for l in 0..live {
-                    busy_list[n_busy] = (a + l) as u32;
-                    n_busy += ((busy >> l) & 1) as usize;
+                // The busy lanes' balls in order: four unconditional stores from a table of
+                // each 4-bit mask's lanes, then the count (n_busy + 4 ≤ a − a0 + 4 ≤ BUSY_BLOCK).
+                let lanes = &BUSY_LANES[busy as usize];
+                for l in 0..LANES {
+                    busy_list[n_busy + l] = (a + lanes[l] as usize) as u32;
                 }
+                n_busy += busy.count_ones() as usize;
                 a += live;
             }
             for k in 0..n_busy {
