@@ -27,17 +27,22 @@
 //! the grid's cell for that ball until it is rebuilt.
 //!
 //! **Certified answers** (most steps of most balls near the wall). When the query's answer is no
-//! contact, or one face contact, [`WallMesh::certify`] gives a distance ρ within which the centre
-//! may move and the query's answer keeps that form: every other triangle that could enter the
-//! head stays rejected by the query's own tests, or stays a loser to the face within its patch,
-//! and the face's triangle keeps its face region. While the ball stays within ρ of where it was
-//! certified, the answer is read from there: nothing, or the face contact computed from the
-//! face's plane kept with the certificate, by the query's own expressions (its distance, normal
-//! and plane and bound tests, [`face_contact_on`]), so the same bits; when that face no longer
-//! touches, the query runs. ρ ≤ [`CERT_CAP`] × the lists' skin, and ρ ≤ 0.99 (s − the distance
-//! moved since the list's build): the centre stays within the list's reach, so a certificate is
-//! about the mesh near it, not about the list. The list is rebuilt only when a query must run
-//! (past [`REBUILD_AT`] of the skin, so that the new certificate has room).
+//! contact, or one or two face contacts (one per patch: a corner), [`WallMesh::certify`] gives a
+//! distance ρ within which the centre may move and the query's answer keeps that form: every
+//! other triangle that could enter the head stays rejected by the query's own tests, or stays a
+//! loser to the face of its patch, and each face's triangle keeps its face region; up to
+//! [`WATCHED`] groups of coplanar rejected triangles are watched by their planes instead. While
+//! the ball stays within ρ of where it was certified (and on the watched planes' sides), the
+//! answer is read from there: nothing, or the face contacts computed from the faces' planes kept
+//! with the certificate, by the query's own expressions (its distance, normal and plane and
+//! bound tests, [`face_contact_on`]), so the same bits; when a face no longer touches, the query
+//! runs. ρ ≤ [`CERT_CAP`] × the lists' skin, and ρ ≤ 0.99 (s − the distance moved since the
+//! list's build): the centre stays within the list's reach, so a certificate is about the mesh
+//! near it, not about the list. The list is rebuilt only when a query must run (past
+//! [`REBUILD_AT`] of the skin, so that the new certificate has room). A ball clear of the whole
+//! mesh at the list's build has a certificate of no contact for D − r. Where a certificate is
+//! kept: [`CertBalls`] (centre and ρ in f32, read for every ball), [`CertLine`], [`CertTag`] and
+//! `cert_fast` (read for the balls that are not quiet).
 //! Tested against the grid's query at points up to ρ away (tests/mesh.rs) and, in the world,
 //! listed against direct over whole driven runs (tests/mesh_world.rs).
 
