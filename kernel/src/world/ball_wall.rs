@@ -75,10 +75,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                         w.history[i][slot] = L::History::default();
                         w.collision[i][slot] = self.collision_log.open_wall(step_no, b, i, nrm[slot][l], self.jar_drift_velocity);
                     }
-                    self.wall_open.as_flattened_mut()[open] = wall_key(i, slot);
-                    self.wall_delta.as_flattened_mut()[open] = delta;
-                    self.wall_normal.as_flattened_mut()[open] = nrm[slot][l];
-                    open += 1;
+                    push_open(&mut self.wall_open, &mut self.wall_delta, &mut self.wall_normal, &mut open, wall_key(i, slot), delta, nrm[slot][l]);
                 }
             }
             a += live;
@@ -196,6 +193,25 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             b.torque.add(i, torque[l]);
         }
     }
+}
+
+/// Appends an open wall contact (its wall key, overlap δ [m] and normal) to this step's list,
+/// the wall tests' output (ball then slot order), read by the wall laws and the ledger pass.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn push_open<const N: usize>(
+    keys: &mut [[u32; crate::contacts::WALL_SLOTS]; N],
+    deltas: &mut [[f64; crate::contacts::WALL_SLOTS]; N],
+    normals: &mut [[Vec3; crate::contacts::WALL_SLOTS]; N],
+    open: &mut usize,
+    key: u32,
+    delta: f64,
+    normal: Vec3,
+) {
+    keys.as_flattened_mut()[*open] = key;
+    deltas.as_flattened_mut()[*open] = delta;
+    normals.as_flattened_mut()[*open] = normal;
+    *open += 1;
 }
 
 /// The wall laws' per-lane sums (lanes_io::LaneSum), added to the step's totals at the end.

@@ -46,6 +46,7 @@
 //! Tested against the grid's query at points up to ρ away (tests/mesh.rs) and, in the world,
 //! listed against direct over whole driven runs (tests/mesh_world.rs).
 
+use super::ball_wall::push_open;
 use super::World;
 use crate::law::lanes::{arr4, F4, LANES};
 use wide::CmpLt;
@@ -299,10 +300,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                             if !(delta < ri) {
                                 return Err(StepError::Escaped { ball: i, step: step_no });
                             }
-                            self.wall_open.as_flattened_mut()[open] = wall_key(i, fast as usize);
-                            self.wall_delta.as_flattened_mut()[open] = delta;
-                            self.wall_normal.as_flattened_mut()[open] = c.normal;
-                            open += 1;
+                            push_open(&mut self.wall_open, &mut self.wall_delta, &mut self.wall_normal, &mut open, wall_key(i, fast as usize), delta, c.normal);
                             continue;
                         }
                     }
@@ -354,10 +352,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                         if c.region == Region::Face && c.triangle == tag.face && tag.face2 == NO_FACE {
                             ms.cert_fast[i] = s as u8;
                         }
-                        self.wall_open.as_flattened_mut()[open] = wall_key(i, s);
-                        self.wall_delta.as_flattened_mut()[open] = delta;
-                        self.wall_normal.as_flattened_mut()[open] = c.normal;
-                        open += 1;
+                        push_open(&mut self.wall_open, &mut self.wall_delta, &mut self.wall_normal, &mut open, wall_key(i, s), delta, c.normal);
                         continue;
                     }
                 }
@@ -401,10 +396,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 }
                 for (s, a) in at.iter().enumerate() {
                     if let Some((delta, nrm)) = *a {
-                        self.wall_open.as_flattened_mut()[open] = wall_key(i, s);
-                        self.wall_delta.as_flattened_mut()[open] = delta;
-                        self.wall_normal.as_flattened_mut()[open] = nrm;
-                        open += 1;
+                        push_open(&mut self.wall_open, &mut self.wall_delta, &mut self.wall_normal, &mut open, wall_key(i, s), delta, nrm);
                     }
                 }
             }
