@@ -624,9 +624,9 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
         let step = prism([(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 1.005), (0.0, 1.005)]);
         let step_wall = MeshWall::<24, 4096, 65536>::from_mesh(TriMesh::from_triangles(&step, &po).unwrap(), &po).unwrap();
         // Centres in front of random triangles, or (`around`) anywhere in a box.
-        fn check<const T: usize, const G: usize, const R: usize>(w: &MeshWall<T, G, R>, r: f64, seed: u64, around: Option<(Vec3, Vec3)>, rim: bool) -> (usize, usize, usize, usize) {
+        fn check<const T: usize, const G: usize, const R: usize>(w: &MeshWall<T, G, R>, r: f64, seed: u64, around: Option<(Vec3, Vec3)>, rim: bool, seams: bool) -> (usize, usize, usize, usize, usize) {
             let mut rng = Rng::new(seed);
-            let (mut faces, mut empties, mut points, mut corners) = (0, 0, 0, 0);
+            let (mut faces, mut empties, mut points, mut corners, mut crossed) = (0, 0, 0, 0, 0);
             let skin = 0.05 * r;
             let mut out = [MeshContact::NONE; 16];
             for _ in 0..20_000 {
@@ -667,7 +667,7 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
                 }
                 let face: Vec<usize> = out[..found].iter().map(|c| list.iter().position(|&t| t == c.triangle).unwrap()).collect();
                 // As the world caps it: within the skin of the list's centre.
-                let (rho, watch) = w.certify(list, &lower, 0.0, 0.99 * skin, &face, p0, r);
+                let (rho, watch) = w.certify(list, &lower, 0.0, 0.99 * skin, &face, seams, p0, r);
                 let rho = rho.min(0.99 * skin);
                 if rho == 0.0 {
                     continue;
@@ -697,33 +697,43 @@ fn a_certified_answer_is_the_querys_within_its_distance() {
                     let Some(certified) = certified else { continue };
                     let faces_of = face.iter().map(|&k| list[k]).collect::<Vec<_>>();
                     assert_eq!(n, face.len(), "certified faces {faces_of:?} at {p0:?} (ρ {rho:e}); at {p:?}: {:?}", &out[..n]);
+                    // Across seams (`seams`), the query's triangle may be another of the face's
+                    // flat face: the same distance, normal, patch and region, bit for bit.
                     let same = |x: &MeshContact, y: &MeshContact| {
                         x.distance.to_bits() == y.distance.to_bits()
                             && x.normal.to_array().map(f64::to_bits) == y.normal.to_array().map(f64::to_bits)
-                            && x.triangle == y.triangle
+                            && (x.triangle == y.triangle || seams)
                             && x.patch == y.patch
                             && x.region == y.region
                     };
                     for c in &certified {
                         assert!(out[..n].iter().any(|o| same(o, c)), "at {p:?}: the query's {:?}, certified {c:?}", &out[..n]);
+                        crossed += out[..n].iter().all(|o| o.triangle != c.triangle) as usize;
                     }
                 }
             }
-            (faces, empties, points, corners)
+            (faces, empties, points, corners, crossed)
         }
         // Corners: the side wall and a cap both touching (two face contacts, two patches).
-        for (name, r, seed) in [("rim", BALL_R, 7), ("rim, 2.5 mm", 0.5 * BALL_R, 8)] {
-            let (_, _, points, corners) = check(&stadium_wall, r, seed, None, true);
+        for (name, r, seed, seams) in [("rim", BALL_R, 7, true), ("rim, 2.5 mm", 0.5 * BALL_R, 8, true), ("rim, per triangle", BALL_R, 9, false)] {
+            let (_, _, points, corners, crossed) = check(&stadium_wall, r, seed, None, true, seams);
             assert!(corners > 1_000, "{name}: {corners} corner certificates, {points} points");
+            assert_eq!(crossed > 0, seams, "{name}: {crossed} certified faces answered by another triangle");
         }
-        for (name, (faces, empties, points, _)) in [
-            ("stadium, 20°", check(&stadium_wall, BALL_R, 1, None, false)),
-            ("stadium, 2.5 mm", check(&stadium_wall, 0.5 * BALL_R, 2, None, false)),
-            ("stadium, LIGGGHTS rules", check(&liggghts_wall, BALL_R, 3, None, false)),
-            ("L prism", check(&l_wall, 0.002, 4, None, false)),
-            ("step", check(&step_wall, 0.002, 5, None, false)),
-            ("under the step", check(&step_wall, 0.002, 6, Some((Vec3::new(0.006, 0.0075, 0.005), Vec3::new(0.014, 0.00805, 0.015))), false)),
+        for (name, (faces, empties, points, _, crossed)) in [
+            ("stadium, 20°", check(&stadium_wall, BALL_R, 1, None, false, true)),
+            ("stadium, 20°, per triangle", check(&stadium_wall, BALL_R, 10, None, false, false)),
+            ("stadium, 2.5 mm", check(&stadium_wall, 0.5 * BALL_R, 2, None, false, true)),
+            ("stadium, LIGGGHTS rules", check(&liggghts_wall, BALL_R, 3, None, false, true)),
+            ("L prism", check(&l_wall, 0.002, 4, None, false, true)),
+            ("step", check(&step_wall, 0.002, 5, None, false, true)),
+            ("under the step", check(&step_wall, 0.002, 6, Some((Vec3::new(0.006, 0.0075, 0.005), Vec3::new(0.014, 0.00805, 0.015))), false, true)),
         ] {
+            println!("{name}: {faces} face and {empties} empty certificates, {points} points, {crossed} answered by another triangle of the flat face");
+            if name.starts_with("stadium") {
+                // Certificates cross the flat faces' seams exactly when asked to.
+                assert_eq!(crossed > 100, !name.ends_with("per triangle"), "{name}: {crossed} certified faces answered by another triangle");
+            }
             // Most centres get a certificate of either kind (the test exercises both); the box
             // around the step is mostly clear of the walls (few face certificates).
             let min_faces = if name == "under the step" { 500 } else { 2_000 };

@@ -446,6 +446,18 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     ///
     /// Any other triangle that passes both tests (another patch's) gives 0.
     ///
+    /// **Across seams** (`seams`: the world keys the history by patch, so a face contact's
+    /// triangle is not part of what it books). A face's *flat face* is the triangles of `cand`
+    /// of its patch with its plane bit for bit: every one's face contact has the face's distance
+    /// and normal, bit for bit, and loses no tie that matters. While the centre's projection stays
+    /// inside their union, the query's answer is such a face contact (the losers' margins above
+    /// do not depend on which of them it is). So they are not counted as losers; instead each
+    /// one's edges that are not flat seams ([`TriMesh::flat_seam`]: the boundary of the flat face
+    /// near here, a union's boundary made of such segments or of triangles farther than ρ) give
+    /// the distance from their line, |s_k| (−s_k for the face's own, which holds the centre's
+    /// projection): the projection cannot reach one of them within that distance. (In a closed
+    /// mesh, the triangle across such an edge bounds ρ as well, by its tests or as a loser.)
+    ///
     /// `cand` is a per-ball list sorted by `lower` (ascending), `lower[k]` a lower bound of the
     /// distance from the list's centre b to `cand[k]`, and `moved` = |centre − b|: an entry with
     /// lower − r − moved ≥ ρ so far is farther than r from every point within ρ (so are all
@@ -462,7 +474,7 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
     /// wall, clear of it, while it keeps its distance from the nearest two facets). Returned as
     /// [w_x, w_y, w_z, m] each; m = ∞ for a group not used.
     #[allow(clippy::too_many_arguments)]
-    pub fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, faces: &[usize], centre: Vec3, radius: f64) -> (f64, [[f64; 4]; WATCHED]) {
+    pub fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, faces: &[usize], seams: bool, centre: Vec3, radius: f64) -> (f64, [[f64; 4]; WATCHED]) {
         let m = &self.mesh;
         let r2 = radius * radius;
         let eps = self.round_off();
@@ -509,7 +521,28 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
             }
             let ep = &m.edge_planes[t];
             let s = |k: usize| ep[k][0] * centre.x + ep[k][1] * centre.y + ep[k][2] * centre.z - ep[k][3];
-            let s_out = s(0).max(s(1)).max(s(2));
+            let sk = [s(0), s(1), s(2)];
+            let s_out = sk[0].max(sk[1]).max(sk[2]);
+            // Across seams: a triangle of a face's flat face (its patch, its plane bit for bit).
+            let flat = seams
+                && faces.iter().any(|&k| {
+                    let f = cand[k] as usize;
+                    m.patch[f] == m.patch[t] && m.plane[f].map(f64::to_bits) == pl.map(f64::to_bits)
+                });
+            if flat {
+                // Its edges that are not flat seams bound the flat face near here: the centre's
+                // projection stays inside while it moves less than its distance from their lines
+                // (|s_k|, ≤ the distance from the segment), the face's own from inside (−s_k).
+                let margin = if is_face && s_out > 0.0 {
+                    -s_out
+                } else {
+                    (0..3).filter(|&k| m.flat_seam[t] & (1 << k) == 0).fold(f64::INFINITY, |g, k| g.min(if is_face { -sk[k] } else { sk[k].abs() }))
+                };
+                if !(margin > rho) {
+                    rho = margin;
+                }
+                continue;
+            }
             let rejected = if dp >= radius || dp <= -radius {
                 dp.abs() - radius
             } else {

@@ -47,7 +47,7 @@ pub trait WallMesh: Sync {
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)>;
     /// [`MeshWall::certify`].
     #[allow(clippy::too_many_arguments)]
-    fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, faces: &[usize], centre: Vec3, radius: f64) -> (f64, [[f64; 4]; contact::WATCHED]);
+    fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, faces: &[usize], seams: bool, centre: Vec3, radius: f64) -> (f64, [[f64; 4]; contact::WATCHED]);
     /// Triangle t's plane (n_x, n_y, n_z, n·v0), as the query reads it.
     fn plane(&self, t: u32) -> [f64; 4];
     /// The largest ball radius (plus skin) the grid answers for [m].
@@ -70,8 +70,8 @@ impl<const T: usize, const G: usize, const R: usize> WallMesh for MeshWall<T, G,
     fn near_triangles(&self, centre: Vec3, reach: f64, out: &mut [u32], lower: &mut [f32]) -> Option<(usize, f64)> {
         MeshWall::near_triangles(self, centre, reach, out, lower)
     }
-    fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, faces: &[usize], centre: Vec3, radius: f64) -> (f64, [[f64; 4]; contact::WATCHED]) {
-        MeshWall::certify(self, cand, lower, moved, rho_max, faces, centre, radius)
+    fn certify(&self, cand: &[u32], lower: &[f32], moved: f64, rho_max: f64, faces: &[usize], seams: bool, centre: Vec3, radius: f64) -> (f64, [[f64; 4]; contact::WATCHED]) {
+        MeshWall::certify(self, cand, lower, moved, rho_max, faces, seams, centre, radius)
     }
     fn plane(&self, t: u32) -> [f64; 4] {
         self.mesh().plane[t as usize]

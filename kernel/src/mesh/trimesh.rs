@@ -40,6 +40,10 @@ pub struct TriMesh<const T: usize> {
     /// LIGGGHTS' feature activity ([`super::EdgeContacts::Liggghts`]): bit k, edge k active on
     /// this triangle; bit 3 + k, vertex k active.
     pub(crate) active: [u8; T],
+    /// Bit k: edge k is a seam inside a flat face, the neighbour across it of the same patch
+    /// with the same plane, bit for bit (its face contact has the same distance and normal):
+    /// a certificate of a face contact may cross it ([`super::MeshWall::certify`]).
+    pub(crate) flat_seam: [u8; T],
     pub(crate) line: [u32; T],
     pub(crate) n_vertices: usize,
     pub(crate) n_patches: usize,
@@ -67,6 +71,7 @@ impl<const T: usize> TriMesh<T> {
             nbr: [[NONE; 3]; T],
             patch: [0; T],
             active: [0; T],
+            flat_seam: [0; T],
             line: [0; T],
             n_vertices: 0,
             n_patches: 0,
@@ -189,6 +194,13 @@ impl<const T: usize> TriMesh<T> {
         }
         self.features(corners, cos(opts.smooth_angle_rad));
         self.patches(corners, cos(opts.smooth_angle_rad));
+        for t in 0..len {
+            let bits = |u: usize| self.plane[u].map(f64::to_bits);
+            self.flat_seam[t] = (0..3).fold(0u8, |mask, k| {
+                let u = self.nbr[t][k] as usize;
+                mask | (((self.patch[u] == self.patch[t] && bits(u) == bits(t)) as u8) << k)
+            });
+        }
         Ok(())
     }
 
@@ -452,6 +464,11 @@ impl<const T: usize> TriMesh<T> {
     /// Whether vertex k of triangle t is active in LIGGGHTS' sense ([`super::EdgeContacts`]).
     pub fn vertex_active(&self, t: usize, k: usize) -> bool {
         self.active[t] & (1 << (3 + k)) != 0
+    }
+    /// Whether edge k of triangle t is a seam inside a flat face (its neighbour of the same
+    /// patch, with the same plane bit for bit).
+    pub fn flat_seam(&self, t: usize, k: usize) -> bool {
+        self.flat_seam[t] & (1 << k) != 0
     }
     /// Whether triangle t has welded vertex `id`.
     #[inline(always)]

@@ -452,7 +452,10 @@ fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usi
         let reach = ((ri + sqrt(moved2)) as f32) * (1.0 + 2.4e-7);
         let l = len as usize;
         let (list, lower) = (&ms.list[i][..l], &ms.lower[i][..l]);
-        let (found, cert) = query_list(mesh, list, lower, reach, sqrt(moved2), skin, p, ri, out);
+        // With the history per patch, a face contact is its flat face's across seams (the
+        // same distance and normal on either side; the key is the patch).
+        let seams = ms.carry == HistoryCarry::WithinPatch;
+        let (found, cert) = query_list(mesh, list, lower, reach, sqrt(moved2), skin, seams, p, ri, out);
         let quiet = cert.face == NO_FACE && cert.watch.iter().all(|g| g[3] == f64::INFINITY);
         let off = ms.cert_at.set(i, p, cert.rho, quiet);
         ms.cert[i] = CertLine::new(&cert, cert.rho, off);
@@ -585,7 +588,7 @@ struct Cert {
 /// ([`WallMesh::certify`]).
 #[inline]
 #[allow(clippy::too_many_arguments)]
-fn query_list(mesh: &dyn WallMesh, list: &[u32], lower: &[f32], reach: f32, moved: f64, skin: f64, p: Vec3, r: f64, out: &mut [MeshContact]) -> (usize, Cert) {
+fn query_list(mesh: &dyn WallMesh, list: &[u32], lower: &[f32], reach: f32, moved: f64, skin: f64, seams: bool, p: Vec3, r: f64, out: &mut [MeshContact]) -> (usize, Cert) {
     let cap = CERT_CAP * skin;
     let mut head = 0;
     while head < list.len() && lower[head] < reach {
@@ -617,7 +620,7 @@ fn query_list(mesh: &dyn WallMesh, list: &[u32], lower: &[f32], reach: f32, move
     // triangle within r of it is listed, and those past `end` are farther than r (the rest are
     // rejected by the query's tests anyway).
     let rho_max = cap.min(0.99 * (skin - moved));
-    let (rho, watch) = mesh.certify(&list[..end], &lower[..end], moved, rho_max, faces, p, r);
+    let (rho, watch) = mesh.certify(&list[..end], &lower[..end], moved, rho_max, faces, seams, p, r);
     let face = |k: usize| faces.get(k).map_or(NO_FACE, |&j| list[j]);
     (found, Cert { rho: rho.min(rho_max), watch, face: face(0), face2: face(1) })
 }
