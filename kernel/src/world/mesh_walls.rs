@@ -93,14 +93,14 @@ const REBUILD_AT: f64 = 0.5;
 /// misses 510 → 574; in blocks of 64: 218 and 1071 in wall tests + laws (32: 225, 1072).
 const BUSY_BLOCK: usize = 64;
 /// For each 4-bit mask, its set bits' positions in order (the rest: 0, stored and not counted).
-const BUSY_LANES: [[u8; LANES]; 16] = {
-    let mut t = [[0u8; LANES]; 16];
+const BUSY_LANES: [[u32; LANES]; 16] = {
+    let mut t = [[0u32; LANES]; 16];
     let mut m = 0;
     while m < 16 {
         let (mut k, mut l) = (0, 0);
         while l < LANES {
             if m >> l & 1 == 1 {
-                t[m][k] = l as u8;
+                t[m][k] = l as u32;
                 k += 1;
             }
             l += 1;
@@ -274,9 +274,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 // The busy lanes' balls in order: four unconditional stores from a table of
                 // each 4-bit mask's lanes, then the count (n_busy + 4 ≤ a − a0 + 4 ≤ BUSY_BLOCK).
                 let lanes = &BUSY_LANES[busy as usize];
-                for l in 0..LANES {
-                    busy_list[n_busy + l] = (a + lanes[l] as usize) as u32;
-                }
+                let first = a as u32;
+                busy_list[n_busy..n_busy + LANES].copy_from_slice(&arr4(|l| first + lanes[l]));
                 n_busy += busy.count_ones() as usize;
                 a += live;
             }
