@@ -232,20 +232,16 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     #[inline(never)]
     pub(super) fn wall_tests_mesh(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {
         let Some(mesh) = self.mesh.wall else { return Ok(()) };
-        let law = &self.laws.ball_wall;
         let x_jar = self.jar_position;
-        let b = &self.balls;
-        let w = &mut self.walls;
-        let ms = &mut self.mesh;
-        let carry = ms.carry;
-        let n = b.len;
+        let carry = self.mesh.carry;
+        let n = self.balls.len;
         let skin = (LIST_SKIN * self.skin).min(mesh.reach() - self.r_max).max(0.0);
-        if skin != ms.skin {
-            ms.skin = skin;
-            ms.stale = true;
+        if skin != self.mesh.skin {
+            self.mesh.skin = skin;
+            self.mesh.stale = true;
         }
-        let stale = ms.stale;
-        ms.stale = false;
+        let stale = self.mesh.stale;
+        self.mesh.stale = false;
         let mut open = 0usize;
         let mut out = [MeshContact::NONE; QUERY];
         let x4 = [F4::splat(x_jar.x), F4::splat(x_jar.y), F4::splat(x_jar.z)];
@@ -257,6 +253,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         while a0 < n {
             let a1 = (a0 + BUSY_BLOCK).min(n);
             let (mut busy_list, mut n_busy) = ([0u32; BUSY_BLOCK], 0usize);
+            let (b, w, ms) = (&self.balls, &self.walls, &self.mesh);
             let mut a = a0;
             while a < a1 {
                 let live = (a1 - a).min(LANES);
@@ -287,6 +284,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 a += live;
             }
             for k in 0..n_busy {
+                let (b, w, ms) = (&self.balls, &self.walls, &mut self.mesh);
                 let i = busy_list[k] as usize;
                 let p = b.position.get(i) - x_jar;
                 let ri = b.radius[i];
@@ -365,51 +363,63 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 if found > SLOTS {
                     return Err(StepError::WallContacts { ball: i, found, capacity: SLOTS, step: step_no });
                 }
-                // The slots change: the certificate's booking must be checked again.
-                ms.cert_fast[i] = NO_SLOT;
-                let cs = &mut out[..found];
-                cs.sort_unstable_by_key(|c| c.history_key(carry));
-                // Contacts whose key is gone end (their collision is counted).
-                for s in 0..SLOTS {
-                    if w.active[i][s] && !cs.iter().any(|c| c.history_key(carry) == ms.key[i][s]) {
-                        w.active[i][s] = false;
-                        ch.spring_term += law.separate(&w.history[i][s]).spring_term;
-                        self.collision_log.end_wall(&mut self.collisions.ball_wall, &w.collision[i][s], step_no, i, s);
-                        w.history[i][s] = L::History::default();
-                    }
-                }
-                // Each contact to its slot: the one holding its key, else the lowest free one.
-                let mut at: [Option<(f64, Vec3)>; SLOTS] = [None; SLOTS];
-                for c in cs.iter() {
-                    let delta = ri - c.distance;
-                    if !(delta < ri) {
-                        return Err(StepError::Escaped { ball: i, step: step_no });
-                    }
-                    let k = c.history_key(carry);
-                    let s = match (0..SLOTS).find(|&s| w.active[i][s] && ms.key[i][s] == k) {
-                        Some(s) => s,
-                        None => {
-                            // A free slot exists: at most SLOTS contacts, and the gone ones ended.
-                            let s = (0..SLOTS).find(|&s| !w.active[i][s]).unwrap_or(0);
-                            w.active[i][s] = true;
-                            ms.key[i][s] = k;
-                            w.history[i][s] = L::History::default();
-                            w.collision[i][s] = self.collision_log.open_wall(step_no, b, i, c.normal, self.jar_drift_velocity);
-                            s
-                        }
-                    };
-                    at[s] = Some((delta, c.normal));
-                }
-                for (s, a) in at.iter().enumerate() {
-                    if let Some((delta, nrm)) = *a {
-                        push_open(&mut self.wall_open, &mut self.wall_delta, &mut self.wall_normal, &mut open, wall_key(i, s), delta, nrm);
-                    }
-                }
+                self.book_changed(i, ri, &mut out[..found], step_no, &mut open, ch)?;
             }
             a0 = a1;
         }
         self.n_wall_open = open;
         self.counters.open_ball_wall = open as u64;
+        Ok(())
+    }
+
+    /// The general booking of ball i's mesh contacts `cs` (found by a query or a certificate)
+    /// when its slots change: contacts whose key is gone end (their collision counted), each
+    /// contact to the slot holding its key, else the lowest free one, then the open ones in slot
+    /// order. Out of line: it runs when a contact opens or closes.
+    #[cold]
+    #[inline(never)]
+    fn book_changed(&mut self, i: usize, ri: f64, cs: &mut [MeshContact], step_no: u64, open: &mut usize, ch: &mut Channels) -> Result<(), StepError> {
+        let carry = self.mesh.carry;
+        let (law, b, w, ms) = (&self.laws.ball_wall, &self.balls, &mut self.walls, &mut self.mesh);
+        // The slots change: the certificate's booking must be checked again.
+        ms.cert_fast[i] = NO_SLOT;
+        cs.sort_unstable_by_key(|c| c.history_key(carry));
+        // Contacts whose key is gone end (their collision is counted).
+        for s in 0..SLOTS {
+            if w.active[i][s] && !cs.iter().any(|c| c.history_key(carry) == ms.key[i][s]) {
+                w.active[i][s] = false;
+                ch.spring_term += law.separate(&w.history[i][s]).spring_term;
+                self.collision_log.end_wall(&mut self.collisions.ball_wall, &w.collision[i][s], step_no, i, s);
+                w.history[i][s] = L::History::default();
+            }
+        }
+        // Each contact to its slot: the one holding its key, else the lowest free one.
+        let mut at: [Option<(f64, Vec3)>; SLOTS] = [None; SLOTS];
+        for c in cs.iter() {
+            let delta = ri - c.distance;
+            if !(delta < ri) {
+                return Err(StepError::Escaped { ball: i, step: step_no });
+            }
+            let k = c.history_key(carry);
+            let s = match (0..SLOTS).find(|&s| w.active[i][s] && ms.key[i][s] == k) {
+                Some(s) => s,
+                None => {
+                    // A free slot exists: at most SLOTS contacts, and the gone ones ended.
+                    let s = (0..SLOTS).find(|&s| !w.active[i][s]).unwrap_or(0);
+                    w.active[i][s] = true;
+                    ms.key[i][s] = k;
+                    w.history[i][s] = L::History::default();
+                    w.collision[i][s] = self.collision_log.open_wall(step_no, b, i, c.normal, self.jar_drift_velocity);
+                    s
+                }
+            };
+            at[s] = Some((delta, c.normal));
+        }
+        for (s, a) in at.iter().enumerate() {
+            if let Some((delta, nrm)) = *a {
+                push_open(&mut self.wall_open, &mut self.wall_delta, &mut self.wall_normal, open, wall_key(i, s), delta, nrm);
+            }
+        }
         Ok(())
     }
 }
