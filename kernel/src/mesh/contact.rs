@@ -377,6 +377,17 @@ impl<const T: usize, const G: usize, const R: usize> MeshWall<T, G, R> {
         if out[..n].iter().all(|o| o.region == Region::Face) {
             return found;
         }
+        self.finish_edges(&mut out[..n], found, centre)
+    }
+
+    /// The query's end when it keeps an edge or vertex contact (`out` the kept contacts, one
+    /// per patch; `found` counted): their distance and normal, then the step across patches
+    /// (module doc); returns the count. Out of line: most queries keep face contacts only.
+    #[cold]
+    #[inline(never)]
+    fn finish_edges(&self, out: &mut [MeshContact], mut found: usize, centre: Vec3) -> usize {
+        let m = &self.mesh;
+        let mut n = out.len();
         // The kept edge/vertex contacts: distance and normal (dist > 0 since dp > 0).
         for o in out[..n].iter_mut() {
             if o.region != Region::Face {
