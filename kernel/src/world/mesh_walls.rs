@@ -15,8 +15,8 @@
 //! curved end with LIGGGHTS' per-facet rule five (case lc).
 //!
 //! **Per-ball triangle lists** (a Verlet list of the wall). Each ball keeps the triangles within
-//! r + s of where it was, in the jar frame, when the list was built, s = min(¼ × skin fraction ×
-//! the largest radius, the grid's reach − the largest radius); while the ball has moved less than
+//! r + s of where it was, in the jar frame, when the list was built, s = min([`LIST_SKIN`] × skin
+//! fraction × the largest radius, the grid's reach − the largest radius); while the ball has moved less than
 //! s (in the jar frame) no other triangle can be within r, so the query reads the list only. The
 //! build also bounds the ball's distance D to the whole mesh from below: while it has moved less
 //! than D − r it touches nothing and costs one distance test (the cheap reject). The list is
@@ -31,7 +31,10 @@
 //! distance ρ within which the centre may move and the query's answer keeps that form: every
 //! other triangle that could enter the head stays rejected by the query's own tests, or stays a
 //! loser to the face of its patch, and each face's triangle keeps its face region; up to
-//! [`WATCHED`] groups of coplanar rejected triangles are watched by their planes instead. While
+//! [`WATCHED`] groups of coplanar rejected triangles are watched by their planes instead. With
+//! the history kept per patch, a face's certificate holds across the seams of its flat face
+//! (the triangles of its patch with its plane, bit for bit: the same distance and normal, and
+//! the booked key is the patch), bounded by that flat face's other edges. While
 //! the ball stays within ρ of where it was certified (and on the watched planes' sides), the
 //! answer is read from there: nothing, or the face contacts computed from the faces' planes kept
 //! with the certificate, by the query's own expressions (its distance, normal and plane and
