@@ -16,14 +16,13 @@
 //!
 //! **Per-ball triangle lists** (a Verlet list of the wall). Each ball keeps the triangles within
 //! r + s of where it was, in the jar frame, when the list was built, s = min([`LIST_SKIN`] × skin
-//! fraction × the largest radius, the grid's reach − the largest radius); while the ball has moved less than
-//! s (in the jar frame) no other triangle can be within r, so the query reads the list only. The
-//! build also bounds the ball's distance D to the whole mesh from below: while it has moved less
-//! than D − r it touches nothing and costs one distance test (the cheap reject). The list is
-//! sorted by each triangle's lower bound; only its head nearer than r + the distance moved is
-//! queried. The contacts are the same as the grid
-//! query's, bit for bit (the query does not depend on the order or the superset of its
-//! candidates), so the results do not depend on s. A list longer than [`MESH_LIST`] falls back to
+//! fraction × the largest radius, the grid's reach − the largest radius); while the ball has
+//! moved less than s (in the jar frame) no other triangle can be within r, so the query reads the
+//! list only. The build also bounds the ball's distance D to the whole mesh from below: while it
+//! has moved less than D − r it touches nothing and costs one distance test (the cheap reject).
+//! The list is sorted by each triangle's lower bound; only its head nearer than r + the distance
+//! moved is queried. The contacts are the same as the grid query's, bit for bit (the query does
+//! not depend on the order or the superset of its candidates), so the results do not depend on s. A list longer than [`MESH_LIST`] falls back to
 //! the grid's cell for that ball until it is rebuilt.
 //!
 //! **Certified answers** (most steps of most balls near the wall). When the query's answer is no
@@ -278,7 +277,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     let open_before = arr4(|l| (act[l] != [false; SLOTS]) as u32);
                     busy = !within & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
                 }
-                // The busy lanes' balls in order: four unconditional stores from a table of
+                // The busy lanes' balls in order: one unconditional 4-lane store from a table of
                 // each 4-bit mask's lanes, then the count (n_busy + 4 ≤ a − a0 + 4 ≤ BUSY_BLOCK).
                 let lanes = &BUSY_LANES[busy as usize];
                 let first = a as u32;
@@ -316,7 +315,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let answer = match (certified, tag.face) {
                     (false, _) => None,
                     (true, NO_FACE) => Some(0),
-                    // The face contact, if it touches, on the face's plane kept here.
+                    // The face contact, if it touches, on the face's plane kept here (across a
+                    // flat face's seams the query's triangle may be another of it: what is booked,
+                    // the distance, the normal and the patch, is the same).
                     (true, t) => match face_contact_on(&cl.plane, t, ms.cert_patch[i], p, ri) {
                         Some(c) if tag.face2 == NO_FACE => {
                             out[0] = c;
