@@ -22,8 +22,9 @@
 //! has moved less than D − r it touches nothing and costs one distance test (the cheap reject).
 //! The list is sorted by each triangle's lower bound; only its head nearer than r + the distance
 //! moved is queried. The contacts are the same as the grid query's, bit for bit (the query does
-//! not depend on the order or the superset of its candidates), so the results do not depend on s. A list longer than [`MESH_LIST`] falls back to
-//! the grid's cell for that ball until it is rebuilt.
+//! not depend on the order or the superset of its candidates), so the results do not depend on s.
+//! A list longer than [`MESH_LIST`] falls back to the grid's cell for that ball until it is
+//! rebuilt.
 //!
 //! **Certified answers** (most steps of most balls near the wall). When the query's answer is no
 //! contact, or one or two face contacts (one per patch: a corner), [`WallMesh::certify`] gives a
