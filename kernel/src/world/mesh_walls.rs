@@ -291,7 +291,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let i = busy_list[k] as usize;
                 let p = b.position.get(i) - x_jar;
                 let ri = b.radius[i];
-                let act = w.active[i];
+                // The open slots as the bytes of one word (0: none open).
+                let open_slots = u64::from_le_bytes(w.active[i].map(u8::from));
                 // The certified answer (module doc), while the centre is within ρ of where it
                 // was given: about the mesh near there, it holds whatever the list.
                 let (d, cl) = (p - ms.cert_at.centre(i), &ms.cert[i]);
@@ -302,7 +303,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 let fast = ms.cert_fast[i];
                 if certified && fast != NO_SLOT {
                     if let Some(c) = face_contact_on(&cl.plane, NO_FACE, 0, p, ri) {
-                        if u64::from_le_bytes(act.map(u8::from)) == 1u64 << (8 * fast) {
+                        if open_slots == 1u64 << (8 * fast) {
                             let delta = ri - c.distance;
                             if !(delta < ri) {
                                 return Err(StepError::Escaped { ball: i, step: step_no });
@@ -335,22 +336,21 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 };
                 let found = match answer {
                     Some(found) => found,
-                    None => match query_ball(mesh, ms, i, p, ri, skin, stale, act != [false; SLOTS], &mut out) {
+                    None => match query_ball(mesh, ms, i, p, ri, skin, stale, open_slots != 0, &mut out) {
                         Some(found) => found,
                         None => continue,
                     },
                 };
-                if found == 0 && act == [false; SLOTS] {
+                if found == 0 && open_slots == 0 {
                     continue;
                 }
                 // The common case: one contact, kept in the slot that holds its key, no other
                 // slot open (what the general path below does then, without its searches).
                 if found == 1 {
                     let (c, k) = (&out[0], out[0].history_key(carry));
-                    // The open slots as the bytes of one word: exactly one open, slot s.
-                    let bytes = u64::from_le_bytes(act.map(u8::from));
-                    let s = (bytes.trailing_zeros() / 8) as usize;
-                    if bytes.is_power_of_two() && ms.key[i][s] == k {
+                    // Exactly one slot open, slot s.
+                    let s = (open_slots.trailing_zeros() / 8) as usize;
+                    if open_slots.is_power_of_two() && ms.key[i][s] == k {
                         let delta = ri - c.distance;
                         if !(delta < ri) {
                             return Err(StepError::Escaped { ball: i, step: step_no });

@@ -75,7 +75,7 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     wall_scratch: [ScratchX4; N],
     /// The sliding work of the open wall contacts' laws this step, four per chunk as
     /// `wall_scratch` (the ledger pass adds it to their collisions).
-    wall_slip: [[f64; 4]; N],
+    wall_slip: [[f64; crate::law::lanes::LANES]; N],
     /// Overlap and normal of the open wall contacts of this step (the wall tests' output).
     wall_delta: [[f64; WALL_SLOTS]; N],
     wall_normal: [[Vec3; WALL_SLOTS]; N],
@@ -143,7 +143,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             pair_blocks: [ball_ball::PairBlock::new(), ball_ball::PairBlock::new()],
             wall_open: [[0; WALL_SLOTS]; N],
             wall_scratch: [ScratchX4::default(); N],
-            wall_slip: [[0.0; 4]; N],
+            wall_slip: [[0.0; crate::law::lanes::LANES]; N],
             wall_delta: [[0.0; WALL_SLOTS]; N],
             wall_normal: [[Vec3::ZERO; WALL_SLOTS]; N],
             n_wall_open: 0,
