@@ -23,6 +23,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
+mod netns;
+
 use criterion::{Criterion, SamplingMode, Throughput, criterion_group};
 use futures::StreamExt;
 use millstone_bridge::runtime::{self, Options};
@@ -288,19 +290,7 @@ criterion_group!(benches, parts, killed_subscriber, bench);
 
 fn main() {
     // DDS only inside a private network namespace.
-    if std::env::var_os("MILLSTONE_IN_NETNS").is_none() {
-        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/interop/run_in_netns.sh");
-        let status = std::process::Command::new("unshare")
-            .arg("-n")
-            .arg("bash")
-            .arg(script)
-            .arg(std::env::current_exe().unwrap())
-            .args(std::env::args_os().skip(1))
-            .env("MILLSTONE_IN_NETNS", "1")
-            .status()
-            .expect("unshare -n (run the bench as root)");
-        std::process::exit(status.code().unwrap_or(1));
-    }
+    netns::enter();
     if std::env::var_os(LISTENER_ENV).is_some() {
         listener_main();
     }

@@ -180,6 +180,8 @@ pub struct Engine {
     latest: Option<DissipationWindow>,
     /// Steps since the last statistics reset, at the latest sample.
     base_step: u64,
+    /// Wall time spent in the window samples and the settle reset [s].
+    sample_time_s: f64,
 }
 
 /// The number of balls a configuration asks for (`ball_count`, or Table 4's rule for
@@ -215,7 +217,7 @@ impl Engine {
         let settle_steps = (s.settle_s / s.dt_s).round() as u64;
         let mut ring = WindowRing::new(cfg.dissipation.samples_per_window);
         ring.push(Sample::of(&mut world));
-        Ok(Engine { world, settle_steps, sample_every: cfg.sample_every_steps(), ring, latest: None, base_step: 0 })
+        Ok(Engine { world, settle_steps, sample_every: cfg.sample_every_steps(), ring, latest: None, base_step: 0, sample_time_s: 0.0 })
     }
 
     /// Sets the rpm setpoint at this step boundary (the kernel's ramp takes it from here).
@@ -229,20 +231,30 @@ impl Engine {
         self.world.step()?;
         let step = self.world.step_count();
         if self.settle_steps > 0 && step == self.settle_steps {
+            let t = std::time::Instant::now();
             self.world.reset_statistics();
             self.ring.clear();
             self.ring.push(Sample::of(&mut self.world));
             self.base_step = step;
             self.latest = None;
+            self.sample_time_s += t.elapsed().as_secs_f64();
             return Ok(None);
         }
         if (step - self.base_step).is_multiple_of(self.sample_every) {
+            let t = std::time::Instant::now();
             self.ring.push(Sample::of(&mut self.world));
             let (rpm, set) = self.rpm();
             self.latest = self.ring.window(rpm, set);
+            self.sample_time_s += t.elapsed().as_secs_f64();
             return Ok(self.latest);
         }
         Ok(None)
+    }
+
+    /// Wall time spent so far in the window samples and the settle reset [s] (timed around
+    /// each, not per step).
+    pub fn sample_time_s(&self) -> f64 {
+        self.sample_time_s
     }
 
     /// The latest completed dissipation window.

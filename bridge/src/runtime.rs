@@ -21,6 +21,7 @@ use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
 use millstone_msgs::shm::{BallFrame, RpmAck};
+use serde::Serialize;
 use serde_json::json;
 
 use crate::cmdlog::{End, Entry, LogWriter, Source};
@@ -305,6 +306,30 @@ struct Counts {
     frames: u64,
 }
 
+/// Where the kernel thread's wall time goes [s], measured with a clock read at each tick
+/// boundary (every [`TICK_STEPS`] steps) and around each rarer item, never per step; written to
+/// `results.json` (`kernel_thread_time_s`).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct KernelTime {
+    /// The steps of the ticks ([`Engine::step`]: `World::step` and the window samples), less the
+    /// shared-memory items written between them.
+    pub stepping: f64,
+    /// Of `stepping`: the dissipation-window samples and the settle reset ([`Engine::sample_time_s`]).
+    pub window_samples: f64,
+    /// Ball frames, jar states and dissipation windows written to shared memory.
+    pub shm_frames: f64,
+    /// Commands taken and applied (ROS channel, iceoryx2 rpm server, dead-node clean-up).
+    pub commands: f64,
+    /// Items handed to the ROS thread, snapshots included.
+    pub ros_handoff: f64,
+    /// Of `ros_handoff`: the `balls` snapshots (positions, radii).
+    pub balls_snapshot: f64,
+    /// Of `ros_handoff`: the `ball_states` snapshots (positions, velocities, spins, radii).
+    pub ball_states_snapshot: f64,
+    /// Pacing (its sleeps with `--realtime`), the once-a-second lag check, the status line.
+    pub pacing: f64,
+}
+
 /// The kernel thread's state: the engine, its ports, and the schedules of a run.
 struct KernelLoop {
     ctx: KernelContext,
@@ -325,6 +350,7 @@ struct KernelLoop {
     /// `step_end` of the last dissipation window handed to ROS (each window goes once).
     last_window_end: u64,
     failure: Option<String>,
+    time: KernelTime,
 }
 
 impl KernelLoop {
@@ -351,12 +377,15 @@ impl KernelLoop {
             drive_prev: (0.0, 0.0),
             last_window_end: 0,
             failure: None,
+            time: KernelTime::default(),
             ctx,
         })
     }
 
     fn run(mut self) -> Result<Outcome, BridgeError> {
         self.announce();
+        // The start of the last tick's steps, and what its shared-memory items took.
+        let (mut tick_start, mut tick_shm): (Option<Instant>, f64) = (None, 0.0);
         loop {
             // Stop first: a command applied now would change the state (its setpoint) with
             // no step after it, which a replay could not reproduce.
@@ -364,14 +393,31 @@ impl KernelLoop {
                 break;
             }
             let now = Instant::now();
+            if let Some(tick_start) = tick_start {
+                self.time.stepping += now.duration_since(tick_start).as_secs_f64() - tick_shm;
+            }
             self.take_commands(now);
+            let t1 = Instant::now();
+            self.time.commands += t1.duration_since(now).as_secs_f64();
             self.publish_due(now);
+            let t2 = Instant::now();
+            self.time.ros_handoff += t2.duration_since(t1).as_secs_f64();
             self.pace_and_report(now);
-            if let Err(err) = self.run_tick() {
+            let t3 = Instant::now();
+            self.time.pacing += t3.duration_since(t2).as_secs_f64();
+            tick_start = Some(t3);
+            let shm_before = self.time.shm_frames;
+            let tick = self.run_tick();
+            tick_shm = self.time.shm_frames - shm_before;
+            if let Err(err) = tick {
                 self.failure = Some(err);
                 break;
             }
         }
+        if let Some(tick_start) = tick_start {
+            self.time.stepping += tick_start.elapsed().as_secs_f64() - tick_shm;
+        }
+        self.time.window_samples = self.e.sample_time_s();
         self.finish()
     }
 
@@ -472,10 +518,16 @@ impl KernelLoop {
             self.send(item);
         }
         if self.schedule.balls.take(now) {
-            self.send(RosOut::Balls(snapshot(&self.e, false)));
+            let t = Instant::now();
+            let s = snapshot(&self.e, false);
+            self.time.balls_snapshot += t.elapsed().as_secs_f64();
+            self.send(RosOut::Balls(s));
         }
         if self.schedule.ball_states.take(now) {
-            self.send(RosOut::BallStates(snapshot(&self.e, true)));
+            let t = Instant::now();
+            let s = snapshot(&self.e, true);
+            self.time.ball_states_snapshot += t.elapsed().as_secs_f64();
+            self.send(RosOut::BallStates(s));
         }
         if self.schedule.dissipation.take(now)
             && let Some(w) = self.e.latest_window()
@@ -571,9 +623,12 @@ impl KernelLoop {
             let step = self.e.world.step_count();
             if let Some(s) = self.shm.as_mut() {
                 if let Some(w) = window {
+                    let t = Instant::now();
                     s.publish_dissipation(w);
+                    self.time.shm_frames += t.elapsed().as_secs_f64();
                 }
                 if step.is_multiple_of(k) {
+                    let t = Instant::now();
                     s.publish_frame(|f: &mut BallFrame| self.e.write_frame(f));
                     let wall = self.start.elapsed().as_secs_f64();
                     let mut j = self.e.jar_state();
@@ -582,6 +637,7 @@ impl KernelLoop {
                     j.lag_s = self.pace.lag_s;
                     s.publish_jar(j);
                     self.counts.frames += 1;
+                    self.time.shm_frames += t.elapsed().as_secs_f64();
                 }
             }
             if step >= self.duration_steps {
@@ -625,6 +681,7 @@ impl KernelLoop {
             "time_s": e.world.time(),
             "wall_s": wall,
             "kernel_thread_cpu_s": kernel_cpu_s,
+            "kernel_thread_time_s": self.time,
             "real_time_factor": Pace::rtf_total(wall, e.world.time()),
             "realtime": cfg.run.realtime,
             "max_lag_s": self.pace.max_lag_s,
