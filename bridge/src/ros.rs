@@ -2,8 +2,9 @@
 //!
 //! The kernel thread hands it small [`RosOut`] items through a bounded channel (never
 //! blocking: when the ROS side falls behind, the kernel drops the item and counts it); this
-//! thread turns them into messages and publishes them, so serialising and sending never
-//! costs the kernel a step. Commands (`cmd/rpm`, the `rpm` parameter) go the other way as
+//! thread takes them every [`HANDOFF_POLL`] (so a hand-off never wakes it: no system call on
+//! the kernel thread), turns them into messages and publishes them, so serialising and sending
+//! never costs the kernel a step. Commands (`cmd/rpm`, the `rpm` parameter) go the other way as
 //! [`Command`]s, applied by the kernel at its next tick boundary.
 //!
 //! Names, as rclcpp resolves them (see [`crate::rosargs`]): the node is the configured
@@ -262,6 +263,10 @@ impl<'a> Topics<'a> {
             .collect()
     }
 }
+
+/// How often the ROS thread takes the kernel's hand-offs [wall s]: a fifth of the period of the
+/// fastest default rate (`/clock`, 50 Hz), so an item waits at most 4 ms for its message.
+const HANDOFF_POLL: Duration = Duration::from_millis(4);
 
 /// How long a bridge with `publish_clock` unset listens for another node's `/clock`
 /// before it publishes its own [wall s]. DDS discovery on one host takes a fraction of it.
@@ -637,8 +642,18 @@ pub fn run(
         clock,
     };
     smol::block_on(ex.run(async {
-        while let Ok(item) = out.recv().await {
-            out_ctx.publish(&mut node, item);
+        // Polled, never awaited: a receiver blocked on the channel would make each of the
+        // kernel's hand-offs wake this thread (a futex call, and on a busy machine this thread
+        // taking the kernel's core), so the kernel thread only ever pushes into the queue.
+        loop {
+            loop {
+                match out.try_recv() {
+                    Ok(item) => out_ctx.publish(&mut node, item),
+                    Err(async_channel::TryRecvError::Empty) => break,
+                    Err(async_channel::TryRecvError::Closed) => return,
+                }
+            }
+            smol::Timer::after(HANDOFF_POLL).await;
         }
     }));
     node.stop_spinner();
