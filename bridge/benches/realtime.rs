@@ -10,12 +10,13 @@
 //!
 //! The pairs alternate which runs first. Both end in the same state (asserted: the same
 //! `state_hash()`), and every topic must have reached the rclpy node in every bridge run. It
-//! prints each pair, the medians of both real-time factors and of their ratio, and where the
-//! bridge's kernel thread spent its time (`results.json` → `kernel_thread_time_s`) in µs per
-//! step. Everything runs inside a private network namespace (DDS never sees the host network).
+//! prints each pair, the medians of both real-time factors and of their ratio, the same ratio
+//! per second of the stepping thread's CPU time (what the bridge adds to that thread's work,
+//! whatever share of a core the machine's load leaves it), and where the bridge's kernel
+//! thread spent its time (`results.json` → `kernel_thread_time_s`) in µs per step. Everything runs inside a private network namespace (DDS never sees the host network).
 //!
 //! ```text
-//! cargo bench -p millstone-bridge --bench realtime          # MILLSTONE_BENCH_PAIRS=7 by default
+//! cargo bench -p millstone-bridge --bench realtime          # MILLSTONE_BENCH_PAIRS=9 by default
 //! ```
 
 mod netns;
@@ -34,7 +35,7 @@ use millstone_bridge::runtime::{self, Options};
 /// Simulated time of each run [s] (about 2 s of wall time at real time).
 const SIM_S: f64 = 2.0;
 /// Pairs of runs unless `MILLSTONE_BENCH_PAIRS` says otherwise.
-const PAIRS: usize = 7;
+const PAIRS: usize = 9;
 /// The topics the bridge publishes in every run (`/rosout` and `/parameter_events` only on events).
 const EVERY_RUN: [&str; 10] = [
     "/clock",
@@ -126,18 +127,33 @@ fn config(dir: &Path) -> (PathBuf, BridgeConfig) {
     (path, cfg)
 }
 
-/// The kernel alone: real-time factor and final state hash.
-fn kernel_run(cfg: &BridgeConfig) -> (f64, u64) {
+/// CPU time of the calling thread [s].
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec we own.
+    assert_eq!(unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) }, 0);
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// A run's simulated time per wall second and per second of its thread's CPU time.
+#[derive(Clone, Copy)]
+struct Rtf {
+    wall: f64,
+    cpu: f64,
+}
+
+/// The kernel alone: real-time factors and final state hash.
+fn kernel_run(cfg: &BridgeConfig) -> (Rtf, u64) {
     let cfg = cfg.clone();
     on_big_stack("kernel", move || {
         let mut e = Engine::new(&cfg).unwrap();
         let steps = (cfg.run.duration_s / cfg.scenario.dt_s).round() as u64;
-        let t = Instant::now();
+        let (t, cpu) = (Instant::now(), thread_cpu_s());
         for _ in 0..steps {
             e.world.step().unwrap();
         }
-        let wall = t.elapsed().as_secs_f64();
-        (e.world.time() / wall, e.world.state_hash())
+        let (wall, cpu) = (t.elapsed().as_secs_f64(), thread_cpu_s() - cpu);
+        (Rtf { wall: e.world.time() / wall, cpu: e.world.time() / cpu }, e.world.state_hash())
     })
 }
 
@@ -167,7 +183,7 @@ fn main() {
         "reference charge, {SIM_S} s simulated per run ({} steps), {pairs} interleaved pairs, rclpy peer on every topic",
         (SIM_S / cfg.scenario.dt_s).round()
     );
-    let (mut rtf_k, mut rtf_b, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut rtf_k, mut rtf_b, mut ratio, mut cpu_ratio) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut items: Vec<Vec<f64>> = vec![Vec::new(); ITEMS.len() + 1];
     for i in 0..pairs {
         let before = peer.counts();
@@ -185,43 +201,52 @@ fn main() {
         }
         let hash = u64::from_str_radix(b["state_hash"].as_str().unwrap().trim_start_matches("0x"), 16).unwrap();
         assert_eq!(hash, k.1, "pair {i}: the bridge's final state differs from the kernel's");
-        let steps = b["steps"].as_f64().unwrap();
+        let (k, steps, wall) = (k.0, b["steps"].as_f64().unwrap(), b["wall_s"].as_f64().unwrap());
         let t = &b["kernel_thread_time_s"];
         let us = |key: &str| t[key].as_f64().unwrap() / steps * 1e6;
         for (j, key) in ITEMS.iter().enumerate() {
             items[j].push(us(key));
         }
-        let wall_us = b["wall_s"].as_f64().unwrap() / steps * 1e6;
-        items[ITEMS.len()].push(wall_us);
-        let rb = b["real_time_factor"].as_f64().unwrap();
+        items[ITEMS.len()].push(wall / steps * 1e6);
+        let rb = Rtf { wall: b["real_time_factor"].as_f64().unwrap(), cpu: b["time_s"].as_f64().unwrap() / b["kernel_thread_cpu_s"].as_f64().unwrap() };
         eprintln!(
-            "pair {i} ({} first): kernel {:.3}, bridge {rb:.3}, bridge/kernel {:.3}; kernel thread {wall_us:.4} µs/step, \
-             of it stepping {:.4}, beyond it {:.4}; its CPU {:.0} % of its wall time; ROS items dropped {}, peer received {}",
+            "pair {i} ({} first): real-time factor kernel {:.3}, bridge {:.3}, bridge/kernel {:.3}; per CPU second \
+             {:.3}, {:.3}, {:.3}; bridge's kernel thread {:.4} µs/step, beyond stepping {:.4}, on a CPU {:.0} % of the \
+             time; ROS items dropped {}, the peer received {}",
             if i % 2 == 0 { "kernel" } else { "bridge" },
-            k.0,
-            rb / k.0,
-            us("stepping"),
-            wall_us - us("stepping"),
-            100.0 * b["kernel_thread_cpu_s"].as_f64().unwrap() / b["wall_s"].as_f64().unwrap(),
+            k.wall,
+            rb.wall,
+            rb.wall / k.wall,
+            k.cpu,
+            rb.cpu,
+            rb.cpu / k.cpu,
+            wall / steps * 1e6,
+            (wall / steps * 1e6) - us("stepping"),
+            100.0 * b["kernel_thread_cpu_s"].as_f64().unwrap() / wall,
             b["ros"]["dropped_by_kernel"],
             EVERY_RUN.iter().map(|t| after[t].as_u64().unwrap() - before[t].as_u64().unwrap()).sum::<u64>()
         );
-        rtf_k.push(k.0);
-        rtf_b.push(rb);
-        ratio.push(rb / k.0);
+        rtf_k.push(k.wall);
+        rtf_b.push(rb.wall);
+        ratio.push(rb.wall / k.wall);
+        cpu_ratio.push(rb.cpu / k.cpu);
     }
     let (mk, mb, mr) = (median(rtf_k), median(rtf_b), median(ratio.clone()));
     println!("real-time factor, medians of {pairs} interleaved pairs: kernel {mk:.3}, bridge {mb:.3}");
-    println!("bridge / kernel: median {mr:.3} ({:+.1} %), pairs {:.3?}", (mr - 1.0) * 100.0, {
-        ratio.sort_by(f64::total_cmp);
-        ratio
-    });
-    println!("bridge kernel thread, µs per step (medians):");
+    ratio.sort_by(f64::total_cmp);
+    println!("bridge / kernel: median {mr:.3} ({:+.1} %), pairs {ratio:.3?}", (mr - 1.0) * 100.0);
+    let mc = median(cpu_ratio.clone());
+    cpu_ratio.sort_by(f64::total_cmp);
+    println!(
+        "bridge / kernel per second of the stepping thread's CPU time: median {mc:.3} ({:+.1} %), pairs {cpu_ratio:.3?}",
+        (mc - 1.0) * 100.0
+    );
+    println!("bridge's kernel thread, µs per step (medians):");
     let med: Vec<f64> = items.into_iter().map(median).collect();
-    println!("  {:<22} {:>8.4}", "wall time", med[ITEMS.len()]);
+    println!("  {:<26} {:>8.4}", "wall time", med[ITEMS.len()]);
     for (j, key) in ITEMS.iter().enumerate() {
-        let indent = if matches!(*key, "window_samples" | "balls_snapshot" | "ball_states_snapshot") { "    " } else { "  " };
-        println!("{indent}{key:<w$} {:>8.4}", med[j], w = 26 - indent.len() - 2);
+        let (indent, w) = if matches!(*key, "window_samples" | "balls_snapshot" | "ball_states_snapshot") { ("    ", 24) } else { ("  ", 26) };
+        println!("{indent}{key:<w$} {:>8.4}", med[j]);
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -588,6 +588,22 @@ pub struct RosSetup {
     pub scenario: String,
 }
 
+/// Nice value of the ROS thread and of the threads it starts (RustDDS's, smol's): on a core
+/// shared with the kernel thread (nice 0), the scheduler gives them about a tenth of it
+/// (weights 110 : 1024), more than they use (about 2 % of a core for the reference charge at
+/// the default rates), so they wait for the kernel rather than it for them.
+pub const ROS_NICE: i32 = 10;
+
+/// Lowers this thread's priority to [`ROS_NICE`] (threads it starts inherit it). Raising a nice
+/// value needs no privilege; if it fails anyway, the bridge says so and runs on.
+fn yield_to_the_kernel() {
+    // SAFETY: gettid and setpriority take and return plain integers.
+    let r = unsafe { libc::setpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t, ROS_NICE) };
+    if r != 0 {
+        eprintln!("millstone-bridge: cannot lower the ROS thread's priority: {}", std::io::Error::last_os_error());
+    }
+}
+
 /// Runs the ROS side until `out` is closed. Reports node creation on `ready` first.
 pub fn run(
     setup: RosSetup,
@@ -596,6 +612,7 @@ pub fn run(
     stats: Arc<RosStats>,
     ready: mpsc::Sender<Result<String, String>>,
 ) {
+    yield_to_the_kernel();
     let logger: SharedLogger = Arc::new(Mutex::new(None));
     let ros = match open_node(&setup.cfg, setup.balls, &setup.scenario, &commands, &stats, &logger) {
         Ok(x) => x,
