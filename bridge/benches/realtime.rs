@@ -16,7 +16,7 @@
 //! thread spent its time (`results.json` → `kernel_thread_time_s`) in µs per step. Everything runs inside a private network namespace (DDS never sees the host network).
 //!
 //! ```text
-//! cargo bench -p millstone-bridge --bench realtime          # MILLSTONE_BENCH_PAIRS=9 by default
+//! cargo bench -p millstone-bridge --bench realtime          # MILLSTONE_BENCH_PAIRS=15 by default
 //! ```
 
 mod netns;
@@ -35,7 +35,7 @@ use millstone_bridge::runtime::{self, Options};
 /// Simulated time of each run [s] (about 2 s of wall time at real time).
 const SIM_S: f64 = 2.0;
 /// Pairs of runs unless `MILLSTONE_BENCH_PAIRS` says otherwise.
-const PAIRS: usize = 9;
+const PAIRS: usize = 15;
 /// The topics the bridge publishes in every run (`/rosout` and `/parameter_events` only on events).
 const EVERY_RUN: [&str; 10] = [
     "/clock",

@@ -590,7 +590,7 @@ pub struct RosSetup {
 
 /// Nice value of the ROS thread and of the threads it starts (RustDDS's, smol's): on a core
 /// shared with the kernel thread (nice 0), the scheduler gives them about a tenth of it
-/// (weights 110 : 1024), more than they use (about 2 % of a core for the reference charge at
+/// (weights 110 : 1024), more than they use (about 1 % of a core for the reference charge at
 /// the default rates), so they wait for the kernel rather than it for them.
 pub const ROS_NICE: i32 = 10;
 
