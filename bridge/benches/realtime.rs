@@ -208,6 +208,16 @@ fn main() {
             items[j].push(us(key));
         }
         items[ITEMS.len()].push(wall / steps * 1e6);
+        // The items cover the kernel thread's wall time (announce and the stop's first lines
+        // aside), and none is counted twice.
+        let accounted: f64 = ["stepping", "shm_frames", "commands", "ros_handoff", "pacing"]
+            .iter()
+            .map(|key| t[key].as_f64().unwrap())
+            .sum();
+        assert!(
+            (0.97 * wall..=wall).contains(&accounted),
+            "pair {i}: the kernel thread's items add up to {accounted} s of its {wall} s: {t}"
+        );
         let rb = Rtf { wall: b["real_time_factor"].as_f64().unwrap(), cpu: b["time_s"].as_f64().unwrap() / b["kernel_thread_cpu_s"].as_f64().unwrap() };
         eprintln!(
             "pair {i} ({} first): real-time factor kernel {:.3}, bridge {:.3}, bridge/kernel {:.3}; per CPU second \

@@ -360,6 +360,7 @@ pub(crate) mod tests {
                 assert!(w.p_dissipated_w >= 0.0 && w.p_normal_damping_w >= 0.0);
                 assert!(w.granular_temperature_m2_s2 >= 0.0);
             }
+            assert!(e.sample_time_s() > 0.0, "the samples are timed");
             let last = windows.last().unwrap();
             assert_eq!(last.step_end - last.step_start, 4 * every);
             assert_eq!(e.latest_window(), Some(*last));
