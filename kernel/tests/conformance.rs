@@ -445,3 +445,77 @@ fn wall_distances_in_lanes_match_scalar() {
     }
     assert_eq!(checked, 2 * 4000 * 4 * 3);
 }
+
+/// The liquid bridge (`WorldConfig::bridge`: viscous and capillary, forming at h_f and breaking
+/// at d_r) with the paper's contact law, over seeded random ball–wall and ball–ball impacts from
+/// outside the film until the bridge breaks: action = −reaction (a pair's total momentum is
+/// kept), every channel ≥ 0 (the bridge's in the cohesion channel), and the ledger of each
+/// impact closes to < 1e-3 of its energy.
+#[test]
+fn liquid_bridge_dissipates_and_the_ledger_closes_per_collision() {
+    use millstone_kernel::law::LiquidBridge;
+    use millstone_kernel::{BallInit, World};
+    let bridge = LiquidBridge::viscous(0.01, 2e-5, 3e-4, 1e-6).with_capillary(0.05, 0.3, 1e-10);
+    let cfg = WorldConfig { bridge, ..plate(9.5e-7, 0.0) };
+    let laws = cfg.laws_with(COEFFS, DynLaw::paper).unwrap();
+    let mut rng = SplitMix64(0xb41d_6e);
+    let mut worst = 0.0f64;
+    for case in 0..12 {
+        let speed = 0.05 + 2.95 * rng.next_f64();
+        let angle = 80.0f64 * rng.next_f64();
+        let spin = 300.0 * rng.next_signed();
+        let (vt, vn) = (speed * angle.to_radians().sin(), speed * angle.to_radians().cos());
+        let gap0 = 1.5 * bridge.film_thickness_m;
+        for pair in [false, true] {
+            let mut w = Box::new(World::<4, 16, DynLaw>::new(cfg, laws).unwrap());
+            if pair {
+                for s in [1.0, -1.0] {
+                    w.add_ball(BallInit {
+                        position: Vec3::new(0.0, 0.0, 0.05 - s * (R + 0.5 * gap0)),
+                        velocity: Vec3::new(0.5 * vt * s, 0.0, 0.5 * vn * s),
+                        angular_velocity: Vec3::new(0.0, spin * s, 0.0),
+                        radius: R,
+                    })
+                    .unwrap();
+                }
+            } else {
+                w.add_ball(BallInit {
+                    position: Vec3::new(0.0, 0.0, R + gap0),
+                    velocity: Vec3::new(vt, 0.0, -vn),
+                    angular_velocity: Vec3::new(0.0, spin, 0.0),
+                    radius: R,
+                })
+                .unwrap();
+            }
+            let momentum = |w: &World<4, 16, DynLaw>| (0..w.balls().len).map(|i| w.balls().velocity.get(i) * mass(R)).fold(Vec3::ZERO, |a, b| a + b);
+            let p0 = momentum(&w);
+            let e0 = w.ledger().now.total();
+            let mut formed = false;
+            for _ in 0..(0.05 / cfg.dt) as u64 {
+                w.step().unwrap();
+                let (pairs, walls) = w.bridge_count();
+                let now = if pair { pairs } else { walls };
+                formed |= now > 0;
+                if formed && now == 0 {
+                    break;
+                }
+                if pair {
+                    assert!((momentum(&w) - p0).norm() <= 1e-12 * p0.norm().max(1e-9), "case {case}: momentum not kept");
+                }
+            }
+            assert!(formed, "case {case}: no bridge formed");
+            let l = w.ledger();
+            let c = if pair { l.total.ball_ball } else { l.total.ball_wall };
+            let what = if pair { "ball-ball" } else { "ball-wall" };
+            let tol = -1e-9 * e0;
+            for (ch, v) in [("normal damping", c.normal_damping), ("tangential damping", c.tangential_damping), ("sliding", c.sliding), ("rolling", c.rolling), ("cohesion", c.cohesion)] {
+                assert!(v >= tol, "bridge {what} case {case} ({speed:.3} m/s, {angle:.1}°): {ch} = {v:e} J");
+            }
+            assert!(c.cohesion > 0.0, "bridge {what} case {case}: no bridge energy");
+            let residual = l.residual() / e0;
+            assert!(residual.abs() < 1e-3, "bridge {what} case {case} ({speed:.3} m/s, {angle:.1}°): ledger residual {residual:.2e}");
+            worst = worst.max(residual.abs());
+        }
+    }
+    println!("liquid bridge: 24 impacts, channels ≥ 0, worst ledger residual {worst:.2e} of the impact energy");
+}

@@ -319,6 +319,9 @@ impl Scenario {
         self.conventions(file)?;
         if let Some(m) = &self.model {
             m.validate().map_err(|(key, msg)| invalid(file, &key, "", &msg))?;
+            if m.bridge.is_some() && self.jar.mesh_file.is_some() {
+                return Err(invalid(file, "model.bridge", "", "no [model.bridge] with jar.mesh_file: liquid bridges act on the analytic walls only"));
+            }
         }
         let r = &self.run;
         check(file, "run.max_rpm", r.max_rpm, r.max_rpm > 0.0, "finite and > 0")?;
@@ -503,6 +506,7 @@ impl Scenario {
             limits: StepLimits::default(),
             grid_every: self.output.grid_every_steps,
             drag: self.model.as_ref().map(|m| m.drag()).unwrap_or_default(),
+            bridge: self.model.as_ref().map(|m| m.bridge()).unwrap_or_default(),
         }
     }
 

@@ -39,9 +39,16 @@ fn command_writes_report_plots_and_the_extended_model() {
     assert_eq!(r["cause"], "restitution_velocity");
     assert!(r["evidence"].as_str().unwrap().len() > 20);
     assert!(r["extended"]["parameters"]["dissipative_constant_s"].as_f64().unwrap() > 0.0);
-    let gain = r["gain"].as_f64().unwrap();
+    // The former figure, under its own name; the gain on the excess over the noise with its interval.
+    let rmse_gain = r["rmse_gain"].as_f64().unwrap();
     let expected = 1.0 - r["extended"]["heldout_rmse_m"].as_f64().unwrap() / r["baseline"]["heldout_rmse_m"].as_f64().unwrap();
-    assert!((gain - expected).abs() < 1e-12);
+    assert!((rmse_gain - expected).abs() < 1e-12);
+    let gain = r["gain"].as_f64().unwrap();
+    let interval: Vec<f64> = r["gain_interval"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert!(interval[0] <= gain && gain <= interval[1] && r["gain_sigma"].as_f64().unwrap() > 0.0, "gain {gain} {interval:?}");
+    assert!(gain > rmse_gain, "the excess gain {gain} against the RMSE ratio {rmse_gain}");
+    assert!(r["gain_all_runs"].as_f64().unwrap() > 0.5);
+    assert_eq!(r["extended"]["runs"].as_array().unwrap().len(), 3);
     let cands = r["candidates"].as_array().unwrap();
     assert_eq!(cands.len(), 6);
     for c in cands {

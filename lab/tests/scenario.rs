@@ -145,3 +145,42 @@ fn absent_conventions_keep_the_fingerprint() {
     let s = Scenario::parse(GOOD, Path::new("good.toml")).unwrap();
     assert!(!s.to_toml().contains("conventions") && !s.to_toml().contains("ball_wall"));
 }
+
+/// `[model.bridge]`: liquid bridges in the mill. A scenario with one parses into the world's
+/// bridge, the mill runs with it (bridges form between balls and with the walls), a bad value is
+/// refused naming its key, and a mesh wall with bridges is refused naming both keys.
+#[test]
+fn liquid_bridges_in_the_mill() {
+    use millstone_kernel::law::DynLaw;
+    use millstone_kernel::World;
+    let bridge = "[model.bridge]\nviscosity_pa_s = 0.05\nfilm_thickness_m = 1e-4\nrupture_distance_m = 5e-4\nmin_gap_m = 5e-5\n";
+    let text = format!("{GOOD}{bridge}");
+    let s = Scenario::parse(&text, Path::new("wet.toml")).unwrap();
+    let cfg = s.world_config();
+    assert!(cfg.bridge.is_on() && cfg.bridge.rupture_distance_m == 5e-4, "{:?}", cfg.bridge);
+    let c = s.coefficient_values(Path::new("wet.toml")).unwrap();
+    let laws = s.model.as_ref().unwrap().laws(&cfg, c).unwrap();
+    let mut w = Box::new(World::<64, 1024, DynLaw>::new(cfg, laws).unwrap());
+    w.fill(24, 0.010, 3).unwrap();
+    w.set_rpm(600.0).unwrap();
+    let mut most = (0, 0);
+    for _ in 0..40 {
+        w.run(1000).unwrap();
+        let (p, b) = w.bridge_count();
+        most = (most.0.max(p), most.1.max(b));
+    }
+    println!("bridges at most: {} ball pairs, {} ball–wall", most.0, most.1);
+    assert!(most.0 > 0 && most.1 > 0, "{most:?}");
+    assert!(w.ledger().total.ball_wall.cohesion > 0.0);
+    let e = err(&format!("{GOOD}{}", bridge.replace("min_gap_m = 5e-5", "min_gap_m = 0.0")));
+    assert!(e.contains("bad.toml") && e.contains("model.bridge.min_gap_m"), "{e}");
+    let e = err(&format!("{GOOD}{}", bridge.replace("rupture_distance_m = 5e-4", "rupture_distance_m = 5e-5")));
+    assert!(e.contains("model.bridge.rupture_distance_m"), "{e}");
+    // The mesh file must exist (the path is resolved when the scenario is parsed).
+    let dir = std::env::temp_dir().join(format!("millstone-scenario-bridge-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("jar.stl"), b"solid jar\nendsolid jar\n").unwrap();
+    let meshed = format!("{}{bridge}", GOOD.replace("[balls]", "[jar]\nstraight_length_m = 0.03108\nend_radius_m = 0.02\ndepth_m = 0.05\namplitude_m = 0.017\nramp_rad_s2 = 500.0\nmesh_file = \"jar.stl\"\n[balls]"));
+    let e = Scenario::parse(&meshed, &dir.join("wet.toml")).err().expect("a mesh wall with bridges must be refused").to_string();
+    assert!(e.contains("wet.toml") && e.contains("model.bridge") && e.contains("mesh_file"), "{e}");
+}

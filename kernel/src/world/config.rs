@@ -2,7 +2,7 @@
 
 use crate::error::ConfigError;
 use crate::jar::{Stadium, WallShape};
-use crate::law::{HertzMindlin, Laws};
+use crate::law::{HertzMindlin, Laws, LiquidBridge};
 use crate::material::{effective_youngs, Coefficients, InteractionProps, Material};
 use crate::math::{Vec3, PI};
 use crate::timestep::{hertz_time, rayleigh_time, StepLimits};
@@ -36,6 +36,8 @@ pub struct WorldConfig {
     pub grid_every: u32,
     /// Air drag on the balls (none by default).
     pub drag: Drag,
+    /// Liquid bridges between balls and walls and between balls (none by default).
+    pub bridge: LiquidBridge,
 }
 
 /// Drag of the air on a ball, relative to the air, which moves with the jar:
@@ -74,6 +76,7 @@ impl Default for WorldConfig {
             limits: StepLimits::default(),
             grid_every: 100,
             drag: Drag::default(),
+            bridge: LiquidBridge::OFF,
         }
     }
 }
@@ -191,6 +194,7 @@ impl WorldConfig {
                 return Err(ConfigError::Invalid { what: "world", key, value: v, expected: "finite and >= 0" });
             }
         }
+        self.bridge.validate()?;
         self.jar.validate()?;
         self.ball.validate("ball")?;
         pos("ball.density_kg_m3", self.ball.density_kg_m3)?;

@@ -221,6 +221,10 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 expected: "0: set the mesh before adding balls",
             });
         }
+        if self.cfg.bridge.is_on() {
+            // The bridge stage measures gaps to the analytic walls only.
+            return Err(ConfigError::Invalid { what: "mesh", key: "bridge", value: self.cfg.bridge.viscosity_pa_s, expected: "no liquid bridge: bridges act on the analytic walls only" });
+        }
         self.mesh = MeshWalls::new();
         self.mesh.wall = Some(mesh);
         self.mesh.carry = carry;

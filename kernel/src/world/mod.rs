@@ -8,6 +8,7 @@
 
 mod ball_ball;
 mod ball_wall;
+mod bridges;
 mod collision_log;
 pub mod config;
 mod integrate;
@@ -85,6 +86,8 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     mesh: mesh_walls::MeshWalls<N>,
     /// Drag force on each ball this step [N] (only when drag is on).
     drag_force: Axes<N>,
+    /// Liquid bridges (only when `cfg.bridge` is on).
+    bridges: bridges::Bridges<N, C>,
     /// Mid-step velocities ½(v_before + v_after) of the last kick, for the ledger.
     mid_velocity: Axes<N>,
     mid_angular_velocity: Axes<N>,
@@ -150,6 +153,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             walls: WallTable::new(),
             mesh: mesh_walls::MeshWalls::new(),
             drag_force: Axes::ZERO,
+            bridges: bridges::Bridges::new(),
             mid_velocity: Axes::ZERO,
             mid_angular_velocity: Axes::ZERO,
             wall_spring_prev: Vec3::ZERO,

@@ -116,6 +116,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             }
         }
 
+        // Liquid bridges, when the world has them.
+        if self.cfg.bridge.is_on() {
+            self.bridges.visit(v, self.balls.len)?;
+        }
+
         // Ledger, statistics.
         self.ledger.step.visit(v);
         self.ledger.total.visit(v);

@@ -19,7 +19,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     /// 4. **match contact history** — history is carried by the list entries and the wall
     ///    slots; merged across rebuilds;
     /// 5. **contact laws + ledger** — every overlapping pair and wall: forces, torques, stored
-    ///    energy, slip and spring terms; contacts that separated end their collision;
+    ///    energy, slip and spring terms; contacts that separated end their collision; body
+    ///    forces: air drag and liquid bridges ([`crate::law::LiquidBridge`], across gaps too);
     /// 6. **kick** — v += F/m dt, ω += τ/I dt, with gravity;
     /// 7. **counters** — dissipation at mid-step velocities, jar work, drive power and torque,
     ///    grid samples, time.
@@ -124,6 +125,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             timer.enter(Stage::BodyForces);
             self.apply_drag(u);
         }
+        // Liquid bridges across the gaps (and contacts) of balls and walls.
+        if self.cfg.bridge.is_on() {
+            timer.enter(Stage::BodyForces);
+            self.bridge_forces(step_no)?;
+        }
 
         // 6. kick (gravity included)
         timer.enter(Stage::Kick);
@@ -140,6 +146,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         // 7. counters: dissipation at mid-step velocities, jar work, drive
         timer.enter(Stage::Ledger);
         self.ledger_pass(&mut flows, u);
+        if self.cfg.bridge.is_on() {
+            self.book_bridges(&mut flows, u);
+        }
         timer.enter(Stage::Counters);
         flows.jar_work += ((self.wall_spring_prev + wall_spring) * 0.5 + wall_damp).dot(jar_step);
         self.wall_spring_prev = wall_spring;

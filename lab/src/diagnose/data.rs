@@ -11,13 +11,16 @@
 //!   before the ball touches anything, is the same under every model of the vocabulary but air
 //!   drag (gravity and the declared initial state); the offset τ of each run is fitted on it as
 //!   a nuisance (t_true = t_data − τ) and applied when it is significant (> [`OFFSET_SIGMAS`]
-//!   σ_τ and at least [`OFFSET_MIN_S`]) and the shifted first flight is consistent with the
-//!   noise (an effect that shapes the flight is not an offset).
+//!   σ_τ and at least [`OFFSET_MIN_S`]), the shifted first flight is consistent with the noise
+//!   and its acceleration is gravity's (an effect that shapes the flight is not an offset).
 //! - `gaps`: stretches with no frame longer than [`GAP_FRAMES`] frame intervals; reported as
 //!   limiting (the model is not constrained inside them).
 //! - `noise_varies`: the local noise (as [`stats::estimate_noise`]) of the quarters of a run
 //!   differs by more than a factor [`NOISE_RATIO`] and beyond its sampling error; reported as
-//!   limiting (the test uses the pooled σ).
+//!   limiting (the test uses the run's σ).
+//! - `noise_change`: one run's noise differs from the other runs' (pooled) by more than a factor
+//!   [`NOISE_RATIO`] and by more than [`NOISE_SIGMAS`] standard errors of ln σ²; named per run,
+//!   and every run is then weighted by its own noise (fits, tests, selection, gain).
 
 use super::error::DiagnoseError;
 use super::experiment::Experiment;
@@ -35,11 +38,13 @@ pub const OFFSET_MIN_S: f64 = 2e-4;
 pub const OFFSET_RANGE_S: f64 = 0.02;
 pub const GAP_FRAMES: f64 = 10.0;
 pub const NOISE_RATIO: f64 = 1.5;
+/// Standard errors of ln σ² by which a change of the noise must stand out.
+pub const NOISE_SIGMAS: f64 = 5.0;
 
 /// One problem of the data (report.json `data_issues`).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize)]
 pub struct DataIssue {
-    /// "outliers" | "time_offset" | "gaps" | "noise_varies".
+    /// "outliers" | "time_offset" | "gaps" | "noise_varies" | "noise_change".
     pub kind: &'static str,
     pub run: u64,
     /// Frames by their index within the run (0-based, in time order).
@@ -55,6 +60,11 @@ pub struct DataIssue {
     /// Gaps: [start, end] of each [s].
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub spans_s: Vec<[f64; 2]>,
+    /// Noise change across runs: this run's σ [m] and the other runs' pooled σ [m].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sigma_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub others_sigma_m: Option<f64>,
     pub detail: String,
     /// What was done about it.
     pub handling: String,
@@ -91,10 +101,8 @@ pub fn check(exp: &Experiment, exp_file: &Path, meas: &Measured, dt: f64) -> Res
                 ),
                 points: bad.iter().map(|&i| (run.t[i], run.pos[i])).collect(),
                 frames: bad.clone(),
-                value_s: None,
-                uncertainty_s: None,
-                spans_s: vec![],
                 handling: "dropped from the noise estimate, the fits and the tests (hard-rejection robust loss)".into(),
+                ..DataIssue::default()
             });
         }
         let keep: Vec<usize> = (0..run.t.len()).filter(|i| !bad.contains(i)).collect();
@@ -119,12 +127,8 @@ pub fn check(exp: &Experiment, exp_file: &Path, meas: &Measured, dt: f64) -> Res
             issues.push(DataIssue {
                 kind: "time_offset",
                 run: run.id,
-                frames: vec![],
-                lines: vec![],
                 value_s: Some(o.tau),
                 uncertainty_s: Some(o.sigma),
-                spans_s: vec![],
-                points: vec![],
                 detail: format!(
                     "the data's clock is {:+.3} ± {:.3} ms off the release (fitted on the first {} frames of flight: χ²/ν {:.2} at the fitted offset, {:.1} without)",
                     1e3 * o.tau,
@@ -138,6 +142,7 @@ pub fn check(exp: &Experiment, exp_file: &Path, meas: &Measured, dt: f64) -> Res
                 } else {
                     "not applied: the shifted first flight still misses the noise, so the flight's shape, not the clock, differs".into()
                 },
+                ..DataIssue::default()
             });
         }
     }
@@ -149,6 +154,7 @@ pub fn check(exp: &Experiment, exp_file: &Path, meas: &Measured, dt: f64) -> Res
             issues.push(n);
         }
     }
+    issues.extend(noise_change(&runs));
     Ok(Checked { meas: Measured { file: meas.file.clone(), runs }, issues })
 }
 
@@ -265,11 +271,39 @@ fn time_offset(
         return Ok(None);
     }
     let model = |t: f64| if t <= 0.0 { spec.position_m } else { ballistic(t) };
+    // The leading terms of a drag on the flight, fitted with the offset (profiled out): a fall's
+    // (t − τ)³ along gravity and, from a thrown start, (t − τ)² along the initial velocity. A
+    // shift of the clock by τ ≈ 0.2 ms mimics a weak drag's t³ within the noise of a short first
+    // flight (the 2 × 2 correlation of t and t³ on [0, T] is 0.92); with them in the model a
+    // drag is not taken for an offset, and an offset on top of a drag is still found.
+    let gn = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt().max(1e-300);
+    let v0 = spec.velocity_m_s;
+    let v0n = (v0[0] * v0[0] + v0[1] * v0[1] + v0[2] * v0[2]).sqrt();
     let chi2 = |tau: f64| -> f64 {
-        (0..n).map(|i| {
-            let p = model(run.t[i] - tau);
-            (0..3).map(|c| (run.pos[i][c] - p[c]).powi(2)).sum::<f64>()
-        }).sum::<f64>() / (sigma * sigma)
+        // Residuals and the drag terms' basis at each frame; k by 2 × 2 least squares.
+        let mut r = Vec::with_capacity(n);
+        let mut e3 = Vec::with_capacity(n);
+        let mut e2 = Vec::with_capacity(n);
+        for i in 0..n {
+            let u = run.t[i] - tau;
+            let p = model(u);
+            r.push(std::array::from_fn::<f64, 3, _>(|c| run.pos[i][c] - p[c]));
+            let u = u.max(0.0);
+            e3.push(std::array::from_fn::<f64, 3, _>(|c| u * u * u * g[c] / gn));
+            e2.push(std::array::from_fn::<f64, 3, _>(|c| if v0n > 0.0 { u * u * v0[c] / v0n } else { 0.0 }));
+        }
+        let dot = |a: &[[f64; 3]], b: &[[f64; 3]]| a.iter().zip(b).map(|(x, y)| x[0] * y[0] + x[1] * y[1] + x[2] * y[2]).sum::<f64>();
+        let (a33, a22, a23) = (dot(&e3, &e3), dot(&e2, &e2), dot(&e3, &e2));
+        let (b3, b2) = (dot(&e3, &r), dot(&e2, &r));
+        let det = a33 * a22 - a23 * a23;
+        let (k3, k2) = if a22 > 0.0 && det > 1e-12 * a33 * a22 {
+            ((b3 * a22 - b2 * a23) / det, (b2 * a33 - b3 * a23) / det)
+        } else if a33 > 0.0 {
+            (b3 / a33, 0.0)
+        } else {
+            (0.0, 0.0)
+        };
+        (0..n).map(|i| (0..3).map(|c| (r[i][c] - k3 * e3[i][c] - k2 * e2[i][c]).powi(2)).sum::<f64>()).sum::<f64>() / (sigma * sigma)
     };
     // Scan, then golden section around the best.
     let steps = 200;
@@ -289,26 +323,18 @@ fn time_offset(
         if chi2(x1) < chi2(x2) { b = x2 } else { a = x1 }
     }
     let tau = 0.5 * (a + b);
-    // σ_τ from the curvature: Σ |dp/dt|² / σ² per unit τ².
-    let info: f64 = (0..n)
-        .map(|i| {
-            let t = run.t[i] - tau;
-            if t <= 0.0 {
-                0.0
-            } else {
-                (0..3).map(|c| (spec.velocity_m_s[c] + g[c] * t).powi(2)).sum::<f64>()
-            }
-        })
-        .sum::<f64>()
-        / (sigma * sigma);
-    let sig_tau = if info > 0.0 { 1.0 / info.sqrt() } else { f64::INFINITY };
+    // σ_τ from the curvature of the profiled χ² (in units of σ²): σ_τ² = 2 / χ²''.
+    let dh = 2e-5;
+    let curvature = (chi2(tau + dh) - 2.0 * chi2(tau) + chi2(tau - dh)) / (dh * dh);
+    let sig_tau = if curvature > 0.0 { (2.0 / curvature).sqrt() } else { f64::INFINITY };
     let nu = (3 * n) as f64;
     let (chi2_at, chi2_zero) = (chi2(tau) / nu, chi2(0.0) / nu);
     if !(tau.abs() > OFFSET_SIGMAS * sig_tau && tau.abs() >= OFFSET_MIN_S) {
         return Ok(None);
     }
-    // Consistent with the noise once shifted (within 4 standard deviations of χ²/ν = 1): else the
-    // flight's shape differs (air drag, a wrong gravity), which is physics, not the clock.
+    // Consistent with the noise once shifted (within 4 standard deviations of χ²/ν = 1; the drag
+    // terms fitted): else the flight's shape differs (a wrong gravity), which is physics, not the
+    // clock.
     if chi2_at > 1.0 + 4.0 * (2.0 / nu).sqrt() + 0.1 {
         return Ok(None);
     }
@@ -331,10 +357,7 @@ fn gaps(run: &RunFrames) -> Option<DataIssue> {
     Some(DataIssue {
         kind: "gaps",
         run: run.id,
-        frames: vec![],
-        lines: vec![],
         value_s: Some(missing),
-        uncertainty_s: None,
         detail: format!(
             "{} stretch(es) without frames longer than {GAP_FRAMES} frame intervals ({:.1} ms), {:.3} s in all",
             spans.len(),
@@ -342,8 +365,8 @@ fn gaps(run: &RunFrames) -> Option<DataIssue> {
             missing
         ),
         spans_s: spans,
-        points: vec![],
         handling: "reported as limiting: the model is not constrained inside the gaps (a difference there cannot be seen)".into(),
+        ..DataIssue::default()
     })
 }
 
@@ -374,12 +397,6 @@ fn noise_varies(run: &RunFrames) -> Option<DataIssue> {
     Some(DataIssue {
         kind: "noise_varies",
         run: run.id,
-        frames: vec![],
-        lines: vec![],
-        value_s: None,
-        uncertainty_s: None,
-        spans_s: vec![],
-        points: vec![],
         detail: format!(
             "the tracking noise changes along the run: σ = {:.3} mm in {:.2}–{:.2} s against {:.3} mm in {:.2}–{:.2} s (ratio {ratio:.2}, {z:.1} σ)",
             1e3 * s[imax].0,
@@ -389,6 +406,43 @@ fn noise_varies(run: &RunFrames) -> Option<DataIssue> {
             s[imin].2,
             s[imin].3
         ),
-        handling: "reported as limiting: the tests use the noise pooled over every run".into(),
+        handling: "reported as limiting: the tests judge the run by one σ (pooled, or the run's own when the runs are weighted)".into(),
+        ..DataIssue::default()
     })
+}
+
+/// The runs whose noise differs from the other runs': run k's σ_k against the σ of the others
+/// pooled, by more than a factor [`NOISE_RATIO`] either way and by more than [`NOISE_SIGMAS`]
+/// standard errors (ln(σ_k²/σ_o²) has variance 2/ν_k + 2/ν_o).
+fn noise_change(runs: &[RunFrames]) -> Vec<DataIssue> {
+    if runs.len() < 2 {
+        return vec![];
+    }
+    let mut out = vec![];
+    for (k, run) in runs.iter().enumerate() {
+        let own = stats::estimate_noise(std::slice::from_ref(run));
+        let others: Vec<RunFrames> = runs.iter().enumerate().filter(|(j, _)| *j != k).map(|(_, r)| r.clone()).collect();
+        let rest = stats::estimate_noise(&others);
+        let ratio = own.sigma_m / rest.sigma_m;
+        let z = (ratio * ratio).ln() / (2.0 / own.dof.max(1.0) + 2.0 / rest.dof.max(1.0)).sqrt();
+        if !(ratio.is_finite() && (ratio > NOISE_RATIO || ratio < 1.0 / NOISE_RATIO) && z.abs() > NOISE_SIGMAS) {
+            continue;
+        }
+        out.push(DataIssue {
+            kind: "noise_change",
+            run: run.id,
+            sigma_m: Some(own.sigma_m),
+            others_sigma_m: Some(rest.sigma_m),
+            detail: format!(
+                "the tracking noise of run {} differs from the other runs': σ = {:.3} mm against {:.3} mm pooled over the others (ratio {ratio:.2}, {:.1} σ)",
+                run.id,
+                1e3 * own.sigma_m,
+                1e3 * rest.sigma_m,
+                z.abs()
+            ),
+            handling: "every run is weighted by its own noise (its σ) in the fits, the tests, the selection and the gain".into(),
+            ..DataIssue::default()
+        });
+    }
+    out
 }

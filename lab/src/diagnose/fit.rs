@@ -16,13 +16,18 @@ use std::path::Path;
 use std::time::Instant;
 
 /// Everything the fits need, shared by the workers.
+#[derive(Clone)]
 pub(crate) struct Context<'a> {
     pub exp: &'a Experiment,
     pub exp_file: &'a Path,
     pub meas: &'a Measured,
     pub settings: SimSettings,
-    /// σ_tot [m] that residuals are divided by.
+    /// σ_tot = √(σ² + σ_num²) [m] of the pooled noise.
     pub sigma_total: f64,
+    /// σ_tot [m] each run's residuals are divided by (the experiment's run order): its own
+    /// noise when the runs are weighted ([`super::stats::NoiseEstimate::runs_weighted`]), else
+    /// `sigma_total` for every run.
+    pub sigma_run: Vec<f64>,
     pub fit_runs: Vec<usize>,
     pub heldout_runs: Vec<usize>,
     /// Residuals of frames up to this time only [s] (the fits' continuation in the horizon).
@@ -55,7 +60,7 @@ impl Context<'_> {
             let mut r = Vec::with_capacity(3 * n);
             for (m, s) in run.pos[..n].iter().zip(&sim) {
                 for a in 0..3 {
-                    r.push((m[a] - s[a]) / self.sigma_total);
+                    r.push((m[a] - s[a]) / self.sigma_run[k]);
                 }
             }
             Ok(r)
@@ -84,6 +89,31 @@ impl Context<'_> {
     pub fn n_frames(&self, runs: &[usize]) -> usize {
         runs.iter().map(|&k| self.meas.runs[k].t.len()).sum()
     }
+
+    /// The measured-minus-simulated centres [m] of the fit runs (frames up to `t_limit`), one
+    /// vector per fit run, from the normalised residual vector of [`Self::residuals`].
+    pub fn unnormalised(&self, r: &[f64]) -> Vec<Vec<[f64; 3]>> {
+        let mut out = vec![];
+        let mut at = 0;
+        for &k in &self.fit_runs {
+            let n = self.meas.runs[k].t.partition_point(|&t| t <= self.t_limit);
+            let s = self.sigma_run[k];
+            out.push((0..n).map(|i| std::array::from_fn(|a| r.get(at + 3 * i + a).copied().unwrap_or(0.0) * s)).collect());
+            at += 3 * n;
+        }
+        out
+    }
+
+    /// The factor σ_tot / σ_tot,k that puts run k's residuals on the pooled noise (1 unless the
+    /// runs are weighted): what the selection and the gain compare.
+    pub fn weight(&self, k: usize) -> f64 {
+        self.sigma_total / self.sigma_run[k]
+    }
+
+    /// Σ_k Σ |r|² / σ_k² of residuals of `runs` (one vector per run, in metres).
+    pub fn chi2_of(&self, runs: &[usize], res: &[Vec<[f64; 3]>]) -> f64 {
+        runs.iter().zip(res).map(|(&k, r)| sse(r) / self.sigma_run[k].powi(2)).sum()
+    }
 }
 
 /// One candidate's fit.
@@ -104,6 +134,9 @@ pub(crate) struct Fitted {
     pub tau: f64,
     pub fit_chi2: f64,
     pub fit_sse: f64,
+    /// Measured minus simulated centre of every fit-run frame at the parameters' step, one vector
+    /// per fit run.
+    pub fit_res: Vec<Vec<[f64; 3]>>,
     pub heldout_sse: f64,
     /// Measured minus simulated centre of every held-out frame, one vector per held-out run.
     pub heldout_res: Vec<Vec<[f64; 3]>>,
@@ -119,6 +152,10 @@ pub(crate) struct Fitted {
     pub stages: Stages,
     pub wall_time_s: f64,
     pub status: String,
+    /// The form of the cause this fit is (its name; "" for a cause of one form).
+    pub form: &'static str,
+    /// Every form fitted for the cause, when it has several.
+    pub forms: Vec<super::report::FormReport>,
 }
 
 impl Fitted {
@@ -170,40 +207,18 @@ pub(crate) fn merge_stages(a: &Stages, b: &Stages) -> Stages {
     out
 }
 
-/// Fits one candidate on the fit runs, in the form `form` (the extension's variant; its values
-/// are ignored). `from` is the fitted `misfit`: every extension also starts from its
-/// coefficients, so a candidate that nests `misfit` starts no worse than it.
-pub(crate) fn fit_candidate(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>) -> Result<Result<Fitted, Skipped>, DiagnoseError> {
-    let t0 = Instant::now();
-    let mut excluded: Vec<Param> = vec![];
-    let mut evaluations = 0;
-    let mut stages = Stages::new();
-    loop {
-        let f = fit_form(ctx, cause, form, from, &excluded)?;
-        let Ok(mut f) = f else { return Ok(f) };
-        evaluations += f.evaluations;
-        stages = merge_stages(&stages, &f.stages);
-        // A candidate with several extension parameters (air drag: quadratic and linear) takes
-        // the simpler form when some of them are indistinguishable from zero and others are not:
-        // those are held at 0 and the rest refitted.
-        let exts = extension_params_of(&form);
-        let zero: Vec<Param> = f
-            .params
-            .iter()
-            .zip(&f.sigma)
-            .filter(|(p, s)| exts.contains(p) && !(f.model.get(**p).abs() > super::select::ZERO_SIGMAS * **s))
-            .map(|(p, _)| *p)
-            .collect();
-        let live = f.params.iter().filter(|p| exts.contains(p) && !zero.contains(p)).count();
-        if exts.len() > 1 && !zero.is_empty() && live > 0 {
-            excluded.extend(zero);
-            continue;
-        }
-        f.evaluations = evaluations;
-        f.stages = stages;
-        f.wall_time_s = t0.elapsed().as_secs_f64();
-        return Ok(Ok(f));
-    }
+/// Fits one form of a candidate on the fit runs: `form` is the extension's variant (its values
+/// are ignored) and `excluded` the extension parameters the form holds at 0 (air drag's linear
+/// form holds C_d, its quadratic form μ). `from` is the fitted `misfit`: every extension also
+/// starts from its coefficients, so a candidate that nests `misfit` starts no worse than it.
+pub(crate) fn fit_candidate(
+    ctx: &Context,
+    cause: Cause,
+    form: Extension,
+    excluded: &[Param],
+    from: Option<&Fitted>,
+) -> Result<Result<Fitted, Skipped>, DiagnoseError> {
+    fit_form(ctx, cause, form, from, excluded)
 }
 
 /// One fit of [`fit_candidate`], with the extension parameters `excluded` held at 0.
@@ -289,7 +304,7 @@ fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>,
         }
     };
     let mut kept = vec![];
-    let mut fixed: Vec<(Param, f64, &'static str)> = excluded.iter().map(|&p| (p, 0.0, "indistinguishable from zero (the simpler form)")).collect();
+    let mut fixed: Vec<(Param, f64, &'static str)> = excluded.iter().map(|&p| (p, 0.0, "not part of this form")).collect();
     for &p in &params {
         let v = start.get(p);
         let (lo, hi) = p.bounds();
@@ -393,7 +408,7 @@ fn finish(
     // steps' residuals on the fit's own grid. The refit moves along weakly determined directions
     // (a linear against a quadratic drag) that a linearised estimate of a single step barely
     // sees; the grid phases are what the refit alone misses (coverage). The larger is used.
-    let half = Context { settings: SimSettings { dt: 0.5 * ctx.settings.dt, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
+    let half = Context { settings: SimSettings { dt: 0.5 * ctx.settings.dt, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..ctx.clone() };
     let (scale, lower, upper) = box_of(&kept);
     let half_opt = lm::LmOptions { max_iterations: 6, ..lm::LmOptions::default() };
     // Its first evaluation, at the fit's θ, is the unshifted grid of the dt/2 level.
@@ -418,8 +433,9 @@ fn finish(
         .map(|((g, (a, b)), l)| g.max(2.0 * (a - b).abs()).max(2.0 * l.abs()))
         .collect();
     // The fit runs at the solution are the fit's last residuals; only the held-out runs are simulated.
-    let fit_sse = fit.chi2 * ctx.sigma_total.powi(2);
-    let held = Context { fit_runs: vec![], heldout_runs: ctx.heldout_runs.clone(), ..*ctx };
+    let fit_res = ctx.unnormalised(&fit.residuals);
+    let fit_sse = fit_res.iter().map(|r| sse(r)).sum();
+    let held = Context { fit_runs: vec![], heldout_runs: ctx.heldout_runs.clone(), ..ctx.clone() };
     let (_, heldout_res) = fit_and_heldout(&held, &model)?;
     let heldout_sse = heldout_res.iter().map(|r| sse(r)).sum();
     n.add("heldout", 1);
@@ -436,6 +452,7 @@ fn finish(
         tau,
         fit_chi2: fit.chi2,
         fit_sse,
+        fit_res,
         heldout_sse,
         heldout_res,
         dt_s: ctx.settings.dt,
@@ -446,6 +463,8 @@ fn finish(
         stages: std::mem::take(&mut n.by_stage),
         wall_time_s: 0.0,
         status: fit.status.to_string(),
+        form: "",
+        forms: vec![],
     })
 }
 
@@ -464,20 +483,21 @@ pub(crate) struct Level {
     pub var: Vec<f64>,
 }
 
-/// Σ|r|² of the fit runs and the held-out residuals of `model` at `ctx`'s step.
-fn fit_and_heldout(ctx: &Context, model: &ModelSpec) -> Result<(f64, Vec<Vec<[f64; 3]>>), DiagnoseError> {
+/// The residuals of `model` at `ctx`'s step on the fit runs and on the held-out runs, one
+/// vector per run.
+pub(crate) fn fit_and_heldout(ctx: &Context, model: &ModelSpec) -> Result<(Vec<Vec<[f64; 3]>>, Vec<Vec<[f64; 3]>>), DiagnoseError> {
     let all: Vec<usize> = ctx.fit_runs.iter().chain(&ctx.heldout_runs).copied().collect();
     let res = super::par_map(&all, ctx.threads, |&k| ctx.frames(model, k).map(|s| ctx.res(&s, k)));
-    let mut fit_sse = 0.0;
+    let mut fit = vec![];
     let mut held = vec![];
     for (i, r) in res.into_iter().enumerate() {
         if i < ctx.fit_runs.len() {
-            fit_sse += sse(&r?);
+            fit.push(r?);
         } else {
             held.push(r?);
         }
     }
-    Ok((fit_sse, held))
+    Ok((fit, held))
 }
 
 /// The Gauss–Newton minima of `fit` (at `model`) for the fit runs simulated on the
@@ -495,7 +515,7 @@ fn phase_level_with(ctx: &Context, model: &ModelSpec, fit: &lm::LmFit, dt: f64, 
         let r = if own {
             fit.residuals.clone()
         } else {
-            let c = Context { settings: SimSettings { dt: dt * (1.0 - f), ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
+            let c = Context { settings: SimSettings { dt: dt * (1.0 - f), ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..ctx.clone() };
             // Simulations counted in units of one at the fit's step.
             let stage = if dt == ctx.settings.dt { "phase_grids_dt" } else if dt == 0.5 * ctx.settings.dt { "phase_grids_dt2" } else { "refine_levels" };
             n.add(stage, (ctx.settings.dt / dt).round() as usize);
@@ -578,8 +598,15 @@ pub(crate) const REFINE_MIN_DT_S: f64 = 2.375e-7;
 /// at the step the trajectory criterion accepts (0.3 σ per frame) it shifts a parameter that
 /// thousands of frames determine by several of its statistical σ; σ_num ([`numerical_error`])
 /// measures it with the part that depends on where the touches fall between steps.
+///
+/// The refined model is accepted only if it makes no run worse ([`worse_runs`]: every fit and
+/// held-out run simulated at the finer step against the fit's own residuals at its step); else
+/// the fit stays as it was, at its step, and its status says which runs the refinement broke (a
+/// weakly determined parameter the linearisation moved to a bound: a sliding friction of 0 that
+/// lets an oblique ball slide for ever).
 pub(crate) fn refine(ctx: &Context, f: Fitted) -> Result<Fitted, DiagnoseError> {
     let t0 = Instant::now();
+    let original = f.clone();
     let mut f = f;
     let mut n = Counter::default();
     let (coarse_dt, coarse_model) = (f.dt_s, f.model);
@@ -600,12 +627,33 @@ pub(crate) fn refine(ctx: &Context, f: Fitted) -> Result<Fitted, DiagnoseError> 
     // The parameters at the finer step: the phase mean there, linearised from the fit.
     let dt = f.levels[at].dt;
     let theta: Vec<f64> = f.levels[at].mean.iter().zip(&f.params).map(|(v, p)| v.clamp(p.bounds().0, p.bounds().1)).collect();
-    let fine = Context { settings: SimSettings { dt, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), ..*ctx };
+    let fine = Context { settings: SimSettings { dt, ..ctx.settings }, fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), ..ctx.clone() };
     f.model = set_all(&coarse_model, &f.params, &theta);
-    let (fit_sse, heldout_res) = fit_and_heldout(&fine, &f.model)?;
+    let (fit_res, heldout_res) = fit_and_heldout(&fine, &f.model)?;
     n.add("refine_final", (coarse_dt / dt).round() as usize);
-    f.fit_sse = fit_sse;
-    f.fit_chi2 = fit_sse / ctx.sigma_total.powi(2);
+    let runs: Vec<usize> = ctx.fit_runs.iter().chain(&ctx.heldout_runs).copied().collect();
+    let before: Vec<&Vec<[f64; 3]>> = original.fit_res.iter().chain(&original.heldout_res).collect();
+    let after: Vec<&Vec<[f64; 3]>> = fit_res.iter().chain(&heldout_res).collect();
+    let worse = worse_runs(ctx, &runs, &before, &after);
+    if !worse.is_empty() {
+        let mut kept = original;
+        let which: Vec<String> = worse
+            .iter()
+            .map(|&(k, a, b)| format!("run {} (RMSE {:.3} mm → {:.3} mm)", ctx.exp.runs[k].id, 1e3 * a, 1e3 * b))
+            .collect();
+        kept.status = format!(
+            "{}; the refinement at dt = {dt:.3e} s was not accepted: it makes {} worse, so the parameters stay at {coarse_dt:.3e} s",
+            kept.status,
+            which.join(", ")
+        );
+        kept.evaluations += n.total;
+        kept.stages = merge_stages(&kept.stages, &n.by_stage);
+        kept.wall_time_s += t0.elapsed().as_secs_f64();
+        return Ok(kept);
+    }
+    f.fit_sse = fit_res.iter().map(|r| sse(r)).sum();
+    f.fit_chi2 = ctx.chi2_of(&ctx.fit_runs, &fit_res);
+    f.fit_res = fit_res;
     f.heldout_sse = heldout_res.iter().map(|r| sse(r)).sum();
     f.heldout_res = heldout_res;
     f.dt_s = dt;
@@ -619,14 +667,33 @@ pub(crate) fn refine(ctx: &Context, f: Fitted) -> Result<Fitted, DiagnoseError> 
     Ok(f)
 }
 
+/// How much worse a run may become and still not count as worse: its mean squared residual may
+/// grow by 1.96 standard errors of the paired difference (the tracking noise ε enters the
+/// difference of two predictions s_a, s_b as 2 (s_b − s_a)·ε) or by 1 % of its noise floor 3σ²,
+/// whichever is larger.
+pub(crate) const WORSE_FLOOR_FRACTION: f64 = 0.01;
+
+/// The runs of `runs` whose residuals `after` are worse than `before` ([`WORSE_FLOOR_FRACTION`]):
+/// (run, RMSE before, RMSE after) [m].
+pub(crate) fn worse_runs(ctx: &Context, runs: &[usize], before: &[&Vec<[f64; 3]>], after: &[&Vec<[f64; 3]>]) -> Vec<(usize, f64, f64)> {
+    let mut out = vec![];
+    for ((&k, a), b) in runs.iter().zip(before).zip(after) {
+        let n = a.len().min(b.len()).max(1) as f64;
+        let (sa, sb) = (sse(a), sse(b));
+        let sep2: f64 = a.iter().zip(b.iter()).map(|(p, q)| (0..3).map(|c| (p[c] - q[c]).powi(2)).sum::<f64>()).sum();
+        let sigma = ctx.sigma_run[k];
+        let se = 2.0 * sigma * sep2.sqrt() / n;
+        let grew = (sb - sa) / n;
+        if grew > (super::select::TIE_Z * se).max(WORSE_FLOOR_FRACTION * 3.0 * sigma * sigma) {
+            out.push((k, (sa / n).sqrt(), (sb / n).sqrt()));
+        }
+    }
+    out
+}
+
 /// Σ |r|² [m²].
 pub(crate) fn sse(r: &[[f64; 3]]) -> f64 {
     r.iter().map(|p| p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sum()
-}
-
-/// Squared distance per frame [m²].
-pub(crate) fn d2(r: &[Vec<[f64; 3]>]) -> Vec<Vec<f64>> {
-    r.iter().map(|v| v.iter().map(|p| p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).collect()).collect()
 }
 
 /// One series per run and axis, in units of `sigma`.
@@ -659,7 +726,7 @@ fn fit_from(ctx: &Context, start: &ModelSpec, params: &[Param], n: &mut Counter,
     let theta0: Vec<f64> = params.iter().map(|&p| start.get(p)).collect();
     let (scale, lower, upper) = box_of(params);
     let t_last = ctx.fit_runs.iter().map(|&k| ctx.meas.runs[k].t.last().copied().unwrap_or(0.0)).fold(0.0, f64::max);
-    let early = Context { t_limit: 0.4 * t_last, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..*ctx };
+    let early = Context { t_limit: 0.4 * t_last, fit_runs: ctx.fit_runs.clone(), heldout_runs: vec![], ..ctx.clone() };
     let pre_opt = lm::LmOptions { max_iterations: 8, ..lm::LmOptions::default() };
     let pre = lm::fit(|theta: &[f64]| early.residuals(&set_all(start, params, theta)), &theta0, &scale, &lower, &upper, &pre_opt)?;
     n.add(if stage.is_empty() { "lm_early" } else { stage }, pre.evaluations);

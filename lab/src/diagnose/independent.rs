@@ -338,45 +338,77 @@ pub struct JarPhysics {
     pub drag: Drag,
 }
 
-/// The ball's centre at `times` for one run of a jar experiment (2-D in x, y; z stays at its start).
-fn jar_positions(exp: &Experiment, p: &JarPhysics, k: usize, times: &[f64]) -> Vec<[f64; 3]> {
+/// What the planar code can add to its contact law (none by default).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WallExtras {
+    /// Energy an adhesive neck takes from each separation [J]: the ball leaves with
+    /// v_n² → v_n² − 2ΔE/m, or stays (as [`Contact::Adhesive`]).
+    pub adhesion_energy_j: f64,
+    /// A liquid bridge between ball and wall.
+    pub bridge: Option<Bridge>,
+}
+
+/// The independent code's liquid bridge: a normal viscous force F = 6π μ R² v_n / max(d, d_min)
+/// against the normal motion (v_n the approach speed, d the gap; in contact d = d_min) and a
+/// tangential one, 6π μ R (8/15 ln(R/d) + 0.9588) against the contact point's slip, from the step
+/// the gap falls to the film thickness h_f until it exceeds the rupture distance d_r (LIGGGHTS'
+/// `easo/capillary/viscous` with its capillary part off; Shi & McCarthy 2008, Eqs. 40, 41).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bridge {
+    pub viscosity_pa_s: f64,
+    pub film_thickness_m: f64,
+    pub rupture_distance_m: f64,
+    pub min_gap_m: f64,
+}
+
+/// The ball's centre at `times` for one run of a jar experiment (2-D in x, y; z stays at its
+/// start) or of a plate experiment (2-D in x, z; y stays: oblique throws and drops), with the
+/// contact law's extras. The plane: the jar's x–y plane (spin ω_z), or the plate's x–z plane (the
+/// spin in its x → z sense, −ω_y).
+fn planar_positions(exp: &Experiment, p: &JarPhysics, extras: &WallExtras, k: usize, times: &[f64]) -> Vec<[f64; 3]> {
     let b = Ball::of(exp);
     let jar = exp.stadium();
     let (half, re) = (0.5 * jar.straight_length_m, jar.end_radius_m);
     let run = &exp.runs[k];
+    let plate = exp.rig == super::experiment::Rig::Plate;
     let (bw, ww) = (&exp.ball, &exp.wall);
     let g_of = |e: f64, nu: f64| e / (2.0 * (1.0 + nu));
     let g_eff = 1.0 / ((2.0 - bw.poisson_ratio) / g_of(bw.youngs_modulus_pa, bw.poisson_ratio) + (2.0 - ww.poisson_ratio) / g_of(ww.youngs_modulus_pa, ww.poisson_ratio));
     let inertia = 0.4 * b.m * b.r * b.r;
     let k = b.k();
     let damp = 2.0 * (5.0f64 / 6.0).sqrt() * beta(p.restitution);
-    let grav = [exp.gravity_m_s2[0], exp.gravity_m_s2[1]];
-    let (mut x, mut v) = ([run.position_m[0], run.position_m[1]], [run.velocity_m_s[0], run.velocity_m_s[1]]);
-    let mut w = run.angular_velocity_rad_s[2];
+    // In-plane axes: (x, y) in the jar, (x, z) on the plate.
+    let second = if plate { 2 } else { 1 };
+    let grav = [exp.gravity_m_s2[0], exp.gravity_m_s2[second]];
+    let (mut x, mut v) = ([run.position_m[0], run.position_m[second]], [run.velocity_m_s[0], run.velocity_m_s[second]]);
+    let mut w = if plate { -run.angular_velocity_rad_s[1] } else { run.angular_velocity_rad_s[2] };
     let mut xi = 0.0f64; // tangential spring [m]
     let mut touching = false;
+    let mut bridged = false;
     let dt = 2e-7;
     let mut out = Vec::with_capacity(times.len());
     let mut t = 0.0;
     for &tf in times {
         while t < tf {
-            // Nearest wall: the straight walls for |x| ≤ L/2, the end circles beyond.
-            let (d, n) = if x[0].abs() <= half {
+            // Overlap and the unit normal towards the wall: the plate; in the jar the nearest
+            // wall, the straight walls for |x| ≤ L/2, the end circles beyond.
+            let (delta, n) = if plate {
+                (b.r - x[1], [0.0, -1.0])
+            } else if x[0].abs() <= half {
                 let s = if x[1] >= 0.0 { 1.0 } else { -1.0 };
-                (x[1].abs(), [0.0, s])
+                (x[1].abs() + b.r - re, [0.0, s])
             } else {
                 let c = [half * x[0].signum(), 0.0];
                 let rel = [x[0] - c[0], x[1] - c[1]];
                 let l = (rel[0] * rel[0] + rel[1] * rel[1]).sqrt().max(1e-300);
-                (l, [rel[0] / l, rel[1] / l])
+                (l + b.r - re, [rel[0] / l, rel[1] / l])
             };
-            let delta = d + b.r - re;
             let mut f = [0.0, 0.0];
             let mut torque = 0.0;
+            let vn = v[0] * n[0] + v[1] * n[1]; // > 0: into the wall
+            let tan = [-n[1], n[0]];
+            let vt = v[0] * tan[0] + v[1] * tan[1] + w * b.r; // contact point's slip along tan
             if delta > 0.0 {
-                let vn = v[0] * n[0] + v[1] * n[1]; // > 0: into the wall
-                let tan = [-n[1], n[0]];
-                let vt = v[0] * tan[0] + v[1] * tan[1] + w * b.r; // contact point's slip along tan
                 let f_el = k * delta.powf(1.5);
                 let fn_ = f_el + damp * (b.m * 2.0 * b.e_eff * (b.r * delta).sqrt()).sqrt() * vn;
                 if !touching {
@@ -397,7 +429,27 @@ fn jar_positions(exp: &Experiment, p: &JarPhysics, k: usize, times: &[f64]) -> V
                 let roll = p.rolling_friction * b.r * f_el;
                 torque -= roll * (w / 0.1).clamp(-1.0, 1.0);
             } else {
+                if touching && extras.adhesion_energy_j > 0.0 && vn < 0.0 {
+                    // The neck breaks as the contact opens: it takes ΔE of the normal motion.
+                    let out2 = vn * vn - 2.0 * extras.adhesion_energy_j / b.m;
+                    let vn_new = if out2 > 0.0 { -out2.sqrt() } else { 0.0 };
+                    for c in 0..2 {
+                        v[c] += (vn_new - vn) * n[c];
+                    }
+                }
                 touching = false;
+            }
+            if let Some(br) = extras.bridge {
+                let gap = -delta;
+                bridged = if bridged { gap <= br.rupture_distance_m } else { gap <= br.film_thickness_m };
+                if bridged {
+                    let d = gap.max(br.min_gap_m);
+                    let fv = 6.0 * PI * br.viscosity_pa_s * b.r * b.r * vn / d;
+                    let ft = -6.0 * PI * br.viscosity_pa_s * b.r * ((8.0 / 15.0) * (b.r / d).ln().max(0.0) + 0.9588) * vt;
+                    f[0] += -fv * n[0] + ft * tan[0];
+                    f[1] += -fv * n[1] + ft * tan[1];
+                    torque += b.r * ft;
+                }
             }
             let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
             let cd = p.drag.linear_kg_s + p.drag.quadratic_kg_m * speed;
@@ -408,26 +460,32 @@ fn jar_positions(exp: &Experiment, p: &JarPhysics, k: usize, times: &[f64]) -> V
             w += dt * torque / inertia;
             t += dt;
         }
-        out.push([x[0], x[1], run.position_m[2]]);
+        out.push(if plate { [x[0], run.position_m[1], x[1]] } else { [x[0], x[1], run.position_m[2]] });
     }
     out
 }
 
-/// Records every run of a jar experiment under `physics`, like [`record`].
-pub fn record_jar(exp: &Experiment, physics: &JarPhysics, cam: &Camera) -> Measured {
+/// Records every run of a jar or plate experiment under `physics` and `extras` with the planar
+/// code (symplectic Euler at 0.2 µs, continuous contact with friction and rolling), like [`record`].
+pub fn record_planar(exp: &Experiment, physics: &JarPhysics, extras: &WallExtras, cam: &Camera) -> Measured {
     let mut g = Gauss::new(cam.seed);
     let mut runs = vec![];
     for (k, run) in exp.runs.iter().enumerate() {
         let n = (run.duration_s / cam.frame_dt_s).floor() as usize;
         let kept: Vec<f64> =
             (0..=n).map(|i| i as f64 * cam.frame_dt_s).enumerate().filter(|(i, _)| *i == 0 || g.uniform() >= cam.drop_fraction).map(|(_, t)| t).collect();
-        let pos = jar_positions(exp, physics, k, &kept)
+        let pos = planar_positions(exp, physics, extras, k, &kept)
             .iter()
             .map(|p| [p[0] + cam.noise_m * g.next(), p[1] + cam.noise_m * g.next(), p[2] + cam.noise_m * g.next()])
             .collect();
         runs.push(RunFrames { id: run.id, lines: vec![0; kept.len()], t: kept, pos });
     }
-    Measured { file: PathBuf::from("<independent jar>"), runs }
+    Measured { file: PathBuf::from("<independent planar>"), runs }
+}
+
+/// Records every run of a jar experiment under `physics`, like [`record`].
+pub fn record_jar(exp: &Experiment, physics: &JarPhysics, cam: &Camera) -> Measured {
+    record_planar(exp, physics, &WallExtras::default(), cam)
 }
 
 #[cfg(test)]
@@ -503,12 +561,82 @@ mod tests {
         e.runs[0].position_m = [-half - l * th.cos(), l * th.sin(), 0.0];
         let p = JarPhysics { restitution: 0.3, sliding_friction: 5.0, rolling_friction: 0.0, drag: Drag::default() };
         let times: Vec<f64> = (0..4000).map(|i| i as f64 * 2.5e-4).collect();
-        let pos = jar_positions(&e, &p, 0, &times);
+        let pos = planar_positions(&e, &p, &WallExtras::default(), 0, &times);
         // Zero crossings of y (through the bottom).
         let cross: Vec<f64> = (1..pos.len()).filter(|&i| pos[i - 1][1] > 0.0 && pos[i][1] <= 0.0).map(|i| times[i]).collect();
         assert!(cross.len() >= 3, "{cross:?}");
         let period = (cross[cross.len() - 1] - cross[0]) / (cross.len() - 1) as f64;
         let want = std::f64::consts::TAU * (7.0 * l / (5.0 * 9.81)).sqrt();
         assert!((period / want - 1.0).abs() < 0.01, "period {period} vs {want}");
+    }
+
+    /// A ball set sliding on the plate without spin (μ_r = 0) ends rolling at 5/7 of its speed,
+    /// whatever μ_s (the solid sphere's I = 2/5 m R²).
+    #[test]
+    fn planar_plate_slide_ends_rolling_at_five_sevenths() {
+        let mut e = exp();
+        e.runs[0].position_m = [0.0, 0.0, e.radius() - 2e-6];
+        e.runs[0].velocity_m_s = [0.4, 0.0, 0.0];
+        for mu in [0.1, 0.5] {
+            let p = JarPhysics { restitution: 0.3, sliding_friction: mu, rolling_friction: 0.0, drag: Drag::default() };
+            let times: Vec<f64> = (0..400).map(|i| i as f64 * 1e-3).collect();
+            let pos = planar_positions(&e, &p, &WallExtras::default(), 0, &times);
+            let v_end = (pos[399][0] - pos[349][0]) / 0.05;
+            assert!((v_end / (0.4 * 5.0 / 7.0) - 1.0).abs() < 2e-3, "μ {mu}: rolls at {v_end} m/s, want {}", 0.4 * 5.0 / 7.0);
+        }
+    }
+
+    /// The planar code's adhesive separation against the 1-D RK4 code's (`Contact::Adhesive`):
+    /// the same rebound v_out² = (e v)² − 2ΔE/m of a normal impact, without gravity.
+    #[test]
+    fn planar_adhesion_matches_the_one_dimensional_code() {
+        let mut e = exp();
+        e.gravity_m_s2 = [0.0, 0.0, 0.0];
+        let b = Ball { g: 0.0, ..Ball::of(&e) };
+        let energy_j = 2e-5;
+        for v in [0.3, 1.0] {
+            e.runs[0].position_m = [0.0, 0.0, e.radius() + 1e-6];
+            e.runs[0].velocity_m_s = [0.0, 0.0, -v];
+            let p = JarPhysics { restitution: 0.5, sliding_friction: 0.3, rolling_friction: 0.0, drag: Drag::default() };
+            let x = WallExtras { adhesion_energy_j: energy_j, bridge: None };
+            let pos = planar_positions(&e, &p, &x, 0, &[0.004, 0.005]);
+            let v_out = (pos[1][2] - pos[0][2]) / 0.001;
+            let (want, _, _) = impact_of(&b, &Contact::Adhesive { restitution: 0.5, energy_j }, v);
+            println!("v {v}: planar {v_out:.5}, 1-D {want:.5}, law {:.5}", ((0.5 * v).powi(2) - 2.0 * energy_j / b.m).sqrt());
+            assert!((v_out / want - 1.0).abs() < 5e-3, "v {v}: {v_out} vs {want}");
+        }
+    }
+
+    /// Through the bridge's film before contact (no gravity) the approach speed follows
+    /// v(d) = v₀ − (6π μ R²/m) ln(h_f/d), to 1e-3 of its change.
+    #[test]
+    fn planar_bridge_approach_follows_the_log_law() {
+        let mut e = exp();
+        e.gravity_m_s2 = [0.0, 0.0, 0.0];
+        let r = e.radius();
+        let br = Bridge { viscosity_pa_s: 0.1, film_thickness_m: 2e-4, rupture_distance_m: 5e-4, min_gap_m: 1e-6 };
+        let v0 = 0.2;
+        e.runs[0].position_m = [0.0, 0.0, r + 3e-4];
+        e.runs[0].velocity_m_s = [0.0, 0.0, -v0];
+        let p = JarPhysics { restitution: 0.5, sliding_friction: 0.3, rolling_friction: 0.0, drag: Drag::default() };
+        let x = WallExtras { adhesion_energy_j: 0.0, bridge: Some(br) };
+        let c = 6.0 * PI * br.viscosity_pa_s * r * r / e.mass();
+        for gap in [1e-4, 3e-5] {
+            // The time to reach `gap` from the ODE's closed form, then the code's speed there.
+            let t_film = 1e-4 / v0;
+            let steps = 200_000;
+            let (mut d, mut t) = (br.film_thickness_m, t_film);
+            let h = (br.film_thickness_m - gap) / steps as f64;
+            for _ in 0..steps {
+                let vm = v0 - c * (br.film_thickness_m / (d - 0.5 * h)).ln();
+                t += h / vm;
+                d -= h;
+            }
+            let pos = planar_positions(&e, &p, &x, 0, &[t - 1e-7, t + 1e-7]);
+            let v = -(pos[1][2] - pos[0][2]) / 2e-7;
+            let want = v0 - c * (br.film_thickness_m / gap).ln();
+            println!("gap {gap}: {v:.6} m/s, law {want:.6} (change {:.5})", v0 - want);
+            assert!((v - want).abs() < 1e-3 * (v0 - want) + 1e-6, "gap {gap}: {v} vs {want}");
+        }
     }
 }

@@ -127,7 +127,7 @@ pub fn diagnose_files(experiment: &Path, measured: &Path, opts: &Options) -> Res
 /// A one-paragraph summary of a report.
 pub fn summary(r: &Report) -> String {
     let mut s = format!(
-        "{}: verdict {} ({}, excess {:.3} mm over the noise, tolerance {:.3} mm); cause {} (confidence {:.2}); baseline held-out RMSE {:.3} mm, extended {:.3} mm, gain {:.3}",
+        "{}: verdict {} ({}, excess {:.3} mm over the noise, tolerance {:.3} mm); cause {} (confidence {:.2}); baseline held-out RMSE {:.3} mm, extended {:.3} mm, gain {:.3} [{:.3}, {:.3}] on the excess over the noise (RMSE ratio {:.3})",
         r.experiment,
         r.verdict,
         format_p(r.baseline.test.p_value),
@@ -137,7 +137,10 @@ pub fn summary(r: &Report) -> String {
         r.confidence,
         1e3 * r.baseline.heldout_rmse_m,
         1e3 * r.extended.heldout_rmse_m,
-        r.gain
+        r.gain,
+        r.gain_interval[0],
+        r.gain_interval[1],
+        r.rmse_gain
     );
     for d in &r.data_issues {
         s.push_str(&format!("\n  data issue, run {}: {}: {}", d.run, d.kind, d.detail));
@@ -219,16 +222,22 @@ pub fn diagnose(exp: &Experiment, exp_file: &Path, raw: &Measured, opts: &Option
         say(format!("data issue, run {}: {}: {}", d.run, d.kind, d.detail));
     }
     let meas = &checked.meas;
-    let noise = noise_stage(meas)?;
+    let noise = noise_stage(meas, &checked.issues)?;
     say(format!("{} runs, {} frames, tracking noise σ = {:.3} mm", exp.runs.len(), meas.frames(), 1e3 * noise.sigma_m));
+    if noise.runs_weighted {
+        let each: Vec<String> = exp.runs.iter().zip(&noise.per_run_m).map(|(r, s)| format!("run {} {:.3} mm", r.id, 1e3 * s)).collect();
+        say(format!("the runs are weighted by their own noise: {}", each.join(", ")));
+    }
     let num = numerics_stage(exp, exp_file, meas, &noise, dt0, threads, &say)?;
     let (fit_runs, heldout_runs) = split(exp.runs.len());
+    let total = |s: f64| (s * s + num.error_m.powi(2)).sqrt();
     let ctx = Context {
         exp,
         exp_file,
         meas,
         settings: SimSettings::for_experiment(exp, num.dt),
-        sigma_total: (noise.sigma_m.powi(2) + num.error_m.powi(2)).sqrt(),
+        sigma_total: total(noise.sigma_m),
+        sigma_run: (0..exp.runs.len()).map(|k| total(noise.run_sigma(k))).collect(),
         fit_runs,
         heldout_runs,
         t_limit: f64::INFINITY,
@@ -246,12 +255,20 @@ pub fn diagnose(exp: &Experiment, exp_file: &Path, raw: &Measured, opts: &Option
         if base.test.consistent { "consistent" } else { "discrepancy" }
     ));
     let sigs = signatures_stage(exp, meas, &num.baseline, noise.sigma_m);
-    let (fitted, skipped) = candidates_stage(&ctx, threads, &say)?;
-    let sel = select::select(&fitted, noise.sigma_m);
+    let (fitted, skipped) = candidates_stage(&ctx, &noise, threads, &say)?;
+    let weights: Vec<f64> = ctx.heldout_runs.iter().map(|&k| ctx.weight(k)).collect();
+    // Rule 1's exception needs to know whether misfit leaves something to explain on the held-out runs.
+    let misfit_leaves_excess = fitted
+        .iter()
+        .find(|f| f.cause == Cause::Misfit)
+        .map(|f| test_of(&ctx.heldout_runs, &f.heldout_res.iter().collect::<Vec<_>>(), &ctx, &noise, opts.tolerance_m).significant)
+        .unwrap_or(false);
+    let sel = select::select(&fitted, noise.sigma_m, &weights, misfit_leaves_excess, &sigs);
     let fitted = refine_stage(&ctx, fitted, &sel, base.test.consistent, &say)?;
-    let decision = decide(&ctx, &base, &fitted, &sel, &sigs, &noise, num.error_m, opts.tolerance_m, &checked.issues)?;
+    let decision = decide(&ctx, &base, &fitted, &sel, &sigs, &noise, opts.tolerance_m, &checked.issues)?;
+    let ext_model = decision.extended.as_ref().map(|f| f.model).unwrap_or(ModelSpec::baseline(exp.baseline()));
     let report = build_report(&ctx, &base, &num, &noise, &fitted, &skipped, sel, decision, sigs, checked.issues.clone(), threads, opts.tolerance_m, t0);
-    write_outputs(&ctx, &report, opts)?;
+    write_outputs(&ctx, &report, &ext_model, opts)?;
     Ok(report)
 }
 
@@ -264,9 +281,10 @@ fn first_time_step(exp: &Experiment, exp_file: &Path, opts: &Options) -> Result<
     })
 }
 
-/// Stage 2: the tracking noise from the frames alone.
-fn noise_stage(meas: &Measured) -> Result<NoiseEstimate, DiagnoseError> {
-    let noise = stats::estimate_noise(&meas.runs);
+/// Stage 2: the tracking noise from the frames alone, pooled and per run; the runs are weighted
+/// by their own noise when the data checks found a `noise_change` across runs.
+fn noise_stage(meas: &Measured, issues: &[data::DataIssue]) -> Result<NoiseEstimate, DiagnoseError> {
+    let noise = stats::estimate_noise_per_run(&meas.runs, issues.iter().any(|d| d.kind == "noise_change"));
     if !(noise.sigma_m.is_finite() && noise.sigma_m > 0.0) {
         return Err(DiagnoseError::Other(format!(
             "{}: the tracking noise cannot be estimated (σ = {}): are the positions constant or quantised?",
@@ -305,6 +323,7 @@ fn numerics_stage(
             meas,
             settings: SimSettings::for_experiment(exp, dt),
             sigma_total: noise.sigma_m,
+            sigma_run: vec![noise.sigma_m; all.len()],
             fit_runs: all.clone(),
             heldout_runs: vec![],
             t_limit: f64::INFINITY,
@@ -340,6 +359,8 @@ fn numerics_stage(
 
 /// The baseline's residuals and its test.
 pub(crate) struct BaselineStage {
+    /// Measured minus simulated centre, every run (the experiment's order) [m].
+    res: Vec<Vec<[f64; 3]>>,
     test: VarianceTest,
     hold_test: VarianceTest,
     rmse_m: f64,
@@ -347,12 +368,14 @@ pub(crate) struct BaselineStage {
     heldout_rmse_m: f64,
 }
 
-/// The variance test of residuals `res` (one vector per run).
-fn test_of(res: &[&Vec<[f64; 3]>], ctx: &Context, noise: &NoiseEstimate, numerical_m: f64, tolerance_m: f64) -> VarianceTest {
+/// The variance test of residuals `res` of `runs` (one vector per run), each run judged by its
+/// σ_tot (`ctx.sigma_run`).
+fn test_of(runs: &[usize], res: &[&Vec<[f64; 3]>], ctx: &Context, noise: &NoiseEstimate, tolerance_m: f64) -> VarianceTest {
     let owned: Vec<Vec<[f64; 3]>> = res.iter().map(|r| (*r).clone()).collect();
-    let n: usize = owned.iter().map(|r| r.len()).sum();
     let tau = stats::pooled_autocorrelation_time(&axis_series(&owned, ctx.sigma_total));
-    stats::variance_test(owned.iter().map(|r| sse(r)).sum(), 3 * n, tau, noise, numerical_m, tolerance_m)
+    let per_run: Vec<(f64, usize, f64)> = runs.iter().zip(&owned).map(|(&k, r)| (sse(r), 3 * r.len(), ctx.sigma_run[k])).collect();
+    let frames: Vec<usize> = owned.iter().map(|r| r.len()).collect();
+    stats::variance_test_runs(&per_run, tau, noise.ln_variance(runs, &frames), tolerance_m)
 }
 
 /// Stage 4: the baseline verdict — significant (p < α with the residuals' autocorrelation) and
@@ -360,12 +383,13 @@ fn test_of(res: &[&Vec<[f64; 3]>], ctx: &Context, noise: &NoiseEstimate, numeric
 fn baseline_stage(ctx: &Context, num: &NumericsStage, noise: &NoiseEstimate, tolerance_m: f64) -> BaselineStage {
     let res: Vec<Vec<[f64; 3]>> = (0..ctx.exp.runs.len()).map(|k| ctx.res(&num.baseline[k], k)).collect();
     let all: Vec<&Vec<[f64; 3]>> = res.iter().collect();
+    let all_runs: Vec<usize> = (0..res.len()).collect();
     let held: Vec<&Vec<[f64; 3]>> = ctx.heldout_runs.iter().map(|&k| &res[k]).collect();
     let sse_of = |runs: &[usize]| runs.iter().map(|&k| sse(&res[k])).sum::<f64>();
-    let all_runs: Vec<usize> = (0..res.len()).collect();
     BaselineStage {
-        test: test_of(&all, ctx, noise, num.error_m, tolerance_m),
-        hold_test: test_of(&held, ctx, noise, num.error_m, tolerance_m),
+        res: res.clone(),
+        test: test_of(&all_runs, &all, ctx, noise, tolerance_m),
+        hold_test: test_of(&ctx.heldout_runs, &held, ctx, noise, tolerance_m),
         rmse_m: rmse(sse_of(&all_runs), ctx.meas.frames()),
         fit_rmse_m: rmse(sse_of(&ctx.fit_runs), ctx.n_frames(&ctx.fit_runs)),
         heldout_rmse_m: rmse(sse_of(&ctx.heldout_runs), ctx.n_frames(&ctx.heldout_runs)),
@@ -379,42 +403,90 @@ fn signatures_stage(exp: &Experiment, meas: &Measured, baseline: &[Vec<[f64; 3]>
     signatures::residual_signatures(exp, &times, &mpos, baseline, sigma)
 }
 
-/// Stage 6: every candidate, misfit first, then the extensions in parallel, starting from its fit.
-fn candidates_stage(ctx: &Context, threads: usize, say: &dyn Fn(String)) -> Result<(Vec<Fitted>, Vec<Skipped>), DiagnoseError> {
-    let first = fit_candidate(ctx, Cause::Misfit, Extension::None, None)?;
+/// The forms fitted for the causes beyond `misfit`: the cause, the form's name, the extension's
+/// variant (its values are start values) and the extension parameters the form holds at 0.
+/// `restitution_velocity` is a viscoelastic or a plastic loss, `lubrication` a restitution set
+/// by the impact Stokes number or a liquid bridge's force law, air drag linear (Stokes) or
+/// quadratic (form drag); one form of each stands for the cause ([`select::pick_form`]).
+fn forms(exp: &Experiment) -> Vec<(Cause, &'static str, Extension, Vec<Param>)> {
+    let with = |c: Cause| ModelSpec::with(exp.baseline(), c, 0.0).extension;
+    vec![
+        (Cause::RestitutionVelocity, "viscoelastic", with(Cause::RestitutionVelocity), vec![]),
+        (Cause::RestitutionVelocity, "plastic (Thornton)", Extension::RestitutionPlastic { yield_pressure_pa: 1e7 }, vec![]),
+        (Cause::RollingViscous, "viscous rolling", with(Cause::RollingViscous), vec![]),
+        (Cause::Adhesion, "JKR hysteresis", with(Cause::Adhesion), vec![]),
+        (Cause::Lubrication, "Stokes-number restitution", with(Cause::Lubrication), vec![]),
+        (Cause::Lubrication, "liquid bridge", Extension::LiquidBridge(model::rig_bridge(0.0, exp.radius())), vec![]),
+        (Cause::AirDrag, "quadratic", with(Cause::AirDrag), vec![Param::AirViscosity]),
+        (Cause::AirDrag, "linear", with(Cause::AirDrag), vec![Param::DragCoefficient]),
+    ]
+}
+
+/// Stage 6: every candidate, misfit first, then every form of the extensions in parallel,
+/// starting from its fit; the form that stands for each cause.
+fn candidates_stage(ctx: &Context, noise: &NoiseEstimate, threads: usize, say: &dyn Fn(String)) -> Result<(Vec<Fitted>, Vec<Skipped>), DiagnoseError> {
+    let first = fit_candidate(ctx, Cause::Misfit, Extension::None, &[], None)?;
     let from = first.as_ref().ok().cloned();
-    // Every form of every extension; `restitution_velocity` has two (viscoelastic, plastic), of
-    // which the one with the lower fit χ² (same number of parameters) stands for the cause.
-    let forms: Vec<(Cause, Extension)> = Cause::CANDIDATES
-        .iter()
-        .filter(|&&c| c != Cause::Misfit)
-        .map(|&c| (c, ModelSpec::with(ModelSpec::baseline(ctx.exp.baseline()).coefficients, c, 0.0).extension))
-        .chain([(Cause::RestitutionVelocity, Extension::RestitutionPlastic { yield_pressure_pa: 1e7 })])
-        .collect();
-    let mut results = vec![Ok(first)];
+    let forms = forms(ctx.exp);
     // The forms side by side, each simulating its runs side by side too (up to threads² threads
     // on the cores): the forms' costs differ by up to 10× (a candidate not identifiable in the
     // rig stops after its scan), and a form left alone at the end keeps every core busy.
-    let each = Context { fit_runs: ctx.fit_runs.clone(), heldout_runs: ctx.heldout_runs.clone(), threads, ..*ctx };
-    let mut by_form = par_map(&forms, threads, |&(c, f)| fit_candidate(&each, c, f, from.as_ref()));
-    let plastic = by_form.pop().expect("the plastic form")?;
-    let viscoelastic_at = forms.iter().position(|(c, _)| *c == Cause::RestitutionVelocity).expect("restitution_velocity");
-    let viscoelastic = std::mem::replace(&mut by_form[viscoelastic_at], Ok(Err(Skipped { cause: Cause::RestitutionVelocity, note: String::new(), evaluations: 0, wall_time_s: 0.0 })))?;
-    by_form[viscoelastic_at] = Ok(match (viscoelastic, plastic) {
-        (Ok(mut v), Ok(mut p)) => {
-            let (vc, pc) = (v.fit_chi2, p.fit_chi2);
-            let (mut w, other) = if pc < vc { (p.clone(), "viscoelastic") } else { (v.clone(), "plastic") };
-            w.status = format!("{}; form {} (fit χ² {:.1}; the {other} form {:.1})", w.status, form_name(&w.model.extension), vc.min(pc), vc.max(pc));
-            w.evaluations = v.evaluations + p.evaluations;
-            w.stages = fit::merge_stages(&v.stages, &p.stages);
-            w.wall_time_s = v.wall_time_s + p.wall_time_s;
-            let _ = (&mut v, &mut p);
-            Ok(w)
+    let each = Context { threads, ..ctx.clone() };
+    let mut by_form: Vec<Option<_>> = par_map(&forms, threads, |(c, _, f, excluded)| fit_candidate(&each, *c, *f, excluded, from.as_ref())).into_iter().map(Some).collect();
+    let weights: Vec<f64> = ctx.heldout_runs.iter().map(|&k| ctx.weight(k)).collect();
+    let mut results = vec![Ok(first)];
+    for cause in Cause::CANDIDATES.iter().filter(|&&c| c != Cause::Misfit) {
+        let mut fitted: Vec<(&'static str, Fitted)> = vec![];
+        let mut skipped: Vec<Skipped> = vec![];
+        for ((c, name, _, _), r) in forms.iter().zip(by_form.iter_mut()) {
+            if c != cause {
+                continue;
+            }
+            match r.take().expect("each form is taken once") {
+                Ok(Ok(f)) => fitted.push((name, f)),
+                Ok(Err(s)) => skipped.push(s),
+                Err(e) => return Err(e),
+            }
         }
-        (Ok(v), Err(_)) | (Err(_), Ok(v)) => Ok(v),
-        (Err(s), Err(_)) => Err(s),
-    });
-    results.extend(by_form);
+        let evaluations: usize = fitted.iter().map(|(_, f)| f.evaluations).chain(skipped.iter().map(|s| s.evaluations)).sum();
+        let wall: f64 = fitted.iter().map(|(_, f)| f.wall_time_s).chain(skipped.iter().map(|s| s.wall_time_s)).sum();
+        if fitted.is_empty() {
+            let notes: Vec<String> = skipped.iter().map(|s| s.note.clone()).collect();
+            let mut notes = notes;
+            notes.dedup();
+            results.push(Ok(Err(Skipped { cause: *cause, note: notes.join("; "), evaluations, wall_time_s: wall })));
+            continue;
+        }
+        let names: Vec<&str> = fitted.iter().map(|(n, _)| *n).collect();
+        let all: Vec<Fitted> = fitted.iter().map(|(_, f)| f.clone()).collect();
+        let (chosen, text) = if all.len() > 1 { select::pick_form(&all, &names, noise.sigma_m, &weights) } else { (0, String::new()) };
+        let mut w = all[chosen].clone();
+        let n_hold = ctx.n_frames(&ctx.heldout_runs);
+        if all.len() > 1 || !skipped.is_empty() {
+            w.forms = fitted
+                .iter()
+                .enumerate()
+                .map(|(i, (n, f))| FormReport {
+                    form: n.to_string(),
+                    heldout_rmse_m: rmse(f.heldout_sse, n_hold),
+                    fit_chi2: f.fit_chi2,
+                    parameters: f.params.iter().map(|&p| (p.key().to_string(), f.model.get(p))).collect(),
+                    chosen: i == chosen,
+                })
+                .collect();
+        }
+        if !text.is_empty() {
+            w.status = format!("{}; {text}", w.status);
+        }
+        for s in &skipped {
+            w.status = format!("{}; another form: {}", w.status, s.note);
+        }
+        w.form = names[chosen];
+        w.evaluations = evaluations;
+        w.stages = all.iter().skip(1).fold(all[0].stages.clone(), |a, f| fit::merge_stages(&a, &f.stages));
+        w.wall_time_s = wall;
+        results.push(Ok(Ok(w)));
+    }
     let n_hold = ctx.n_frames(&ctx.heldout_runs);
     let mut fitted = vec![];
     let mut skipped = vec![];
@@ -451,21 +523,15 @@ fn refine_stage(ctx: &Context, mut fitted: Vec<Fitted>, sel: &select::Selection,
         return Ok(fitted);
     }
     if let Some(i) = sel.winner.and_then(|c| fitted.iter().position(|f| f.cause == c)) {
-        let before = fitted[i].dt_s;
+        let (before, status) = (fitted[i].dt_s, fitted[i].status.clone());
         fitted[i] = fit::refine(ctx, fitted[i].clone())?;
         if fitted[i].dt_s != before {
             say(format!("{}: parameters refined at dt = {:.3e} s ({})", fitted[i].cause, fitted[i].dt_s, fitted[i].status));
+        } else if fitted[i].status != status {
+            say(format!("{}: {}", fitted[i].cause, fitted[i].status));
         }
     }
     Ok(fitted)
-}
-
-fn form_name(e: &Extension) -> &'static str {
-    match e {
-        Extension::RestitutionPlastic { .. } => "plastic (Thornton)",
-        Extension::RestitutionVelocity { .. } => "viscoelastic",
-        _ => "",
-    }
 }
 
 /// The verdict: the named cause, its confidence, the extended model, the evidence.
@@ -485,7 +551,6 @@ fn decide(
     sel: &select::Selection,
     sigs: &[signatures::Signature],
     noise: &NoiseEstimate,
-    numerical_m: f64,
     tolerance_m: f64,
     issues: &[data::DataIssue],
 ) -> Result<Decision, DiagnoseError> {
@@ -527,7 +592,7 @@ fn decide(
             return Err(DiagnoseError::Other("no candidate could be fitted".into()));
         };
         let held: Vec<&Vec<[f64; 3]>> = w.heldout_res.iter().collect();
-        let wt = test_of(&held, ctx, noise, numerical_m, tolerance_m);
+        let wt = test_of(&ctx.heldout_runs, &held, ctx, noise, tolerance_m);
         let removed = excess(&wt) <= 0.1 * excess(&base.hold_test).max(1e-12) || wt.consistent;
         let mut conf = sel.confidence;
         evidence.push_str(&format!(
@@ -647,6 +712,14 @@ fn derived(exp: &Experiment, m: &ModelSpec) -> BTreeMap<String, f64> {
         d.insert("quadratic_drag_kg_m".into(), 0.5 * air_density_kg_m3 * drag_coefficient * std::f64::consts::PI * r * r);
         d.insert("still_air_viscosity_pa_s".into(), model::AIR_VISCOSITY_PA_S);
     }
+    if let Extension::LiquidBridge(b) = m.extension {
+        // The film geometry assumed (only μ is fitted), and the normal speed a bridge takes from
+        // a ball leaving contact, from d_min to d_r.
+        d.insert("bridge_film_thickness_m".into(), b.film_thickness_m);
+        d.insert("bridge_min_gap_m".into(), b.min_gap_m);
+        d.insert("bridge_rupture_distance_m".into(), b.rupture_distance_m);
+        d.insert("bridge_separation_speed_loss_m_s".into(), b.viscous_speed_change(b.rupture_distance_m, b.min_gap_m, exp.radius(), exp.mass()));
+    }
     d
 }
 
@@ -681,7 +754,42 @@ fn build_report(
     let n_fit = ctx.n_frames(&ctx.fit_runs);
     let hold_test = |f: &Fitted| {
         let held: Vec<&Vec<[f64; 3]>> = f.heldout_res.iter().collect();
-        test_of(&held, ctx, noise, num.error_m, tolerance_m)
+        test_of(&ctx.heldout_runs, &held, ctx, noise, tolerance_m)
+    };
+    // The gains of the written model (the winner as refined, or the baseline): on the held-out
+    // runs and over every run, on the excess over the noise; and the former RMSE ratio.
+    let all_runs: Vec<usize> = ctx.fit_runs.iter().chain(&ctx.heldout_runs).copied().collect();
+    let weights_of = |runs: &[usize]| -> Vec<f64> { runs.iter().map(|&k| ctx.weight(k)).collect() };
+    let base_of = |runs: &[usize]| -> Vec<Vec<[f64; 3]>> { runs.iter().map(|&k| base.res[k].clone()).collect() };
+    let gain_of = |runs: &[usize], ext: &[Vec<[f64; 3]>]| {
+        let frames: Vec<usize> = ext.iter().map(|r| r.len()).collect();
+        select::excess_gain(&base_of(runs), ext, ctx.sigma_total, &weights_of(runs), noise.ln_variance(runs, &frames))
+    };
+    let (gain, gain_all) = match &decision.extended {
+        Some(f) => {
+            let every: Vec<Vec<[f64; 3]>> = f.fit_res.iter().chain(&f.heldout_res).cloned().collect();
+            (gain_of(&ctx.heldout_runs, &f.heldout_res), gain_of(&all_runs, &every).value)
+        }
+        None => (select::Gain { value: 0.0, sigma: 0.0, interval: [0.0, 0.0] }, 0.0),
+    };
+    let run_rmse = |f: Option<&Fitted>| -> Vec<RunRmse> {
+        let ext: Vec<Vec<[f64; 3]>> = match f {
+            Some(f) => f.fit_res.iter().chain(&f.heldout_res).cloned().collect(),
+            None => base_of(&all_runs),
+        };
+        let mut v: Vec<RunRmse> = all_runs
+            .iter()
+            .zip(&ext)
+            .map(|(&k, r)| RunRmse {
+                run: exp.runs[k].id,
+                heldout: ctx.heldout_runs.contains(&k),
+                rmse_m: rmse(sse(r), r.len()),
+                baseline_rmse_m: rmse(sse(&base.res[k]), base.res[k].len()),
+            })
+            .collect();
+        v.sort_by_key(|r| exp.runs.iter().position(|s| s.id == r.run));
+        v.dedup_by_key(|r| r.run);
+        v
     };
     let base_model = ModelSpec::baseline(exp.baseline());
     let base_params: BTreeMap<String, f64> =
@@ -702,6 +810,7 @@ fn build_report(
                 derived: derived(exp, &f.model),
                 heldout_test: Some(hold_test(f)),
                 time_step_s: f.dt_s,
+                runs: run_rmse(Some(f)),
             }
         }
         None => ExtendedReport {
@@ -717,9 +826,10 @@ fn build_report(
             derived: BTreeMap::new(),
             heldout_test: Some(base.hold_test.clone()),
             time_step_s: num.dt,
+            runs: run_rmse(None),
         },
     };
-    let gain = if base.heldout_rmse_m > 0.0 { 1.0 - extended.heldout_rmse_m / base.heldout_rmse_m } else { 0.0 };
+    let rmse_gain = if base.heldout_rmse_m > 0.0 { 1.0 - extended.heldout_rmse_m / base.heldout_rmse_m } else { 0.0 };
     let n_res = 3 * n_fit;
     let mut candidates = vec![];
     for c in Cause::CANDIDATES {
@@ -728,9 +838,16 @@ fn build_report(
             let st = selection.standings.iter().find(|s| s.cause == c);
             let k = f.params.len() as f64;
             let mut note = f.status.clone();
+            let keys: Vec<&str> = extension_params_of(&f.model.extension).iter().filter(|p| f.params.contains(p)).map(|p| p.key()).collect();
             if st.and_then(|s| s.reduces_to).is_some() {
-                let keys: Vec<&str> = extension_params_of(&f.model.extension).iter().map(|p| p.key()).collect();
                 note.push_str(&format!("; reduces to misfit: `{}` within {} σ of zero", keys.join("`, `"), select::ZERO_SIGMAS));
+            }
+            if st.map(|s| s.kept_by_prediction).unwrap_or(false) {
+                note.push_str(&format!(
+                    "; `{}` within {} σ of zero, but kept: it predicts the held-out runs better than misfit beyond the tie, where misfit's residual is significantly above the noise, and a signature points at it",
+                    keys.join("`, `"),
+                    select::ZERO_SIGMAS
+                ));
             }
             for (q, _, why) in &f.fixed {
                 note.push_str(&format!("; `{}` {why}, held at the lab's value", q.key()));
@@ -747,7 +864,7 @@ fn build_report(
                 fixed: fx,
                 score: if selection.winner == Some(c) { selection.confidence } else { 0.0 },
                 fit_chi2: Some(f.fit_chi2),
-                heldout_chi2: Some(f.heldout_sse / ctx.sigma_total.powi(2)),
+                heldout_chi2: Some(ctx.chi2_of(&ctx.heldout_runs, &f.heldout_res)),
                 n_parameters: f.params.len(),
                 added_parameters: f.added_parameters(),
                 autocorrelation_time: Some(f.tau),
@@ -760,6 +877,7 @@ fn build_report(
                 evaluations: f.evaluations,
                 evaluations_by_stage: f.stages.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
                 wall_time_s: f.wall_time_s,
+                forms: f.forms.clone(),
             });
         } else if let Some(s) = skipped.iter().find(|s| s.cause == c) {
             candidates.push(CandidateReport {
@@ -787,6 +905,7 @@ fn build_report(
                 evaluations: s.evaluations,
                 evaluations_by_stage: BTreeMap::new(),
                 wall_time_s: s.wall_time_s,
+                forms: vec![],
             });
         }
     }
@@ -811,7 +930,12 @@ fn build_report(
         confidence: decision.confidence,
         evidence: decision.evidence,
         extended,
-        gain,
+        gain: gain.value,
+        gain_sigma: gain.sigma,
+        gain_interval: gain.interval,
+        gain_definition: GAIN_DEFINITION,
+        gain_all_runs: gain_all,
+        rmse_gain,
         candidates,
         selection,
         data_issues,
@@ -827,15 +951,15 @@ fn build_report(
     }
 }
 
-/// Stage 8: the files — report.json, the extended model, the plots.
-fn write_outputs(ctx: &Context, report: &Report, opts: &Options) -> Result<(), DiagnoseError> {
+/// Stage 8: the files — report.json, the extended model `ext_model` (the model whose gain the
+/// report states), the plots.
+fn write_outputs(ctx: &Context, report: &Report, ext_model: &ModelSpec, opts: &Options) -> Result<(), DiagnoseError> {
     let exp = ctx.exp;
     if let Some(path) = &opts.json {
         let text = serde_json::to_string_pretty(report).map_err(|e| DiagnoseError::Other(e.to_string()))?;
         write(path, text.as_bytes())?;
     }
     let base_model = ModelSpec::baseline(exp.baseline());
-    let ext_model = extended_model(report, &base_model);
     if let Some(path) = &opts.model_out {
         let header = format!(
             "millstone diagnose: extended model for \"{}\"\ncause = {} (confidence {:.2}), gain {:.3} on the held-out runs\n\
@@ -845,25 +969,9 @@ fn write_outputs(ctx: &Context, report: &Report, opts: &Options) -> Result<(), D
         write(path, ext_model.fragment().to_toml(&header).as_bytes())?;
     }
     if let Some(dir) = &opts.plots {
-        plots::write_all(dir, ctx, report, &base_model, &ext_model)?;
+        plots::write_all(dir, ctx, report, &base_model, ext_model)?;
     }
     Ok(())
-}
-
-/// The extended model of a report: the named candidate's parameters (fixed ones at the lab's
-/// values) on the baseline, or the baseline itself.
-fn extended_model(report: &Report, base: &ModelSpec) -> ModelSpec {
-    let Some(cause) = Cause::from_word(&report.extended.cause) else { return *base };
-    let mut m = ModelSpec::with(base.coefficients, cause, 0.0);
-    if report.extended.parameters.contains_key(Param::YieldPressure.key()) {
-        m.extension = Extension::RestitutionPlastic { yield_pressure_pa: 1e7 };
-    }
-    for (k, v) in report.extended.parameters.iter().chain(&report.extended.fixed) {
-        if let Some(p) = Param::ALL.iter().find(|p| p.key() == k) {
-            m.set(*p, *v);
-        }
-    }
-    m
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), DiagnoseError> {

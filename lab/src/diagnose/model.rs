@@ -5,8 +5,8 @@
 use millstone_kernel::law::dynamic::{NormalModel, RollingModel};
 use millstone_kernel::law::lubrication::CRITICAL_STOKES_DEFAULT;
 use millstone_kernel::law::{
-    AdhesiveHertz, Conventions, CoulombCap, DynLaw, FrictionLoad, Laws, LubricatedHertz, PlasticHertz, RollingLever, RollingTwist, ViscoelasticHertz,
-    ViscousRolling,
+    AdhesiveHertz, Conventions, CoulombCap, DynLaw, FrictionLoad, Laws, LiquidBridge, LubricatedHertz, PlasticHertz, RollingLever, RollingTwist,
+    ViscoelasticHertz, ViscousRolling,
 };
 use millstone_kernel::{Coefficients, ConfigError, Drag, WorldConfig};
 use serde::{Deserialize, Serialize};
@@ -17,6 +17,23 @@ use std::fmt;
 /// comparison with the fitted μ.
 pub const AIR_DENSITY_KG_M3: f64 = 1.204;
 pub const AIR_VISCOSITY_PA_S: f64 = 1.81e-5;
+
+/// The film geometry of the `lubrication` cause's liquid-bridge form, as fractions of the ball's
+/// radius R (the data of a rig determine the viscous momentum a bridge takes, μ times the
+/// geometry's log factors, not the geometry: only μ is fitted, and it is the effective viscosity
+/// of this geometry). The bridge forms at contact (film thickness 0, as LIGGGHTS'
+/// `easo/capillary/viscous`), the viscous force's smallest gap is 0.01 R (LIGGGHTS'
+/// `minSeparationDistanceRatio` of 0.01 R*), and it ruptures at 0.1 R (0.5 mm for a 10 mm ball:
+/// (1 + θ/2) V^{1/3} for a bridge of about 0.1 mm³, Lian et al. 1993).
+pub const BRIDGE_FILM_THICKNESS_R: f64 = 0.0;
+pub const BRIDGE_MIN_GAP_R: f64 = 0.01;
+pub const BRIDGE_RUPTURE_DISTANCE_R: f64 = 0.1;
+
+/// The liquid bridge of the `lubrication` cause's force-law form for a ball of radius `radius_m`:
+/// viscosity μ [Pa s] with the film geometry above, no capillary force.
+pub fn rig_bridge(viscosity_pa_s: f64, radius_m: f64) -> LiquidBridge {
+    LiquidBridge::viscous(viscosity_pa_s, BRIDGE_FILM_THICKNESS_R * radius_m, BRIDGE_RUPTURE_DISTANCE_R * radius_m, BRIDGE_MIN_GAP_R * radius_m)
+}
 
 /// The contract's cause vocabulary.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -86,8 +103,13 @@ pub enum Extension {
     RollingViscous { viscosity_s_m: f64 },
     /// JKR adhesion hysteresis ([`AdhesiveHertz`]), work of adhesion w [J/m²].
     Adhesion { work_of_adhesion_j_m2: f64 },
-    /// Viscous film ([`LubricatedHertz`]), μ_f [Pa s] at critical Stokes number St_c.
+    /// Viscous film ([`LubricatedHertz`]), μ_f [Pa s] at critical Stokes number St_c: the
+    /// restitution form of `lubrication` (the film's momentum loss set at first touch).
     Lubrication { film_viscosity_pa_s: f64, critical_stokes: f64 },
+    /// A liquid bridge ([`LiquidBridge`], the world's bridge stage): the force-law form of
+    /// `lubrication`, a viscous normal force 6π μ R*² V_n / d across the film before, in and
+    /// after contact, until the bridge ruptures (and the capillary force, if γ > 0).
+    LiquidBridge(LiquidBridge),
     /// The kernel's air drag ([`Drag`]), F = −(6π μ R + ½ ρ C_d π R² |v|) v: the quadratic
     /// coefficient C_d with air's density and the linear one through an effective viscosity μ,
     /// both free.
@@ -140,10 +162,18 @@ impl ModelSpec {
                 Extension::Lubrication { film_viscosity_pa_s, critical_stokes } => {
                     l.normal = NormalModel::Lubricated(LubricatedHertz::from_props(p, film_viscosity_pa_s, critical_stokes))
                 }
-                Extension::AirDrag { .. } | Extension::None => {}
+                Extension::AirDrag { .. } | Extension::LiquidBridge(_) | Extension::None => {}
             }
             l
         })
+    }
+
+    /// The liquid bridge of the model (none unless the bridge form of `lubrication`).
+    pub fn bridge(&self) -> LiquidBridge {
+        match self.extension {
+            Extension::LiquidBridge(b) => b,
+            _ => LiquidBridge::OFF,
+        }
     }
 
     /// The air drag of the model (none unless `air_drag`).
@@ -168,6 +198,7 @@ impl ModelSpec {
             (Param::RollingViscosity, Extension::RollingViscous { viscosity_s_m }) => viscosity_s_m,
             (Param::WorkOfAdhesion, Extension::Adhesion { work_of_adhesion_j_m2 }) => work_of_adhesion_j_m2,
             (Param::FilmViscosity, Extension::Lubrication { film_viscosity_pa_s, .. }) => film_viscosity_pa_s,
+            (Param::BridgeViscosity, Extension::LiquidBridge(b)) => b.viscosity_pa_s,
             (Param::DragCoefficient, Extension::AirDrag { drag_coefficient, .. }) => drag_coefficient,
             (Param::AirViscosity, Extension::AirDrag { air_viscosity_pa_s, .. }) => air_viscosity_pa_s,
             _ => f64::NAN,
@@ -186,6 +217,7 @@ impl ModelSpec {
             (Param::RollingViscosity, Extension::RollingViscous { viscosity_s_m }) => *viscosity_s_m = v,
             (Param::WorkOfAdhesion, Extension::Adhesion { work_of_adhesion_j_m2 }) => *work_of_adhesion_j_m2 = v,
             (Param::FilmViscosity, Extension::Lubrication { film_viscosity_pa_s, .. }) => *film_viscosity_pa_s = v,
+            (Param::BridgeViscosity, Extension::LiquidBridge(b)) => b.viscosity_pa_s = v,
             (Param::DragCoefficient, Extension::AirDrag { drag_coefficient, .. }) => *drag_coefficient = v,
             (Param::AirViscosity, Extension::AirDrag { air_viscosity_pa_s, .. }) => *air_viscosity_pa_s = v,
             _ => {}
@@ -211,6 +243,7 @@ impl ModelSpec {
             Extension::AirDrag { drag_coefficient, air_density_kg_m3, air_viscosity_pa_s } => {
                 m.drag = Some(DragSection { air_density_kg_m3, drag_coefficient, air_viscosity_pa_s })
             }
+            Extension::LiquidBridge(b) => m.bridge = Some(BridgeSection::of(&b)),
         }
         ScenarioFragment {
             coefficients: FragmentCoefficients {
@@ -238,10 +271,12 @@ pub enum Param {
     AirViscosity,
     /// Thornton's limiting contact pressure p_y.
     YieldPressure,
+    /// The liquid bridge's viscosity μ (its force-law form of `lubrication`).
+    BridgeViscosity,
 }
 
 impl Param {
-    pub const ALL: [Param; 10] = [
+    pub const ALL: [Param; 11] = [
         Param::Restitution,
         Param::SlidingFriction,
         Param::RollingFriction,
@@ -252,6 +287,7 @@ impl Param {
         Param::DragCoefficient,
         Param::AirViscosity,
         Param::YieldPressure,
+        Param::BridgeViscosity,
     ];
 
     /// The report's key (unit in the name).
@@ -267,6 +303,7 @@ impl Param {
             Param::DragCoefficient => "drag_coefficient",
             Param::AirViscosity => "air_viscosity_pa_s",
             Param::YieldPressure => "yield_pressure_pa",
+            Param::BridgeViscosity => "bridge_viscosity_pa_s",
         }
     }
 
@@ -283,6 +320,7 @@ impl Param {
             Param::DragCoefficient => 2.0,
             Param::AirViscosity => 0.002,
             Param::YieldPressure => 1e6,
+            Param::BridgeViscosity => 0.05,
         }
     }
 
@@ -299,6 +337,7 @@ impl Param {
             Param::DragCoefficient => (0.0, 5000.0),
             Param::AirViscosity => (0.0, 10.0),
             Param::YieldPressure => (1e5, 1e9),
+            Param::BridgeViscosity => (0.0, 100.0),
         }
     }
 
@@ -312,6 +351,7 @@ impl Param {
             Param::DragCoefficient => &[1.0, 4.0, 12.0, 35.0, 100.0, 300.0],
             Param::AirViscosity => &[3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 0.1],
             Param::YieldPressure => &[3e6, 6e6, 1.2e7, 2.5e7, 5e7, 1e8],
+            Param::BridgeViscosity => &[0.01, 0.03, 0.1, 0.3, 1.0, 3.0],
             _ => &[],
         }
     }
@@ -325,6 +365,7 @@ pub fn extension_params_of(e: &Extension) -> Vec<Param> {
         Extension::RollingViscous { .. } => vec![Param::RollingViscosity],
         Extension::Adhesion { .. } => vec![Param::WorkOfAdhesion],
         Extension::Lubrication { .. } => vec![Param::FilmViscosity],
+        Extension::LiquidBridge(_) => vec![Param::BridgeViscosity],
         Extension::AirDrag { .. } => vec![Param::DragCoefficient, Param::AirViscosity],
         Extension::None => vec![],
     }
@@ -388,6 +429,11 @@ pub struct FragmentCoefficients {
 /// air_density_kg_m3 = 1.204
 /// drag_coefficient = 0.47
 /// air_viscosity_pa_s = 1.81e-5
+/// [model.bridge]            # liquid bridges ([`BridgeSection`])
+/// viscosity_pa_s = 0.05
+/// film_thickness_m = 0.0
+/// rupture_distance_m = 5e-4
+/// min_gap_m = 5e-5
 /// ```
 ///
 /// and the contact conventions (`millstone_kernel::law::Conventions`, each documented on the law
@@ -420,6 +466,8 @@ pub struct ModelSection {
     pub rolling: Option<RollingSection>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drag: Option<DragSection>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bridge: Option<BridgeSection>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -454,6 +502,64 @@ pub struct DragSection {
     pub air_viscosity_pa_s: f64,
 }
 
+/// `[model.bridge]`: liquid bridges between the balls and the walls and between balls
+/// ([`LiquidBridge`]; the world's bridge stage, analytic walls only). Every key in SI units;
+/// the capillary keys may be left out (no capillary force).
+///
+/// | key | meaning | bounds |
+/// | --- | --- | --- |
+/// | `viscosity_pa_s` | liquid viscosity μ | ≥ 0 |
+/// | `film_thickness_m` | gap at which a bridge forms on approach (0: at contact) | ≥ 0, ≤ `rupture_distance_m` |
+/// | `rupture_distance_m` | gap at which it breaks, ≈ (1 + θ/2) V^{1/3} | > 0 |
+/// | `min_gap_m` | smallest gap of the viscous force (roughness; also in contact) | > 0 |
+/// | `surface_tension_n_m` | γ of the capillary force (default 0: none) | ≥ 0 |
+/// | `contact_angle_rad` | θ (default 0) | [0, π/2] |
+/// | `liquid_volume_m3` | V of one bridge (needed with γ > 0) | > 0 |
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BridgeSection {
+    pub viscosity_pa_s: f64,
+    pub film_thickness_m: f64,
+    pub rupture_distance_m: f64,
+    pub min_gap_m: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub surface_tension_n_m: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub contact_angle_rad: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub liquid_volume_m3: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+impl BridgeSection {
+    pub fn of(b: &LiquidBridge) -> BridgeSection {
+        BridgeSection {
+            viscosity_pa_s: b.viscosity_pa_s,
+            film_thickness_m: b.film_thickness_m,
+            rupture_distance_m: b.rupture_distance_m,
+            min_gap_m: b.min_gap_m,
+            surface_tension_n_m: b.surface_tension_n_m,
+            contact_angle_rad: b.contact_angle_rad,
+            liquid_volume_m3: b.liquid_volume_m3,
+        }
+    }
+
+    pub fn bridge(&self) -> LiquidBridge {
+        LiquidBridge {
+            viscosity_pa_s: self.viscosity_pa_s,
+            film_thickness_m: self.film_thickness_m,
+            rupture_distance_m: self.rupture_distance_m,
+            min_gap_m: self.min_gap_m,
+            surface_tension_n_m: self.surface_tension_n_m,
+            contact_angle_rad: self.contact_angle_rad,
+            liquid_volume_m3: self.liquid_volume_m3,
+        }
+    }
+}
+
 impl ModelSection {
     /// Checks every value; `Err((key, message))`.
     pub fn validate(&self) -> Result<(), (String, String)> {
@@ -477,6 +583,14 @@ impl ModelSection {
             bad("drag.air_density_kg_m3", d.air_density_kg_m3, d.air_density_kg_m3 >= 0.0, "finite and >= 0")?;
             bad("drag.drag_coefficient", d.drag_coefficient, d.drag_coefficient >= 0.0, "finite and >= 0")?;
             bad("drag.air_viscosity_pa_s", d.air_viscosity_pa_s, d.air_viscosity_pa_s >= 0.0, "finite and >= 0")?;
+        }
+        if let Some(b) = self.bridge {
+            if let Err(millstone_kernel::ConfigError::Invalid { key, value, expected, .. }) = b.bridge().validate() {
+                return Err((format!("model.bridge.{key}"), format!("{value} is not {expected}")));
+            }
+            if !b.bridge().is_on() {
+                return Err(("model.bridge".into(), "a bridge needs viscosity_pa_s > 0 or surface_tension_n_m > 0".into()));
+            }
         }
         Ok(())
     }
@@ -542,6 +656,11 @@ impl ModelSection {
             }
             l.with_conventions(conv)
         })
+    }
+
+    /// The liquid bridges of this model (none unless `[model.bridge]`).
+    pub fn bridge(&self) -> LiquidBridge {
+        self.bridge.map(|b| b.bridge()).unwrap_or(LiquidBridge::OFF)
     }
 
     /// The body force of this model (no drag unless `[model.drag]`).

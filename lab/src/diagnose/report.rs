@@ -47,6 +47,29 @@ pub struct ExtendedReport {
     /// The step its parameters were fitted at [s] (finer than `numerics.dt_s` when the
     /// simulation's own error in them exceeded their statistical error there).
     pub time_step_s: f64,
+    /// Per run: the written model's RMSE and the baseline's (every run, fit and held-out).
+    pub runs: Vec<RunRmse>,
+}
+
+/// One run's RMSE under the extended model and the baseline [m].
+#[derive(Clone, Debug, Serialize)]
+pub struct RunRmse {
+    pub run: u64,
+    pub heldout: bool,
+    pub rmse_m: f64,
+    pub baseline_rmse_m: f64,
+}
+
+/// One form of a cause with several (air drag linear or quadratic, `lubrication` as a
+/// restitution law or a liquid bridge, `restitution_velocity` viscoelastic or plastic).
+#[derive(Clone, Debug, Serialize)]
+pub struct FormReport {
+    pub form: String,
+    pub heldout_rmse_m: f64,
+    pub fit_chi2: f64,
+    pub parameters: BTreeMap<String, f64>,
+    /// The form that stands for the cause.
+    pub chosen: bool,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -84,7 +107,16 @@ pub struct CandidateReport {
     /// `evaluations` by stage of the fit (scan, LM, σ_num's grids and refit, refinement).
     pub evaluations_by_stage: BTreeMap<String, usize>,
     pub wall_time_s: f64,
+    /// The forms fitted for this cause, when it has several.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub forms: Vec<FormReport>,
 }
+
+/// What `gain` means.
+pub const GAIN_DEFINITION: &str = "g = (MSE_base − MSE_ext) / (MSE_base − 3σ_tot²) over the held-out frames (each run on the pooled noise): the \
+fraction of the baseline's excess over the noise that the extended model removes, 1 when it leaves only noise, 0 when it is no better than the \
+baseline; σ and the 95 % interval by the delta method (the paired standard error of the difference, the noise estimate's and the frames' share \
+of the baseline's excess)";
 
 #[derive(Clone, Debug, Serialize)]
 pub struct Split {
@@ -120,8 +152,19 @@ pub struct Report {
     pub confidence: f64,
     pub evidence: String,
     pub extended: ExtendedReport,
-    /// 1 − extended.heldout_rmse / baseline.heldout_rmse.
+    /// The gain on the excess over the noise of the written model on the held-out runs
+    /// ([`GAIN_DEFINITION`]): 1 when it leaves only noise there, 0 when it is no better than the
+    /// baseline.
     pub gain: f64,
+    /// Its standard error and 95 % interval.
+    pub gain_sigma: f64,
+    pub gain_interval: [f64; 2],
+    pub gain_definition: &'static str,
+    /// The same gain over every run, fit and held-out, of the written model.
+    pub gain_all_runs: f64,
+    /// The former figure, 1 − extended.heldout_rmse / baseline.heldout_rmse (at most about
+    /// 1 − √3 σ / baseline.heldout_rmse, however good the model).
+    pub rmse_gain: f64,
     pub candidates: Vec<CandidateReport>,
     /// How the candidates were compared and which won (docs/diagnose.md, "Selection").
     pub selection: Selection,

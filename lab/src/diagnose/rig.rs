@@ -45,6 +45,7 @@ pub struct Trajectory {
 pub fn world(exp: &Experiment, model: &ModelSpec, run: &RunSpec, k: usize, s: SimSettings, file: &Path) -> Result<Box<RigWorld>, DiagnoseError> {
     let mut cfg = exp.world_config(s.dt, s.max_impact_speed);
     cfg.drag = model.drag();
+    cfg.bridge = model.bridge();
     let kernel = |key: String, e: &dyn std::fmt::Display| DiagnoseError::Kernel { file: file.to_path_buf(), key, message: e.to_string() };
     let laws = model.laws(&cfg).map_err(|e| kernel("model".into(), &e))?;
     let mut w = Box::new(RigWorld::new(cfg, laws).map_err(|e| kernel("ball".into(), &e))?);

@@ -1,30 +1,50 @@
 //! Stage 6: which candidate explains the data (docs/diagnose.md, "Selection").
 //!
 //! 1. A candidate whose added parameters are all indistinguishable from zero (< [`ZERO_SIGMAS`]
-//!    σ) reduces to a simpler one (`misfit`) and is not a cause of its own; `restitution_velocity`
-//!    with A ≈ 0 is an elastic contact and is left out the same way.
-//! 2. The held-out error decides first: the mean squared distance of the held-out frames, and
-//!    for each candidate the standard error of its difference to the best one (paired over the
-//!    frames: the tracking noise's share, and the scatter between held-out runs when there are
-//!    three or more; see [`paired`]).
+//!    σ) reduces to a simpler one (`misfit`) and is not a cause of its own — unless what those
+//!    parameters buy in prediction says otherwise: `misfit` leaves a residual significantly above
+//!    the noise on the held-out runs (its held-out test's p < α: something is left to explain)
+//!    the candidate predicts them better than `misfit` beyond the tie (by more than [`TIE_Z`]
+//!    standard errors of the paired difference), and a residual signature of at least
+//!    [`SIGNATURE_SIGMAS`] σ points at its cause (for adhesion against a refit: the first bounce's
+//!    restitution lowest at the lowest impact speed, where a refit restitution is the same at
+//!    every speed). Then it stays a cause of its own (`kept_by_prediction`): a weak effect whose
+//!    parameter the runs determine poorly, but whose presence they do. (Without the signature, a
+//!    candidate at zero that predicts better only tells that `misfit`'s own fit stopped short.)
+//!    `restitution_velocity` with A ≈ 0 is an elastic contact and is treated the same way.
+//! 2. The held-out error decides first: the mean squared distance of the held-out frames (each
+//!    run on the pooled noise, [`super::fit::Context::weight`]), and for each candidate the
+//!    standard error of its difference to the best one (paired over the frames: the tracking
+//!    noise's share, and the scatter between held-out runs when there are three or more; see
+//!    [`paired`]).
 //! 3. Every candidate within [`TIE_Z`] standard errors of the best ties with it; among the tied
 //!    the fewest added parameters win (`misfit` adds none, an extension the parameters it fits
 //!    beyond the lab's coefficients), then the lower held-out error.
 //!
+//! The forms of one cause (air drag linear or quadratic, `lubrication` as a restitution law or a
+//! liquid bridge, `restitution_velocity` viscoelastic or plastic) are chosen by rules 2 and 3
+//! among themselves first ([`pick_form`]).
+//!
 //! The confidence is Φ(z) of the smallest margin z (in standard errors) by which one of the
 //! comparisons that decided the winner holds.
 
-use super::fit::{d2, Fitted};
+use super::fit::Fitted;
+use super::signatures::Signature;
 use super::model::{extension_params_of, Cause, Param};
 use super::stats;
 use serde::Serialize;
 
 pub const ZERO_SIGMAS: f64 = 3.0;
 pub const TIE_Z: f64 = 1.96;
+/// Significance a residual signature needs to keep a candidate whose parameters are within
+/// [`ZERO_SIGMAS`] of zero (rule 1's exception; the evidence lists the same ones).
+pub const SIGNATURE_SIGMAS: f64 = 3.0;
 
-pub const RULE: &str = "held-out mean squared error first; candidates within 1.96 standard errors of the best (paired over the held-out \
-frames: the tracking noise's share and, with 3 or more held-out runs, the scatter between runs) tie, and among the tied the fewest added parameters win (misfit adds none), then the lower \
-held-out error; a candidate whose added parameters are all within 3 σ of zero reduces to misfit";
+pub const RULE: &str = "held-out mean squared error first (each run on the pooled noise); candidates within 1.96 standard errors of the best \
+(paired over the held-out frames: the tracking noise's share and, with 3 or more held-out runs, the scatter between runs) tie, and among the \
+tied the fewest added parameters win (misfit adds none), then the lower held-out error; a candidate whose added parameters are all within 3 σ \
+of zero reduces to misfit, unless misfit's held-out residual is significantly above the noise, the candidate predicts the held-out runs \
+better than misfit beyond the tie and a residual signature of 3 σ or more points at its cause; the forms of one cause are chosen among themselves by the same rule first";
 
 /// One candidate in the selection.
 #[derive(Clone, Debug, Serialize)]
@@ -38,6 +58,11 @@ pub struct Standing {
     /// Why it is not a cause of its own, if it is not.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reduces_to: Option<Cause>,
+    /// Its added parameters are within 3 σ of zero, but it predicts the held-out runs better
+    /// than misfit beyond the tie while misfit leaves a significant residual there, and a
+    /// signature points at its cause: kept as a cause.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub kept_by_prediction: bool,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -53,14 +78,15 @@ pub struct Selection {
     pub text: String,
 }
 
-/// Whether every added parameter of `f` is indistinguishable from zero.
-pub(crate) fn reduces(f: &Fitted) -> bool {
+/// Whether every added parameter of `f` is indistinguishable from zero (within [`ZERO_SIGMAS`]).
+pub(crate) fn within_zero(f: &Fitted) -> bool {
     // A plastic law's p_y → ∞ is an elastic contact, not an absence: it does not reduce.
     let ext: Vec<Param> = extension_params_of(&f.model.extension).into_iter().filter(|p| *p != Param::YieldPressure).collect();
     if ext.is_empty() {
         return false;
     }
-    f.params.iter().zip(&f.sigma).filter(|(p, _)| ext.contains(p)).all(|(p, s)| !(f.model.get(*p).abs() > ZERO_SIGMAS * s))
+    let fitted: Vec<(&Param, &f64)> = f.params.iter().zip(&f.sigma).filter(|(p, _)| ext.contains(p)).collect();
+    !fitted.is_empty() && fitted.iter().all(|(p, s)| !(f.model.get(**p).abs() > ZERO_SIGMAS * **s))
 }
 
 /// Mean and standard error of the held-out MSE difference of candidates a and b (per frame
@@ -104,34 +130,92 @@ fn paired(a: &[Vec<[f64; 3]>], b: &[Vec<[f64; 3]>], sigma: f64) -> (f64, f64) {
     (mean, (se_noise2 + se_runs2).sqrt())
 }
 
-fn mse(d: &[Vec<f64>]) -> f64 {
-    let n: usize = d.iter().map(|v| v.len()).sum();
-    d.iter().flatten().sum::<f64>() / n.max(1) as f64
+fn mse(r: &[Vec<[f64; 3]>]) -> f64 {
+    let n: usize = r.iter().map(|v| v.len()).sum();
+    r.iter().map(|v| super::fit::sse(v)).sum::<f64>() / n.max(1) as f64
 }
 
-/// `sigma` is the tracking noise per coordinate [m].
-pub(crate) fn select(fitted: &[Fitted], sigma: f64) -> Selection {
-    let mut standings: Vec<Standing> = fitted
-        .iter()
-        .map(|f| Standing {
-            cause: f.cause,
-            heldout_mse_m2: mse(&d2(&f.heldout_res)),
-            se_vs_best_m2: 0.0,
-            added_parameters: f.added_parameters(),
-            tied_with_best: false,
-            reduces_to: if reduces(f) { Some(Cause::Misfit) } else { None },
+/// Held-out residuals on the pooled noise: run k's times its weight σ_tot / σ_tot,k (1 unless
+/// the runs are weighted by their own noise).
+pub(crate) fn on_pooled_noise(r: &[Vec<[f64; 3]>], weights: &[f64]) -> Vec<Vec<[f64; 3]>> {
+    r.iter().zip(weights).map(|(v, &w)| v.iter().map(|p| [p[0] * w, p[1] * w, p[2] * w]).collect()).collect()
+}
+
+/// The rule's standings of `cands` (held-out residuals already on the pooled noise, their added
+/// parameters, whether each is eligible): the best eligible one, and per candidate its paired
+/// (mean difference to the best, standard error) and whether it ties with the best.
+fn standings_of(res: &[Vec<Vec<[f64; 3]>>], eligible: &[bool], sigma: f64) -> Option<(usize, Vec<(f64, f64, bool)>)> {
+    let mses: Vec<f64> = res.iter().map(|r| mse(r)).collect();
+    let best = (0..res.len()).filter(|&i| eligible[i]).min_by(|&a, &b| mses[a].total_cmp(&mses[b]))?;
+    let out = (0..res.len())
+        .map(|i| {
+            let (d, se) = paired(&res[i], &res[best], sigma);
+            (d, se, eligible[i] && (i == best || d <= TIE_Z * se))
         })
         .collect();
-    let eligible: Vec<usize> = (0..fitted.len()).filter(|&i| standings[i].reduces_to.is_none()).collect();
-    let Some(&best) = eligible.iter().min_by(|&&a, &&b| standings[a].heldout_mse_m2.total_cmp(&standings[b].heldout_mse_m2)) else {
+    Some((best, out))
+}
+
+/// The form that stands for a cause among its fitted forms (rules 2 and 3 among themselves:
+/// lowest held-out error, ties within [`TIE_Z`] standard errors going to the fewest added
+/// parameters, then the lower held-out error); `weights` put each held-out run on the pooled
+/// noise. Returns its index and a sentence naming every form's held-out RMSE.
+pub(crate) fn pick_form(forms: &[Fitted], names: &[&str], sigma: f64, weights: &[f64]) -> (usize, String) {
+    let res: Vec<Vec<Vec<[f64; 3]>>> = forms.iter().map(|f| on_pooled_noise(&f.heldout_res, weights)).collect();
+    let Some((best, st)) = standings_of(&res, &vec![true; forms.len()], sigma) else { return (0, String::new()) };
+    let chosen = (0..forms.len())
+        .filter(|&i| st[i].2)
+        .min_by(|&a, &b| forms[a].added_parameters().cmp(&forms[b].added_parameters()).then(mse(&res[a]).total_cmp(&mse(&res[b]))))
+        .unwrap_or(best);
+    let each: Vec<String> = (0..forms.len())
+        .map(|i| format!("{} {:.3} mm (fit χ² {:.1}{})", names[i], 1e3 * mse(&res[i]).sqrt(), forms[i].fit_chi2, if st[i].2 && i != best { ", ties" } else { "" }))
+        .collect();
+    (chosen, format!("form {} chosen by held-out error among: {}", names[chosen], each.join("; ")))
+}
+
+/// `sigma` is the tracking noise per coordinate [m]; `weights` put each held-out run on it
+/// ([`on_pooled_noise`]); `misfit_leaves_excess`: `misfit`'s held-out residual is significantly
+/// above the noise, and `sigs` the residual signatures (rule 1's exception).
+pub(crate) fn select(fitted: &[Fitted], sigma: f64, weights: &[f64], misfit_leaves_excess: bool, sigs: &[Signature]) -> Selection {
+    let res: Vec<Vec<Vec<[f64; 3]>>> = fitted.iter().map(|f| on_pooled_noise(&f.heldout_res, weights)).collect();
+    let misfit = fitted.iter().position(|f| f.cause == Cause::Misfit);
+    let mut standings: Vec<Standing> = fitted
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let zero = within_zero(f);
+            // What the parameters buy: better held-out prediction than misfit beyond the tie,
+            // where misfit leaves a significant residual, with a signature of the cause.
+            let signed = sigs.iter().any(|s| s.significance >= SIGNATURE_SIGMAS && s.points_to.contains(&f.cause));
+            let buys = match misfit {
+                Some(m) if zero && misfit_leaves_excess && signed && m != i => {
+                    let (d, se) = paired(&res[m], &res[i], sigma);
+                    d > TIE_Z * se
+                }
+                _ => false,
+            };
+            Standing {
+                cause: f.cause,
+                heldout_mse_m2: mse(&res[i]),
+                se_vs_best_m2: 0.0,
+                added_parameters: f.added_parameters(),
+                tied_with_best: false,
+                reduces_to: if zero && !buys { Some(Cause::Misfit) } else { None },
+                kept_by_prediction: zero && buys,
+            }
+        })
+        .collect();
+    let eligible: Vec<bool> = standings.iter().map(|s| s.reduces_to.is_none()).collect();
+    let Some((best, st)) = standings_of(&res, &eligible, sigma) else {
         return Selection { rule: RULE, standings, best_heldout: None, tied: vec![], winner: None, confidence: 0.0, text: "no candidate could be fitted".into() };
     };
-    for &i in &eligible {
-        let (d, se) = paired(&fitted[i].heldout_res, &fitted[best].heldout_res, sigma);
-        standings[i].se_vs_best_m2 = se;
-        standings[i].tied_with_best = i == best || d <= TIE_Z * se;
+    for (i, s) in standings.iter_mut().enumerate() {
+        if eligible[i] {
+            s.se_vs_best_m2 = st[i].1;
+            s.tied_with_best = st[i].2;
+        }
     }
-    let tied: Vec<usize> = eligible.iter().copied().filter(|&i| standings[i].tied_with_best).collect();
+    let tied: Vec<usize> = (0..fitted.len()).filter(|&i| standings[i].tied_with_best).collect();
     let winner = *tied
         .iter()
         .min_by(|&&a, &&b| {
@@ -141,11 +225,8 @@ pub(crate) fn select(fitted: &[Fitted], sigma: f64) -> Selection {
     // The margins of the decision, in standard errors of each paired difference with the winner.
     let w = &standings[winner];
     let mut z_min = f64::INFINITY;
-    for &i in &eligible {
-        if i == winner {
-            continue;
-        }
-        let (d, se) = paired(&fitted[i].heldout_res, &fitted[winner].heldout_res, sigma);
+    for i in (0..fitted.len()).filter(|&i| eligible[i] && i != winner) {
+        let (d, se) = paired(&res[i], &res[winner], sigma);
         let z = if se > 0.0 { d / se } else { f64::INFINITY };
         let o = &standings[i];
         // A simpler (or as simple) candidate had to be beaten beyond the tie; a more complex
@@ -161,11 +242,7 @@ pub(crate) fn select(fitted: &[Fitted], sigma: f64) -> Selection {
     }
     let confidence = if z_min.is_finite() { 1.0 - stats::normal_upper_tail(z_min) } else { 1.0 };
     let name = |i: usize| fitted[i].cause.word();
-    let mut text = format!(
-        "Selection: {} has the lowest held-out error ({:.3} mm RMS)",
-        name(best),
-        1e3 * standings[best].heldout_mse_m2.sqrt()
-    );
+    let mut text = format!("Selection: {} has the lowest held-out error ({:.3} mm RMS)", name(best), 1e3 * standings[best].heldout_mse_m2.sqrt());
     let others: Vec<String> = tied.iter().filter(|&&i| i != best).map(|&i| format!("{} ({:.3} mm)", name(i), 1e3 * standings[i].heldout_mse_m2.sqrt())).collect();
     if others.is_empty() {
         text.push_str("; no other candidate ties with it");
@@ -181,9 +258,17 @@ pub(crate) fn select(fitted: &[Fitted], sigma: f64) -> Selection {
             standings[best].added_parameters
         ));
     }
+    let kept: Vec<&str> = standings.iter().filter(|s| s.kept_by_prediction).map(|s| s.cause.word()).collect();
+    if !kept.is_empty() {
+        text.push_str(&format!(
+            "; {} kept as a cause although its added parameters are within {ZERO_SIGMAS} σ of zero: it predicts the held-out runs better than misfit \
+             beyond the tie, where misfit's residual is significantly above the noise, and a signature of {SIGNATURE_SIGMAS} σ or more points at it",
+            kept.join(", ")
+        ));
+    }
     let reduced: Vec<&str> = standings.iter().filter(|s| s.reduces_to.is_some()).map(|s| s.cause.word()).collect();
     if !reduced.is_empty() {
-        text.push_str(&format!("; {} reduce(s) to misfit (added parameters within {ZERO_SIGMAS} σ of zero)", reduced.join(", ")));
+        text.push_str(&format!("; {} reduce(s) to misfit (added parameters within {ZERO_SIGMAS} σ of zero and no better held-out prediction than misfit's with a signature of the cause)", reduced.join(", ")));
     }
     text.push_str(". ");
     Selection {
@@ -195,4 +280,37 @@ pub(crate) fn select(fitted: &[Fitted], sigma: f64) -> Selection {
         text,
         standings,
     }
+}
+
+/// The gain of an extended model on the excess over the noise, with its uncertainty.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Gain {
+    /// g = (MSE_base − MSE_ext) / (MSE_base − 3σ²): 1 when the extended model leaves only noise,
+    /// 0 when it is no better than the baseline.
+    pub value: f64,
+    /// Its standard error.
+    pub sigma: f64,
+    /// g ± 1.96 σ.
+    pub interval: [f64; 2],
+}
+
+/// [`Gain`] of residuals `ext` against `base` (one vector per run, the same frames), each run on
+/// the pooled noise σ by `weights` ([`on_pooled_noise`]); `noise_ln_var` = Var(ln σ̂²) of the
+/// noise estimate. Standard error by the delta method on g = D/B, D = MSE_b − MSE_e (paired,
+/// [`paired`]), B = MSE_b − 3σ² with Var(B) = (3σ²)² Var(ln σ̂²) + (6σ⁴ + 4σ² B)/n (the noise's
+/// share of MSE_b over n frames), the two taken as independent. A baseline within the noise
+/// (B ≤ 0) has nothing to explain: g = 0.
+pub(crate) fn excess_gain(base: &[Vec<[f64; 3]>], ext: &[Vec<[f64; 3]>], sigma: f64, weights: &[f64], noise_ln_var: f64) -> Gain {
+    let (b, e) = (on_pooled_noise(base, weights), on_pooled_noise(ext, weights));
+    let n: usize = b.iter().map(|v| v.len()).sum();
+    let s2 = sigma * sigma;
+    let big_b = mse(&b) - 3.0 * s2;
+    if !(big_b > 0.0) || n == 0 {
+        return Gain { value: 0.0, sigma: 0.0, interval: [0.0, 0.0] };
+    }
+    let (d, se_d) = paired(&b, &e, sigma);
+    let g = d / big_b;
+    let var_b = (3.0 * s2).powi(2) * noise_ln_var + (6.0 * s2 * s2 + 4.0 * s2 * big_b) / n as f64;
+    let sd = ((se_d / big_b).powi(2) + (g / big_b).powi(2) * var_b).sqrt();
+    Gain { value: g, sigma: sd, interval: [g - TIE_Z * sd, g + TIE_Z * sd] }
 }

@@ -305,6 +305,8 @@ fn plate_signatures(exp: &Experiment, times: &[Vec<f64>], measured: &[Vec<[f64; 
     let mut meas_b = vec![];
     let mut base_b = vec![];
     let mut de = vec![];
+    // Each run's first bounce: (impact speed, measured e, measured − baseline e, σ).
+    let mut first = vec![];
     let mut acc = vec![];
     let (mut n_meas, mut n_base) = (0usize, 0usize);
     let mut last_meas = vec![];
@@ -316,6 +318,9 @@ fn plate_signatures(exp: &Experiment, times: &[Vec<f64>], measured: &[Vec<[f64; 
         let ab = bounces(&times[k], &zb, r, sigma);
         for (bm, bb) in am.bounces.iter().zip(&ab.bounces) {
             de.push((bm.impact_speed_m_s, bm.restitution - bb.restitution, bm.restitution_sigma));
+        }
+        if let (Some(bm), Some(bb)) = (am.bounces.first(), ab.bounces.first()) {
+            first.push((bm.impact_speed_m_s, bm.restitution, bm.restitution - bb.restitution, bm.restitution_sigma));
         }
         // The first flight is the drop itself (no launch): its acceleration shows drag best.
         if let (Some(fm), Some(fb)) = (am.flights.first(), ab.flights.first()) {
@@ -364,6 +369,37 @@ fn plate_signatures(exp: &Experiment, times: &[Vec<f64>], measured: &[Vec<[f64; 
                 to,
                 format!("relative to the baseline, restitution {what}: slope {b:+.4} ± {sb:.4} per m/s over impact speeds {:.2}–{:.2} m/s",
                     x.iter().copied().fold(f64::INFINITY, f64::min), x.iter().copied().fold(0.0, f64::max)),
+            ));
+        }
+    }
+    // The first bounce of each run: the runs' impact speeds differ (drop heights), the bounce is
+    // the best measured one. Adhesion (and a film) make it lowest at the lowest speed; a refit
+    // restitution is the same at every speed; a viscoelastic or plastic loss makes it highest there.
+    if first.len() >= 3 {
+        let x: Vec<f64> = first.iter().map(|d| d.0).collect();
+        let y: Vec<f64> = first.iter().map(|d| d.2).collect();
+        let s: Vec<f64> = first.iter().map(|d| d.3).collect();
+        if let Some((_, _, b, sb)) = weighted_line(&x, &y, &s) {
+            let lo = first.iter().min_by(|a, b| a.0.total_cmp(&b.0)).expect("three bounces");
+            let hi = first.iter().max_by(|a, b| a.0.total_cmp(&b.0)).expect("three bounces");
+            let (to, what) = if b > 0.0 {
+                (vec![Cause::Adhesion, Cause::Lubrication], "lowest at the lowest impact speed (adhesion or a film: a fixed loss per impact)")
+            } else {
+                (vec![Cause::RestitutionVelocity], "highest at the lowest impact speed (a loss that grows with speed)")
+            };
+            out.push(sig(
+                "first-bounce restitution vs impact speed",
+                b,
+                sb,
+                to,
+                format!(
+                    "each run's first bounce, relative to the baseline's, is {what}: slope {b:+.4} ± {sb:.4} per m/s over {} runs; measured e = {:.4} at {:.2} m/s, {:.4} at {:.2} m/s (a refit restitution is the same at every speed)",
+                    first.len(),
+                    lo.1,
+                    lo.0,
+                    hi.1,
+                    hi.0
+                ),
             ));
         }
     }

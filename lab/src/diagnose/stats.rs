@@ -108,6 +108,31 @@ pub struct NoiseEstimate {
     /// Degrees of freedom of σ² as an estimate (for the variance-ratio test).
     pub dof: f64,
     pub method: &'static str,
+    /// Each run's own σ [m] and its degrees of freedom (the same method on that run alone), in
+    /// the experiment's run order.
+    pub per_run_m: Vec<f64>,
+    pub per_run_dof: Vec<f64>,
+    /// Whether the runs are weighted by their own noise (a `noise_change` across runs was found)
+    /// or all by the pooled σ.
+    pub runs_weighted: bool,
+}
+
+impl NoiseEstimate {
+    /// The σ [m] run `k` is judged by: its own when the runs are weighted, else the pooled one.
+    pub fn run_sigma(&self, k: usize) -> f64 {
+        if self.runs_weighted { self.per_run_m[k] } else { self.sigma_m }
+    }
+
+    /// Var(ln σ̂²) of the noise a residual of `frames_per_run` frames is judged by: 2/ν of the
+    /// pooled estimate, or with weighted runs Σ_k (n_k/n)² 2/ν_k (independent per-run
+    /// estimates).
+    pub fn ln_variance(&self, runs: &[usize], frames_per_run: &[usize]) -> f64 {
+        if !self.runs_weighted {
+            return 2.0 / self.dof.max(1.0);
+        }
+        let n: usize = frames_per_run.iter().sum();
+        runs.iter().zip(frames_per_run).map(|(&k, &m)| (m as f64 / n.max(1) as f64).powi(2) * 2.0 / self.per_run_dof[k].max(1.0)).sum()
+    }
 }
 
 pub const NOISE_METHOD: &str = "residual of a local quadratic through 5 consecutive frames (exact for free flight, \
@@ -201,7 +226,20 @@ pub fn estimate_noise(runs: &[RunFrames]) -> NoiseEstimate {
         rho2 += r * r;
     }
     let dof = 0.367 * samples as f64 / (1.0 + 2.0 * rho2);
-    NoiseEstimate { sigma_m: sigma, per_axis_m: per_axis, samples, dof, method: NOISE_METHOD }
+    NoiseEstimate { sigma_m: sigma, per_axis_m: per_axis, samples, dof, method: NOISE_METHOD, per_run_m: vec![], per_run_dof: vec![], runs_weighted: false }
+}
+
+/// [`estimate_noise`] of all runs, with each run's own estimate; the runs weighted by their own
+/// σ when `weighted` (a `noise_change` across runs, [`super::data`]).
+pub fn estimate_noise_per_run(runs: &[RunFrames], weighted: bool) -> NoiseEstimate {
+    let mut n = estimate_noise(runs);
+    for r in runs {
+        let own = estimate_noise(std::slice::from_ref(r));
+        n.per_run_m.push(own.sigma_m);
+        n.per_run_dof.push(own.dof);
+    }
+    n.runs_weighted = weighted;
+    n
 }
 
 /// The variance-ratio test of residuals against the noise: F = mean(r²)/σ_tot², with
@@ -248,14 +286,30 @@ pub const ALPHA: f64 = 1e-3;
 /// model-form tolerance.
 pub fn variance_test(sum_sq_m2: f64, n: usize, tau: f64, noise: &NoiseEstimate, numerical_m: f64, tolerance_m: f64) -> VarianceTest {
     let s2 = noise.sigma_m * noise.sigma_m + numerical_m * numerical_m;
-    let chi2 = sum_sq_m2 / s2;
+    variance_test_runs(&[(sum_sq_m2, n, s2.sqrt())], tau, 2.0 / noise.dof.max(1.0), tolerance_m)
+}
+
+/// The test of residuals from several runs, each judged by its own σ_tot: `runs` holds per run
+/// (Σ r² [m²], number of residual components, σ_tot [m]); F = Σ_k Σ r²/σ_k² / N; ln F has
+/// variance 2 τ/N + `ln_var_noise` (the noise estimate's Var(ln σ̂²)). The excess is the RMS per
+/// coordinate beyond the noise, √(max(0, Σ r²/N − Σ N_k σ_k²/N)) (σ_tot √(F − 1) with one σ),
+/// and `sigma_total_m` the RMS of the σ_k over the components.
+pub fn variance_test_runs(runs: &[(f64, usize, f64)], tau: f64, ln_var_noise: f64, tolerance_m: f64) -> VarianceTest {
+    let n: usize = runs.iter().map(|r| r.1).sum();
     let dof = n as f64;
+    let chi2: f64 = runs.iter().map(|&(sse, _, s)| sse / (s * s)).sum();
+    let s2 = runs.iter().map(|&(_, m, s)| m as f64 * s * s).sum::<f64>() / dof.max(1.0);
     let f = chi2 / dof.max(1.0);
     let tau = tau.max(1.0);
-    let var = 2.0 * tau / dof.max(1.0) + 2.0 / noise.dof.max(1.0);
+    let var = 2.0 * tau / dof.max(1.0) + ln_var_noise;
     let z = f.ln() / var.sqrt();
     let p = normal_upper_tail(z);
-    let excess = s2.sqrt() * (f - 1.0).max(0.0).sqrt();
+    let same_sigma = runs.windows(2).all(|w| w[0].2 == w[1].2);
+    let excess = if same_sigma {
+        s2.sqrt() * (f - 1.0).max(0.0).sqrt()
+    } else {
+        (runs.iter().map(|r| r.0).sum::<f64>() / dof.max(1.0) - s2).max(0.0).sqrt()
+    };
     VarianceTest {
         name: TEST_NAME,
         chi2,
