@@ -110,6 +110,11 @@ impl Context<'_> {
         self.sigma_total / self.sigma_run[k]
     }
 
+    /// [`Self::weight`] of each of `runs`.
+    pub fn weights(&self, runs: &[usize]) -> Vec<f64> {
+        runs.iter().map(|&k| self.weight(k)).collect()
+    }
+
     /// Σ_k Σ |r|² / σ_k² of residuals of `runs` (one vector per run, in metres).
     pub fn chi2_of(&self, runs: &[usize], res: &[Vec<[f64; 3]>]) -> f64 {
         runs.iter().zip(res).map(|(&k, r)| sse(r) / self.sigma_run[k].powi(2)).sum()

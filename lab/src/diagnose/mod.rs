@@ -256,14 +256,15 @@ pub fn diagnose(exp: &Experiment, exp_file: &Path, raw: &Measured, opts: &Option
     ));
     let sigs = signatures_stage(exp, meas, &num.baseline, noise.sigma_m);
     let (fitted, skipped) = candidates_stage(&ctx, &noise, threads, &say)?;
-    let weights: Vec<f64> = ctx.heldout_runs.iter().map(|&k| ctx.weight(k)).collect();
+    let (fit_w, held_w) = (ctx.weights(&ctx.fit_runs), ctx.weights(&ctx.heldout_runs));
+    let weights = select::Weights { fit: &fit_w, heldout: &held_w };
     // Rule 1's exception needs to know whether misfit leaves something to explain on the held-out runs.
     let misfit_leaves_excess = fitted
         .iter()
         .find(|f| f.cause == Cause::Misfit)
         .map(|f| test_of(&ctx.heldout_runs, &f.heldout_res.iter().collect::<Vec<_>>(), &ctx, &noise, opts.tolerance_m).significant)
         .unwrap_or(false);
-    let sel = select::select(&fitted, noise.sigma_m, &weights, misfit_leaves_excess, &sigs);
+    let sel = select::select(&fitted, noise.sigma_m, weights, misfit_leaves_excess, &sigs);
     let fitted = refine_stage(&ctx, fitted, &sel, base.test.consistent, &say)?;
     let decision = decide(&ctx, &base, &fitted, &sel, &sigs, &noise, opts.tolerance_m, &checked.issues)?;
     let ext_model = decision.extended.as_ref().map(|f| f.model).unwrap_or(ModelSpec::baseline(exp.baseline()));
@@ -433,7 +434,8 @@ fn candidates_stage(ctx: &Context, noise: &NoiseEstimate, threads: usize, say: &
     // rig stops after its scan), and a form left alone at the end keeps every core busy.
     let each = Context { threads, ..ctx.clone() };
     let mut by_form: Vec<Option<_>> = par_map(&forms, threads, |(c, _, f, excluded)| fit_candidate(&each, *c, *f, excluded, from.as_ref())).into_iter().map(Some).collect();
-    let weights: Vec<f64> = ctx.heldout_runs.iter().map(|&k| ctx.weight(k)).collect();
+    let (fit_w, held_w) = (ctx.weights(&ctx.fit_runs), ctx.weights(&ctx.heldout_runs));
+    let weights = select::Weights { fit: &fit_w, heldout: &held_w };
     let mut results = vec![Ok(first)];
     for cause in Cause::CANDIDATES.iter().filter(|&&c| c != Cause::Misfit) {
         let mut fitted: Vec<(&'static str, Fitted)> = vec![];
@@ -459,7 +461,7 @@ fn candidates_stage(ctx: &Context, noise: &NoiseEstimate, threads: usize, say: &
         }
         let names: Vec<&str> = fitted.iter().map(|(n, _)| *n).collect();
         let all: Vec<Fitted> = fitted.iter().map(|(_, f)| f.clone()).collect();
-        let (chosen, text) = if all.len() > 1 { select::pick_form(&all, &names, noise.sigma_m, &weights) } else { (0, String::new()) };
+        let (chosen, text) = if all.len() > 1 { select::pick_form(&all, &names, noise.sigma_m, weights) } else { (0, String::new()) };
         let mut w = all[chosen].clone();
         let n_hold = ctx.n_frames(&ctx.heldout_runs);
         if all.len() > 1 || !skipped.is_empty() {
@@ -759,11 +761,10 @@ fn build_report(
     // The gains of the written model (the winner as refined, or the baseline): on the held-out
     // runs and over every run, on the excess over the noise; and the former RMSE ratio.
     let all_runs: Vec<usize> = ctx.fit_runs.iter().chain(&ctx.heldout_runs).copied().collect();
-    let weights_of = |runs: &[usize]| -> Vec<f64> { runs.iter().map(|&k| ctx.weight(k)).collect() };
     let base_of = |runs: &[usize]| -> Vec<Vec<[f64; 3]>> { runs.iter().map(|&k| base.res[k].clone()).collect() };
     let gain_of = |runs: &[usize], ext: &[Vec<[f64; 3]>]| {
         let frames: Vec<usize> = ext.iter().map(|r| r.len()).collect();
-        select::excess_gain(&base_of(runs), ext, ctx.sigma_total, &weights_of(runs), noise.ln_variance(runs, &frames))
+        select::excess_gain(&base_of(runs), ext, ctx.sigma_total, &ctx.weights(runs), noise.ln_variance(runs, &frames))
     };
     let (gain, gain_all) = match &decision.extended {
         Some(f) => {

@@ -19,14 +19,21 @@
 //!    [`paired`]).
 //! 3. Every candidate within [`TIE_Z`] standard errors of the best ties with it; among the tied
 //!    the fewest added parameters win (`misfit` adds none, an extension the parameters it fits
-//!    beyond the lab's coefficients), then the lower held-out error.
+//!    beyond the lab's coefficients), then the lower mean squared error over every run, fit and
+//!    held-out ([`every_run`]). Within a tie the held-out difference is noise by definition; the
+//!    fit runs hold most of the frames, and with the same number of parameters the lower error
+//!    over all of them is the lower χ² (and AIC) over the data.
 //!
 //! The forms of one cause (air drag linear or quadratic, `lubrication` as a restitution law or a
 //! liquid bridge, `restitution_velocity` viscoelastic or plastic) are chosen by rules 2 and 3
-//! among themselves first ([`pick_form`]).
+//! among themselves first ([`pick_form`]). (On drops made with the film's restitution law
+//! (`diagnose_causes::hidden_lubrication`) it and the liquid bridge tie on the held-out run,
+//! 0.3443 against 0.3441 mm RMS; over every run the film's is the lower, 0.3453 against 0.3456
+//! mm, Δχ² ≈ 12.)
 //!
 //! The confidence is Φ(z) of the smallest margin z (in standard errors) by which one of the
-//! comparisons that decided the winner holds.
+//! comparisons that decided the winner holds (against a tied candidate of as many added
+//! parameters: the paired difference over every run).
 
 use super::fit::Fitted;
 use super::signatures::Signature;
@@ -42,9 +49,10 @@ pub const SIGNATURE_SIGMAS: f64 = 3.0;
 
 pub const RULE: &str = "held-out mean squared error first (each run on the pooled noise); candidates within 1.96 standard errors of the best \
 (paired over the held-out frames: the tracking noise's share and, with 3 or more held-out runs, the scatter between runs) tie, and among the \
-tied the fewest added parameters win (misfit adds none), then the lower held-out error; a candidate whose added parameters are all within 3 σ \
-of zero reduces to misfit, unless misfit's held-out residual is significantly above the noise, the candidate predicts the held-out runs \
-better than misfit beyond the tie and a residual signature of 3 σ or more points at its cause; the forms of one cause are chosen among themselves by the same rule first";
+tied the fewest added parameters win (misfit adds none), then the lower mean squared error over every run, fit and held-out; a candidate whose \
+added parameters are all within 3 σ of zero reduces to misfit, unless misfit's held-out residual is significantly above the noise, the \
+candidate predicts the held-out runs better than misfit beyond the tie and a residual signature of 3 σ or more points at its cause; the forms \
+of one cause are chosen among themselves by the same rule first";
 
 /// One candidate in the selection.
 #[derive(Clone, Debug, Serialize)]
@@ -141,6 +149,28 @@ pub(crate) fn on_pooled_noise(r: &[Vec<[f64; 3]>], weights: &[f64]) -> Vec<Vec<[
     r.iter().zip(weights).map(|(v, &w)| v.iter().map(|p| [p[0] * w, p[1] * w, p[2] * w]).collect()).collect()
 }
 
+/// The factors that put each run on the pooled noise ([`on_pooled_noise`]): the fit runs' and
+/// the held-out runs', in the order of the residuals.
+#[derive(Clone, Copy)]
+pub(crate) struct Weights<'a> {
+    pub fit: &'a [f64],
+    pub heldout: &'a [f64],
+}
+
+/// Residuals of `f` over every run, fit runs then held-out runs, on the pooled noise: what rule
+/// 3's last step compares.
+fn every_run(f: &Fitted, w: Weights) -> Vec<Vec<[f64; 3]>> {
+    let mut all = on_pooled_noise(&f.fit_res, w.fit);
+    all.extend(on_pooled_noise(&f.heldout_res, w.heldout));
+    all
+}
+
+/// Rule 3's winner among the `tied` (indices into `fitted`): the fewest added parameters, then
+/// the lower mean squared error over every run ([`every_run`]).
+fn winner_of_tie(tied: &[usize], fitted: &[Fitted], every: &[Vec<Vec<[f64; 3]>>]) -> Option<usize> {
+    tied.iter().copied().min_by(|&a, &b| fitted[a].added_parameters().cmp(&fitted[b].added_parameters()).then(mse(&every[a]).total_cmp(&mse(&every[b]))))
+}
+
 /// The rule's standings of `cands` (held-out residuals already on the pooled noise, their added
 /// parameters, whether each is eligible): the best eligible one, and per candidate its paired
 /// (mean difference to the best, standard error) and whether it ties with the best.
@@ -158,26 +188,32 @@ fn standings_of(res: &[Vec<Vec<[f64; 3]>>], eligible: &[bool], sigma: f64) -> Op
 
 /// The form that stands for a cause among its fitted forms (rules 2 and 3 among themselves:
 /// lowest held-out error, ties within [`TIE_Z`] standard errors going to the fewest added
-/// parameters, then the lower held-out error); `weights` put each held-out run on the pooled
-/// noise. Returns its index and a sentence naming every form's held-out RMSE.
-pub(crate) fn pick_form(forms: &[Fitted], names: &[&str], sigma: f64, weights: &[f64]) -> (usize, String) {
-    let res: Vec<Vec<Vec<[f64; 3]>>> = forms.iter().map(|f| on_pooled_noise(&f.heldout_res, weights)).collect();
+/// parameters, then the lower error over every run); `weights` put each run on the pooled noise.
+/// Returns its index and a sentence naming every form's held-out RMSE (and, where a tie was
+/// decided by it, its RMSE over every run).
+pub(crate) fn pick_form(forms: &[Fitted], names: &[&str], sigma: f64, weights: Weights) -> (usize, String) {
+    let res: Vec<Vec<Vec<[f64; 3]>>> = forms.iter().map(|f| on_pooled_noise(&f.heldout_res, weights.heldout)).collect();
+    let every: Vec<Vec<Vec<[f64; 3]>>> = forms.iter().map(|f| every_run(f, weights)).collect();
     let Some((best, st)) = standings_of(&res, &vec![true; forms.len()], sigma) else { return (0, String::new()) };
-    let chosen = (0..forms.len())
-        .filter(|&i| st[i].2)
-        .min_by(|&a, &b| forms[a].added_parameters().cmp(&forms[b].added_parameters()).then(mse(&res[a]).total_cmp(&mse(&res[b]))))
-        .unwrap_or(best);
+    let tied: Vec<usize> = (0..forms.len()).filter(|&i| st[i].2).collect();
+    let chosen = winner_of_tie(&tied, forms, &every).unwrap_or(best);
+    let by_every_run = tied.iter().any(|&i| i != chosen && forms[i].added_parameters() == forms[chosen].added_parameters());
     let each: Vec<String> = (0..forms.len())
-        .map(|i| format!("{} {:.3} mm (fit χ² {:.1}{})", names[i], 1e3 * mse(&res[i]).sqrt(), forms[i].fit_chi2, if st[i].2 && i != best { ", ties" } else { "" }))
+        .map(|i| {
+            let all = if by_every_run && st[i].2 { format!(", {:.4} mm over every run", 1e3 * mse(&every[i]).sqrt()) } else { String::new() };
+            format!("{} {:.4} mm (fit χ² {:.1}{all}{})", names[i], 1e3 * mse(&res[i]).sqrt(), forms[i].fit_chi2, if st[i].2 && i != best { ", ties" } else { "" })
+        })
         .collect();
-    (chosen, format!("form {} chosen by held-out error among: {}", names[chosen], each.join("; ")))
+    let how = if by_every_run { "held-out error, the tie by the error over every run" } else { "held-out error" };
+    (chosen, format!("form {} chosen by {how} among: {}", names[chosen], each.join("; ")))
 }
 
-/// `sigma` is the tracking noise per coordinate [m]; `weights` put each held-out run on it
+/// `sigma` is the tracking noise per coordinate [m]; `weights` put each run on it
 /// ([`on_pooled_noise`]); `misfit_leaves_excess`: `misfit`'s held-out residual is significantly
 /// above the noise, and `sigs` the residual signatures (rule 1's exception).
-pub(crate) fn select(fitted: &[Fitted], sigma: f64, weights: &[f64], misfit_leaves_excess: bool, sigs: &[Signature]) -> Selection {
-    let res: Vec<Vec<Vec<[f64; 3]>>> = fitted.iter().map(|f| on_pooled_noise(&f.heldout_res, weights)).collect();
+pub(crate) fn select(fitted: &[Fitted], sigma: f64, weights: Weights, misfit_leaves_excess: bool, sigs: &[Signature]) -> Selection {
+    let res: Vec<Vec<Vec<[f64; 3]>>> = fitted.iter().map(|f| on_pooled_noise(&f.heldout_res, weights.heldout)).collect();
+    let every: Vec<Vec<Vec<[f64; 3]>>> = fitted.iter().map(|f| every_run(f, weights)).collect();
     let misfit = fitted.iter().position(|f| f.cause == Cause::Misfit);
     let mut standings: Vec<Standing> = fitted
         .iter()
@@ -216,17 +252,14 @@ pub(crate) fn select(fitted: &[Fitted], sigma: f64, weights: &[f64], misfit_leav
         }
     }
     let tied: Vec<usize> = (0..fitted.len()).filter(|&i| standings[i].tied_with_best).collect();
-    let winner = *tied
-        .iter()
-        .min_by(|&&a, &&b| {
-            standings[a].added_parameters.cmp(&standings[b].added_parameters).then(standings[a].heldout_mse_m2.total_cmp(&standings[b].heldout_mse_m2))
-        })
-        .expect("the best ties with itself");
+    let winner = winner_of_tie(&tied, fitted, &every).expect("the best ties with itself");
     // The margins of the decision, in standard errors of each paired difference with the winner.
     let w = &standings[winner];
     let mut z_min = f64::INFINITY;
     for i in (0..fitted.len()).filter(|&i| eligible[i] && i != winner) {
-        let (d, se) = paired(&res[i], &res[winner], sigma);
+        // A tied candidate of as many added parameters lost on the error over every run.
+        let decided_over_every_run = standings[i].tied_with_best && standings[i].added_parameters == standings[winner].added_parameters;
+        let (d, se) = if decided_over_every_run { paired(&every[i], &every[winner], sigma) } else { paired(&res[i], &res[winner], sigma) };
         let z = if se > 0.0 { d / se } else { f64::INFINITY };
         let o = &standings[i];
         // A simpler (or as simple) candidate had to be beaten beyond the tie; a more complex
@@ -249,7 +282,16 @@ pub(crate) fn select(fitted: &[Fitted], sigma: f64, weights: &[f64], misfit_leav
     } else {
         text.push_str(&format!("; within {TIE_Z} standard errors of it: {}", others.join(", ")));
     }
-    if winner != best {
+    if winner != best && standings[winner].added_parameters == standings[best].added_parameters {
+        text.push_str(&format!(
+            "; {} wins the tie of candidates with {} added parameter(s) by the lower error over every run ({:.4} mm RMS against {}'s {:.4} mm)",
+            name(winner),
+            standings[winner].added_parameters,
+            1e3 * mse(&every[winner]).sqrt(),
+            name(best),
+            1e3 * mse(&every[best]).sqrt()
+        ));
+    } else if winner != best {
         text.push_str(&format!(
             "; {} wins the tie with {} added parameter(s) against {}'s {}",
             name(winner),
