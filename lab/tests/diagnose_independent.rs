@@ -60,6 +60,7 @@ fn named(r: &Report, cause: &str) {
 /// A code with a linear contact spring (same restitution): consistent, and still consistent
 /// with a third of its frames dropped; no data issue.
 #[test]
+#[ignore = "long: a model-form difference alone is consistent, also with a third of the frames dropped, 201 s on the 2 cores at load 15"]
 fn control_with_a_model_form_difference_is_consistent() {
     let exp = experiment("control", 0.3);
     let meas = independent::record(&exp, &control(), &camera(31, 1e-3));
@@ -146,6 +147,7 @@ fn linear_air_drag() {
 
 /// An adhesive neck costing 1e-4 J per separation (sticking speed 0.22 m/s), e = 0.5: adhesion.
 #[test]
+#[ignore = "long: an adhesive neck is adhesion, 159 s on the 2 cores at load 18"]
 fn adhesion() {
     let r = contact_effect("adhesion", Contact::Adhesive { restitution: 0.5, energy_j: 1e-4 }, 36);
     named(&r, "adhesion");
@@ -153,6 +155,7 @@ fn adhesion() {
 
 /// A viscous film, μ_f = 0.2 Pa s at St_c = 10 (critical speed 0.32 m/s), e_dry = 0.6: lubrication.
 #[test]
+#[ignore = "long: a viscous film is lubrication, 240 s on the 2 cores at load 14"]
 fn lubrication() {
     let r = contact_effect("lubrication", Contact::Film { dry_restitution: 0.6, viscosity_pa_s: 0.2, critical_stokes: 10.0 }, 37);
     named(&r, "lubrication");

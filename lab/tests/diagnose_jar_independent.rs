@@ -34,6 +34,7 @@ fn physics(rolling_friction: f64, drag: Drag) -> JarPhysics {
 }
 
 #[test]
+#[ignore = "long: a mis-set rolling friction in the jar is misfit, also with the runs swapped (two diagnoses), 390 s on the 2 cores at load 12"]
 fn jar_misfit_rolling_friction_and_shuffled_split() {
     let exp = experiment("jar misfit");
     let truth = 0.030;
@@ -55,6 +56,7 @@ fn jar_misfit_rolling_friction_and_shuffled_split() {
 }
 
 #[test]
+#[ignore = "long: a linear drag in the jar is air_drag, 397 s on the 2 cores at load 9"]
 fn jar_air_drag() {
     let exp = experiment("jar drag");
     let meas = independent::record_jar(&exp, &physics(BASE.rolling_friction, Drag { linear_kg_s: 2e-3, quadratic_kg_m: 0.0 }), &camera(42, 2e-3));

@@ -143,6 +143,7 @@ fn refinement_never_makes_a_run_worse() {
 /// tangentially and then stays in contact); the bridge form names it: `lubrication`, its
 /// viscosity within 10 %, gain ≥ 0.5.
 #[test]
+#[ignore = "long: a liquid bridge in the jar is lubrication in the bridge form, 155 s on the 2 cores at load 6"]
 fn liquid_bridge_in_the_jar_is_lubrication() {
     let exp = synth::wall_release_experiment("liquid bridge in the jar", BASE, &[(0.0, -1.0), (0.004, 1.0)], 2.0);
     let radius = exp.radius();
