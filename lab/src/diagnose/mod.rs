@@ -43,7 +43,7 @@ pub use report::Report;
 
 use crate::error::LabError;
 use fit::{axis_series, fit_candidate, sse, Context, Fitted, Skipped};
-use model::{extension_params_of, refitted_coefficients};
+use model::extension_params_of;
 use report::*;
 use rig::SimSettings;
 use stats::{format_p, NoiseEstimate, VarianceTest, ALPHA};
@@ -262,7 +262,7 @@ pub fn diagnose(exp: &Experiment, exp_file: &Path, raw: &Measured, opts: &Option
     let misfit_leaves_excess = fitted
         .iter()
         .find(|f| f.cause == Cause::Misfit)
-        .map(|f| test_of(&ctx.heldout_runs, &f.heldout_res.iter().collect::<Vec<_>>(), &ctx, &noise, opts.tolerance_m).significant)
+        .map(|f| heldout_test(&ctx, &noise, opts.tolerance_m, f).significant)
         .unwrap_or(false);
     let sel = select::select(&fitted, noise.sigma_m, weights, misfit_leaves_excess, &sigs);
     let fitted = refine_stage(&ctx, fitted, &sel, base.test.consistent, &say)?;
@@ -593,8 +593,7 @@ fn decide(
         let Some(w) = sel.winner.and_then(|c| fitted.iter().find(|f| f.cause == c)).cloned() else {
             return Err(DiagnoseError::Other("no candidate could be fitted".into()));
         };
-        let held: Vec<&Vec<[f64; 3]>> = w.heldout_res.iter().collect();
-        let wt = test_of(&ctx.heldout_runs, &held, ctx, noise, tolerance_m);
+        let wt = heldout_test(ctx, noise, tolerance_m, &w);
         let removed = excess(&wt) <= 0.1 * excess(&base.hold_test).max(1e-12) || wt.consistent;
         let mut conf = sel.confidence;
         evidence.push_str(&format!(
@@ -734,7 +733,7 @@ fn params_of(f: &Fitted) -> Maps {
     (p, keyed(&f.sigma), keyed(&f.sigma_stat), keyed(&f.sigma_num), fx)
 }
 
-/// Stage 8: report.json.
+/// Stage 8: report.json, from the stages' results (each part by one function below).
 #[allow(clippy::too_many_arguments)]
 fn build_report(
     ctx: &Context,
@@ -752,165 +751,10 @@ fn build_report(
     t0: Instant,
 ) -> Report {
     let (exp, meas) = (ctx.exp, ctx.meas);
-    let n_hold = ctx.n_frames(&ctx.heldout_runs);
-    let n_fit = ctx.n_frames(&ctx.fit_runs);
-    let hold_test = |f: &Fitted| {
-        let held: Vec<&Vec<[f64; 3]>> = f.heldout_res.iter().collect();
-        test_of(&ctx.heldout_runs, &held, ctx, noise, tolerance_m)
-    };
-    // The gains of the written model (the winner as refined, or the baseline): on the held-out
-    // runs and over every run, on the excess over the noise; and the former RMSE ratio.
-    let all_runs: Vec<usize> = ctx.fit_runs.iter().chain(&ctx.heldout_runs).copied().collect();
-    let base_of = |runs: &[usize]| -> Vec<Vec<[f64; 3]>> { runs.iter().map(|&k| base.res[k].clone()).collect() };
-    let gain_of = |runs: &[usize], ext: &[Vec<[f64; 3]>]| {
-        let frames: Vec<usize> = ext.iter().map(|r| r.len()).collect();
-        select::excess_gain(&base_of(runs), ext, ctx.sigma_total, &ctx.weights(runs), noise.ln_variance(runs, &frames))
-    };
-    let (gain, gain_all) = match &decision.extended {
-        Some(f) => {
-            let every: Vec<Vec<[f64; 3]>> = f.fit_res.iter().chain(&f.heldout_res).cloned().collect();
-            (gain_of(&ctx.heldout_runs, &f.heldout_res), gain_of(&all_runs, &every).value)
-        }
-        None => (select::Gain { value: 0.0, sigma: 0.0, interval: [0.0, 0.0] }, 0.0),
-    };
-    let run_rmse = |f: Option<&Fitted>| -> Vec<RunRmse> {
-        let ext: Vec<Vec<[f64; 3]>> = match f {
-            Some(f) => f.fit_res.iter().chain(&f.heldout_res).cloned().collect(),
-            None => base_of(&all_runs),
-        };
-        let mut v: Vec<RunRmse> = all_runs
-            .iter()
-            .zip(&ext)
-            .map(|(&k, r)| RunRmse {
-                run: exp.runs[k].id,
-                heldout: ctx.heldout_runs.contains(&k),
-                rmse_m: rmse(sse(r), r.len()),
-                baseline_rmse_m: rmse(sse(&base.res[k]), base.res[k].len()),
-            })
-            .collect();
-        v.sort_by_key(|r| exp.runs.iter().position(|s| s.id == r.run));
-        v.dedup_by_key(|r| r.run);
-        v
-    };
-    let base_model = ModelSpec::baseline(exp.baseline());
-    let base_params: BTreeMap<String, f64> =
-        [Param::Restitution, Param::SlidingFriction, Param::RollingFriction].iter().map(|&p| (p.key().to_string(), base_model.get(p))).collect();
-    let extended = match &decision.extended {
-        Some(f) => {
-            let (p, u, us, un, fx) = params_of(f);
-            ExtendedReport {
-                cause: f.cause.word().into(),
-                rmse_m: rmse(f.fit_sse + f.heldout_sse, meas.frames()),
-                heldout_rmse_m: rmse(f.heldout_sse, n_hold),
-                fit_rmse_m: rmse(f.fit_sse, n_fit),
-                parameters: p,
-                uncertainties: u,
-                statistical_uncertainties: us,
-                numerical_uncertainties: un,
-                fixed: fx,
-                derived: derived(exp, &f.model),
-                heldout_test: Some(hold_test(f)),
-                time_step_s: f.dt_s,
-                runs: run_rmse(Some(f)),
-            }
-        }
-        None => ExtendedReport {
-            cause: "none".into(),
-            rmse_m: base.rmse_m,
-            heldout_rmse_m: base.heldout_rmse_m,
-            fit_rmse_m: base.fit_rmse_m,
-            parameters: BTreeMap::new(),
-            uncertainties: BTreeMap::new(),
-            statistical_uncertainties: BTreeMap::new(),
-            numerical_uncertainties: BTreeMap::new(),
-            fixed: base_params.clone(),
-            derived: BTreeMap::new(),
-            heldout_test: Some(base.hold_test.clone()),
-            time_step_s: num.dt,
-            runs: run_rmse(None),
-        },
-    };
+    let (gain, gain_all) = gains(ctx, base, noise, decision.extended.as_ref());
+    let extended = extended_report(ctx, base, num, noise, tolerance_m, decision.extended.as_ref());
     let rmse_gain = if base.heldout_rmse_m > 0.0 { 1.0 - extended.heldout_rmse_m / base.heldout_rmse_m } else { 0.0 };
-    let n_res = 3 * n_fit;
-    let mut candidates = vec![];
-    for c in Cause::CANDIDATES {
-        if let Some(f) = fitted.iter().find(|f| f.cause == c) {
-            let (p, u, us, un, fx) = params_of(f);
-            let st = selection.standings.iter().find(|s| s.cause == c);
-            let k = f.params.len() as f64;
-            let mut note = f.status.clone();
-            let keys: Vec<&str> = extension_params_of(&f.model.extension).iter().filter(|p| f.params.contains(p)).map(|p| p.key()).collect();
-            if st.and_then(|s| s.reduces_to).is_some() {
-                note.push_str(&format!("; reduces to misfit: `{}` within {} σ of zero", keys.join("`, `"), select::ZERO_SIGMAS));
-            }
-            if st.map(|s| s.kept_by_prediction).unwrap_or(false) {
-                note.push_str(&format!(
-                    "; `{}` within {} σ of zero, but kept: it predicts the held-out runs better than misfit beyond the tie, where misfit's residual is significantly above the noise, and a signature points at it",
-                    keys.join("`, `"),
-                    select::ZERO_SIGMAS
-                ));
-            }
-            for (q, _, why) in &f.fixed {
-                note.push_str(&format!("; `{}` {why}, held at the lab's value", q.key()));
-            }
-            candidates.push(CandidateReport {
-                cause: c.word().into(),
-                heldout_rmse_m: Some(rmse(f.heldout_sse, n_hold)),
-                rmse_m: Some(rmse(f.fit_sse + f.heldout_sse, meas.frames())),
-                fit_rmse_m: Some(rmse(f.fit_sse, n_fit)),
-                parameters: p,
-                uncertainties: u,
-                statistical_uncertainties: us,
-                numerical_uncertainties: un,
-                fixed: fx,
-                score: if selection.winner == Some(c) { selection.confidence } else { 0.0 },
-                fit_chi2: Some(f.fit_chi2),
-                heldout_chi2: Some(ctx.chi2_of(&ctx.heldout_runs, &f.heldout_res)),
-                n_parameters: f.params.len(),
-                added_parameters: f.added_parameters(),
-                autocorrelation_time: Some(f.tau),
-                aic: Some(f.fit_chi2 + 2.0 * k),
-                bic: Some(f.fit_chi2 + k * (n_res as f64).ln()),
-                eligible: st.map(|s| s.reduces_to.is_none()).unwrap_or(false),
-                tied_with_best: st.map(|s| s.tied_with_best).unwrap_or(false),
-                note,
-                starts: f.starts,
-                evaluations: f.evaluations,
-                evaluations_by_stage: f.stages.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
-                wall_time_s: f.wall_time_s,
-                forms: f.forms.clone(),
-            });
-        } else if let Some(s) = skipped.iter().find(|s| s.cause == c) {
-            candidates.push(CandidateReport {
-                cause: c.word().into(),
-                heldout_rmse_m: None,
-                rmse_m: None,
-                fit_rmse_m: None,
-                parameters: BTreeMap::new(),
-                uncertainties: BTreeMap::new(),
-                statistical_uncertainties: BTreeMap::new(),
-                numerical_uncertainties: BTreeMap::new(),
-                fixed: BTreeMap::new(),
-                score: 0.0,
-                fit_chi2: None,
-                heldout_chi2: None,
-                n_parameters: 0,
-                added_parameters: 0,
-                autocorrelation_time: None,
-                aic: None,
-                bic: None,
-                eligible: false,
-                tied_with_best: false,
-                note: s.note.clone(),
-                starts: 0,
-                evaluations: s.evaluations,
-                evaluations_by_stage: BTreeMap::new(),
-                wall_time_s: s.wall_time_s,
-                forms: vec![],
-            });
-        }
-    }
-    let _ = refitted_coefficients;
+    let candidates = candidate_reports(ctx, fitted, skipped, &selection);
     Report {
         experiment: exp.name.clone(),
         rig: match exp.rig {
@@ -923,7 +767,7 @@ fn build_report(
             rmse_m: base.rmse_m,
             heldout_rmse_m: base.heldout_rmse_m,
             fit_rmse_m: base.fit_rmse_m,
-            parameters: base_params,
+            parameters: baseline_parameters(exp),
             test: base.test.clone(),
         },
         verdict: if base.test.consistent { "consistent" } else { "discrepancy" }.into(),
@@ -949,6 +793,214 @@ fn build_report(
         },
         numerics: Numerics { dt_s: num.dt, numerical_error_m: num.error_m, threads },
         wall_time_s: t0.elapsed().as_secs_f64(),
+    }
+}
+
+/// The fit runs, then the held-out runs (indices into the experiment's runs).
+fn all_runs(ctx: &Context) -> Vec<usize> {
+    ctx.fit_runs.iter().chain(&ctx.heldout_runs).copied().collect()
+}
+
+/// The baseline's residuals of `runs`, one vector per run.
+fn baseline_res(base: &BaselineStage, runs: &[usize]) -> Vec<Vec<[f64; 3]>> {
+    runs.iter().map(|&k| base.res[k].clone()).collect()
+}
+
+/// The fit's residuals, then the held-out ones, one vector per run (the order of [`all_runs`]).
+fn every_res(f: &Fitted) -> Vec<Vec<[f64; 3]>> {
+    f.fit_res.iter().chain(&f.heldout_res).cloned().collect()
+}
+
+/// The variance test of a fit's held-out residuals.
+fn heldout_test(ctx: &Context, noise: &NoiseEstimate, tolerance_m: f64, f: &Fitted) -> VarianceTest {
+    let held: Vec<&Vec<[f64; 3]>> = f.heldout_res.iter().collect();
+    test_of(&ctx.heldout_runs, &held, ctx, noise, tolerance_m)
+}
+
+/// The gains of the written model `extended` (the winner as refined; none: the baseline, gain
+/// 0) on the excess over the noise ([`select::excess_gain`]): on the held-out runs (with its
+/// uncertainty), and over every run.
+fn gains(ctx: &Context, base: &BaselineStage, noise: &NoiseEstimate, extended: Option<&Fitted>) -> (select::Gain, f64) {
+    let gain_of = |runs: &[usize], ext: &[Vec<[f64; 3]>]| {
+        let frames: Vec<usize> = ext.iter().map(|r| r.len()).collect();
+        select::excess_gain(&baseline_res(base, runs), ext, ctx.sigma_total, &ctx.weights(runs), noise.ln_variance(runs, &frames))
+    };
+    match extended {
+        Some(f) => (gain_of(&ctx.heldout_runs, &f.heldout_res), gain_of(&all_runs(ctx), &every_res(f)).value),
+        None => (select::Gain { value: 0.0, sigma: 0.0, interval: [0.0, 0.0] }, 0.0),
+    }
+}
+
+/// RMSE [m] per run of the model `f` (none: the baseline) beside the baseline's, in the
+/// experiment's run order, each run once.
+fn run_rmses(ctx: &Context, base: &BaselineStage, f: Option<&Fitted>) -> Vec<RunRmse> {
+    let (exp, all_runs) = (ctx.exp, all_runs(ctx));
+    let ext = match f {
+        Some(f) => every_res(f),
+        None => baseline_res(base, &all_runs),
+    };
+    let mut v: Vec<RunRmse> = all_runs
+        .iter()
+        .zip(&ext)
+        .map(|(&k, r)| RunRmse {
+            run: exp.runs[k].id,
+            heldout: ctx.heldout_runs.contains(&k),
+            rmse_m: rmse(sse(r), r.len()),
+            baseline_rmse_m: rmse(sse(&base.res[k]), base.res[k].len()),
+        })
+        .collect();
+    v.sort_by_key(|r| exp.runs.iter().position(|s| s.id == r.run));
+    v.dedup_by_key(|r| r.run);
+    v
+}
+
+/// The baseline's coefficients by key (restitution, sliding and rolling friction).
+fn baseline_parameters(exp: &Experiment) -> BTreeMap<String, f64> {
+    let base_model = ModelSpec::baseline(exp.baseline());
+    [Param::Restitution, Param::SlidingFriction, Param::RollingFriction].iter().map(|&p| (p.key().to_string(), base_model.get(p))).collect()
+}
+
+/// The report's written model: the extension `extended` with its parameters, uncertainties,
+/// errors and held-out test, or (none) the baseline with its coefficients held.
+fn extended_report(ctx: &Context, base: &BaselineStage, num: &NumericsStage, noise: &NoiseEstimate, tolerance_m: f64, extended: Option<&Fitted>) -> ExtendedReport {
+    match extended {
+        Some(f) => {
+            let (p, u, us, un, fx) = params_of(f);
+            ExtendedReport {
+                cause: f.cause.word().into(),
+                rmse_m: rmse(f.fit_sse + f.heldout_sse, ctx.meas.frames()),
+                heldout_rmse_m: rmse(f.heldout_sse, ctx.n_frames(&ctx.heldout_runs)),
+                fit_rmse_m: rmse(f.fit_sse, ctx.n_frames(&ctx.fit_runs)),
+                parameters: p,
+                uncertainties: u,
+                statistical_uncertainties: us,
+                numerical_uncertainties: un,
+                fixed: fx,
+                derived: derived(ctx.exp, &f.model),
+                heldout_test: Some(heldout_test(ctx, noise, tolerance_m, f)),
+                time_step_s: f.dt_s,
+                runs: run_rmses(ctx, base, Some(f)),
+            }
+        }
+        None => ExtendedReport {
+            cause: "none".into(),
+            rmse_m: base.rmse_m,
+            heldout_rmse_m: base.heldout_rmse_m,
+            fit_rmse_m: base.fit_rmse_m,
+            parameters: BTreeMap::new(),
+            uncertainties: BTreeMap::new(),
+            statistical_uncertainties: BTreeMap::new(),
+            numerical_uncertainties: BTreeMap::new(),
+            fixed: baseline_parameters(ctx.exp),
+            derived: BTreeMap::new(),
+            heldout_test: Some(base.hold_test.clone()),
+            time_step_s: num.dt,
+            runs: run_rmses(ctx, base, None),
+        },
+    }
+}
+
+/// One report per cause of [`Cause::CANDIDATES`], in that order: fitted ([`fitted_report`]) or
+/// skipped ([`skipped_report`]).
+fn candidate_reports(ctx: &Context, fitted: &[Fitted], skipped: &[Skipped], selection: &select::Selection) -> Vec<CandidateReport> {
+    let mut candidates = vec![];
+    for c in Cause::CANDIDATES {
+        if let Some(f) = fitted.iter().find(|f| f.cause == c) {
+            candidates.push(fitted_report(ctx, f, selection));
+        } else if let Some(s) = skipped.iter().find(|s| s.cause == c) {
+            candidates.push(skipped_report(s));
+        }
+    }
+    candidates
+}
+
+/// A fitted candidate: errors, parameters, χ², AIC = χ² + 2k and BIC = χ² + k ln(3 n_fit) (k
+/// fitted parameters, n_fit fit frames), its standing in the selection, and the fit's cost.
+fn fitted_report(ctx: &Context, f: &Fitted, selection: &select::Selection) -> CandidateReport {
+    let c = f.cause;
+    let (n_hold, n_fit) = (ctx.n_frames(&ctx.heldout_runs), ctx.n_frames(&ctx.fit_runs));
+    let n_res = 3 * n_fit;
+    let (p, u, us, un, fx) = params_of(f);
+    let st = selection.standings.iter().find(|s| s.cause == c);
+    let k = f.params.len() as f64;
+    CandidateReport {
+        cause: c.word().into(),
+        heldout_rmse_m: Some(rmse(f.heldout_sse, n_hold)),
+        rmse_m: Some(rmse(f.fit_sse + f.heldout_sse, ctx.meas.frames())),
+        fit_rmse_m: Some(rmse(f.fit_sse, n_fit)),
+        parameters: p,
+        uncertainties: u,
+        statistical_uncertainties: us,
+        numerical_uncertainties: un,
+        fixed: fx,
+        score: if selection.winner == Some(c) { selection.confidence } else { 0.0 },
+        fit_chi2: Some(f.fit_chi2),
+        heldout_chi2: Some(ctx.chi2_of(&ctx.heldout_runs, &f.heldout_res)),
+        n_parameters: f.params.len(),
+        added_parameters: f.added_parameters(),
+        autocorrelation_time: Some(f.tau),
+        aic: Some(f.fit_chi2 + 2.0 * k),
+        bic: Some(f.fit_chi2 + k * (n_res as f64).ln()),
+        eligible: st.map(|s| s.reduces_to.is_none()).unwrap_or(false),
+        tied_with_best: st.map(|s| s.tied_with_best).unwrap_or(false),
+        note: candidate_note(f, st),
+        starts: f.starts,
+        evaluations: f.evaluations,
+        evaluations_by_stage: f.stages.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        wall_time_s: f.wall_time_s,
+        forms: f.forms.clone(),
+    }
+}
+
+/// A fitted candidate's note: the fit's status, then why its extension reduces to misfit or is
+/// kept all the same (`st`, its standing), and each parameter held at the lab's value.
+fn candidate_note(f: &Fitted, st: Option<&select::Standing>) -> String {
+    let mut note = f.status.clone();
+    let keys: Vec<&str> = extension_params_of(&f.model.extension).iter().filter(|p| f.params.contains(p)).map(|p| p.key()).collect();
+    if st.and_then(|s| s.reduces_to).is_some() {
+        note.push_str(&format!("; reduces to misfit: `{}` within {} σ of zero", keys.join("`, `"), select::ZERO_SIGMAS));
+    }
+    if st.map(|s| s.kept_by_prediction).unwrap_or(false) {
+        note.push_str(&format!(
+            "; `{}` within {} σ of zero, but kept: it predicts the held-out runs better than misfit beyond the tie, where misfit's residual is significantly above the noise, and a signature points at it",
+            keys.join("`, `"),
+            select::ZERO_SIGMAS
+        ));
+    }
+    for (q, _, why) in &f.fixed {
+        note.push_str(&format!("; `{}` {why}, held at the lab's value", q.key()));
+    }
+    note
+}
+
+/// A candidate that was not fitted: its note and what trying cost, nothing else.
+fn skipped_report(s: &Skipped) -> CandidateReport {
+    CandidateReport {
+        cause: s.cause.word().into(),
+        heldout_rmse_m: None,
+        rmse_m: None,
+        fit_rmse_m: None,
+        parameters: BTreeMap::new(),
+        uncertainties: BTreeMap::new(),
+        statistical_uncertainties: BTreeMap::new(),
+        numerical_uncertainties: BTreeMap::new(),
+        fixed: BTreeMap::new(),
+        score: 0.0,
+        fit_chi2: None,
+        heldout_chi2: None,
+        n_parameters: 0,
+        added_parameters: 0,
+        autocorrelation_time: None,
+        aic: None,
+        bic: None,
+        eligible: false,
+        tied_with_best: false,
+        note: s.note.clone(),
+        starts: 0,
+        evaluations: s.evaluations,
+        evaluations_by_stage: BTreeMap::new(),
+        wall_time_s: s.wall_time_s,
+        forms: vec![],
     }
 }
 
