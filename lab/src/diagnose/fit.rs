@@ -134,7 +134,7 @@ pub(crate) struct Fitted {
     /// The simulation's own error ([`numerical_error`]).
     pub sigma_num: Vec<f64>,
     /// Parameters held at the lab's value, and why.
-    pub fixed: Vec<(Param, f64, &'static str)>,
+    pub fixed: Vec<Held>,
     /// Autocorrelation time of the fit residuals at the solution.
     pub tau: f64,
     pub fit_chi2: f64,
@@ -226,64 +226,140 @@ pub(crate) fn fit_candidate(
     fit_form(ctx, cause, form, from, excluded)
 }
 
-/// One fit of [`fit_candidate`], with the extension parameters `excluded` held at 0.
+/// One fit of [`fit_candidate`], with the extension parameters `excluded` held at 0: the coarse
+/// scan's starts ([`scan_coefficients`] or [`scan_extension`], then [`best_starts`]), the
+/// parameters the runs determine ([`identifiable`]), LM from each start ([`fit_from_starts`]),
+/// the parameters at a bound held and the rest refitted ([`refit_off_bounds`]), the tail
+/// ([`finish`]). A form left without a parameter to fit is [`Skipped`], with the reason.
 fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>, excluded: &[Param]) -> Result<Result<Fitted, Skipped>, DiagnoseError> {
     let t0 = Instant::now();
     let lab = ModelSpec::baseline(ctx.exp.baseline());
     let mut n = Counter::default();
-    // The scan's residuals, kept for the best start's identifiability check below.
-    let scanned_res: std::cell::RefCell<Vec<(ModelSpec, Vec<f64>)>> = std::cell::RefCell::new(vec![]);
-    let chi2_of = |m: &ModelSpec, n: &mut Counter| -> Result<f64, DiagnoseError> {
-        n.add("scan", 1);
-        let r = ctx.residuals(m)?;
-        let c = r.iter().map(|v| v * v).sum();
-        scanned_res.borrow_mut().push((*m, r));
-        Ok(c)
-    };
+    let skip = |note: String, n: &Counter| Ok(Err(Skipped { cause, note, evaluations: n.total, wall_time_s: t0.elapsed().as_secs_f64() }));
     let exts: Vec<Param> = extension_params_of(&form).into_iter().filter(|p| !excluded.contains(p)).collect();
-    // Coefficients the candidate does not refit stay at the lab's values.
+    let mut scan = Scan { ctx, done: vec![] };
+    let scanned = if exts.is_empty() {
+        scan_coefficients(&mut scan, cause, &lab, &mut n)?
+    } else {
+        scan_extension(&mut scan, cause, &extension_origin(cause, form, &lab, from, &exts), &exts, &mut n)?
+    };
+    let starts = best_starts(scanned);
+    let start = starts[0];
+    let mut params: Vec<Param> = refitted_coefficients(cause);
+    params.extend(exts.iter().copied());
+    let r0 = match scan.residuals_at(&start) {
+        Some(r) => r,
+        None => {
+            n.add("identifiability", 1);
+            ctx.residuals(&start)?
+        }
+    };
+    let mut fixed: Vec<Held> = excluded.iter().map(|&p| (p, 0.0, "not part of this form")).collect();
+    let (mut kept, undetermined) = identifiable(ctx, &start, &r0, &params, &exts, &lab, &mut n)?;
+    fixed.extend(undetermined);
+    match lost(&exts, &kept) {
+        Some(Lost::Extension) => {
+            let keys: Vec<&str> = exts.iter().map(|p| p.key()).collect();
+            return skip(format!("not identifiable in this rig: `{}` has no measurable effect on these runs", keys.join("`, `")), &n);
+        }
+        Some(Lost::Every) => return skip("no parameter is identifiable in this rig".into(), &n),
+        None => {}
+    }
+    let best = fit_from_starts(ctx, &starts, &kept, &fixed, &mut n)?;
+    let (fit, base) = match refit_off_bounds(ctx, &lab, &exts, &mut kept, &mut fixed, best, &mut n)? {
+        Ok(best) => best,
+        Err(note) => return skip(note, &n),
+    };
+    let f = finish(ctx, cause, &base, kept, fit, fixed, &mut n)?;
+    Ok(Ok(Fitted { starts: starts.len(), evaluations: n.total, wall_time_s: t0.elapsed().as_secs_f64(), ..f }))
+}
+
+/// A parameter held at a value, and why (`Fitted::fixed`).
+pub(crate) type Held = (Param, f64, &'static str);
+
+/// The coarse scan's χ² = Σ r² of normalised residuals r on the fit runs, each model's residuals
+/// kept for the identifiability check at the best start.
+struct Scan<'c, 'a> {
+    ctx: &'c Context<'a>,
+    done: Vec<(ModelSpec, Vec<f64>)>,
+}
+
+impl Scan<'_, '_> {
+    /// χ² of `m`, one simulation of the fit runs (stage `scan`).
+    fn chi2(&mut self, m: &ModelSpec, n: &mut Counter) -> Result<f64, DiagnoseError> {
+        n.add("scan", 1);
+        let r = self.ctx.residuals(m)?;
+        let c = r.iter().map(|v| v * v).sum();
+        self.done.push((*m, r));
+        Ok(c)
+    }
+
+    /// The residuals of `m` if the scan simulated it.
+    fn residuals_at(&self, m: &ModelSpec) -> Option<Vec<f64>> {
+        self.done.iter().find(|(s, _)| s == m).map(|(_, r)| r.clone())
+    }
+}
+
+/// Where an extension's scan starts: the coefficients of the fitted `misfit` (`from`; none: the
+/// lab's), the restitution at the lab's value unless the cause refits it, and the extension
+/// parameters `exts` of `form` at 0.
+fn extension_origin(cause: Cause, form: Extension, lab: &ModelSpec, from: Option<&Fitted>, exts: &[Param]) -> ModelSpec {
     let mut coeffs = from.map(|f| f.model.coefficients).unwrap_or(lab.coefficients);
     if !refitted_coefficients(cause).contains(&Param::Restitution) {
         coeffs.restitution = lab.coefficients.restitution;
     }
     let mut at_zero = ModelSpec { coefficients: coeffs, extension: form };
-    for p in &exts {
+    for p in exts {
         at_zero.set(*p, 0.0);
     }
-    // Starts: for misfit, the lab's values and a coordinate scan of each coefficient; for an
-    // extension, the two best values of a scan of each extension parameter (others at 0).
-    let mut scanned: Vec<(f64, ModelSpec)> = vec![];
-    if exts.is_empty() {
-        let mut m = lab;
-        let mut best = chi2_of(&m, &mut n)?;
-        scanned.push((best, m));
-        for &p in &refitted_coefficients(cause) {
-            let (lo, hi) = p.bounds();
-            for f in [0.6, 0.8, 1.25, 1.6] {
-                let mut t = m;
-                t.set(p, (lab.get(p) * f).clamp(lo, hi));
-                let c = chi2_of(&t, &mut n)?;
-                if c < best {
-                    best = c;
-                    m = t;
-                }
+    at_zero
+}
+
+/// Misfit's scan (χ², model): the lab's values, and the best of a coordinate scan of each
+/// refitted coefficient (× 0.6, 0.8, 1.25, 1.6 of the lab's value, within its bounds).
+fn scan_coefficients(scan: &mut Scan, cause: Cause, lab: &ModelSpec, n: &mut Counter) -> Result<Vec<(f64, ModelSpec)>, DiagnoseError> {
+    let mut scanned = vec![];
+    let mut m = *lab;
+    let mut best = scan.chi2(&m, n)?;
+    scanned.push((best, m));
+    for &p in &refitted_coefficients(cause) {
+        let (lo, hi) = p.bounds();
+        for f in [0.6, 0.8, 1.25, 1.6] {
+            let mut t = m;
+            t.set(p, (lab.get(p) * f).clamp(lo, hi));
+            let c = scan.chi2(&t, n)?;
+            if c < best {
+                best = c;
+                m = t;
             }
-        }
-        scanned.push((best, m));
-    } else {
-        for &p in &exts {
-            let mut local = vec![];
-            // 0 is the extension's absence for the nested ones, not for a restitution law.
-            let zero: &[f64] = if cause == Cause::RestitutionVelocity { &[] } else { &[0.0] };
-            for &v in zero.iter().chain(p.scan()) {
-                let mut m = at_zero;
-                m.set(p, v);
-                local.push((chi2_of(&m, &mut n)?, m));
-            }
-            local.sort_by(|a, b| a.0.total_cmp(&b.0));
-            scanned.extend(local.into_iter().take(2));
         }
     }
+    scanned.push((best, m));
+    Ok(scanned)
+}
+
+/// An extension's scan (χ², model): for each parameter of `exts`, its scan values (and 0, the
+/// nested extension's absence; not for a restitution law) from `at_zero` with the others at 0;
+/// the two best of each parameter.
+fn scan_extension(scan: &mut Scan, cause: Cause, at_zero: &ModelSpec, exts: &[Param], n: &mut Counter) -> Result<Vec<(f64, ModelSpec)>, DiagnoseError> {
+    let mut scanned = vec![];
+    for &p in exts {
+        let mut local = vec![];
+        let zero: &[f64] = if cause == Cause::RestitutionVelocity { &[] } else { &[0.0] };
+        for &v in zero.iter().chain(p.scan()) {
+            let mut m = *at_zero;
+            m.set(p, v);
+            local.push((scan.chi2(&m, n)?, m));
+        }
+        local.sort_by(|a, b| a.0.total_cmp(&b.0));
+        scanned.extend(local.into_iter().take(2));
+    }
+    Ok(scanned)
+}
+
+/// The starts of the multi-start fit: the two distinct models of lowest χ² in the scan, best
+/// first.
+fn best_starts(mut scanned: Vec<(f64, ModelSpec)>) -> Vec<ModelSpec> {
     scanned.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut starts: Vec<ModelSpec> = vec![];
     for (_, m) in scanned {
@@ -291,33 +367,34 @@ fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>,
             starts.push(m);
         }
     }
-    let start = starts[0];
-    // Identifiability: the standalone standard error of each parameter at the best start, from a
-    // forward difference of one scale (5 % of the value if larger); a parameter the data cannot
-    // determine to 0.3 of its scale (an extension's: of max(scale, value)) is held at the lab's
-    // value (relative to the value: a drag coefficient of 35 in the slow jar rig is determined to a few units, not to
-    // the 0.6 of a drop's scale).
-    let mut params: Vec<Param> = refitted_coefficients(cause);
-    params.extend(exts.iter().copied());
-    let cached = scanned_res.borrow().iter().find(|(m, _)| *m == start).map(|(_, r)| r.clone());
-    drop(scanned_res);
-    let r0 = match cached {
-        Some(r) => r,
-        None => {
-            n.add("identifiability", 1);
-            ctx.residuals(&start)?
-        }
-    };
-    let mut kept = vec![];
-    let mut fixed: Vec<(Param, f64, &'static str)> = excluded.iter().map(|&p| (p, 0.0, "not part of this form")).collect();
-    for &p in &params {
+    starts
+}
+
+/// Identifiability of `params` at the best `start` (residuals `r0`): the standalone standard
+/// error σ_u = 1/|∂r/∂u| of each parameter in units u of its scale, from a forward difference
+/// h = max(5 % of the value, one scale) (backwards at the upper bound). A parameter the data
+/// cannot determine to 0.3 of its scale (an extension's, of `exts`: of max(scale, value)) is
+/// held at the lab's value: relative to the value, a drag coefficient of 35 in the slow jar rig
+/// is determined to a few units, not to the 0.6 of a drop's scale. Returns the kept parameters
+/// and the held ones.
+fn identifiable(
+    ctx: &Context,
+    start: &ModelSpec,
+    r0: &[f64],
+    params: &[Param],
+    exts: &[Param],
+    lab: &ModelSpec,
+    n: &mut Counter,
+) -> Result<(Vec<Param>, Vec<Held>), DiagnoseError> {
+    let (mut kept, mut held) = (vec![], vec![]);
+    for &p in params {
         let v = start.get(p);
         let (lo, hi) = p.bounds();
         let mut h = (0.05 * v.abs()).max(p.scale());
         if v + h > hi {
             h = -h;
         }
-        let mut m = start;
+        let mut m = *start;
         m.set(p, (v + h).clamp(lo, hi));
         let r1 = ctx.residuals(&m)?;
         n.add("identifiability", 1);
@@ -327,68 +404,104 @@ fn fit_form(ctx: &Context, cause: Cause, form: Extension, from: Option<&Fitted>,
         if sigma_u * p.scale() < 0.3 * reference {
             kept.push(p);
         } else {
-            fixed.push((p, lab_value(&lab, p), "not determined by these runs"));
+            held.push((p, lab_value(lab, p), "not determined by these runs"));
         }
     }
-    let skip = |note: String, n: &Counter| Ok(Err(Skipped { cause, note, evaluations: n.total, wall_time_s: t0.elapsed().as_secs_f64() }));
+    Ok((kept, held))
+}
+
+/// What a form has lost once parameters are held.
+enum Lost {
+    /// Every parameter of its extension.
+    Extension,
+    /// Every parameter.
+    Every,
+}
+
+/// Whether the kept parameters leave a fit to make: an extension (`exts` not empty) must keep
+/// one of its own, and some parameter must be kept.
+fn lost(exts: &[Param], kept: &[Param]) -> Option<Lost> {
     if !exts.is_empty() && !exts.iter().any(|p| kept.contains(p)) {
-        let keys: Vec<&str> = exts.iter().map(|p| p.key()).collect();
-        return skip(format!("not identifiable in this rig: `{}` has no measurable effect on these runs", keys.join("`, `")), &n);
+        Some(Lost::Extension)
+    } else if kept.is_empty() {
+        Some(Lost::Every)
+    } else {
+        None
     }
-    if kept.is_empty() {
-        return skip("no parameter is identifiable in this rig".into(), &n);
+}
+
+/// Sets the held parameters of `m` to their values.
+fn hold(m: &mut ModelSpec, fixed: &[Held]) {
+    for (p, v, _) in fixed {
+        m.set(*p, *v);
     }
-    let hold = |m: &mut ModelSpec, fixed: &[(Param, f64, &'static str)]| {
-        for (p, v, _) in fixed {
-            m.set(*p, *v);
-        }
-    };
-    // Multi-start: the fit from each start, the lowest χ² kept.
+}
+
+/// Multi-start: LM over `kept` from each start (the `fixed` parameters held), the lowest χ²
+/// kept (the first of equal ones), with the start it came from.
+fn fit_from_starts(ctx: &Context, starts: &[ModelSpec], kept: &[Param], fixed: &[Held], n: &mut Counter) -> Result<(lm::LmFit, ModelSpec), DiagnoseError> {
     let mut best: Option<(lm::LmFit, ModelSpec)> = None;
-    for s in &starts {
+    for s in starts {
         let mut s = *s;
-        hold(&mut s, &fixed);
-        let f = fit_from(ctx, &s, &kept, &mut n, "")?;
+        hold(&mut s, fixed);
+        let f = fit_from(ctx, &s, kept, n, "")?;
         if best.as_ref().map(|(b, _)| f.chi2 < b.chi2).unwrap_or(true) {
             best = Some((f, s));
         }
     }
-    let (mut fit, mut base) = best.expect("at least one start");
-    // A parameter that ends at a bound is held at the lab's value, and the rest refitted (an
-    // extension's lower bound 0 is its absence, judged by the selection, not a bound problem).
+    Ok(best.expect("at least one start"))
+}
+
+/// The parameters of `kept` whose fitted value `theta` lies within 10⁻³ of its scale of a bound
+/// (an extension's lower bound 0 of `exts` excepted: it is its absence, judged by the selection,
+/// not a bound problem).
+fn at_bounds(kept: &[Param], theta: &[f64], exts: &[Param]) -> Vec<Param> {
+    kept.iter()
+        .zip(theta)
+        .filter(|(p, v)| {
+            let (lo, hi) = p.bounds();
+            let ext_zero = exts.contains(p) && lo == 0.0 && (**v - lo).abs() < 1e-3 * p.scale();
+            !ext_zero && ((**v - lo).abs() < 1e-3 * p.scale() || (hi - **v).abs() < 1e-3 * p.scale())
+        })
+        .map(|(p, _)| *p)
+        .collect()
+}
+
+/// A parameter that ends at a bound ([`at_bounds`]) is held at the lab's value and the rest
+/// refitted from the fit's values (stage `bound_refit`), until none does. Returns the last fit
+/// and its model, or (inner `Err`) why no fit is left: the extension or every parameter ran to
+/// a bound.
+fn refit_off_bounds(
+    ctx: &Context,
+    lab: &ModelSpec,
+    exts: &[Param],
+    kept: &mut Vec<Param>,
+    fixed: &mut Vec<Held>,
+    best: (lm::LmFit, ModelSpec),
+    n: &mut Counter,
+) -> Result<Result<(lm::LmFit, ModelSpec), String>, DiagnoseError> {
+    let (mut fit, mut base) = best;
     loop {
-        let at: Vec<Param> = kept
-            .iter()
-            .zip(&fit.theta)
-            .filter(|(p, v)| {
-                let (lo, hi) = p.bounds();
-                let ext_zero = exts.contains(p) && lo == 0.0 && (**v - lo).abs() < 1e-3 * p.scale();
-                !ext_zero && ((**v - lo).abs() < 1e-3 * p.scale() || (hi - **v).abs() < 1e-3 * p.scale())
-            })
-            .map(|(p, _)| *p)
-            .collect();
+        let at = at_bounds(kept, &fit.theta, exts);
         if at.is_empty() {
-            break;
+            return Ok(Ok((fit, base)));
         }
         for p in &at {
-            fixed.push((*p, lab_value(&lab, *p), "ran to its bound"));
+            fixed.push((*p, lab_value(lab, *p), "ran to its bound"));
         }
         let theta: Vec<(Param, f64)> = kept.iter().copied().zip(fit.theta.iter().copied()).filter(|(p, _)| !at.contains(p)).collect();
         kept.retain(|p| !at.contains(p));
-        if !exts.is_empty() && !exts.iter().any(|p| kept.contains(p)) {
-            return skip("its extension parameter ran to its bound: no physical value explains the runs".into(), &n);
-        }
-        if kept.is_empty() {
-            return skip("every parameter ran to a bound".into(), &n);
+        match lost(exts, kept) {
+            Some(Lost::Extension) => return Ok(Err("its extension parameter ran to its bound: no physical value explains the runs".into())),
+            Some(Lost::Every) => return Ok(Err("every parameter ran to a bound".into())),
+            None => {}
         }
         for (p, v) in theta {
             base.set(p, v);
         }
-        hold(&mut base, &fixed);
-        fit = fit_from(ctx, &base, &kept, &mut n, "bound_refit")?;
+        hold(&mut base, fixed);
+        fit = fit_from(ctx, &base, kept, n, "bound_refit")?;
     }
-    let f = finish(ctx, cause, &base, kept, fit, fixed, &mut n)?;
-    Ok(Ok(Fitted { starts: starts.len(), evaluations: n.total, wall_time_s: t0.elapsed().as_secs_f64(), ..f }))
 }
 
 /// The tail of a fit at `ctx`'s step, from the LM solution `fit` over `kept` on `base`: the
@@ -400,7 +513,7 @@ fn finish(
     base: &ModelSpec,
     kept: Vec<Param>,
     fit: lm::LmFit,
-    fixed: Vec<(Param, f64, &'static str)>,
+    fixed: Vec<Held>,
     n: &mut Counter,
 ) -> Result<Fitted, DiagnoseError> {
     // The residuals' autocorrelation time at the solution inflates the covariance.
