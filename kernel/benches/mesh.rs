@@ -1,6 +1,6 @@
 //! ns per ball–wall query: the shipped mesh (`MeshWall::contacts`) against the analytic stadium
 //! (one ball at a time: `WallShape::surely_clear`, then `touching` for the three walls; the
-//! world's wall tests now take four balls at a time with `distances_x4`) on the
+//! world's wall tests now take four balls at a time with `distances_lanes`) on the
 //! same points: balls touching the side wall, touching a flat face (overlap ≤ 2 % of r), and
 //! clear of every wall.
 

@@ -2,29 +2,65 @@
 //! carry the history of the contacts among them) and the [`WALL_SLOTS`] wall slots of every ball.
 
 use crate::collisions::CollisionAccumulator;
-use crate::law::lanes::{F4, V4};
+use crate::law::lanes::{F, V};
 
-/// What the ledger pass needs of four contacts after the kick (one lane each, in contact
-/// order: chunk k holds contacts 4k … 4k+3): their geometry and the dissipative forces and
-/// torques they applied this step.
+/// What the ledger pass needs of W contacts after the kick (one lane each, in contact
+/// order): their geometry and the dissipative forces and torques they applied this step.
+/// Stored as [`ScratchX4`], chunk k holding contacts 4k … 4k+3 (an eight-lane chunk is two).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ScratchX4 {
+pub struct ScratchX<const W: usize> {
     /// Normal from partner to ball i.
-    pub normal: V4,
+    pub normal: V<W>,
     /// Lever arms R_i, R_j [m].
-    pub lever_i: F4,
-    pub lever_j: F4,
+    pub lever_i: F<W>,
+    pub lever_j: F<W>,
     /// Normal damping force along n [N].
-    pub f_damp_n: F4,
+    pub f_damp_n: F<W>,
     /// Tangential damping force [N].
-    pub f_damp_t: V4,
+    pub f_damp_t: V<W>,
     /// The tangential damping term before the Coulomb limit, −γ_t V_t [N], and the factor that
     /// scales the trial force to the limit (the paper's view of Eq. 18, `PaperTangential`).
-    pub f_damp_t_trial: V4,
-    pub trial_scale: F4,
+    pub f_damp_t_trial: V<W>,
+    pub trial_scale: F<W>,
     /// Rolling torques on i and j [N m].
-    pub torque_i: V4,
-    pub torque_j: V4,
+    pub torque_i: V<W>,
+    pub torque_j: V<W>,
+}
+
+/// [`ScratchX`] of four contacts: the stored unit.
+pub type ScratchX4 = ScratchX<4>;
+
+impl<const W: usize> ScratchX<W> {
+    /// Lanes 4q … 4q + 3.
+    #[inline(always)]
+    pub fn quarter(&self, q: usize) -> ScratchX4 {
+        ScratchX {
+            normal: self.normal.quarter(q),
+            lever_i: self.lever_i.quarter(q),
+            lever_j: self.lever_j.quarter(q),
+            f_damp_n: self.f_damp_n.quarter(q),
+            f_damp_t: self.f_damp_t.quarter(q),
+            f_damp_t_trial: self.f_damp_t_trial.quarter(q),
+            trial_scale: self.trial_scale.quarter(q),
+            torque_i: self.torque_i.quarter(q),
+            torque_j: self.torque_j.quarter(q),
+        }
+    }
+    /// This value with lanes 4q … 4q + 3 from `s`.
+    #[inline(always)]
+    pub fn with_quarter(self, q: usize, s: &ScratchX4) -> Self {
+        ScratchX {
+            normal: self.normal.with_quarter(q, s.normal),
+            lever_i: self.lever_i.with_quarter(q, s.lever_i),
+            lever_j: self.lever_j.with_quarter(q, s.lever_j),
+            f_damp_n: self.f_damp_n.with_quarter(q, s.f_damp_n),
+            f_damp_t: self.f_damp_t.with_quarter(q, s.f_damp_t),
+            f_damp_t_trial: self.f_damp_t_trial.with_quarter(q, s.f_damp_t_trial),
+            trial_scale: self.trial_scale.with_quarter(q, s.trial_scale),
+            torque_i: self.torque_i.with_quarter(q, s.torque_i),
+            torque_j: self.torque_j.with_quarter(q, s.torque_j),
+        }
+    }
 }
 
 /// Key of a ball–ball pair, i < j: (i << 16) | j.

@@ -1,9 +1,8 @@
 //! The jar: analytic stadium-prism walls and the circular translation that drives them.
 
 use crate::error::{CommandError, ConfigError};
-use crate::law::lanes::{neg, select, F4, V4};
+use crate::law::lanes::{neg, select, F, V};
 use crate::math::{cos, sin, sqrt, Vec3, PI, TAU};
-use wide::{CmpGe, CmpGt, CmpLe, CmpLt};
 
 /// A stadium prism in its own frame: x along the straight walls, y across, z through the depth;
 /// centre at the origin, flat faces at z = ±depth/2, straight walls at y = ±end_radius for
@@ -80,34 +79,34 @@ impl WallShape {
         }
     }
 
-    /// [`WallShape::distances`] of four points side by side, each lane the same bits as the
+    /// [`WallShape::distances`] of W points side by side, each lane the same bits as the
     /// scalar call on that lane's point (both pieces of the side wall are computed and the
     /// lane's own kept; test `conformance::wall_distances_in_lanes_match_scalar`).
     #[inline(always)]
-    pub fn distances_x4(self, jar: &Stadium, p: V4) -> [(F4, V4); 3] {
-        let zero = F4::ZERO;
-        let up = V4 { x: zero, y: zero, z: F4::ONE };
-        let down = V4 { x: zero, y: zero, z: F4::splat(-1.0) };
+    pub fn distances_lanes<const W: usize>(self, jar: &Stadium, p: V<W>) -> [(F<W>, V<W>); 3] {
+        let zero = F::ZERO;
+        let up = V { x: zero, y: zero, z: F::ONE };
+        let down = V { x: zero, y: zero, z: F::splat(-1.0) };
         match self {
             WallShape::Jar => {
-                let half_depth = F4::splat(0.5 * jar.depth_m);
-                let half = F4::splat(0.5 * jar.straight_length_m);
-                let r = F4::splat(jar.end_radius_m);
+                let half_depth = F::splat(0.5 * jar.depth_m);
+                let half = F::splat(0.5 * jar.straight_length_m);
+                let r = F::splat(jar.end_radius_m);
                 let ax = select(p.x.cmp_lt(zero), neg(p.x), p.x);
                 // Straight walls: y = ±R.
                 let plus_y = p.y.cmp_ge(zero);
                 let d_straight = select(plus_y, r - p.y, r + p.y);
-                let n_straight = V4 { x: zero, y: select(plus_y, F4::splat(-1.0), F4::ONE), z: zero };
+                let n_straight = V { x: zero, y: select(plus_y, F::splat(-1.0), F::ONE), z: zero };
                 // Half-cylinders about x = ±L/2.
                 let qx = select(p.x.cmp_gt(zero), p.x - half, p.x + half);
                 let rho = (qx * qx + p.y * p.y).sqrt();
-                let n_cyl = V4 { x: neg(qx) / rho, y: neg(p.y) / rho, z: zero };
+                let n_cyl = V { x: neg(qx) / rho, y: neg(p.y) / rho, z: zero };
                 let straight = ax.cmp_le(half);
-                let side = (select(straight, d_straight, r - rho), V4::select(straight, n_straight, n_cyl));
+                let side = (select(straight, d_straight, r - rho), V::select(straight, n_straight, n_cyl));
                 [(p.z + half_depth, up), (half_depth - p.z, down), side]
             }
             WallShape::Plate => {
-                let inf = F4::splat(f64::INFINITY);
+                let inf = F::splat(f64::INFINITY);
                 [(p.z, up), (inf, down), (inf, up)]
             }
         }

@@ -1,6 +1,8 @@
 #![no_std]
 #![doc = include_str!("../README.md")]
-#![forbid(unsafe_code)]
+// Unsafe only where the step calls a function compiled for a SIMD path the CPU was checked to
+// have, and for the SSE2 square root (`simd`, `math::sqrt`, `world::step`), each with its reason.
+#![deny(unsafe_code)]
 
 pub mod collision_log;
 pub mod collisions;
@@ -18,6 +20,7 @@ pub mod mesh;
 pub mod parallel;
 pub mod profile;
 pub mod rng;
+pub mod simd;
 pub mod snapshot;
 pub mod state;
 pub mod timestep;

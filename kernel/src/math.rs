@@ -95,9 +95,29 @@ impl SubAssign for Vec3 {
     }
 }
 
+/// Correctly rounded √x (IEEE 754 `squareRoot`, the same bits on every target).
+///
+/// On x86-64 the SSE2 `sqrtsd` through its intrinsic, which the compiler sees as a square
+/// root (`llvm.sqrt`): in lanes ([`crate::law::lanes::F::sqrt`]) it becomes one `vsqrtpd` of
+/// the path's width. (`libm::sqrt` issues `sqrtsd` as inline assembly, which no vectoriser
+/// can see through.) Elsewhere [`libm::sqrt`].
 #[inline(always)]
 pub fn sqrt(x: f64) -> f64 {
-    libm::sqrt(x)
+    #[cfg(target_arch = "x86_64")]
+    {
+        use core::arch::x86_64::{_mm_cvtsd_f64, _mm_set_sd, _mm_sqrt_sd};
+        // SAFETY: SSE2 is part of every x86-64 CPU (the baseline of the target); the
+        // intrinsics only compute on registers.
+        #[allow(unsafe_code)]
+        unsafe {
+            let v = _mm_set_sd(x);
+            _mm_cvtsd_f64(_mm_sqrt_sd(v, v))
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        libm::sqrt(x)
+    }
 }
 #[inline(always)]
 pub fn sin(x: f64) -> f64 {

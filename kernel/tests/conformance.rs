@@ -13,6 +13,7 @@
 //! tangent plane, both balls spinning); 4–5 run seeded random ball–wall and ball–ball impacts
 //! (0.05–3 m/s, 0–80°, spins up to ±300 rad/s) in the world.
 
+mod common;
 mod ext_support;
 use ext_support::*;
 use millstone_kernel::law::dynamic::{NormalModel, RollingModel};
@@ -313,13 +314,15 @@ fn random_contact(rng: &mut SplitMix64) -> (Kinematics, TangentialHistory) {
     (k, TangentialHistory { delta_t: d, k_t })
 }
 
-/// The four-lane evaluation the world's contact pipeline uses gives, in every lane, the bits of
+/// The lane evaluation the world's contact pipeline uses (four and eight lanes, on every SIMD
+/// path this CPU runs, or on the one `MILLSTONE_SIMD` names) gives, in every lane, the bits of
 /// the scalar law on that contact: outputs and history, for the static and the run-time paper
 /// law (native lanes, with and without the clamp), for every contact convention and LIGGGHTS'
 /// preset (native lanes) and for every extension law (lane by lane).
 #[test]
 fn lanes_match_scalar_bit_for_bit() {
-    use millstone_kernel::law::lanes::KinematicsX4;
+    use millstone_kernel::law::lanes::KinematicsX;
+    use millstone_kernel::simd::SimdPath;
     fn bits(o: &millstone_kernel::law::ContactOutput) -> Vec<u64> {
         let t = &o.tangential;
         let r = &o.rolling;
@@ -351,21 +354,48 @@ fn lanes_match_scalar_bit_for_bit() {
         copy.visit(&mut b);
         b.0
     }
+    /// The lane law, compiled for a SIMD path.
+    struct Evaluate<'a, L: ContactLaw, const LN: usize> {
+        law: &'a L,
+        h: &'a mut [L::History; LN],
+        k: &'a KinematicsX<LN>,
+    }
+    impl<L: ContactLaw, const LN: usize> millstone_kernel::simd::Task for Evaluate<'_, L, LN> {
+        type Output = millstone_kernel::law::lanes::ContactOutputX<LN>;
+        #[inline(always)]
+        fn run(self) -> Self::Output {
+            self.law.evaluate_lanes(self.h, self.k)
+        }
+    }
     fn check<L: ContactLaw>(
+        name: &str,
+        law: &L,
+        conv: Conventions,
+        wrap: impl Fn(TangentialHistory) -> L::History + Copy,
+        tang: impl Fn(&L::History) -> TangentialHistory + Copy,
+    ) {
+        for path in common::simd_paths_to_test() {
+            check_lanes::<L, 4>(name, law, conv, wrap, tang, path);
+            check_lanes::<L, 8>(name, law, conv, wrap, tang, path);
+        }
+    }
+    fn check_lanes<L: ContactLaw, const LN: usize>(
         name: &str,
         law: &L,
         conv: Conventions,
         wrap: impl Fn(TangentialHistory) -> L::History,
         tang: impl Fn(&L::History) -> TangentialHistory,
+        path: SimdPath,
     ) {
+        let name = format!("{name} ({LN} lanes, {path})");
         let mut rng = SplitMix64(0x5eed);
         let mut branches = [0usize; 3];
-        for _ in 0..4000 {
-            let c: [(Kinematics, TangentialHistory); 4] = core::array::from_fn(|_| random_contact(&mut rng));
-            let k4 = KinematicsX4::from_lanes(&core::array::from_fn(|l| c[l].0));
-            let mut h4: [L::History; 4] = core::array::from_fn(|l| wrap(c[l].1));
-            let o4 = law.evaluate_x4(&mut h4, &k4);
-            for l in 0..4 {
+        for _ in 0..16_000 / LN {
+            let c: [(Kinematics, TangentialHistory); LN] = core::array::from_fn(|_| random_contact(&mut rng));
+            let k4 = KinematicsX::<LN>::from_lanes(&core::array::from_fn(|l| c[l].0));
+            let mut h4: [L::History; LN] = core::array::from_fn(|l| wrap(c[l].1));
+            let o4 = path.run(Evaluate { law, h: &mut h4, k: &k4 }).unwrap();
+            for l in 0..LN {
                 let mut h = wrap(c[l].1);
                 let o = law.evaluate(&mut h, &c[l].0);
                 assert_eq!(bits(&o), bits(&o4.lane(l)), "{name}: lane {l} output differs for {:?}", c[l]);
@@ -428,7 +458,7 @@ fn wall_distances_in_lanes_match_scalar() {
     for shape in [WallShape::Jar, WallShape::Plate] {
         for n in 0..4000 {
             let p: [Vec3; 4] = core::array::from_fn(|l| Vec3::new(pick(n + l), pick(n + 2 * l + 1), pick(3 * n + l)));
-            let lanes = shape.distances_x4(&jar, V4::from_lanes(p));
+            let lanes = shape.distances_lanes(&jar, V4::from_lanes(p));
             for (l, &pl) in p.iter().enumerate() {
                 let scalar = shape.distances(&jar, pl);
                 for k in 0..3 {

@@ -1,17 +1,23 @@
 //! Determinism: the same configuration and seed give the same bits — across runs (a golden hash
-//! of the raw state after a fixed scene), twice in one process, and across a snapshot.
+//! of the raw state after a fixed scene), on every SIMD path, twice in one process, across a
+//! snapshot and for any thread count.
+//!
+//! The tests run on every path this CPU has, or on the one `MILLSTONE_SIMD` names
+//! (`common::simd_paths_to_test`).
 
 use millstone_kernel::fill::ball_count_for_fill;
 mod common;
-use common::Tape;
+use common::{simd_paths_to_test, Tape};
+use millstone_kernel::simd::SimdPath;
 use millstone_kernel::{Coefficients, HertzMindlin, World, WorldConfig};
 
 type Mill = World<64, 1024, HertzMindlin>;
 
 /// 24 × 10 mm, calibrated, seed 11: 20 000 steps settling, then 600 rpm for 30 000 steps.
-fn scene() -> Box<Mill> {
+fn scene(path: SimdPath) -> Box<Mill> {
     let cfg = WorldConfig::default();
     let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
+    w.set_simd_path(path).unwrap();
     w.fill(ball_count_for_fill(0.1, cfg.jar.volume(), 0.01), 0.01, 11).unwrap();
     w.run(20_000).unwrap();
     w.set_rpm(600.0).unwrap();
@@ -22,19 +28,31 @@ fn scene() -> Box<Mill> {
 /// order changed: if that was intended, say why in the commit and update the value.
 const GOLDEN: u64 = 0x0a84_268f_59d5_d4c2;
 
+/// The golden hash on every path, and the same ledger and collision statistics (every bit)
+/// on every path.
 #[test]
 fn golden_state_hash() {
-    let mut w = scene();
-    w.run(30_000).unwrap();
-    let h = w.state_hash();
-    println!("state hash after the fixed scene: {h:#018x}");
-    assert_eq!(h, GOLDEN, "golden hash changed: {h:#018x}");
+    let mut first: Option<(SimdPath, Box<Mill>)> = None;
+    for path in simd_paths_to_test() {
+        let mut w = scene(path);
+        w.run(30_000).unwrap();
+        let h = w.state_hash();
+        println!("state hash after the fixed scene on the {path} path: {h:#018x}");
+        assert_eq!(h, GOLDEN, "golden hash changed on the {path} path: {h:#018x}");
+        if let Some((p0, w0)) = &mut first {
+            assert_eq!(w.ledger().total, w0.ledger().total, "ledger differs between the {p0} and {path} paths");
+            assert_eq!(w.collisions_with_open(), w0.collisions_with_open(), "collisions differ between the {p0} and {path} paths");
+        } else {
+            first = Some((path, w));
+        }
+    }
 }
 
 #[test]
 fn same_run_twice_in_one_process() {
-    let mut a = scene();
-    let mut b = scene();
+    let path = SimdPath::best();
+    let mut a = scene(path);
+    let mut b = scene(path);
     a.run(30_000).unwrap();
     b.run(30_000).unwrap();
     assert_eq!(a.state_hash(), b.state_hash());
@@ -43,10 +61,16 @@ fn same_run_twice_in_one_process() {
 
 #[test]
 fn snapshot_resume_is_bit_identical() {
-    let mut straight = scene();
+    for path in simd_paths_to_test() {
+        snapshot_resume_on(path);
+    }
+}
+
+fn snapshot_resume_on(path: SimdPath) {
+    let mut straight = scene(path);
     straight.run(30_000).unwrap();
 
-    let mut first = scene();
+    let mut first = scene(path);
     first.run(15_000).unwrap();
     let mut tape = Tape::default();
     first.visit_state(&mut tape).unwrap();
@@ -54,6 +78,7 @@ fn snapshot_resume_is_bit_identical() {
 
     let cfg = WorldConfig::default();
     let mut resumed = Box::new(Mill::new(cfg, cfg.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
+    resumed.set_simd_path(path).unwrap();
     tape.read = Some(0);
     resumed.visit_state(&mut tape).unwrap();
     assert_eq!(tape.read, Some(tape.values.len()));
@@ -106,8 +131,9 @@ impl millstone_kernel::Fork for Pool {
     }
 }
 
-/// The same bits for any thread count: a dense 5 mm charge (enough open contacts that the
-/// step splits) driven at 1200 rpm, stepped serially, on two scoped threads and on a pool.
+/// The same bits for any thread count and path: a dense 5 mm charge (enough open contacts that
+/// the step splits) driven at 1200 rpm, stepped serially, on two scoped threads and on a pool,
+/// on each path.
 #[test]
 fn two_threads_same_bits() {
     type Big = World<512, 4096, HertzMindlin>;
@@ -118,24 +144,67 @@ fn two_threads_same_bits() {
     start.set_rpm(1200.0).unwrap();
     let mut tape = Tape::default();
     start.visit_state(&mut tape).unwrap();
-    let fresh = |tape: &Tape| {
+    let fresh = |tape: &Tape, path: SimdPath| {
         let mut w = Box::new(Big::new(cfg, cfg.paper_laws(Coefficients::CALIBRATED).unwrap()).unwrap());
+        w.set_simd_path(path).unwrap();
         let mut t = Tape { values: tape.values.clone(), read: Some(0) };
         w.visit_state(&mut t).unwrap();
         w
     };
-    let (mut serial, mut scoped, mut pool) = (fresh(&tape), fresh(&tape), fresh(&tape));
-    let mut most_open = 0;
-    for _ in 0..600 {
-        serial.step().unwrap();
-        most_open = most_open.max(serial.counters().open_ball_ball as usize);
+    let mut reference = None;
+    for path in simd_paths_to_test() {
+        let (mut serial, mut scoped, mut pool) = (fresh(&tape, path), fresh(&tape, path), fresh(&tape, path));
+        let mut most_open = 0;
+        for _ in 0..600 {
+            serial.step().unwrap();
+            most_open = most_open.max(serial.counters().open_ball_ball as usize);
+        }
+        scoped.run_with(600, &ScopedThreads).unwrap();
+        pool.run_with(600, &Pool).unwrap();
+        assert!(most_open >= millstone_kernel::parallel::MIN_CONTACTS_TO_SPLIT, "the step never split: {most_open} open contacts");
+        assert_eq!(serial.state_hash(), scoped.state_hash(), "{path}");
+        assert_eq!(serial.state_hash(), pool.state_hash(), "{path}");
+        assert_eq!(serial.ledger().total, scoped.ledger().total, "{path}");
+        assert_eq!(serial.ledger().total, pool.ledger().total, "{path}");
+        assert_eq!(serial.collisions_with_open(), pool.collisions_with_open(), "{path}");
+        let r = reference.get_or_insert_with(|| (path, serial.state_hash(), serial.ledger().total, serial.collisions_with_open()));
+        assert_eq!((r.1, r.2, r.3), (serial.state_hash(), serial.ledger().total, serial.collisions_with_open()), "{} and {path} paths differ", r.0);
     }
-    scoped.run_with(600, &ScopedThreads).unwrap();
-    pool.run_with(600, &Pool).unwrap();
-    assert!(most_open >= millstone_kernel::parallel::MIN_CONTACTS_TO_SPLIT, "the step never split: {most_open} open contacts");
-    assert_eq!(serial.state_hash(), scoped.state_hash());
-    assert_eq!(serial.state_hash(), pool.state_hash());
-    assert_eq!(serial.ledger().total, scoped.ledger().total);
-    assert_eq!(serial.ledger().total, pool.ledger().total);
-    assert_eq!(serial.collisions_with_open(), pool.collisions_with_open());
+}
+
+/// The kernel's own detection (CPUID, no `std`) agrees with `std`'s, and a path is refused by
+/// name when this CPU cannot run it.
+#[test]
+fn simd_detection_agrees_with_std() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let avx2 = ["avx2", "bmi1", "bmi2", "lzcnt", "popcnt"];
+        let std_avx2 = is_x86_feature_detected!("avx2")
+            && is_x86_feature_detected!("bmi1")
+            && is_x86_feature_detected!("bmi2")
+            && is_x86_feature_detected!("lzcnt")
+            && is_x86_feature_detected!("popcnt");
+        let std_avx512 = std_avx2
+            && is_x86_feature_detected!("avx512f")
+            && is_x86_feature_detected!("avx512dq")
+            && is_x86_feature_detected!("avx512cd")
+            && is_x86_feature_detected!("avx512bw")
+            && is_x86_feature_detected!("avx512vl");
+        assert_eq!(SimdPath::Avx2.available(), std_avx2, "{avx2:?}");
+        assert_eq!(SimdPath::Avx512.available(), std_avx512);
+    }
+    assert!(SimdPath::Baseline.available());
+    assert_eq!(SimdPath::from_env_value(None), Ok(SimdPath::best()));
+    assert_eq!(SimdPath::from_env_value(Some("")), Ok(SimdPath::best()));
+    assert!(SimdPath::from_env_value(Some("sse9")).is_err());
+    for p in SimdPath::ALL {
+        assert_eq!(SimdPath::from_name(p.name()), Some(p));
+        match SimdPath::from_env_value(Some(p.name())) {
+            Ok(q) => assert!(p == q && p.available()),
+            Err(e) => {
+                assert!(!p.available());
+                assert!(e.to_string().contains("lacks"), "{e}");
+            }
+        }
+    }
 }

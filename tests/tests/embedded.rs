@@ -29,8 +29,11 @@ fn embedded_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().join("kernel/embedded")
 }
 
-/// The scenario on the host: its checkpoints and outcome.
+/// The scenario on the host, on the SIMD path MILLSTONE_SIMD names (the CPU's best when unset):
+/// its checkpoints and outcome.
 fn host_run() -> (Vec<Checkpoint>, Outcome) {
+    let forced = std::env::var(millstone_kernel::simd::ENV).ok();
+    millstone_kernel::simd::select_from_env_value(forced.as_deref()).expect("MILLSTONE_SIMD");
     let (cfg, laws) = scenario::config().unwrap();
     let mut w = Box::new(ReferenceWorld::new(cfg, laws).unwrap());
     scenario::fill(&mut w).unwrap();

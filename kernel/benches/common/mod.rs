@@ -43,6 +43,15 @@ pub fn case_by_tag(tag: &str) -> Option<&'static Case> {
     }
 }
 
+/// An empty world of the case's law, on the SIMD path `MILLSTONE_SIMD` names (default: the
+/// CPU's best).
+fn mill(cfg: WorldConfig, case: &Case) -> Box<Mill> {
+    use millstone_kernel::simd;
+    let forced = std::env::var(simd::ENV).ok();
+    simd::select_from_env_value(forced.as_deref()).unwrap_or_else(|e| panic!("{}={}: {e}", simd::ENV, forced.unwrap_or_default()));
+    Box::new(Mill::new(cfg, cfg.paper_laws(case.coefficients).unwrap()).unwrap())
+}
+
 /// Filled, settled 0.2 s, then driven until the ramp is over and 0.2 s more: driven steady state.
 pub fn driven(case: &Case) -> Box<Mill> {
     driven_on(case, None)
@@ -51,7 +60,7 @@ pub fn driven(case: &Case) -> Box<Mill> {
 /// [`driven`], the walls the analytic stadium (`None`) or this mesh.
 fn driven_on(case: &Case, mesh: Option<&'static dyn millstone_kernel::mesh::WallMesh>) -> Box<Mill> {
     let cfg = WorldConfig { grid_every: 100, ..WorldConfig::default() };
-    let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(case.coefficients).unwrap()).unwrap());
+    let mut w = mill(cfg, case);
     if let Some(m) = mesh {
         w.set_mesh(m, millstone_kernel::mesh::HistoryCarry::WithinPatch).unwrap();
     }
@@ -116,7 +125,7 @@ fn cached(case: &Case, tag: &str, mesh: bool) -> Box<Mill> {
     if let Ok(bytes) = std::fs::read(&path) {
         let vals: Vec<u64> = bytes.chunks(8).map(|c| u64::from_le_bytes(c.try_into().unwrap())).collect();
         let cfg = WorldConfig { grid_every: 100, ..WorldConfig::default() };
-        let mut w = Box::new(Mill::new(cfg, cfg.paper_laws(case.coefficients).unwrap()).unwrap());
+        let mut w = mill(cfg, case);
         if mesh {
             w.set_mesh(jar_mesh(case.diameter), millstone_kernel::mesh::HistoryCarry::WithinPatch).unwrap();
         }

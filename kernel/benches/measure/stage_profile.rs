@@ -34,6 +34,9 @@ fn main() {
             }
             let pair_ns = (ticks() - c0) as f64 / tpn / 100_000.0;
             println!("timer: {pair_ns:.1} ns per stage timed (enter+exit)");
+            let forced = std::env::var(millstone_kernel::simd::ENV).ok();
+            let path = millstone_kernel::simd::select_from_env_value(forced.as_deref()).expect("MILLSTONE_SIMD");
+            println!("SIMD path {}", millstone_kernel::simd::describe(path));
             for (k, case) in common::CASES.iter().enumerate() {
                 let tag = ["a", "b", "c"][k];
                 if !which.contains(tag) {

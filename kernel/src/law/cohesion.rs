@@ -1,6 +1,6 @@
 //! Cohesion slot: attraction at contact.
 
-use super::lanes::{CohesionOutputX4, KinematicsX4, NormalOutputX4};
+use super::lanes::{CohesionOutputX, KinematicsX, NormalOutputX};
 use super::{CohesionLaw, CohesionOutput, Kinematics, NormalOutput};
 
 /// No attraction (the paper's model).
@@ -14,7 +14,7 @@ impl CohesionLaw for NoCohesion {
         CohesionOutput::default()
     }
     #[inline(always)]
-    fn force_x4(&self, _h: &mut [(); 4], _k: &KinematicsX4, _n: &NormalOutputX4) -> CohesionOutputX4 {
-        CohesionOutputX4::default()
+    fn force_lanes<const W: usize>(&self, _h: &mut [(); W], _k: &KinematicsX<W>, _n: &NormalOutputX<W>) -> CohesionOutputX<W> {
+        CohesionOutputX::default()
     }
 }

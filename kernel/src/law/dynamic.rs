@@ -11,7 +11,7 @@ use super::{
     TangentialOutput, ViscoelasticHertz, ViscousRolling,
 };
 use super::lanes::{
-    per_lane, CohesionOutputX4, KinematicsX4, NormalOutputX4, RollingOutputX4, TangentialOutputX4, F4,
+    per_lane, CohesionOutputX, KinematicsX, NormalOutputX, RollingOutputX, TangentialOutputX, F,
 };
 use crate::law::mindlin::TangentialHistory;
 use crate::law::Separation;
@@ -61,10 +61,10 @@ impl NormalLaw for NormalModel {
     }
     /// Hertz on four lanes; the other variants one lane at a time.
     #[inline(always)]
-    fn force_x4(&self, h: &mut [SlotHistory; 4], k: &KinematicsX4) -> NormalOutputX4 {
+    fn force_lanes<const W: usize>(&self, h: &mut [SlotHistory; W], k: &KinematicsX<W>) -> NormalOutputX<W> {
         match self {
-            NormalModel::Hertz(l) => l.force_x4(&mut [(); 4], k),
-            _ => NormalOutputX4::from_lanes(&per_lane(h, k, |h, k, _| self.force(h, k))),
+            NormalModel::Hertz(l) => l.force_lanes(&mut [(); W], k),
+            _ => NormalOutputX::from_lanes(&per_lane(h, k, |h, k, _| self.force(h, k))),
         }
     }
     /// Hertz and viscoelastic Hertz keep no history.
@@ -90,9 +90,9 @@ impl CohesionLaw for CohesionModel {
         }
     }
     #[inline(always)]
-    fn force_x4(&self, _h: &mut [SlotHistory; 4], k: &KinematicsX4, n: &NormalOutputX4) -> CohesionOutputX4 {
+    fn force_lanes<const W: usize>(&self, _h: &mut [SlotHistory; W], k: &KinematicsX<W>, n: &NormalOutputX<W>) -> CohesionOutputX<W> {
         match self {
-            CohesionModel::None(l) => l.force_x4(&mut [(); 4], k, n),
+            CohesionModel::None(l) => l.force_lanes(&mut [(); W], k, n),
         }
     }
     #[inline(always)]
@@ -119,9 +119,9 @@ impl TangentialLaw for TangentialModel {
         }
     }
     #[inline(always)]
-    fn force_x4(&self, h: &mut [TangentialHistory; 4], k: &KinematicsX4, n: &NormalOutputX4, load: F4) -> TangentialOutputX4 {
+    fn force_lanes<const W: usize>(&self, h: &mut [TangentialHistory; W], k: &KinematicsX<W>, n: &NormalOutputX<W>, load: F<W>) -> TangentialOutputX<W> {
         match self {
-            TangentialModel::Mindlin(l) => l.force_x4(h, k, n, load),
+            TangentialModel::Mindlin(l) => l.force_lanes(h, k, n, load),
         }
     }
     #[inline]
@@ -152,12 +152,12 @@ impl RollingLaw for RollingModel {
     }
     /// Constant torque on four lanes; viscous rolling one lane at a time.
     #[inline(always)]
-    fn torque_x4(&self, h: &mut [SlotHistory; 4], k: &KinematicsX4, load: F4) -> RollingOutputX4 {
+    fn torque_lanes<const W: usize>(&self, h: &mut [SlotHistory; W], k: &KinematicsX<W>, load: F<W>) -> RollingOutputX<W> {
         match self {
-            RollingModel::Constant(l) => l.torque_x4(&mut [(); 4], k, load),
+            RollingModel::Constant(l) => l.torque_lanes(&mut [(); W], k, load),
             RollingModel::Viscous(_) => {
                 let load = load.to_array();
-                RollingOutputX4::from_lanes(&per_lane(h, k, |h, k, l| self.torque(h, k, load[l])))
+                RollingOutputX::from_lanes(&per_lane(h, k, |h, k, l| self.torque(h, k, load[l])))
             }
         }
     }

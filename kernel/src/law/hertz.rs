@@ -1,8 +1,7 @@
 //! Hertz normal spring with the viscoelastic damping of Eqs. (4), (5), (8), (10).
 
-use super::lanes::{neg, select, KinematicsX4, NormalOutputX4, F4};
+use super::lanes::{neg, select, KinematicsX, NormalOutputX, F};
 use super::{Kinematics, NormalLaw, NormalOutput};
-use wide::CmpLt;
 use crate::material::{damping_ratio, InteractionProps};
 use crate::math::sqrt;
 
@@ -77,24 +76,24 @@ impl NormalLaw for Hertz {
         }
     }
 
-    /// [`NormalLaw::force`] on four lanes, the same operations in the same order.
+    /// [`NormalLaw::force`] on W lanes, the same operations in the same order.
     #[inline(always)]
-    fn force_x4(&self, _h: &mut [(); 4], k: &KinematicsX4) -> NormalOutputX4 {
+    fn force_lanes<const W: usize>(&self, _h: &mut [(); W], k: &KinematicsX<W>) -> NormalOutputX<W> {
         let a = (k.r_eff * k.delta_n).sqrt();
-        let f_elastic = F4::splat((4.0 / 3.0) * self.y_eff) * a * k.delta_n;
+        let f_elastic = F::splat((4.0 / 3.0) * self.y_eff) * a * k.delta_n;
         let sqrt_radius_mass = (a * k.m_eff).sqrt();
-        let gamma_n = F4::splat(self.gamma_factor) * sqrt_radius_mass;
+        let gamma_n = F::splat(self.gamma_factor) * sqrt_radius_mass;
         let mut f_damping = neg(gamma_n) * k.v_n;
         if self.clamp == NormalClamp::NonAttractive {
-            f_damping = select((f_elastic + f_damping).cmp_lt(F4::ZERO), neg(f_elastic), f_damping);
+            f_damping = select((f_elastic + f_damping).cmp_lt(F::ZERO), neg(f_elastic), f_damping);
         }
-        NormalOutputX4 {
+        NormalOutputX {
             f_elastic,
             f_damping,
             contact_radius: a,
             sqrt_radius_mass,
             load: f_elastic,
-            stored: F4::splat(0.4) * f_elastic * k.delta_n,
+            stored: F::splat(0.4) * f_elastic * k.delta_n,
         }
     }
 }

@@ -1,166 +1,371 @@
-//! Four contacts side by side: the lane types the contact pipeline evaluates laws on.
+//! Contacts side by side: the lane types the contact pipeline evaluates laws on.
 //!
-//! A `…X4` value holds one field of four contacts in the four lanes of an [`F4`]
-//! (`wide::f64x4`: one AVX register with `target-cpu=x86-64-v3`, two SSE2 registers on a
-//! baseline x86-64, plain arrays elsewhere). Every lane operation is the IEEE operation of the
-//! scalar code, in the same order (sums associate as [`Vec3::dot`] does, no fused
-//! multiply-add), and square roots and divisions are correctly rounded in every back end: a
-//! lane gives the same bits as the scalar law on the same contact. Branches become selects:
-//! both sides are computed and the lane's own side is kept (test
-//! `conformance::lanes_match_scalar_bit_for_bit`).
+//! An `…X<W>` value holds one field of W contacts (W = 4 or 8) in the W lanes of an [`F<W>`]:
+//! plain `[f64; W]` arrays whose element-wise operations the compiler turns into vector
+//! instructions of the path the step runs on ([`crate::simd`]: one AVX-512 register of eight
+//! lanes, one AVX2 register of four, two SSE2 registers on a baseline x86-64, scalar code
+//! elsewhere). Every lane operation is the IEEE operation of the scalar code, in the same
+//! order (sums associate as [`Vec3::dot`] does, no fused multiply-add), and square roots and
+//! divisions are correctly rounded on every path: a lane gives the same bits as the scalar law
+//! on the same contact, for any W. Branches become selects: both sides are computed and the
+//! lane's own side is kept (test `conformance::lanes_match_scalar_bit_for_bit`, on every path).
 //!
 //! After Box2D v3's wide contact constraints (`b2FloatW`, one lane per contact).
 
 use super::{CohesionOutput, ContactOutput, Kinematics, NormalOutput, RollingOutput, TangentialOutput};
-use crate::math::Vec3;
-pub use wide::f64x4 as F4;
+use crate::math::{sqrt, Vec3};
+use core::ops::{Add, AddAssign, BitAnd, BitOr, BitXor, Div, Mul, Not, Sub};
 
-/// Lanes per batch.
+/// Lanes per chunk of the four-lane paths, and the unit of every per-lane sum and of the
+/// ledger scratch ([`crate::contacts::ScratchX4`]): an eight-lane chunk is two of them.
 pub const LANES: usize = 4;
 
-/// `[f(0), f(1), f(2), f(3)]`, written out (`core::array::from_fn` and `map` do not always
-/// inline into straight code).
+/// `[f(0), …, f(W − 1)]`.
 #[inline(always)]
-pub fn arr4<T>(f: impl Fn(usize) -> T) -> [T; 4] {
-    [f(0), f(1), f(2), f(3)]
+pub fn arr<T, const W: usize>(f: impl FnMut(usize) -> T) -> [T; W] {
+    core::array::from_fn(f)
 }
 
-/// Lane l of `f(l)` for l = 0 … 3.
+/// `[f(0), f(1), f(2), f(3)]`.
 #[inline(always)]
-pub fn f4(f: impl Fn(usize) -> f64) -> F4 {
-    F4::from([f(0), f(1), f(2), f(3)])
+pub fn arr4<T>(f: impl FnMut(usize) -> T) -> [T; 4] {
+    arr(f)
 }
 
-/// All bits set where `m` is true: a lane mask as [`F4`] comparisons return it.
+/// Lane l of `f(l)` for l = 0 … W − 1.
 #[inline(always)]
-pub fn mask_from(m: [bool; 4]) -> F4 {
-    let t = f64::from_bits(u64::MAX);
-    F4::from([if m[0] { t } else { 0.0 }, if m[1] { t } else { 0.0 }, if m[2] { t } else { 0.0 }, if m[3] { t } else { 0.0 }])
+pub fn fw<const W: usize>(f: impl FnMut(usize) -> f64) -> F<W> {
+    F(arr(f))
+}
+
+/// [`fw`] of four lanes.
+#[inline(always)]
+pub fn f4(f: impl FnMut(usize) -> f64) -> F4 {
+    fw(f)
+}
+
+/// W f64 lanes. Comparisons return lane masks: all 64 bits set where true, +0 where false
+/// (what SSE/AVX comparisons give); [`F::blend`], [`F::any`] and [`F::move_mask`] read a mask's
+/// sign bits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(32))]
+pub struct F<const W: usize>(pub [f64; W]);
+
+/// Four lanes.
+pub type F4 = F<4>;
+/// Eight lanes.
+pub type F8 = F<8>;
+
+const TRUE: f64 = f64::from_bits(u64::MAX);
+
+impl<const W: usize> Default for F<W> {
+    #[inline(always)]
+    fn default() -> Self {
+        F::ZERO
+    }
+}
+
+impl<const W: usize> From<[f64; W]> for F<W> {
+    #[inline(always)]
+    fn from(a: [f64; W]) -> Self {
+        F(a)
+    }
+}
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident, |$a:ident, $b:ident| $e:expr) => {
+        impl<const W: usize> $tr for F<W> {
+            type Output = F<W>;
+            #[inline(always)]
+            fn $f(self, o: F<W>) -> F<W> {
+                let mut r = self.0;
+                for l in 0..W {
+                    let ($a, $b) = (self.0[l], o.0[l]);
+                    r[l] = $e;
+                }
+                F(r)
+            }
+        }
+    };
+}
+lane_op!(Add, add, |a, b| a + b);
+lane_op!(Sub, sub, |a, b| a - b);
+lane_op!(Mul, mul, |a, b| a * b);
+lane_op!(Div, div, |a, b| a / b);
+lane_op!(BitAnd, bitand, |a, b| f64::from_bits(a.to_bits() & b.to_bits()));
+lane_op!(BitOr, bitor, |a, b| f64::from_bits(a.to_bits() | b.to_bits()));
+lane_op!(BitXor, bitxor, |a, b| f64::from_bits(a.to_bits() ^ b.to_bits()));
+
+impl<const W: usize> AddAssign for F<W> {
+    #[inline(always)]
+    fn add_assign(&mut self, o: F<W>) {
+        *self = *self + o;
+    }
+}
+
+impl<const W: usize> Not for F<W> {
+    type Output = F<W>;
+    /// Every bit flipped (of a mask: its complement).
+    #[inline(always)]
+    fn not(self) -> F<W> {
+        self.map(|a| f64::from_bits(!a.to_bits()))
+    }
+}
+
+macro_rules! lane_cmp {
+    ($f:ident, $op:tt) => {
+        /// A lane mask of `self $op o` (false where either is NaN).
+        #[inline(always)]
+        pub fn $f(self, o: F<W>) -> F<W> {
+            let mut r = self.0;
+            for l in 0..W {
+                r[l] = if self.0[l] $op o.0[l] { TRUE } else { 0.0 };
+            }
+            F(r)
+        }
+    };
+}
+
+impl<const W: usize> F<W> {
+    pub const ZERO: F<W> = F([0.0; W]);
+    pub const ONE: F<W> = F([1.0; W]);
+
+    #[inline(always)]
+    pub fn splat(x: f64) -> F<W> {
+        F([x; W])
+    }
+    #[inline(always)]
+    pub fn to_array(self) -> [f64; W] {
+        self.0
+    }
+    #[inline(always)]
+    pub fn as_array_ref(&self) -> &[f64; W] {
+        &self.0
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> F<W> {
+        let mut r = self.0;
+        for l in 0..W {
+            r[l] = f(self.0[l]);
+        }
+        F(r)
+    }
+    /// Correctly rounded square root of each lane ([`crate::math::sqrt`]).
+    #[inline(always)]
+    pub fn sqrt(self) -> F<W> {
+        self.map(sqrt)
+    }
+    /// |x|: the sign bit cleared.
+    #[inline(always)]
+    pub fn abs(self) -> F<W> {
+        self.map(|a| f64::from_bits(a.to_bits() & !(1 << 63)))
+    }
+    /// `self < o ? self : o` per lane (SSE's `minpd`: `o` where either is NaN).
+    #[inline(always)]
+    pub fn min(self, o: F<W>) -> F<W> {
+        let mut r = self.0;
+        for l in 0..W {
+            r[l] = if self.0[l] < o.0[l] { self.0[l] } else { o.0[l] };
+        }
+        F(r)
+    }
+    /// `self > o ? self : o` per lane (SSE's `maxpd`).
+    #[inline(always)]
+    pub fn max(self, o: F<W>) -> F<W> {
+        let mut r = self.0;
+        for l in 0..W {
+            r[l] = if self.0[l] > o.0[l] { self.0[l] } else { o.0[l] };
+        }
+        F(r)
+    }
+    lane_cmp!(cmp_lt, <);
+    lane_cmp!(cmp_le, <=);
+    lane_cmp!(cmp_gt, >);
+    lane_cmp!(cmp_ge, >=);
+    lane_cmp!(cmp_eq, ==);
+    /// `t` where this mask is set, `f` elsewhere.
+    #[inline(always)]
+    pub fn blend(self, t: F<W>, f: F<W>) -> F<W> {
+        let mut r = f.0;
+        for l in 0..W {
+            if (self.0[l].to_bits() as i64) < 0 {
+                r[l] = t.0[l];
+            }
+        }
+        F(r)
+    }
+    /// Bit l: the sign bit of lane l.
+    #[inline(always)]
+    pub fn move_mask(self) -> u32 {
+        let mut m = 0u32;
+        for l in 0..W {
+            m |= ((self.0[l].to_bits() >> 63) as u32) << l;
+        }
+        m
+    }
+    /// Whether any lane of this mask is set.
+    #[inline(always)]
+    pub fn any(self) -> bool {
+        self.move_mask() != 0
+    }
+    /// Whether every lane of this mask is set.
+    #[inline(always)]
+    pub fn all(self) -> bool {
+        self.move_mask() == (1u32 << W) - 1
+    }
+    /// Lanes 4q … 4q + 3.
+    #[inline(always)]
+    pub fn quarter(self, q: usize) -> F4 {
+        f4(|l| self.0[4 * q + l])
+    }
+    /// This value with lanes 4q … 4q + 3 replaced by `v`.
+    #[inline(always)]
+    pub fn with_quarter(mut self, q: usize, v: F4) -> F<W> {
+        self.0[4 * q..4 * q + 4].copy_from_slice(&v.0);
+        self
+    }
+}
+
+/// All bits set where `m` is true: a lane mask as [`F`] comparisons return it.
+#[inline(always)]
+pub fn mask_from<const W: usize>(m: [bool; W]) -> F<W> {
+    fw(|l| if m[l] { TRUE } else { 0.0 })
 }
 
 /// Whether lane l of a mask is set.
 #[inline(always)]
-pub fn mask_lane(m: F4, l: usize) -> bool {
-    m.to_array()[l].to_bits() != 0
+pub fn mask_lane<const W: usize>(m: F<W>, l: usize) -> bool {
+    m.0[l].to_bits() != 0
 }
 
-/// −x, IEEE negation (the sign bit flipped; `wide`'s `-x` is 0 − x, which turns −0 into +0).
+/// −x, IEEE negation (the sign bit flipped, so −(+0) = −0).
 #[inline(always)]
-pub fn neg(x: F4) -> F4 {
-    x ^ F4::splat(-0.0)
+pub fn neg<const W: usize>(x: F<W>) -> F<W> {
+    x ^ F::splat(-0.0)
 }
 
 /// `t` where the mask is set, `f` elsewhere.
 #[inline(always)]
-pub fn select(m: F4, t: F4, f: F4) -> F4 {
+pub fn select<const W: usize>(m: F<W>, t: F<W>, f: F<W>) -> F<W> {
     m.blend(t, f)
 }
 
 /// A 3-vector per lane.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct V4 {
-    pub x: F4,
-    pub y: F4,
-    pub z: F4,
+pub struct V<const W: usize> {
+    pub x: F<W>,
+    pub y: F<W>,
+    pub z: F<W>,
 }
 
-impl V4 {
-    pub const ZERO: V4 = V4 { x: F4::ZERO, y: F4::ZERO, z: F4::ZERO };
+/// Four lanes.
+pub type V4 = V<4>;
+
+impl<const W: usize> V<W> {
+    pub const ZERO: V<W> = V { x: F::ZERO, y: F::ZERO, z: F::ZERO };
 
     #[inline(always)]
-    pub fn splat(v: Vec3) -> V4 {
-        V4 { x: F4::splat(v.x), y: F4::splat(v.y), z: F4::splat(v.z) }
+    pub fn splat(v: Vec3) -> V<W> {
+        V { x: F::splat(v.x), y: F::splat(v.y), z: F::splat(v.z) }
     }
     #[inline(always)]
-    pub fn from_lanes(v: [Vec3; 4]) -> V4 {
-        V4 {
-            x: F4::from([v[0].x, v[1].x, v[2].x, v[3].x]),
-            y: F4::from([v[0].y, v[1].y, v[2].y, v[3].y]),
-            z: F4::from([v[0].z, v[1].z, v[2].z, v[3].z]),
-        }
+    pub fn from_lanes(v: [Vec3; W]) -> V<W> {
+        V { x: fw(|l| v[l].x), y: fw(|l| v[l].y), z: fw(|l| v[l].z) }
     }
     #[inline(always)]
     pub fn lane(&self, l: usize) -> Vec3 {
-        Vec3::new(self.x.as_array_ref()[l], self.y.as_array_ref()[l], self.z.as_array_ref()[l])
+        Vec3::new(self.x.0[l], self.y.0[l], self.z.0[l])
     }
     #[inline(always)]
-    pub fn lanes(&self) -> [Vec3; 4] {
-        let (x, y, z) = (self.x.to_array(), self.y.to_array(), self.z.to_array());
-        [Vec3::new(x[0], y[0], z[0]), Vec3::new(x[1], y[1], z[1]), Vec3::new(x[2], y[2], z[2]), Vec3::new(x[3], y[3], z[3])]
+    pub fn lanes(&self) -> [Vec3; W] {
+        arr(|l| self.lane(l))
     }
     /// (x o.x + y o.y) + z o.z, as [`Vec3::dot`].
     #[inline(always)]
-    pub fn dot(self, o: V4) -> F4 {
+    pub fn dot(self, o: V<W>) -> F<W> {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
     #[inline(always)]
-    pub fn cross(self, o: V4) -> V4 {
-        V4 { x: self.y * o.z - self.z * o.y, y: self.z * o.x - self.x * o.z, z: self.x * o.y - self.y * o.x }
+    pub fn cross(self, o: V<W>) -> V<W> {
+        V { x: self.y * o.z - self.z * o.y, y: self.z * o.x - self.x * o.z, z: self.x * o.y - self.y * o.x }
     }
     #[inline(always)]
-    pub fn norm2(self) -> F4 {
+    pub fn norm2(self) -> F<W> {
         self.dot(self)
     }
     #[inline(always)]
-    pub fn scale(self, s: F4) -> V4 {
-        V4 { x: self.x * s, y: self.y * s, z: self.z * s }
+    pub fn scale(self, s: F<W>) -> V<W> {
+        V { x: self.x * s, y: self.y * s, z: self.z * s }
     }
     #[inline(always)]
-    pub fn add(self, o: V4) -> V4 {
-        V4 { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
+    pub fn add(self, o: V<W>) -> V<W> {
+        V { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
     }
     #[inline(always)]
-    pub fn sub(self, o: V4) -> V4 {
-        V4 { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
+    pub fn sub(self, o: V<W>) -> V<W> {
+        V { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
     }
     /// `t` in the lanes where the mask is set, `f` elsewhere.
     #[inline(always)]
-    pub fn select(m: F4, t: V4, f: V4) -> V4 {
-        V4 { x: m.blend(t.x, f.x), y: m.blend(t.y, f.y), z: m.blend(t.z, f.z) }
+    pub fn select(m: F<W>, t: V<W>, f: V<W>) -> V<W> {
+        V { x: m.blend(t.x, f.x), y: m.blend(t.y, f.y), z: m.blend(t.z, f.z) }
+    }
+    /// Lanes 4q … 4q + 3.
+    #[inline(always)]
+    pub fn quarter(self, q: usize) -> V4 {
+        V { x: self.x.quarter(q), y: self.y.quarter(q), z: self.z.quarter(q) }
+    }
+    /// This value with lanes 4q … 4q + 3 replaced by `v`.
+    #[inline(always)]
+    pub fn with_quarter(self, q: usize, v: V4) -> V<W> {
+        V { x: self.x.with_quarter(q, v.x), y: self.y.with_quarter(q, v.y), z: self.z.with_quarter(q, v.z) }
     }
 }
 
-/// [`Kinematics`] of four contacts.
+/// [`Kinematics`] of W contacts.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct KinematicsX4 {
-    pub delta_n: F4,
-    pub normal: V4,
-    pub v_n: F4,
-    pub v_t: V4,
-    pub omega_rel: V4,
-    pub r_eff: F4,
-    pub m_eff: F4,
-    pub lever_i: F4,
-    pub lever_j: F4,
-    pub inertia_eff: F4,
+pub struct KinematicsX<const W: usize> {
+    pub delta_n: F<W>,
+    pub normal: V<W>,
+    pub v_n: F<W>,
+    pub v_t: V<W>,
+    pub omega_rel: V<W>,
+    pub r_eff: F<W>,
+    pub m_eff: F<W>,
+    pub lever_i: F<W>,
+    pub lever_j: F<W>,
+    pub inertia_eff: F<W>,
     pub dt: f64,
     pub inv_dt: f64,
 }
 
-impl KinematicsX4 {
+/// [`KinematicsX`] of four contacts.
+pub type KinematicsX4 = KinematicsX<4>;
+
+impl<const W: usize> KinematicsX<W> {
     /// Contact l.
     #[inline(always)]
     pub fn lane(&self, l: usize) -> Kinematics {
         Kinematics {
-            delta_n: self.delta_n.to_array()[l],
+            delta_n: self.delta_n.0[l],
             normal: self.normal.lane(l),
-            v_n: self.v_n.to_array()[l],
+            v_n: self.v_n.0[l],
             v_t: self.v_t.lane(l),
             omega_rel: self.omega_rel.lane(l),
-            r_eff: self.r_eff.to_array()[l],
-            m_eff: self.m_eff.to_array()[l],
-            lever_i: self.lever_i.to_array()[l],
-            lever_j: self.lever_j.to_array()[l],
-            inertia_eff: self.inertia_eff.to_array()[l],
+            r_eff: self.r_eff.0[l],
+            m_eff: self.m_eff.0[l],
+            lever_i: self.lever_i.0[l],
+            lever_j: self.lever_j.0[l],
+            inertia_eff: self.inertia_eff.0[l],
             dt: self.dt,
             inv_dt: self.inv_dt,
         }
     }
-    /// Four contacts into lanes (`dt` of the first).
-    pub fn from_lanes(k: &[Kinematics; 4]) -> KinematicsX4 {
-        let f = |g: fn(&Kinematics) -> f64| F4::from([g(&k[0]), g(&k[1]), g(&k[2]), g(&k[3])]);
-        let v = |g: fn(&Kinematics) -> Vec3| V4::from_lanes([g(&k[0]), g(&k[1]), g(&k[2]), g(&k[3])]);
-        KinematicsX4 {
+    /// W contacts into lanes (`dt` of the first).
+    pub fn from_lanes(k: &[Kinematics; W]) -> KinematicsX<W> {
+        let f = |g: fn(&Kinematics) -> f64| fw(|l| g(&k[l]));
+        let v = |g: fn(&Kinematics) -> Vec3| V::from_lanes(arr(|l| g(&k[l])));
+        KinematicsX {
             delta_n: f(|k| k.delta_n),
             normal: v(|k| k.normal),
             v_n: f(|k| k.v_n),
@@ -177,135 +382,142 @@ impl KinematicsX4 {
     }
 }
 
-/// [`NormalOutput`] of four contacts.
+/// [`NormalOutput`] of W contacts.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct NormalOutputX4 {
-    pub f_elastic: F4,
-    pub f_damping: F4,
-    pub contact_radius: F4,
-    pub sqrt_radius_mass: F4,
-    pub load: F4,
-    pub stored: F4,
+pub struct NormalOutputX<const W: usize> {
+    pub f_elastic: F<W>,
+    pub f_damping: F<W>,
+    pub contact_radius: F<W>,
+    pub sqrt_radius_mass: F<W>,
+    pub load: F<W>,
+    pub stored: F<W>,
 }
 
-/// [`CohesionOutput`] of four contacts.
+/// [`CohesionOutput`] of W contacts.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct CohesionOutputX4 {
-    pub f: F4,
-    pub extra_load: F4,
-    pub stored: F4,
+pub struct CohesionOutputX<const W: usize> {
+    pub f: F<W>,
+    pub extra_load: F<W>,
+    pub stored: F<W>,
 }
 
-/// [`TangentialOutput`] of four contacts (`sliding` as a lane mask).
+/// [`TangentialOutput`] of W contacts (`sliding` as a lane mask).
 #[derive(Clone, Copy, Debug, Default)]
-pub struct TangentialOutputX4 {
-    pub force: V4,
-    pub damping: V4,
-    pub damping_trial: V4,
-    pub trial_scale: F4,
-    pub slip: F4,
-    pub spring_term: F4,
-    pub stored: F4,
-    pub sliding: F4,
+pub struct TangentialOutputX<const W: usize> {
+    pub force: V<W>,
+    pub damping: V<W>,
+    pub damping_trial: V<W>,
+    pub trial_scale: F<W>,
+    pub slip: F<W>,
+    pub spring_term: F<W>,
+    pub stored: F<W>,
+    pub sliding: F<W>,
 }
 
-/// [`RollingOutput`] of four contacts.
+/// [`RollingOutput`] of W contacts.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct RollingOutputX4 {
-    pub torque_i: V4,
-    pub torque_j: V4,
+pub struct RollingOutputX<const W: usize> {
+    pub torque_i: V<W>,
+    pub torque_j: V<W>,
 }
 
-/// [`ContactOutput`] of four contacts.
+/// [`ContactOutput`] of W contacts.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct ContactOutputX4 {
-    pub normal: NormalOutputX4,
-    pub cohesion: CohesionOutputX4,
-    pub tangential: TangentialOutputX4,
-    pub rolling: RollingOutputX4,
+pub struct ContactOutputX<const W: usize> {
+    pub normal: NormalOutputX<W>,
+    pub cohesion: CohesionOutputX<W>,
+    pub tangential: TangentialOutputX<W>,
+    pub rolling: RollingOutputX<W>,
 }
 
-impl ContactOutputX4 {
+/// The outputs of four contacts.
+pub type NormalOutputX4 = NormalOutputX<4>;
+pub type CohesionOutputX4 = CohesionOutputX<4>;
+pub type TangentialOutputX4 = TangentialOutputX<4>;
+pub type RollingOutputX4 = RollingOutputX<4>;
+pub type ContactOutputX4 = ContactOutputX<4>;
+
+impl<const W: usize> ContactOutputX<W> {
     /// Total normal force along n [N], as [`ContactOutput::f_normal`].
     #[inline(always)]
-    pub fn f_normal(&self) -> F4 {
+    pub fn f_normal(&self) -> F<W> {
         self.normal.f_elastic + self.normal.f_damping + self.cohesion.f
     }
     /// Stored elastic energy [J], as [`ContactOutput::stored`].
     #[inline(always)]
-    pub fn stored(&self) -> F4 {
+    pub fn stored(&self) -> F<W> {
         self.normal.stored + self.cohesion.stored + self.tangential.stored
     }
 }
 
-macro_rules! f4_of {
+macro_rules! fw_of {
     ($o:expr, $($f:tt)+) => {
-        F4::from([$o[0].$($f)+, $o[1].$($f)+, $o[2].$($f)+, $o[3].$($f)+])
+        fw(|l| $o[l].$($f)+)
     };
 }
-macro_rules! v4_of {
+macro_rules! vw_of {
     ($o:expr, $($f:tt)+) => {
-        V4::from_lanes([$o[0].$($f)+, $o[1].$($f)+, $o[2].$($f)+, $o[3].$($f)+])
+        V::from_lanes(arr(|l| $o[l].$($f)+))
     };
 }
 
-impl NormalOutputX4 {
-    pub fn from_lanes(o: &[NormalOutput; 4]) -> Self {
-        NormalOutputX4 {
-            f_elastic: f4_of!(o, f_elastic),
-            f_damping: f4_of!(o, f_damping),
-            contact_radius: f4_of!(o, contact_radius),
-            sqrt_radius_mass: f4_of!(o, sqrt_radius_mass),
-            load: f4_of!(o, load),
-            stored: f4_of!(o, stored),
+impl<const W: usize> NormalOutputX<W> {
+    pub fn from_lanes(o: &[NormalOutput; W]) -> Self {
+        NormalOutputX {
+            f_elastic: fw_of!(o, f_elastic),
+            f_damping: fw_of!(o, f_damping),
+            contact_radius: fw_of!(o, contact_radius),
+            sqrt_radius_mass: fw_of!(o, sqrt_radius_mass),
+            load: fw_of!(o, load),
+            stored: fw_of!(o, stored),
         }
     }
     pub fn lane(&self, l: usize) -> NormalOutput {
         NormalOutput {
-            f_elastic: self.f_elastic.to_array()[l],
-            f_damping: self.f_damping.to_array()[l],
-            contact_radius: self.contact_radius.to_array()[l],
-            sqrt_radius_mass: self.sqrt_radius_mass.to_array()[l],
-            load: self.load.to_array()[l],
-            stored: self.stored.to_array()[l],
+            f_elastic: self.f_elastic.0[l],
+            f_damping: self.f_damping.0[l],
+            contact_radius: self.contact_radius.0[l],
+            sqrt_radius_mass: self.sqrt_radius_mass.0[l],
+            load: self.load.0[l],
+            stored: self.stored.0[l],
         }
     }
 }
 
-impl CohesionOutputX4 {
-    pub fn from_lanes(o: &[CohesionOutput; 4]) -> Self {
-        CohesionOutputX4 { f: f4_of!(o, f), extra_load: f4_of!(o, extra_load), stored: f4_of!(o, stored) }
+impl<const W: usize> CohesionOutputX<W> {
+    pub fn from_lanes(o: &[CohesionOutput; W]) -> Self {
+        CohesionOutputX { f: fw_of!(o, f), extra_load: fw_of!(o, extra_load), stored: fw_of!(o, stored) }
     }
 }
 
-impl TangentialOutputX4 {
-    pub fn from_lanes(o: &[TangentialOutput; 4]) -> Self {
-        TangentialOutputX4 {
-            force: v4_of!(o, force),
-            damping: v4_of!(o, damping),
-            damping_trial: v4_of!(o, damping_trial),
-            trial_scale: f4_of!(o, trial_scale),
-            slip: f4_of!(o, slip),
-            spring_term: f4_of!(o, spring_term),
-            stored: f4_of!(o, stored),
-            sliding: mask_from([o[0].sliding, o[1].sliding, o[2].sliding, o[3].sliding]),
+impl<const W: usize> TangentialOutputX<W> {
+    pub fn from_lanes(o: &[TangentialOutput; W]) -> Self {
+        TangentialOutputX {
+            force: vw_of!(o, force),
+            damping: vw_of!(o, damping),
+            damping_trial: vw_of!(o, damping_trial),
+            trial_scale: fw_of!(o, trial_scale),
+            slip: fw_of!(o, slip),
+            spring_term: fw_of!(o, spring_term),
+            stored: fw_of!(o, stored),
+            sliding: mask_from(arr(|l| o[l].sliding)),
         }
     }
 }
 
-impl RollingOutputX4 {
-    pub fn from_lanes(o: &[RollingOutput; 4]) -> Self {
-        RollingOutputX4 { torque_i: v4_of!(o, torque_i), torque_j: v4_of!(o, torque_j) }
+impl<const W: usize> RollingOutputX<W> {
+    pub fn from_lanes(o: &[RollingOutput; W]) -> Self {
+        RollingOutputX { torque_i: vw_of!(o, torque_i), torque_j: vw_of!(o, torque_j) }
     }
 }
 
-impl ContactOutputX4 {
-    pub fn from_lanes(o: &[ContactOutput; 4]) -> Self {
-        ContactOutputX4 {
-            normal: NormalOutputX4::from_lanes(&[o[0].normal, o[1].normal, o[2].normal, o[3].normal]),
-            cohesion: CohesionOutputX4::from_lanes(&[o[0].cohesion, o[1].cohesion, o[2].cohesion, o[3].cohesion]),
-            tangential: TangentialOutputX4::from_lanes(&[o[0].tangential, o[1].tangential, o[2].tangential, o[3].tangential]),
-            rolling: RollingOutputX4::from_lanes(&[o[0].rolling, o[1].rolling, o[2].rolling, o[3].rolling]),
+impl<const W: usize> ContactOutputX<W> {
+    pub fn from_lanes(o: &[ContactOutput; W]) -> Self {
+        ContactOutputX {
+            normal: NormalOutputX::from_lanes(&arr(|l| o[l].normal)),
+            cohesion: CohesionOutputX::from_lanes(&arr(|l| o[l].cohesion)),
+            tangential: TangentialOutputX::from_lanes(&arr(|l| o[l].tangential)),
+            rolling: RollingOutputX::from_lanes(&arr(|l| o[l].rolling)),
         }
     }
     /// Contact l.
@@ -314,18 +526,18 @@ impl ContactOutputX4 {
         ContactOutput {
             normal: self.normal.lane(l),
             cohesion: CohesionOutput {
-                f: self.cohesion.f.to_array()[l],
-                extra_load: self.cohesion.extra_load.to_array()[l],
-                stored: self.cohesion.stored.to_array()[l],
+                f: self.cohesion.f.0[l],
+                extra_load: self.cohesion.extra_load.0[l],
+                stored: self.cohesion.stored.0[l],
             },
             tangential: TangentialOutput {
                 force: t.force.lane(l),
                 damping: t.damping.lane(l),
                 damping_trial: t.damping_trial.lane(l),
-                trial_scale: t.trial_scale.to_array()[l],
-                slip: t.slip.to_array()[l],
-                spring_term: t.spring_term.to_array()[l],
-                stored: t.stored.to_array()[l],
+                trial_scale: t.trial_scale.0[l],
+                slip: t.slip.0[l],
+                spring_term: t.spring_term.0[l],
+                stored: t.stored.0[l],
                 sliding: mask_lane(t.sliding, l),
             },
             rolling: RollingOutput { torque_i: self.rolling.torque_i.lane(l), torque_j: self.rolling.torque_j.lane(l) },
@@ -333,9 +545,8 @@ impl ContactOutputX4 {
     }
 }
 
-/// Four lanes, each through a scalar function: the default of every slot's `…_x4` method.
+/// W lanes, each through a scalar function: the default of every slot's `…_lanes` method.
 #[inline(always)]
-pub fn per_lane<H, O>(h: &mut [H; 4], k: &KinematicsX4, mut f: impl FnMut(&mut H, &Kinematics, usize) -> O) -> [O; 4] {
-    let [h0, h1, h2, h3] = h;
-    [f(h0, &k.lane(0), 0), f(h1, &k.lane(1), 1), f(h2, &k.lane(2), 2), f(h3, &k.lane(3), 3)]
+pub fn per_lane<H, O, const W: usize>(h: &mut [H; W], k: &KinematicsX<W>, mut f: impl FnMut(&mut H, &Kinematics, usize) -> O) -> [O; W] {
+    arr(|l| f(&mut h[l], &k.lane(l), l))
 }

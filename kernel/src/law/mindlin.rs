@@ -3,9 +3,8 @@
 
 use super::{Kinematics, NormalOutput, Separation, TangentialLaw, TangentialOutput};
 use crate::material::{damping_ratio, InteractionProps};
-use super::lanes::{neg, select, KinematicsX4, NormalOutputX4, TangentialOutputX4, V4, F4};
+use super::lanes::{arr, fw, neg, select, KinematicsX, NormalOutputX, TangentialOutputX, F, V};
 use crate::math::{sqrt, Vec3};
-use wide::{CmpGt, CmpLt};
 
 /// Per-contact history of [`MindlinHistory`].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -194,35 +193,35 @@ impl TangentialLaw for MindlinHistory {
         }
     }
 
-    /// [`TangentialLaw::force`] on four lanes: the same operations in the same order, each
+    /// [`TangentialLaw::force`] on W lanes: the same operations in the same order, each
     /// branch a select (the rare branches' square roots only when a lane takes them).
     #[inline(always)]
-    fn force_x4(&self, h: &mut [TangentialHistory; 4], k: &KinematicsX4, n: &NormalOutputX4, load: F4) -> TangentialOutputX4 {
+    fn force_lanes<const W: usize>(&self, h: &mut [TangentialHistory; W], k: &KinematicsX<W>, n: &NormalOutputX<W>, load: F<W>) -> TangentialOutputX<W> {
         let nrm = k.normal;
-        let d_hist = V4::from_lanes([h[0].delta_t, h[1].delta_t, h[2].delta_t, h[3].delta_t]);
+        let d_hist = V::from_lanes(arr(|l| h[l].delta_t));
         let len2 = d_hist.norm2();
         let dn = d_hist.dot(nrm);
         let proj = d_hist.sub(nrm.scale(dn));
         let x = dn * dn / len2;
-        let one = F4::ONE;
-        let series = x.cmp_lt(F4::splat(1e-4));
+        let one = F::ONE;
+        let series = x.cmp_lt(F::splat(1e-4));
         let below_one = x.cmp_lt(one);
         let rare = below_one & !series;
-        let far = if rare.any() { proj.scale((one / (one - x)).sqrt()) } else { V4::ZERO };
-        let rotated = V4::select(series, proj.scale(one + x * (F4::splat(0.5) + F4::splat(0.375) * x)), V4::select(below_one, far, V4::ZERO));
-        let d_old = V4::select(len2.cmp_gt(F4::ZERO), rotated, d_hist);
-        let k_old = F4::from([h[0].k_t, h[1].k_t, h[2].k_t, h[3].k_t]);
-        let k_t = F4::splat(self.k_t_factor) * n.contact_radius;
+        let far = if rare.any() { proj.scale((one / (one - x)).sqrt()) } else { V::ZERO };
+        let rotated = V::select(series, proj.scale(one + x * (F::splat(0.5) + F::splat(0.375) * x)), V::select(below_one, far, V::ZERO));
+        let d_old = V::select(len2.cmp_gt(F::ZERO), rotated, d_hist);
+        let k_old = fw(|l| h[l].k_t);
+        let k_t = F::splat(self.k_t_factor) * n.contact_radius;
         let f_old = d_old.scale(neg(k_old));
-        let d_pre = d_old.add(k.v_t.scale(F4::splat(k.dt)));
-        let spring_term = F4::splat(0.5) * (k_t - k_old) * d_old.dot(d_pre);
+        let d_pre = d_old.add(k.v_t.scale(F::splat(k.dt)));
+        let spring_term = F::splat(0.5) * (k_t - k_old) * d_old.dot(d_pre);
 
-        let gamma_t = F4::splat(self.gamma_factor) * n.sqrt_radius_mass;
+        let gamma_t = F::splat(self.gamma_factor) * n.sqrt_radius_mass;
         let f_spring = d_pre.scale(neg(k_t));
         let f_damp = k.v_t.scale(neg(gamma_t));
         let limit = match self.friction_load {
-            FrictionLoad::Elastic => F4::splat(self.mu_s) * load,
-            FrictionLoad::Total => F4::splat(self.mu_s) * (load + n.f_damping).abs(),
+            FrictionLoad::Elastic => F::splat(self.mu_s) * load,
+            FrictionLoad::Total => F::splat(self.mu_s) * (load + n.f_damping).abs(),
         };
         let limit2 = limit * limit;
         let f_s2 = f_spring.norm2();
@@ -234,11 +233,11 @@ impl TangentialLaw for MindlinHistory {
         let gross = f_s2.cmp_gt(limit2);
         let capped = match self.coulomb_cap {
             CoulombCap::SpringAndDamping => !gross & over,
-            CoulombCap::Spring => F4::ZERO,
+            CoulombCap::Spring => F::ZERO,
         };
         // Gross sliding: the spring carries μ F_load, no damping.
         let d_gross = if gross.any() {
-            let scale = select(f_s2.cmp_gt(F4::ZERO), limit / f_s2.sqrt(), F4::ZERO);
+            let scale = select(f_s2.cmp_gt(F::ZERO), limit / f_s2.sqrt(), F::ZERO);
             d_pre.scale(scale)
         } else {
             d_pre
@@ -249,29 +248,29 @@ impl TangentialLaw for MindlinHistory {
             let b = f_spring.dot(f_damp);
             let c = f_s2 - limit2;
             let disc = b * b - a * c;
-            let root = select(disc.cmp_gt(F4::ZERO), disc, F4::ZERO).sqrt();
-            let lambda = select(a.cmp_gt(F4::ZERO), (neg(b) + root) / a, F4::ZERO);
+            let root = select(disc.cmp_gt(F::ZERO), disc, F::ZERO).sqrt();
+            let lambda = select(a.cmp_gt(F::ZERO), (neg(b) + root) / a, F::ZERO);
             f_damp.scale(lambda)
         } else {
             f_damp
         };
-        let d_post = V4::select(gross, d_gross, d_pre);
+        let d_post = V::select(gross, d_gross, d_pre);
         let f_new_spring = d_post.scale(neg(k_t));
-        let force = V4::select(gross, f_new_spring, V4::select(capped, f_spring.add(damping_capped), trial));
-        let damping = V4::select(gross, V4::ZERO, V4::select(capped, damping_capped, f_damp));
-        let slip = F4::splat(-0.5) * f_old.add(f_new_spring).dot(d_pre.sub(d_post));
+        let force = V::select(gross, f_new_spring, V::select(capped, f_spring.add(damping_capped), trial));
+        let damping = V::select(gross, V::ZERO, V::select(capped, damping_capped, f_damp));
+        let slip = F::splat(-0.5) * f_old.add(f_new_spring).dot(d_pre.sub(d_post));
         let kt = k_t.to_array();
         for (l, d) in d_post.lanes().into_iter().enumerate() {
             h[l] = TangentialHistory { delta_t: d, k_t: kt[l] };
         }
-        TangentialOutputX4 {
+        TangentialOutputX {
             force,
             damping,
             damping_trial: f_damp,
             trial_scale,
             slip,
             spring_term,
-            stored: F4::splat(0.5) * k_t * d_post.norm2(),
+            stored: F::splat(0.5) * k_t * d_post.norm2(),
             sliding: gross | capped,
         }
     }

@@ -47,9 +47,7 @@ pub use viscoelastic::ViscoelasticHertz;
 
 use crate::material::InteractionProps;
 use crate::math::Vec3;
-use lanes::{
-    per_lane, CohesionOutputX4, ContactOutputX4, KinematicsX4, NormalOutputX4, RollingOutputX4, TangentialOutputX4, F4,
-};
+use lanes::{arr, per_lane, CohesionOutputX, ContactOutputX, KinematicsX, NormalOutputX, RollingOutputX, TangentialOutputX, F};
 
 /// What a law sees of one contact at one step.
 #[derive(Clone, Copy, Debug, Default)]
@@ -175,11 +173,11 @@ pub struct Separation {
 pub trait NormalLaw: Sync {
     type History: Copy + Default + crate::snapshot::Visit + Send;
     fn force(&self, h: &mut Self::History, k: &Kinematics) -> NormalOutput;
-    /// Four contacts side by side ([`lanes`]); by default one lane at a time through
+    /// W contacts side by side ([`lanes`]); by default one lane at a time through
     /// [`NormalLaw::force`]. A law that overrides it gives the same bits per lane.
     #[inline(always)]
-    fn force_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4) -> NormalOutputX4 {
-        NormalOutputX4::from_lanes(&per_lane(h, k, |h, k, _| self.force(h, k)))
+    fn force_lanes<const W: usize>(&self, h: &mut [Self::History; W], k: &KinematicsX<W>) -> NormalOutputX<W> {
+        NormalOutputX::from_lanes(&per_lane(h, k, |h, k, _| self.force(h, k)))
     }
     /// Whether this law never reads or writes its history (a run-time choice of a stateless
     /// model): the composite then does not copy it in and out of the lanes. Default: false.
@@ -193,10 +191,10 @@ pub trait NormalLaw: Sync {
 pub trait CohesionLaw: Sync {
     type History: Copy + Default + crate::snapshot::Visit + Send;
     fn force(&self, h: &mut Self::History, k: &Kinematics, n: &NormalOutput) -> CohesionOutput;
-    /// Four contacts side by side; by default one lane at a time.
+    /// W contacts side by side; by default one lane at a time.
     #[inline(always)]
-    fn force_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4, n: &NormalOutputX4) -> CohesionOutputX4 {
-        CohesionOutputX4::from_lanes(&per_lane(h, k, |h, k, l| self.force(h, k, &n.lane(l))))
+    fn force_lanes<const W: usize>(&self, h: &mut [Self::History; W], k: &KinematicsX<W>, n: &NormalOutputX<W>) -> CohesionOutputX<W> {
+        CohesionOutputX::from_lanes(&per_lane(h, k, |h, k, l| self.force(h, k, &n.lane(l))))
     }
     /// Whether this law never reads or writes its history (a run-time choice of a stateless
     /// model): the composite then does not copy it in and out of the lanes. Default: false.
@@ -210,11 +208,11 @@ pub trait CohesionLaw: Sync {
 pub trait TangentialLaw: Sync {
     type History: Copy + Default + crate::snapshot::Visit + Send;
     fn force(&self, h: &mut Self::History, k: &Kinematics, n: &NormalOutput, load: f64) -> TangentialOutput;
-    /// Four contacts side by side; by default one lane at a time.
+    /// W contacts side by side; by default one lane at a time.
     #[inline(always)]
-    fn force_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4, n: &NormalOutputX4, load: F4) -> TangentialOutputX4 {
+    fn force_lanes<const W: usize>(&self, h: &mut [Self::History; W], k: &KinematicsX<W>, n: &NormalOutputX<W>, load: F<W>) -> TangentialOutputX<W> {
         let load = load.to_array();
-        TangentialOutputX4::from_lanes(&per_lane(h, k, |h, k, l| self.force(h, k, &n.lane(l), load[l])))
+        TangentialOutputX::from_lanes(&per_lane(h, k, |h, k, l| self.force(h, k, &n.lane(l), load[l])))
     }
     /// Called once when the contact ends, before the history is reset.
     fn separate(&self, _h: &Self::History) -> Separation {
@@ -226,11 +224,11 @@ pub trait TangentialLaw: Sync {
 pub trait RollingLaw: Sync {
     type History: Copy + Default + crate::snapshot::Visit + Send;
     fn torque(&self, h: &mut Self::History, k: &Kinematics, load: f64) -> RollingOutput;
-    /// Four contacts side by side; by default one lane at a time.
+    /// W contacts side by side; by default one lane at a time.
     #[inline(always)]
-    fn torque_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4, load: F4) -> RollingOutputX4 {
+    fn torque_lanes<const W: usize>(&self, h: &mut [Self::History; W], k: &KinematicsX<W>, load: F<W>) -> RollingOutputX<W> {
         let load = load.to_array();
-        RollingOutputX4::from_lanes(&per_lane(h, k, |h, k, l| self.torque(h, k, load[l])))
+        RollingOutputX::from_lanes(&per_lane(h, k, |h, k, l| self.torque(h, k, load[l])))
     }
     /// Whether this law never reads or writes its history (a run-time choice of a stateless
     /// model): the composite then does not copy it in and out of the lanes. Default: false.
@@ -246,12 +244,12 @@ pub trait ContactLaw: Sync {
     type History: Copy + Default + crate::snapshot::Visit + Send;
     fn evaluate(&self, h: &mut Self::History, k: &Kinematics) -> ContactOutput;
     fn separate(&self, h: &Self::History) -> Separation;
-    /// Four contacts side by side (what the world's contact pipeline calls); by default one
-    /// lane at a time through [`ContactLaw::evaluate`]. Lane l gives the same bits as
-    /// `evaluate` on contact l.
+    /// W contacts side by side (what the world's contact pipeline calls, W = 4 or 8); by
+    /// default one lane at a time through [`ContactLaw::evaluate`]. Lane l gives the same bits
+    /// as `evaluate` on contact l.
     #[inline(always)]
-    fn evaluate_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4) -> ContactOutputX4 {
-        ContactOutputX4::from_lanes(&per_lane(h, k, |h, k, _| self.evaluate(h, k)))
+    fn evaluate_lanes<const W: usize>(&self, h: &mut [Self::History; W], k: &KinematicsX<W>) -> ContactOutputX<W> {
+        ContactOutputX::from_lanes(&per_lane(h, k, |h, k, _| self.evaluate(h, k)))
     }
 }
 
@@ -291,22 +289,22 @@ impl<N: NormalLaw, C: CohesionLaw, T: TangentialLaw, R: RollingLaw> ContactLaw f
         self.tangential.separate(&h.tangential)
     }
 
-    /// The four slots, each on four lanes, in the order of [`Composite::evaluate`].
+    /// The four slots, each on W lanes, in the order of [`Composite::evaluate`].
     #[inline(always)]
-    fn evaluate_x4(&self, h: &mut [Self::History; 4], k: &KinematicsX4) -> ContactOutputX4 {
+    fn evaluate_lanes<const W: usize>(&self, h: &mut [Self::History; W], k: &KinematicsX<W>) -> ContactOutputX<W> {
         // A stateless slot's history is neither copied into the lanes nor back (the slot
         // leaves it as it is either way).
         let (sn, sc, sr) = (self.normal.stateless(), self.cohesion.stateless(), self.rolling.stateless());
-        let mut hn = if sn { Default::default() } else { [h[0].normal, h[1].normal, h[2].normal, h[3].normal] };
-        let mut hc = if sc { Default::default() } else { [h[0].cohesion, h[1].cohesion, h[2].cohesion, h[3].cohesion] };
-        let mut ht = [h[0].tangential, h[1].tangential, h[2].tangential, h[3].tangential];
-        let mut hr = if sr { Default::default() } else { [h[0].rolling, h[1].rolling, h[2].rolling, h[3].rolling] };
-        let normal = self.normal.force_x4(&mut hn, k);
-        let cohesion = self.cohesion.force_x4(&mut hc, k, &normal);
+        let mut hn = if sn { [Default::default(); W] } else { arr(|l| h[l].normal) };
+        let mut hc = if sc { [Default::default(); W] } else { arr(|l| h[l].cohesion) };
+        let mut ht = arr(|l| h[l].tangential);
+        let mut hr = if sr { [Default::default(); W] } else { arr(|l| h[l].rolling) };
+        let normal = self.normal.force_lanes(&mut hn, k);
+        let cohesion = self.cohesion.force_lanes(&mut hc, k, &normal);
         let load = normal.load + cohesion.extra_load;
-        let tangential = self.tangential.force_x4(&mut ht, k, &normal, load);
-        let rolling = self.rolling.torque_x4(&mut hr, k, load);
-        for l in 0..4 {
+        let tangential = self.tangential.force_lanes(&mut ht, k, &normal, load);
+        let rolling = self.rolling.torque_lanes(&mut hr, k, load);
+        for l in 0..W {
             h[l].tangential = ht[l];
             if !sn {
                 h[l].normal = hn[l];
@@ -318,7 +316,7 @@ impl<N: NormalLaw, C: CohesionLaw, T: TangentialLaw, R: RollingLaw> ContactLaw f
                 h[l].rolling = hr[l];
             }
         }
-        ContactOutputX4 { normal, cohesion, tangential, rolling }
+        ContactOutputX { normal, cohesion, tangential, rolling }
     }
 }
 

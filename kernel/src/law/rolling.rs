@@ -2,9 +2,8 @@
 
 use super::{Kinematics, RollingLaw, RollingOutput};
 use crate::material::InteractionProps;
-use super::lanes::{neg, select, KinematicsX4, RollingOutputX4, V4, F4};
+use super::lanes::{neg, select, KinematicsX, RollingOutputX, F, V};
 use crate::math::{sqrt, Vec3};
-use wide::CmpEq;
 
 /// Constant-directional rolling torque, Eq. (16):
 ///
@@ -69,9 +68,9 @@ impl RollingTwist {
         }
     }
 
-    /// [`RollingTwist::axis`] on four lanes, the same operations in the same order.
+    /// [`RollingTwist::axis`] on W lanes, the same operations in the same order.
     #[inline(always)]
-    pub fn axis_x4(self, k: &KinematicsX4) -> V4 {
+    pub fn axis_lanes<const W: usize>(self, k: &KinematicsX<W>) -> V<W> {
         match self {
             RollingTwist::Resist => k.omega_rel,
             RollingTwist::None => k.omega_rel.sub(k.normal.scale(k.omega_rel.dot(k.normal))),
@@ -127,30 +126,30 @@ impl RollingLaw for ConstantTorque {
         RollingOutput { torque_i: axis * (-scale_i), torque_j: axis * scale_j }
     }
 
-    /// [`RollingLaw::torque`] on four lanes, the same operations in the same order.
+    /// [`RollingLaw::torque`] on W lanes, the same operations in the same order.
     #[inline(always)]
-    fn torque_x4(&self, _h: &mut [(); 4], k: &KinematicsX4, load: F4) -> RollingOutputX4 {
+    fn torque_lanes<const W: usize>(&self, _h: &mut [(); W], k: &KinematicsX<W>, load: F<W>) -> RollingOutputX<W> {
         if self.mu_r == 0.0 {
-            return RollingOutputX4::default();
+            return RollingOutputX::default();
         }
         let w2 = k.omega_rel.norm2();
         let w = w2.sqrt();
-        let inv_w = F4::ONE / w;
-        let cap = k.inertia_eff * w * F4::splat(k.inv_dt);
-        let mag = F4::splat(self.mu_r) * load;
-        let at_rest = w2.cmp_eq(F4::ZERO);
+        let inv_w = F::ONE / w;
+        let cap = k.inertia_eff * w * F::splat(k.inv_dt);
+        let mag = F::splat(self.mu_r) * load;
+        let at_rest = w2.cmp_eq(F::ZERO);
         let (lever_i, lever_j) = match self.lever {
             RollingLever::Radius => (k.lever_i, k.lever_j),
             RollingLever::ReducedRadius => (k.r_eff, k.r_eff),
         };
-        let scale_i = select(at_rest, F4::ZERO, (mag * lever_i).min(cap) * inv_w);
-        let scale_j = select(at_rest, F4::ZERO, (mag * lever_j).min(cap) * inv_w);
-        let axis = self.twist.axis_x4(k);
+        let scale_i = select(at_rest, F::ZERO, (mag * lever_i).min(cap) * inv_w);
+        let scale_j = select(at_rest, F::ZERO, (mag * lever_j).min(cap) * inv_w);
+        let axis = self.twist.axis_lanes(k);
         let torque_i = axis.scale(neg(scale_i));
         let torque_j = axis.scale(scale_j);
-        RollingOutputX4 {
-            torque_i: V4::select(at_rest, V4::ZERO, torque_i),
-            torque_j: V4::select(at_rest, V4::ZERO, torque_j),
+        RollingOutputX {
+            torque_i: V::select(at_rest, V::ZERO, torque_i),
+            torque_j: V::select(at_rest, V::ZERO, torque_j),
         }
     }
 }

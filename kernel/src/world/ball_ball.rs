@@ -1,12 +1,12 @@
 //! Ball–ball contacts: the neighbour list rebuild, the narrow phase and the laws.
 
-use super::lanes_io::{gather, scratch_x4};
+use super::lanes_io::{gather, scratch_lanes, store_scratch};
 use super::World;
 use crate::collisions::CollisionAccumulator;
 use crate::contacts::{key_i, key_j, PairTable, ScratchX4};
 use crate::detect;
 use crate::error::StepError;
-use crate::law::lanes::{arr4, f4, neg, KinematicsX4, F4, LANES, V4};
+use crate::law::lanes::{arr, fw, neg, KinematicsX, F, LANES, V};
 use crate::law::ContactLaw;
 use crate::ledger::Channels;
 use crate::math::Vec3;
@@ -45,8 +45,18 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         Ok(())
     }
 
-    #[inline(never)]
-    pub(super) fn ball_ball_contacts<F: Fork>(&mut self, step_no: u64, ch: &mut Channels, elastic: &mut f64, timer: &mut impl StageTimer, fork: &F) {
+    /// The narrow phase and the pair laws, W contacts side by side, in blocks of B chunks.
+    #[inline(always)]
+    pub(super) fn ball_ball_contacts<Fk: Fork, const W: usize, const B: usize>(
+        &mut self,
+        step_no: u64,
+        ch: &mut Channels,
+        elastic: &mut f64,
+        timer: &mut impl StageTimer,
+        fork: &Fk,
+    ) where
+        PairBlocks<L::History>: BlocksOf<L::History, W, B>,
+    {
         let dt = self.cfg.dt;
         let law = &self.laws.ball_ball;
         let b = &mut self.balls;
@@ -90,7 +100,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         // (kinematics, then laws, then the scatter of each block); in two halves (cut at a
         // chunk boundary) when the host brings a second thread.
         timer.enter(Stage::BallBallLaws);
-        let split = if n_touch >= MIN_CONTACTS_TO_SPLIT { (n_touch / 2) / LANES * LANES } else { n_touch };
+        let split = if n_touch >= MIN_CONTACTS_TO_SPLIT { (n_touch / 2) / W * W } else { n_touch };
         let touching = &self.active_pairs[..n_touch];
         let PairTable { key, history, collision, r_eff, m_eff, i_eff, .. } = t;
         let pc = PairConstants { key, r_eff, m_eff, i_eff };
@@ -100,7 +110,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         if split == n_touch {
             // One thread: each block's results go straight to the balls.
             let mut scatter = Scatter { key: pc.key, touching, force, torque, collision, sums: &mut sums };
-            pair_laws(law, &state, &pc, touching, &mut history[..], 0, &mut self.pair_scratch, &mut self.pair_blocks[0], dt, |a0, out| scatter.block(a0, out));
+            let blk = &mut self.pair_blocks.get()[0];
+            pair_laws(law, &state, &pc, touching, &mut history[..], 0, &mut self.pair_scratch, blk, dt, |a0, out| scatter.block(a0, out));
         } else {
             // Two halves into per-contact buffers (disjoint slices), then one scatter in contact
             // order: every ball receives its additions in the same order as on one thread.
@@ -111,11 +122,13 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let (o_lo, o_hi) = self.pair_out.split_at_mut(split);
             let (sc_lo, sc_hi) = self.pair_scratch.split_at_mut(split.div_ceil(LANES));
             let (state, pc) = (&state, &pc);
-            let [blk_lo, blk_hi] = &mut self.pair_blocks;
-            fork.join(
-                || pair_laws(law, state, pc, lo, h_lo, 0, sc_lo, blk_lo, dt, |a0, out| keep(o_lo, a0, out)),
-                || pair_laws(law, state, pc, hi, h_hi, s_cut, sc_hi, blk_hi, dt, |a0, out| keep(o_hi, a0, out)),
-            );
+            let [blk_lo, blk_hi] = self.pair_blocks.get();
+            // Each half in the function of this world's SIMD path (the host's threads call the
+            // closures from code that was not compiled for it).
+            let simd = self.simd;
+            let half_lo = PairHalf { law, b: state, pc, touching: lo, history: h_lo, s0: 0, scratch: sc_lo, blk: blk_lo, dt, out: o_lo };
+            let half_hi = PairHalf { law, b: state, pc, touching: hi, history: h_hi, s0: s_cut, scratch: sc_hi, blk: blk_hi, dt, out: o_hi };
+            fork.join(|| crate::simd::run_checked(simd, half_lo), || crate::simd::run_checked(simd, half_hi));
             let mut scatter = Scatter { key: pc.key, touching, force, torque, collision, sums: &mut sums };
             for (a, out) in self.pair_out[..n_touch].iter().enumerate() {
                 scatter.one(a, out);
@@ -142,27 +155,27 @@ pub struct PairOut {
     pub spring_term: f64,
 }
 
-/// [`PairOut`] of four contacts, in lanes (what the law pass leaves the scatter of its block).
+/// [`PairOut`] of W contacts, in lanes (what the law pass leaves the scatter of its block).
 #[derive(Clone, Copy, Debug, Default)]
-pub(super) struct PairOutX4 {
-    force: V4,
-    torque_i: V4,
-    torque_j: V4,
-    stored: F4,
-    slip: F4,
-    spring_term: F4,
+pub(super) struct PairOutX<const W: usize> {
+    force: V<W>,
+    torque_i: V<W>,
+    torque_j: V<W>,
+    stored: F<W>,
+    slip: F<W>,
+    spring_term: F<W>,
 }
 
-impl PairOutX4 {
+impl<const W: usize> PairOutX<W> {
     #[inline(always)]
     fn lane(&self, l: usize) -> PairOut {
         PairOut {
             force: self.force.lane(l),
             torque_i: self.torque_i.lane(l),
             torque_j: self.torque_j.lane(l),
-            stored: self.stored.as_array_ref()[l],
-            slip: self.slip.as_array_ref()[l],
-            spring_term: self.spring_term.as_array_ref()[l],
+            stored: self.stored.0[l],
+            slip: self.slip.0[l],
+            spring_term: self.spring_term.0[l],
         }
     }
 }
@@ -219,11 +232,11 @@ impl<const N: usize, const C: usize> Scatter<'_, N, C> {
 
     /// The contacts of a block, from contact a0 on.
     #[inline(always)]
-    fn block(&mut self, a0: usize, out: &[PairOutX4]) {
+    fn block<const W: usize>(&mut self, a0: usize, out: &[PairOutX<W>]) {
         let n = self.touching.len();
         for (c, o) in out.iter().enumerate() {
-            let a = a0 + c * LANES;
-            for l in 0..(n - a).min(LANES) {
+            let a = a0 + c * W;
+            for l in 0..(n - a).min(W) {
                 self.one(a + l, &o.lane(l));
             }
         }
@@ -232,50 +245,102 @@ impl<const N: usize, const C: usize> Scatter<'_, N, C> {
 
 /// The lanes of a block into per-contact buffers from contact a0 on (the two-thread path).
 #[inline(always)]
-fn keep(dst: &mut [PairOut], a0: usize, out: &[PairOutX4]) {
+fn keep<const W: usize>(dst: &mut [PairOut], a0: usize, out: &[PairOutX<W>]) {
     let n = dst.len();
     for (c, o) in out.iter().enumerate() {
-        let a = a0 + c * LANES;
-        for l in 0..(n - a).min(LANES) {
+        let a = a0 + c * W;
+        for l in 0..(n - a).min(W) {
             dst[a + l] = o.lane(l);
         }
     }
 }
 
-/// The working buffers of one block of the pair laws (one per thread; in the world, so a step
-/// does not clear them).
-#[derive(Clone, Copy, Debug)]
-pub(super) struct PairBlock<H: Copy> {
-    kin: [KinematicsX4; BLOCK],
-    hist: [[H; LANES]; BLOCK],
-    slots: [[usize; LANES]; BLOCK],
-    out: [PairOutX4; BLOCK],
+/// One half of the pair laws on a host thread ([`pair_laws`] into per-contact buffers).
+struct PairHalf<'a, 'b, L: ContactLaw, const N: usize, const C: usize, const W: usize, const B: usize> {
+    law: &'a L,
+    b: &'a BallsIn<'b, N>,
+    pc: &'a PairConstants<'b, C>,
+    touching: &'a [u32],
+    history: &'a mut [L::History],
+    s0: usize,
+    scratch: &'a mut [ScratchX4],
+    blk: &'a mut PairBlock<L::History, W, B>,
+    dt: f64,
+    out: &'a mut [PairOut],
 }
 
-impl<H: Copy + Default> PairBlock<H> {
+impl<L: ContactLaw, const N: usize, const C: usize, const W: usize, const B: usize> crate::simd::Task for PairHalf<'_, '_, L, N, C, W, B> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        let out = self.out;
+        pair_laws(self.law, self.b, self.pc, self.touching, self.history, self.s0, self.scratch, self.blk, self.dt, |a0, o| keep(out, a0, o));
+    }
+}
+
+/// The working buffers of one block of B chunks of W contacts of the pair laws (one per
+/// thread; in the world, so a step does not clear them). B chunks per block: the kinematics,
+/// histories and results of a block stay in L1 between its passes, and each pass is a short
+/// loop whose chunks the core overlaps (one loop with everything in it keeps a single chunk's
+/// chain of square roots and divisions in flight).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct PairBlock<H: Copy, const W: usize, const B: usize> {
+    kin: [KinematicsX<W>; B],
+    hist: [[H; W]; B],
+    slots: [[usize; W]; B],
+    out: [PairOutX<W>; B],
+}
+
+impl<H: Copy + Default, const W: usize, const B: usize> PairBlock<H, W, B> {
     pub(super) fn new() -> Self {
         PairBlock {
-            kin: [KinematicsX4::default(); BLOCK],
-            hist: [[H::default(); LANES]; BLOCK],
-            slots: [[0; LANES]; BLOCK],
-            out: [PairOutX4::default(); BLOCK],
+            kin: [KinematicsX::default(); B],
+            hist: [[H::default(); W]; B],
+            slots: [[0; W]; B],
+            out: [PairOutX::default(); B],
         }
     }
 }
 
-/// Chunks of four contacts per block: the kinematics, histories and results of a block stay in
-/// L1 between its passes, and each pass is a short loop whose chunks the core overlaps (one
-/// loop with everything in it keeps a single chunk's chain of square roots and divisions in
-/// flight).
-const BLOCK: usize = 8;
+/// The block buffers of both widths, one pair (a block per half) each.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct PairBlocks<H: Copy> {
+    x4: [PairBlock<H, 4, 8>; 2],
+    x8: [PairBlock<H, 8, 4>; 2],
+}
 
-/// Laws of the open contacts `touching` (pair-table slots, in key order), four side by side,
-/// a block at a time: kinematics of the block's chunks, then their laws, then `sink(a0, out)`
+impl<H: Copy + Default> PairBlocks<H> {
+    pub(super) fn new() -> Self {
+        PairBlocks { x4: [PairBlock::new(); 2], x8: [PairBlock::new(); 2] }
+    }
+}
+
+/// The block buffers of W lanes and B chunks.
+pub(super) trait BlocksOf<H: Copy, const W: usize, const B: usize> {
+    fn get(&mut self) -> &mut [PairBlock<H, W, B>; 2];
+}
+
+impl<H: Copy> BlocksOf<H, 4, 8> for PairBlocks<H> {
+    #[inline(always)]
+    fn get(&mut self) -> &mut [PairBlock<H, 4, 8>; 2] {
+        &mut self.x4
+    }
+}
+
+impl<H: Copy> BlocksOf<H, 8, 4> for PairBlocks<H> {
+    #[inline(always)]
+    fn get(&mut self) -> &mut [PairBlock<H, 8, 4>; 2] {
+        &mut self.x8
+    }
+}
+
+/// Laws of the open contacts `touching` (pair-table slots, in key order), W side by side,
+/// a block of B chunks at a time: kinematics of the block's chunks, then their laws, then `sink(a0, out)`
 /// with the block's results (a0: the block's first contact). Histories in `history` (the
 /// table's slots from `s0` on), the ledger's scratch in `scratch` (one per chunk).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn pair_laws<L: ContactLaw, const N: usize, const C: usize>(
+fn pair_laws<L: ContactLaw, const N: usize, const C: usize, const W: usize, const B: usize>(
     law: &L,
     b: &BallsIn<'_, N>,
     pc: &PairConstants<'_, C>,
@@ -283,66 +348,66 @@ fn pair_laws<L: ContactLaw, const N: usize, const C: usize>(
     history: &mut [L::History],
     s0: usize,
     scratch: &mut [ScratchX4],
-    blk: &mut PairBlock<L::History>,
+    blk: &mut PairBlock<L::History, W, B>,
     dt: f64,
-    mut sink: impl FnMut(usize, &[PairOutX4]),
+    mut sink: impl FnMut(usize, &[PairOutX<W>]),
 ) {
     let inv_dt = 1.0 / dt;
     let n = touching.len();
-    let n_chunks = n.div_ceil(LANES);
+    let n_chunks = n.div_ceil(W);
     let PairBlock { kin, hist, slots, out } = blk;
     let mut c0 = 0usize;
     while c0 < n_chunks {
-        let nb = (n_chunks - c0).min(BLOCK);
+        let nb = (n_chunks - c0).min(B);
         // Kinematics and histories of the block's chunks.
         for c in 0..nb {
-            let a = (c0 + c) * LANES;
-            let live = (n - a).min(LANES);
+            let a = (c0 + c) * W;
+            let live = (n - a).min(W);
             // Lanes past the last contact repeat it; their results are dropped.
-            let slot: [usize; LANES] = arr4(|l| touching[a + l.min(live - 1)] as usize);
-            let key = arr4(|l| pc.key[slot[l]]);
-            let (bi, bj) = (arr4(|l| key_i(key[l])), arr4(|l| key_j(key[l])));
+            let slot: [usize; W] = arr(|l| touching[a + l.min(live - 1)] as usize);
+            let key: [u32; W] = arr(|l| pc.key[slot[l]]);
+            let (bi, bj) = (arr(|l| key_i(key[l])), arr(|l| key_j(key[l])));
             let p = b.position;
-            let d = V4 {
-                x: f4(|l| p.x[bi[l]] - p.x[bj[l]]),
-                y: f4(|l| p.y[bi[l]] - p.y[bj[l]]),
-                z: f4(|l| p.z[bi[l]] - p.z[bj[l]]),
+            let d = V {
+                x: fw(|l| p.x[bi[l]] - p.x[bj[l]]),
+                y: fw(|l| p.y[bi[l]] - p.y[bj[l]]),
+                z: fw(|l| p.z[bi[l]] - p.z[bj[l]]),
             };
-            let ri = f4(|l| b.radius[bi[l]]);
-            let rj = f4(|l| b.radius[bj[l]]);
+            let ri = fw(|l| b.radius[bi[l]]);
+            let rj = fw(|l| b.radius[bj[l]]);
             let vi = gather(b.velocity, bi);
             let vj = gather(b.velocity, bj);
             let wi = gather(b.angular_velocity, bi);
             let wj = gather(b.angular_velocity, bj);
             let r = d.norm2().sqrt();
-            let nrm = d.scale(F4::ONE / r);
+            let nrm = d.scale(F::ONE / r);
             let v_rel = vi.sub(vj).sub(wi.scale(ri).add(wj.scale(rj)).cross(nrm));
             let v_n = v_rel.dot(nrm);
-            kin[c] = KinematicsX4 {
+            kin[c] = KinematicsX {
                 delta_n: (ri + rj) - r,
                 normal: nrm,
                 v_n,
                 v_t: v_rel.sub(nrm.scale(v_n)),
                 omega_rel: wi.sub(wj),
-                r_eff: f4(|l| pc.r_eff[slot[l]]),
-                m_eff: f4(|l| pc.m_eff[slot[l]]),
+                r_eff: fw(|l| pc.r_eff[slot[l]]),
+                m_eff: fw(|l| pc.m_eff[slot[l]]),
                 lever_i: ri,
                 lever_j: rj,
-                inertia_eff: f4(|l| pc.i_eff[slot[l]]),
+                inertia_eff: fw(|l| pc.i_eff[slot[l]]),
                 dt,
                 inv_dt,
             };
-            hist[c] = arr4(|l| history[slot[l] - s0]);
+            hist[c] = arr(|l| history[slot[l] - s0]);
             slots[c] = slot;
         }
         // Laws, and what the scatter and the ledger pass need of them.
         for c in 0..nb {
             let k = &kin[c];
-            let o = law.evaluate_x4(&mut hist[c], k);
+            let o = law.evaluate_lanes(&mut hist[c], k);
             let nrm = k.normal;
             let f = nrm.scale(o.f_normal()).add(o.tangential.force);
             let arm = nrm.cross(o.tangential.force);
-            out[c] = PairOutX4 {
+            out[c] = PairOutX {
                 force: f,
                 torque_i: arm.scale(neg(k.lever_i)).add(o.rolling.torque_i),
                 torque_j: arm.scale(neg(k.lever_j)).add(o.rolling.torque_j),
@@ -350,15 +415,16 @@ fn pair_laws<L: ContactLaw, const N: usize, const C: usize>(
                 slip: o.tangential.slip,
                 spring_term: o.tangential.spring_term,
             };
-            scratch[c0 + c] = scratch_x4(&o, nrm, k.lever_i, k.lever_j);
+            let live = (n - (c0 + c) * W).min(W);
+            store_scratch(scratch, (c0 + c) * W, live, &scratch_lanes(&o, nrm, k.lever_i, k.lever_j));
         }
         for c in 0..nb {
-            let live = (n - (c0 + c) * LANES).min(LANES);
+            let live = (n - (c0 + c) * W).min(W);
             for l in 0..live {
                 history[slots[c][l] - s0] = hist[c][l];
             }
         }
-        sink(c0 * LANES, &out[..nb]);
+        sink(c0 * W, &out[..nb]);
         c0 += nb;
     }
 }

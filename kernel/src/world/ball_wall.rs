@@ -1,13 +1,12 @@
-//! Ball–wall contacts: which balls touch which wall (the distances of four balls at a time,
-//! then the bookkeeping of the lanes that touch or had a contact), and the laws on the open contacts, four side
-//! by side, with the jar's force and torque.
+//! Ball–wall contacts: which balls touch which wall (the distances of W balls at a time,
+//! then the bookkeeping of the lanes that touch or had a contact), and the laws on the open
+//! contacts, W side by side, with the jar's force and torque.
 
-use super::lanes_io::{gather, live_mask, scratch_x4, LaneSum, LaneSumV};
+use super::lanes_io::{gather, live_mask, scratch_lanes, store_scratch, LaneSum, LaneSumV};
 use super::World;
-use crate::contacts::{wall_key, wall_key_parts, ScratchX4};
+use crate::contacts::{wall_key, wall_key_parts, ScratchX};
 use crate::error::StepError;
-use crate::law::lanes::{arr4, f4, neg, KinematicsX4, F4, LANES, V4};
-use wide::CmpLt;
+use crate::law::lanes::{arr, fw, neg, KinematicsX, F, V};
 use crate::law::ContactLaw;
 use crate::ledger::Channels;
 use crate::math::Vec3;
@@ -16,34 +15,34 @@ use crate::profile::{Stage, StageTimer};
 impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     /// Wall tests: fills the open wall contacts of this step (ball then slot order) with their
     /// overlap and normal, opens new contacts and ends those that separated. The distances of
-    /// four balls to the three walls side by side; the bookkeeping only for the lanes that
+    /// W balls to the three walls side by side; the bookkeeping only for the lanes that
     /// touch a wall or had a contact.
-    #[inline(never)]
-    pub(super) fn wall_tests(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {
+    #[inline(always)]
+    pub(super) fn wall_tests<const W: usize>(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {
         let law = &self.laws.ball_wall;
         let jar = self.cfg.jar;
         let shape = self.cfg.walls;
-        let x_jar = V4::splat(self.jar_position);
+        let x_jar = V::splat(self.jar_position);
         let b = &self.balls;
         let w = &mut self.walls;
         let n = b.len;
         let mut open = 0usize;
         let mut a = 0usize;
         while a < n {
-            let live = (n - a).min(LANES);
+            let live = (n - a).min(W);
             // Lanes past the last ball repeat it; they are never booked.
-            let ball: [usize; LANES] = arr4(|l| a + l.min(live - 1));
+            let ball: [usize; W] = arr(|l| a + l.min(live - 1));
             let p = gather(&b.position, ball).sub(x_jar);
-            let r = f4(|l| b.radius[ball[l]]);
-            let walls = shape.distances_x4(&jar, p);
+            let r = fw(|l| b.radius[ball[l]]);
+            let walls = shape.distances_lanes(&jar, p);
             let touch = walls.map(|(d, _)| d.cmp_lt(r).move_mask());
             // Per lane, the slots that touch or had a contact (bit k: slot k).
-            let busy: [i32; LANES] = arr4(|l| {
+            let busy: [u32; W] = arr(|l| {
                 let open_before = &w.active[ball[l]];
                 let t = ((touch[0] >> l) & 1) | ((touch[1] >> l) & 1) << 1 | ((touch[2] >> l) & 1) << 2;
-                t | (open_before[0] as i32) | (open_before[1] as i32) << 1 | (open_before[2] as i32) << 2
+                t | (open_before[0] as u32) | (open_before[1] as u32) << 1 | (open_before[2] as u32) << 2
             });
-            if (busy[0] | busy[1] | busy[2] | busy[3]) == 0 {
+            if busy.iter().fold(0, |acc, b| acc | b) == 0 {
                 a += live;
                 continue;
             }
@@ -85,10 +84,10 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         Ok(())
     }
 
-    /// Wall laws on the open wall contacts, four side by side; forces and torques scattered in
+    /// Wall laws on the open wall contacts, W side by side; forces and torques scattered in
     /// contact order; the jar's spring and damping force and the Eq. (24) torque summed.
-    #[inline(never)]
-    pub(super) fn wall_laws(
+    #[inline(always)]
+    pub(super) fn wall_laws<const W: usize>(
         &mut self,
         ch: &mut Channels,
         elastic: &mut f64,
@@ -110,8 +109,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         // analytic 1.65 → 1.81, mesh 0.53 → 0.57; the scalar law's branches).
         let mut a = 0usize;
         while a < n_open {
-            let live = (n_open - a).min(LANES);
-            self.wall_chunk(a, live, &mut s);
+            let live = (n_open - a).min(W);
+            self.wall_chunk::<W>(a, live, &mut s);
             a += live;
         }
         *wall_damp += s.damp.total();
@@ -122,45 +121,45 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         ch.spring_term += s.spring_term.total();
     }
 
-    /// The wall laws on the open wall contacts a … a + live − 1 (live ≤ 4), side by side; the
+    /// The wall laws on the open wall contacts a … a + live − 1 (live ≤ W), side by side; the
     /// lanes past the last contact repeat it and are neither summed nor scattered.
     #[inline(always)]
-    fn wall_chunk(&mut self, a: usize, live: usize, s: &mut WallSums) {
+    fn wall_chunk<const W: usize>(&mut self, a: usize, live: usize, s: &mut WallSums) {
         let dt = self.cfg.dt;
         let inv_dt = 1.0 / dt;
         let law = &self.laws.ball_wall;
-        let u = V4::splat(self.jar_drift_velocity);
-        let c4 = V4::splat(self.jar.orbit_centre);
+        let u = V::splat(self.jar_drift_velocity);
+        let c4 = V::splat(self.jar.orbit_centre);
         let b = &mut self.balls;
         let w = &mut self.walls;
-        let k: [usize; LANES] = arr4(|l| a + l.min(live - 1));
-        let key = arr4(|l| self.wall_open.as_flattened()[k[l]]);
-        let ball = arr4(|l| wall_key_parts(key[l]).0);
+        let k: [usize; W] = arr(|l| a + l.min(live - 1));
+        let key: [u32; W] = arr(|l| self.wall_open.as_flattened()[k[l]]);
+        let ball = arr(|l| wall_key_parts(key[l]).0);
         // The key i·WALL_SLOTS + s is the index of ball i's slot s in the flattened wall
         // table: one index instead of two (callgrind, per open contact: mesh (a) 263 → 251,
         // (b) 213 → 204; analytic (a) 250 → 239, (b) 212 → 203).
-        let entry = arr4(|l| key[l] as usize);
-        let nrm = V4::from_lanes(arr4(|l| self.wall_normal.as_flattened()[k[l]]));
-        let ri = f4(|l| b.radius[ball[l]]);
+        let entry: [usize; W] = arr(|l| key[l] as usize);
+        let nrm = V::from_lanes(arr(|l| self.wall_normal.as_flattened()[k[l]]));
+        let ri = fw(|l| b.radius[ball[l]]);
         let wi = gather(&b.angular_velocity, ball);
         let v_rel = gather(&b.velocity, ball).sub(u).sub(wi.scale(ri).cross(nrm));
         let v_n = v_rel.dot(nrm);
-        let kin = KinematicsX4 {
-            delta_n: f4(|l| self.wall_delta.as_flattened()[k[l]]),
+        let kin = KinematicsX {
+            delta_n: fw(|l| self.wall_delta.as_flattened()[k[l]]),
             normal: nrm,
             v_n,
             v_t: v_rel.sub(nrm.scale(v_n)),
             omega_rel: wi,
             r_eff: ri,
-            m_eff: f4(|l| b.mass[ball[l]]),
+            m_eff: fw(|l| b.mass[ball[l]]),
             lever_i: ri,
-            lever_j: F4::ZERO,
-            inertia_eff: f4(|l| b.inertia[ball[l]]),
+            lever_j: F::ZERO,
+            inertia_eff: fw(|l| b.inertia[ball[l]]),
             dt,
             inv_dt,
         };
-        let mut hist: [L::History; LANES] = arr4(|l| w.history.as_flattened()[entry[l]]);
-        let out = law.evaluate_x4(&mut hist, &kin);
+        let mut hist: [L::History; W] = arr(|l| w.history.as_flattened()[entry[l]]);
+        let out = law.evaluate_lanes(&mut hist, &kin);
         let f = nrm.scale(out.f_normal()).add(out.tangential.force);
         let arm = nrm.cross(out.tangential.force);
         let torque = arm.scale(neg(ri)).add(out.rolling.torque_i);
@@ -181,10 +180,10 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         // ledger's sums start at +0 and so are never −0: the same bits), so it is stored as
         // zero and the law's torque_j is never computed. Per open contact: mesh (a) 251 →
         // 241, (b) 204 → 196; analytic (a) 239 → 230, (b) 203 → 195.
-        self.wall_scratch[a / LANES] = ScratchX4 { torque_j: V4::ZERO, ..scratch_x4(&out, nrm, ri, F4::ZERO) };
+        store_scratch(&mut self.wall_scratch, a, live, &ScratchX { torque_j: V::ZERO, ..scratch_lanes(&out, nrm, ri, F::ZERO) });
         // The sliding work goes into the contacts' collisions in the ledger pass, which reads
         // those collisions anyway (callgrind, case (b): 71 L1 data misses a step fewer here).
-        self.wall_slip[a / LANES] = out.tangential.slip.to_array();
+        self.wall_slip.as_flattened_mut()[a..a + W].copy_from_slice(&out.tangential.slip.0);
         let (f, torque) = (f.lanes(), torque.lanes());
         for l in 0..live {
             let (i, e) = (ball[l], entry[l]);

@@ -1,27 +1,26 @@
-//! Between the ball arrays and the lanes: the gather of four balls' state into lanes, and what
-//! the law stages leave the ledger pass of each chunk of four contacts.
+//! Between the ball arrays and the lanes: the gather of W balls' state into lanes, and what
+//! the law stages leave the ledger pass of each chunk of contacts.
 
-use crate::contacts::ScratchX4;
-use crate::law::lanes::{f4, select, ContactOutputX4, F4, LANES, V4};
-use wide::CmpLt;
+use crate::contacts::{ScratchX, ScratchX4};
+use crate::law::lanes::{fw, select, ContactOutputX, F, F4, LANES, V};
 use crate::math::Vec3;
 use crate::state::Axes;
 
-/// Entries i_0 … i_3 of three per-axis arrays, in lanes.
+/// Entries i_0 … i_{W−1} of three per-axis arrays, in lanes.
 #[inline(always)]
-pub(super) fn gather<const N: usize>(a: &Axes<N>, i: [usize; LANES]) -> V4 {
-    V4 {
-        x: f4(|l| a.x[i[l]]),
-        y: f4(|l| a.y[i[l]]),
-        z: f4(|l| a.z[i[l]]),
+pub(super) fn gather<const N: usize, const W: usize>(a: &Axes<N>, i: [usize; W]) -> V<W> {
+    V {
+        x: fw(|l| a.x[i[l]]),
+        y: fw(|l| a.y[i[l]]),
+        z: fw(|l| a.z[i[l]]),
     }
 }
 
-/// What the ledger pass needs of four contacts: geometry, and the dissipative forces and
+/// What the ledger pass needs of W contacts: geometry, and the dissipative forces and
 /// torques they applied.
 #[inline(always)]
-pub(super) fn scratch_x4(out: &ContactOutputX4, normal: V4, lever_i: F4, lever_j: F4) -> ScratchX4 {
-    ScratchX4 {
+pub(super) fn scratch_lanes<const W: usize>(out: &ContactOutputX<W>, normal: V<W>, lever_i: F<W>, lever_j: F<W>) -> ScratchX<W> {
+    ScratchX {
         normal,
         lever_i,
         lever_j,
@@ -34,29 +33,58 @@ pub(super) fn scratch_x4(out: &ContactOutputX4, normal: V4, lever_i: F4, lever_j
     }
 }
 
-/// A mask of the first `live` lanes (all bits set), for [`LaneSum::add`].
+/// Stores the scratch of the W contacts from contact a on (a a multiple of W) as four-lane
+/// chunks a/4, a/4 + 1 …: those that hold one of the first `live` contacts.
 #[inline(always)]
-pub(super) fn live_mask(live: usize) -> F4 {
-    F4::from([0.0, 1.0, 2.0, 3.0]).cmp_lt(F4::splat(live as f64))
+pub(super) fn store_scratch<const W: usize>(dst: &mut [ScratchX4], a: usize, live: usize, s: &ScratchX<W>) {
+    const { assert!(W % LANES == 0) };
+    if W == LANES {
+        dst[a / LANES] = s.quarter(0);
+        return;
+    }
+    for q in 0..live.div_ceil(LANES) {
+        dst[a / LANES + q] = s.quarter(q);
+    }
+}
+
+/// The scratch of the W contacts from contact a on, as [`store_scratch`] left it (lanes of
+/// chunks past the first `live` contacts are zero).
+#[inline(always)]
+pub(super) fn load_scratch<const W: usize>(src: &[ScratchX4], a: usize, live: usize) -> ScratchX<W> {
+    const { assert!(W % LANES == 0) };
+    let mut s = ScratchX::<W>::default();
+    for q in 0..live.div_ceil(LANES) {
+        s = s.with_quarter(q, &src[a / LANES + q]);
+    }
+    s
+}
+
+/// A mask of the first `live` lanes (all bits set).
+#[inline(always)]
+pub(super) fn live_mask<const W: usize>(live: usize) -> F<W> {
+    fw(|l| l as f64).cmp_lt(F::splat(live as f64))
 }
 
 /// A sum over contacts kept per lane: contact a adds to lane a mod 4, and the lanes are added
-/// at the end, (s₀ + s₁) + (s₂ + s₃): one vector add per chunk of four contacts instead of four
-/// scalar adds and the lane extractions (lanes past the last contact add +0, a no-op on a sum
-/// that starts at +0 and so is never −0). The wall laws' six sums: 4010 → 3166 instructions per
-/// call in case (a), 23 740 → 18 198 in (b) (callgrind, `--example stage_repeat`). Not used for
-/// the pair laws' three sums: there the mask and blends cost more than the scalar adds they
-/// replace (+3–4 % instructions, measured).
+/// at the end, (s₀ + s₁) + (s₂ + s₃): one vector add per four contacts instead of four scalar
+/// adds and the lane extractions (lanes past the last contact add +0, a no-op on a sum that
+/// starts at +0 and so is never −0). Four lanes on every path: an eight-lane chunk adds its
+/// two halves in turn, as two four-lane chunks would, so the sums are the same bits. The wall
+/// laws' six sums: 4010 → 3166 instructions per call in case (a), 23 740 → 18 198 in (b)
+/// (callgrind, `--example stage_repeat`). Not used for the pair laws' three sums: there the
+/// mask and blends cost more than the scalar adds they replace (+3–4 % instructions, measured).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct LaneSum(pub(super) F4);
 
 impl LaneSum {
     pub(super) const ZERO: LaneSum = LaneSum(F4::ZERO);
 
-    /// Adds the chunk's live lanes (`mask` from [`live_mask`]).
+    /// Adds the chunk's live lanes (`mask` from [`live_mask`]), four at a time.
     #[inline(always)]
-    pub(super) fn add(&mut self, v: F4, mask: F4) {
-        self.0 += select(mask, v, F4::ZERO);
+    pub(super) fn add<const W: usize>(&mut self, v: F<W>, mask: F<W>) {
+        for q in 0..W / LANES {
+            self.0 += select(mask.quarter(q), v.quarter(q), F4::ZERO);
+        }
     }
 
     /// The sum of the lanes.
@@ -69,19 +97,20 @@ impl LaneSum {
 
 /// [`LaneSum`] of a 3-vector.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct LaneSumV(pub(super) V4);
+pub(super) struct LaneSumV([LaneSum; 3]);
 
 impl LaneSumV {
-    pub(super) const ZERO: LaneSumV = LaneSumV(V4::ZERO);
+    pub(super) const ZERO: LaneSumV = LaneSumV([LaneSum::ZERO; 3]);
 
     #[inline(always)]
-    pub(super) fn add(&mut self, v: V4, mask: F4) {
-        self.0 = self.0.add(V4::select(mask, v, V4::ZERO));
+    pub(super) fn add<const W: usize>(&mut self, v: V<W>, mask: F<W>) {
+        self.0[0].add(v.x, mask);
+        self.0[1].add(v.y, mask);
+        self.0[2].add(v.z, mask);
     }
 
     #[inline(always)]
     pub(super) fn total(self) -> Vec3 {
-        let t = |v: F4| LaneSum(v).total();
-        Vec3::new(t(self.0.x), t(self.0.y), t(self.0.z))
+        Vec3::new(self.0[0].total(), self.0[1].total(), self.0[2].total())
     }
 }

@@ -2,19 +2,20 @@
 //! into the ledger's channels and the contact's collision accumulator (for a wall contact also
 //! the sliding work its law gave this step).
 
-use super::lanes_io::{gather, live_mask, LaneSum};
+use super::lanes_io::{gather, live_mask, load_scratch, LaneSum};
 use super::World;
 use crate::collisions::CollisionAccumulator;
-use crate::contacts::{key_i, key_j, wall_key_parts, ScratchX4};
-use crate::law::lanes::{arr4, neg, F4, LANES, V4};
+use crate::contacts::{key_i, key_j, wall_key_parts, ScratchX};
+use crate::law::lanes::{arr, neg, F, V};
 use crate::law::ContactLaw;
 use crate::ledger::{Channels, Flows};
 use crate::math::Vec3;
 
 impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
-    /// Books the dissipative channels with mid-step velocities v̄ = v_after − ½ Δv_kick.
-    #[inline(never)]
-    pub(super) fn ledger_pass(&mut self, flows: &mut Flows, u: Vec3) {
+    /// Books the dissipative channels with mid-step velocities v̄ = v_after − ½ Δv_kick, W
+    /// contacts side by side.
+    #[inline(always)]
+    pub(super) fn ledger_pass<const W: usize>(&mut self, flows: &mut Flows, u: Vec3) {
         let dt = self.cfg.dt;
         let b = &self.balls;
         let (mv, mw) = (&self.mid_velocity, &self.mid_angular_velocity);
@@ -31,11 +32,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let mut sums = [LaneSum::ZERO; 3];
         let mut a = 0usize;
         while a < n_pairs {
-            let live = (n_pairs - a).min(LANES);
-            let slot = arr4(|l| self.active_pairs[a + l.min(live - 1)] as usize);
-            let key = arr4(|l| t.key[slot[l]]);
-            let (bi, bj) = (arr4(|l| key_i(key[l])), arr4(|l| key_j(key[l])));
-            let sc = &self.pair_scratch[a / LANES];
+            let live = (n_pairs - a).min(W);
+            let slot: [usize; W] = arr(|l| self.active_pairs[a + l.min(live - 1)] as usize);
+            let key: [u32; W] = arr(|l| t.key[slot[l]]);
+            let (bi, bj) = (arr(|l| key_i(key[l])), arr(|l| key_j(key[l])));
+            let sc = &load_scratch::<W>(&self.pair_scratch, a, live);
             let (wi, wj) = (gather(mw, bi), gather(mw, bj));
             let v_rel = gather(mv, bi).sub(gather(mv, bj)).sub(wi.scale(sc.lever_i).add(wj.scale(sc.lever_j)).cross(sc.normal));
             let e = dissipation(sc, v_rel, wi, wj, dt);
@@ -48,22 +49,22 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         add_sums(&mut flows.ball_ball, sums);
         let mut sums = [LaneSum::ZERO; 3];
         let w = &mut self.walls;
-        let uu = V4::splat(u);
+        let uu = V::splat(u);
         let n_wall = self.n_wall_open;
         let mut a = 0usize;
         while a < n_wall {
-            let live = (n_wall - a).min(LANES);
-            let key = arr4(|l| self.wall_open.as_flattened()[a + l.min(live - 1)]);
-            let (ball, slot) = (arr4(|l| wall_key_parts(key[l]).0), arr4(|l| wall_key_parts(key[l]).1));
-            let sc = &self.wall_scratch[a / LANES];
+            let live = (n_wall - a).min(W);
+            let key: [u32; W] = arr(|l| self.wall_open.as_flattened()[a + l.min(live - 1)]);
+            let (ball, slot): ([usize; W], [usize; W]) = (arr(|l| wall_key_parts(key[l]).0), arr(|l| wall_key_parts(key[l]).1));
+            let sc = &load_scratch::<W>(&self.wall_scratch, a, live);
             let wi = gather(mw, ball);
             let v_rel = gather(mv, ball).sub(uu).sub(wi.scale(sc.lever_i).cross(sc.normal));
-            let e = dissipation(sc, v_rel, wi, V4::ZERO, dt);
+            let e = dissipation(sc, v_rel, wi, V::ZERO, dt);
             book_lanes(&mut sums, e, live);
-            let slip = &self.wall_slip[a / LANES];
+            let slip = self.wall_slip.as_flattened();
             for l in 0..live {
                 let acc = &mut w.collision[ball[l]][slot[l]];
-                acc.sliding += slip[l];
+                acc.sliding += slip[a + l];
                 book(acc, e, l);
             }
             a += live;
@@ -72,14 +73,14 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     }
 }
 
-/// Energies of four contacts over the step [J]: normal damping −F_n,d V̄_n dt, tangential
+/// Energies of W contacts over the step [J]: normal damping −F_n,d V̄_n dt, tangential
 /// damping −F_t,d·V̄_t dt, rolling −(τ_i·ω̄_i + τ_j·ω̄_j) dt (the ledger's three channels), and
 /// the paper's two other readings of Eq. (18) ([`crate::collisions::PaperTangential`]): the
 /// damping term before the Coulomb limit −F_t,d^trial·V̄_t dt (the same bits as E_t while the
 /// contact sticks) and that term scaled with the trial force to the limit.
 #[inline(always)]
-fn dissipation(sc: &ScratchX4, v_rel_mid: V4, wi_mid: V4, wj_mid: V4, dt: f64) -> [F4; 5] {
-    let dt = F4::splat(dt);
+fn dissipation<const W: usize>(sc: &ScratchX<W>, v_rel_mid: V<W>, wi_mid: V<W>, wj_mid: V<W>, dt: f64) -> [F<W>; 5] {
+    let dt = F::splat(dt);
     let v_n = v_rel_mid.dot(sc.normal);
     let v_t = v_rel_mid.sub(sc.normal.scale(v_n));
     let e_n = neg(sc.f_damp_n) * v_n * dt;
@@ -92,7 +93,7 @@ fn dissipation(sc: &ScratchX4, v_rel_mid: V4, wi_mid: V4, wj_mid: V4, dt: f64) -
 
 /// The live lanes of a chunk's energies into the channels' per-lane sums.
 #[inline(always)]
-fn book_lanes(sums: &mut [LaneSum; 3], e: [F4; 5], live: usize) {
+fn book_lanes<const W: usize>(sums: &mut [LaneSum; 3], e: [F<W>; 5], live: usize) {
     let mask = live_mask(live);
     // The first three energies are the ledger's channels; the paper's readings go to collisions only.
     for (s, e) in sums.iter_mut().zip(e) {
@@ -110,11 +111,11 @@ fn add_sums(ch: &mut Channels, sums: [LaneSum; 3]) {
 
 /// Lane l of the energies into the contact's collision.
 #[inline(always)]
-fn book(acc: &mut CollisionAccumulator, e: [F4; 5], l: usize) {
-    let (e_n, e_t, e_r) = (e[0].to_array()[l], e[1].to_array()[l], e[2].to_array()[l]);
+fn book<const W: usize>(acc: &mut CollisionAccumulator, e: [F<W>; 5], l: usize) {
+    let (e_n, e_t, e_r) = (e[0].0[l], e[1].0[l], e[2].0[l]);
     acc.normal_damping += e_n;
     acc.tangential_damping += e_t;
     acc.rolling += e_r;
-    acc.tangential_uncapped += e[3].to_array()[l];
-    acc.tangential_scaled += e[4].to_array()[l];
+    acc.tangential_uncapped += e[3].0[l];
+    acc.tangential_scaled += e[4].0[l];
 }

@@ -52,7 +52,6 @@
 use super::ball_wall::push_open;
 use super::World;
 use crate::law::lanes::{arr4, F4, LANES};
-use wide::CmpLt;
 use crate::contacts::wall_key;
 use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;

@@ -35,6 +35,7 @@ use crate::jar::{JarMotion, Stadium};
 use crate::law::{ContactLaw, HertzMindlin, Laws};
 use crate::ledger::{EnergyLedger, Stored};
 use crate::math::{Vec3, PI};
+use crate::simd::{SimdError, SimdPath};
 use crate::state::{Axes, Balls};
 
 /// A fixed-capacity DEM world: at most `N` balls and `C` candidate ball–ball pairs, contact law
@@ -68,15 +69,16 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     pair_scratch: [ScratchX4; C],
     /// What each open pair's law gives the scatter, at a (contact order; two threads only).
     pair_out: [ball_ball::PairOut; C],
-    /// The pair laws' block buffers, one per half.
-    pair_blocks: [ball_ball::PairBlock<L::History>; 2],
+    /// The pair laws' block buffers, one per half, of each width.
+    pair_blocks: ball_ball::PairBlocks<L::History>,
     /// Open wall contacts of this step, in ball then slot order ([`crate::contacts::wall_key`]), and what
     /// the ledger pass needs of each ([`WALL_SLOTS`] per ball at most, stored flat).
     wall_open: [[u32; WALL_SLOTS]; N],
     wall_scratch: [ScratchX4; N],
-    /// The sliding work of the open wall contacts' laws this step, four per chunk as
-    /// `wall_scratch` (the ledger pass adds it to their collisions).
-    wall_slip: [[f64; crate::law::lanes::LANES]; N],
+    /// The sliding work of the open wall contacts' laws this step, in contact order (the
+    /// ledger pass adds it to their collisions); eight per ball, so that a chunk of eight
+    /// past the last of the 3N contacts still fits.
+    wall_slip: [[f64; 8]; N],
     /// Overlap and normal of the open wall contacts of this step (the wall tests' output).
     wall_delta: [[f64; WALL_SLOTS]; N],
     wall_normal: [[Vec3; WALL_SLOTS]; N],
@@ -106,6 +108,8 @@ pub struct World<const N: usize, const C: usize, L: ContactLaw = HertzMindlin> {
     step: u64,
     time: f64,
     failed: Option<StepError>,
+    /// The instruction set the step runs on (`simd::selected()` when built).
+    simd: SimdPath,
 }
 
 const fn assert_capacity<const N: usize, const C: usize>() {
@@ -143,10 +147,10 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             n_active_pairs: 0,
             pair_scratch: [ScratchX4::default(); C],
             pair_out: [ball_ball::PairOut::default(); C],
-            pair_blocks: [ball_ball::PairBlock::new(), ball_ball::PairBlock::new()],
+            pair_blocks: ball_ball::PairBlocks::new(),
             wall_open: [[0; WALL_SLOTS]; N],
             wall_scratch: [ScratchX4::default(); N],
-            wall_slip: [[0.0; crate::law::lanes::LANES]; N],
+            wall_slip: [[0.0; 8]; N],
             wall_delta: [[0.0; WALL_SLOTS]; N],
             wall_normal: [[Vec3::ZERO; WALL_SLOTS]; N],
             n_wall_open: 0,
@@ -168,6 +172,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             step: 0,
             time: 0.0,
             failed: None,
+            simd: crate::simd::selected(),
         })
     }
 
@@ -333,6 +338,18 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     /// wall and the floor counts once; `counters().open_ball_wall` counts both contacts).
     pub fn balls_on_wall(&self) -> usize {
         (0..self.balls.len).filter(|&i| self.walls.active[i].iter().any(|&a| a)).count()
+    }
+
+    /// The instruction set the step runs on ([`crate::simd`]).
+    pub fn simd_path(&self) -> SimdPath {
+        self.simd
+    }
+
+    /// Runs the step on `path` from now on (the same bits on every path); refused if this CPU
+    /// cannot run it.
+    pub fn set_simd_path(&mut self, path: SimdPath) -> Result<(), SimdError> {
+        self.simd = path.check()?;
+        Ok(())
     }
 
     /// The error that stopped the world, if any.

@@ -7,6 +7,7 @@ use crate::ledger::Flows;
 use crate::math::{Vec3, PI};
 use crate::parallel::{Fork, Serial};
 use crate::profile::{Stage, StageTimer};
+use crate::simd::SimdPath;
 
 impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     /// Advances the world by one fixed step dt, in stages:
@@ -81,7 +82,49 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         Ok(())
     }
 
+    /// The step on this world's SIMD path ([`crate::simd`]): the stages inlined into one
+    /// function per path, compiled with its target features, their lanes per chunk as
+    /// [`StepLanes`] says.
     fn step_inner<F: Fork>(&mut self, timer: &mut impl StageTimer, fork: &F) -> Result<(), StepError> {
+        match self.simd {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: a world's path is one the CPU runs (checked by `World::new` through
+            // `simd::selected` and by `set_simd_path`).
+            #[allow(unsafe_code)]
+            SimdPath::Avx512 => unsafe { self.step_avx512(timer, fork) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            #[allow(unsafe_code)]
+            SimdPath::Avx2 => unsafe { self.step_avx2(timer, fork) },
+            _ => self.step_lanes::<F, 4, 8, 4, 4, 4>(timer, fork),
+        }
+    }
+
+    /// [`World::step_lanes`] compiled for AVX-512 (the features of `simd::x86::with_avx512`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512cd,avx512bw,avx512vl,avx2,bmi1,bmi2,lzcnt,popcnt")]
+    fn step_avx512<F: Fork>(&mut self, timer: &mut impl StageTimer, fork: &F) -> Result<(), StepError> {
+        self.step_lanes::<F, 8, 4, 8, 8, 8>(timer, fork)
+    }
+
+    /// [`World::step_lanes`] compiled for AVX2 without FMA (`simd::x86::with_avx2`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
+    fn step_avx2<F: Fork>(&mut self, timer: &mut impl StageTimer, fork: &F) -> Result<(), StepError> {
+        self.step_lanes::<F, 4, 8, 4, 4, 4>(timer, fork)
+    }
+
+    /// The step with PW contacts side by side in the pair laws (in blocks of PB chunks), TW
+    /// balls in the wall tests, WW contacts in the wall laws and LW in the ledger pass.
+    #[inline(always)]
+    fn step_lanes<F: Fork, const PW: usize, const PB: usize, const TW: usize, const WW: usize, const LW: usize>(
+        &mut self,
+        timer: &mut impl StageTimer,
+        fork: &F,
+    ) -> Result<(), StepError>
+    where
+        super::ball_ball::PairBlocks<L::History>: super::ball_ball::BlocksOf<L::History, PW, PB>,
+    {
         let dt = self.cfg.dt;
         let n = self.balls.len;
         let step_no = self.step + 1;
@@ -111,14 +154,14 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let mut wall_damp = Vec3::ZERO;
         let mut torque_eq24 = 0.0;
         self.n_active_pairs = 0;
-        self.ball_ball_contacts(step_no, &mut flows.ball_ball, &mut elastic, timer, fork);
+        self.ball_ball_contacts::<F, PW, PB>(step_no, &mut flows.ball_ball, &mut elastic, timer, fork);
         timer.enter(Stage::WallTests);
         if self.mesh.wall.is_some() {
             self.wall_tests_mesh(step_no, &mut flows.ball_wall)?;
         } else {
-            self.wall_tests(step_no, &mut flows.ball_wall)?;
+            self.wall_tests::<TW>(step_no, &mut flows.ball_wall)?;
         }
-        self.wall_laws(&mut flows.ball_wall, &mut elastic, &mut wall_spring, &mut wall_damp, &mut torque_eq24, timer);
+        self.wall_laws::<WW>(&mut flows.ball_wall, &mut elastic, &mut wall_spring, &mut wall_damp, &mut torque_eq24, timer);
 
         // Body forces: air drag, relative to the air that moves with the jar.
         if self.cfg.drag.is_on() {
@@ -145,7 +188,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
 
         // 7. counters: dissipation at mid-step velocities, jar work, drive
         timer.enter(Stage::Ledger);
-        self.ledger_pass(&mut flows, u);
+        self.ledger_pass::<LW>(&mut flows, u);
         if self.cfg.bridge.is_on() {
             self.book_bridges(&mut flows, u);
         }
@@ -191,18 +234,50 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     #[doc(hidden)]
     #[inline(never)]
     pub fn repeat_contact_stages(&mut self, reps: u32, timer: &mut impl StageTimer) -> Result<(), StepError> {
+        /// The repetitions, compiled for the world's path.
+        struct Repeat<'a, W, T, const P: usize, const PB: usize> {
+            world: &'a mut W,
+            reps: u32,
+            timer: &'a mut T,
+        }
+        impl<const N: usize, const C: usize, L: ContactLaw, T: StageTimer, const P: usize, const PB: usize> crate::simd::Task for Repeat<'_, World<N, C, L>, T, P, PB>
+        where
+            super::ball_ball::PairBlocks<L::History>: super::ball_ball::BlocksOf<L::History, P, PB>,
+        {
+            type Output = Result<(), StepError>;
+            #[inline(always)]
+            fn run(self) -> Self::Output {
+                self.world.repeat_lanes::<P, PB, P, P, P>(self.reps, self.timer)
+            }
+        }
+        let simd = self.simd;
+        match simd {
+            SimdPath::Avx512 => crate::simd::run_checked(simd, Repeat::<_, _, 8, 4> { world: self, reps, timer }),
+            _ => crate::simd::run_checked(simd, Repeat::<_, _, 4, 8> { world: self, reps, timer }),
+        }
+    }
+
+    #[inline(always)]
+    fn repeat_lanes<const PW: usize, const PB: usize, const TW: usize, const WW: usize, const LW: usize>(
+        &mut self,
+        reps: u32,
+        timer: &mut impl StageTimer,
+    ) -> Result<(), StepError>
+    where
+        super::ball_ball::PairBlocks<L::History>: super::ball_ball::BlocksOf<L::History, PW, PB>,
+    {
         let step_no = self.step + 1;
         let u = self.jar_drift_velocity;
         for _ in 0..reps {
             let mut flows = Flows::default();
             let mut elastic = 0.0;
-            self.ball_ball_contacts(step_no, &mut flows.ball_ball, &mut elastic, timer, &Serial);
+            self.ball_ball_contacts::<Serial, PW, PB>(step_no, &mut flows.ball_ball, &mut elastic, timer, &Serial);
             timer.enter(Stage::WallTests);
-            self.wall_tests(step_no, &mut flows.ball_wall)?;
+            self.wall_tests::<TW>(step_no, &mut flows.ball_wall)?;
             let (mut spring, mut damp, mut eq24) = (Vec3::ZERO, Vec3::ZERO, 0.0);
-            self.wall_laws(&mut flows.ball_wall, &mut elastic, &mut spring, &mut damp, &mut eq24, timer);
+            self.wall_laws::<WW>(&mut flows.ball_wall, &mut elastic, &mut spring, &mut damp, &mut eq24, timer);
             timer.enter(Stage::Ledger);
-            self.ledger_pass(&mut flows, u);
+            self.ledger_pass::<LW>(&mut flows, u);
             timer.exit();
         }
         Ok(())

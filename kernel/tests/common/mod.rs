@@ -160,3 +160,15 @@ impl millstone_kernel::snapshot::StateVisitor for Tape {
     }
 }
 
+
+/// The SIMD paths a test runs on: the one `MILLSTONE_SIMD` names (the test fails if this CPU
+/// cannot run it), else every path this CPU runs.
+pub fn simd_paths_to_test() -> Vec<millstone_kernel::simd::SimdPath> {
+    use millstone_kernel::simd::{SimdPath, ENV};
+    match std::env::var(ENV) {
+        Ok(v) if !v.trim().is_empty() => {
+            vec![SimdPath::from_env_value(Some(&v)).unwrap_or_else(|e| panic!("{ENV}={v}: {e}"))]
+        }
+        _ => SimdPath::available_paths().collect(),
+    }
+}
