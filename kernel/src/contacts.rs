@@ -46,21 +46,6 @@ impl<const W: usize> ScratchX<W> {
             torque_j: self.torque_j.quarter(q),
         }
     }
-    /// This value with lanes 4q … 4q + 3 from `s`.
-    #[inline(always)]
-    pub fn with_quarter(self, q: usize, s: &ScratchX4) -> Self {
-        ScratchX {
-            normal: self.normal.with_quarter(q, s.normal),
-            lever_i: self.lever_i.with_quarter(q, s.lever_i),
-            lever_j: self.lever_j.with_quarter(q, s.lever_j),
-            f_damp_n: self.f_damp_n.with_quarter(q, s.f_damp_n),
-            f_damp_t: self.f_damp_t.with_quarter(q, s.f_damp_t),
-            f_damp_t_trial: self.f_damp_t_trial.with_quarter(q, s.f_damp_t_trial),
-            trial_scale: self.trial_scale.with_quarter(q, s.trial_scale),
-            torque_i: self.torque_i.with_quarter(q, s.torque_i),
-            torque_j: self.torque_j.with_quarter(q, s.torque_j),
-        }
-    }
 }
 
 /// Key of a ball–ball pair, i < j: (i << 16) | j.

@@ -20,15 +20,20 @@ use core::ops::{Add, AddAssign, BitAnd, BitOr, BitXor, Div, Mul, Not, Sub};
 /// ledger scratch ([`crate::contacts::ScratchX4`]): an eight-lane chunk is two of them.
 pub const LANES: usize = 4;
 
-/// `[f(0), …, f(W − 1)]`.
+/// `[f(0), …, f(W − 1)]`, as a loop of constant length the compiler unrolls into straight
+/// code (`core::array::from_fn` does not always: measured, its loop kept the lanes in memory).
 #[inline(always)]
-pub fn arr<T, const W: usize>(f: impl FnMut(usize) -> T) -> [T; W] {
-    core::array::from_fn(f)
+pub fn arr<T: Copy, const W: usize>(mut f: impl FnMut(usize) -> T) -> [T; W] {
+    let mut r = [f(0); W];
+    for (l, x) in r.iter_mut().enumerate().skip(1) {
+        *x = f(l);
+    }
+    r
 }
 
 /// `[f(0), f(1), f(2), f(3)]`.
 #[inline(always)]
-pub fn arr4<T>(f: impl FnMut(usize) -> T) -> [T; 4] {
+pub fn arr4<T: Copy>(f: impl FnMut(usize) -> T) -> [T; 4] {
     arr(f)
 }
 
@@ -203,10 +208,14 @@ impl<const W: usize> F<W> {
         }
         m
     }
-    /// Whether any lane of this mask is set.
+    /// Whether any lane of this mask is set (an OR of the lanes' bits: one `vptest`).
     #[inline(always)]
     pub fn any(self) -> bool {
-        self.move_mask() != 0
+        let mut m = 0u64;
+        for l in 0..W {
+            m |= self.0[l].to_bits();
+        }
+        m != 0
     }
     /// Whether every lane of this mask is set.
     #[inline(always)]
@@ -217,12 +226,6 @@ impl<const W: usize> F<W> {
     #[inline(always)]
     pub fn quarter(self, q: usize) -> F4 {
         f4(|l| self.0[4 * q + l])
-    }
-    /// This value with lanes 4q … 4q + 3 replaced by `v`.
-    #[inline(always)]
-    pub fn with_quarter(mut self, q: usize, v: F4) -> F<W> {
-        self.0[4 * q..4 * q + 4].copy_from_slice(&v.0);
-        self
     }
 }
 
@@ -314,11 +317,6 @@ impl<const W: usize> V<W> {
     #[inline(always)]
     pub fn quarter(self, q: usize) -> V4 {
         V { x: self.x.quarter(q), y: self.y.quarter(q), z: self.z.quarter(q) }
-    }
-    /// This value with lanes 4q … 4q + 3 replaced by `v`.
-    #[inline(always)]
-    pub fn with_quarter(self, q: usize, v: V4) -> V<W> {
-        V { x: self.x.with_quarter(q, v.x), y: self.y.with_quarter(q, v.y), z: self.z.with_quarter(q, v.z) }
     }
 }
 
@@ -547,6 +545,6 @@ impl<const W: usize> ContactOutputX<W> {
 
 /// W lanes, each through a scalar function: the default of every slot's `…_lanes` method.
 #[inline(always)]
-pub fn per_lane<H, O, const W: usize>(h: &mut [H; W], k: &KinematicsX<W>, mut f: impl FnMut(&mut H, &Kinematics, usize) -> O) -> [O; W] {
+pub fn per_lane<H, O: Copy, const W: usize>(h: &mut [H; W], k: &KinematicsX<W>, mut f: impl FnMut(&mut H, &Kinematics, usize) -> O) -> [O; W] {
     arr(|l| f(&mut h[l], &k.lane(l), l))
 }

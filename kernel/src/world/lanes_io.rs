@@ -33,36 +33,53 @@ pub(super) fn scratch_lanes<const W: usize>(out: &ContactOutputX<W>, normal: V<W
     }
 }
 
-/// Stores the scratch of the W contacts from contact a on (a a multiple of W) as four-lane
-/// chunks a/4, a/4 + 1 …: those that hold one of the first `live` contacts.
+/// Stores the scratch of the W contacts from contact a on (a a multiple of W, W = 4 or 8) as
+/// four-lane chunks a/4, a/4 + 1: those that hold one of the first `live` contacts.
 #[inline(always)]
 pub(super) fn store_scratch<const W: usize>(dst: &mut [ScratchX4], a: usize, live: usize, s: &ScratchX<W>) {
-    const { assert!(W % LANES == 0) };
-    if W == LANES {
-        dst[a / LANES] = s.quarter(0);
-        return;
-    }
-    for q in 0..live.div_ceil(LANES) {
-        dst[a / LANES + q] = s.quarter(q);
+    const { assert!(W == 4 || W == 8) };
+    dst[a / LANES] = s.quarter(0);
+    if W == 8 && live > LANES {
+        dst[a / LANES + 1] = s.quarter(1);
     }
 }
 
-/// The scratch of the W contacts from contact a on, as [`store_scratch`] left it (lanes of
-/// chunks past the first `live` contacts are zero).
+/// The scratch of the W contacts from contact a on, as [`store_scratch`] left it (the lanes of
+/// an eight-lane chunk's second half repeat its first when it holds no contact).
 #[inline(always)]
 pub(super) fn load_scratch<const W: usize>(src: &[ScratchX4], a: usize, live: usize) -> ScratchX<W> {
-    const { assert!(W % LANES == 0) };
-    let mut s = ScratchX::<W>::default();
-    for q in 0..live.div_ceil(LANES) {
-        s = s.with_quarter(q, &src[a / LANES + q]);
+    const { assert!(W == 4 || W == 8) };
+    let lo = &src[a / LANES];
+    let hi = if W == 8 && live > LANES { &src[a / LANES + 1] } else { lo };
+    let f = |g: fn(&ScratchX4) -> F4| -> F<W> {
+        let (x, y) = (g(lo), g(hi));
+        fw(|l| if l < LANES { x.0[l] } else { y.0[l - LANES] })
+    };
+    let v = |g: fn(&ScratchX4) -> V<4>| -> V<W> {
+        let (x, y) = (g(lo), g(hi));
+        V {
+            x: fw(|l| if l < LANES { x.x.0[l] } else { y.x.0[l - LANES] }),
+            y: fw(|l| if l < LANES { x.y.0[l] } else { y.y.0[l - LANES] }),
+            z: fw(|l| if l < LANES { x.z.0[l] } else { y.z.0[l - LANES] }),
+        }
+    };
+    ScratchX {
+        normal: v(|s| s.normal),
+        lever_i: f(|s| s.lever_i),
+        lever_j: f(|s| s.lever_j),
+        f_damp_n: f(|s| s.f_damp_n),
+        f_damp_t: v(|s| s.f_damp_t),
+        f_damp_t_trial: v(|s| s.f_damp_t_trial),
+        trial_scale: f(|s| s.trial_scale),
+        torque_i: v(|s| s.torque_i),
+        torque_j: v(|s| s.torque_j),
     }
-    s
 }
 
 /// A mask of the first `live` lanes (all bits set).
 #[inline(always)]
 pub(super) fn live_mask<const W: usize>(live: usize) -> F<W> {
-    fw(|l| l as f64).cmp_lt(F::splat(live as f64))
+    fw(|l| if l < live { f64::from_bits(u64::MAX) } else { 0.0 })
 }
 
 /// A sum over contacts kept per lane: contact a adds to lane a mod 4, and the lanes are added
