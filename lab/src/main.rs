@@ -201,7 +201,22 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    use clap::{CommandFactory, FromArgMatches};
+    use millstone_kernel::simd;
+    // The SIMD path of every world of this process: the CPU's best, or MILLSTONE_SIMD's.
+    let forced = std::env::var(simd::ENV).ok();
+    let path = match simd::select_from_env_value(forced.as_deref()) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("millstone: error: {}={}: {e}", simd::ENV, forced.unwrap_or_default());
+            return ExitCode::from(2);
+        }
+    };
+    let version: &'static str = format!("{}, SIMD path {}", env!("CARGO_PKG_VERSION"), simd::describe(path)).leak();
+    let cli = match Cli::from_arg_matches(&Cli::command().version(version).get_matches()) {
+        Ok(c) => c,
+        Err(e) => e.exit(),
+    };
     if let Err(e) = millstone_lab::interrupt::install() {
         eprintln!("millstone: warning: Ctrl-C and SIGTERM will not checkpoint ({e})");
     }

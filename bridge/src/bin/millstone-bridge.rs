@@ -56,6 +56,12 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    // The SIMD path of the kernel: the CPU's best, or MILLSTONE_SIMD's.
+    let forced = std::env::var(millstone_kernel::simd::ENV).ok();
+    if let Err(e) = millstone_kernel::simd::select_from_env_value(forced.as_deref()) {
+        eprintln!("millstone-bridge: error: {}={}: {e}", millstone_kernel::simd::ENV, forced.unwrap_or_default());
+        return ExitCode::from(2);
+    }
     let cli = Cli::parse_from(own);
     if let Some(log) = cli.replay {
         return replay(log, cli.steps);
