@@ -203,6 +203,25 @@ pub(crate) fn run_checked<T: Task>(path: SimdPath, task: T) -> T::Output {
     }
 }
 
+/// `task` in the function of the path whose lanes are W wide (8: AVX-512, 4: AVX2, else the
+/// baseline), for work handed to a host's thread from inside the step. The caller runs on that
+/// path (a world's lane width is its path's), so the CPU has its features; only the one
+/// path's function is compiled for each W.
+#[inline(always)]
+pub(crate) fn run_for_width<const W: usize, T: Task>(task: T) -> T::Output {
+    match W {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: eight-lane work runs only in worlds on the AVX-512 path (checked when set).
+        #[allow(unsafe_code)]
+        8 => unsafe { x86::with_avx512(task) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: four-lane work runs only in worlds on the AVX2 path (checked when set).
+        #[allow(unsafe_code)]
+        4 => unsafe { x86::with_avx2(task) },
+        _ => task.run(),
+    }
+}
+
 /// Why a path cannot be chosen (a host names the variable and value it read before this).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]

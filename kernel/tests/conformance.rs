@@ -374,9 +374,21 @@ fn lanes_match_scalar_bit_for_bit() {
         wrap: impl Fn(TangentialHistory) -> L::History + Copy,
         tang: impl Fn(&L::History) -> TangentialHistory + Copy,
     ) {
+        // Each path with the widths the step runs on it: two lanes (SSE2) on the baseline,
+        // four (AVX) on AVX2, eight (AVX-512) and four on AVX-512; the array loops of every
+        // other width once, on the baseline.
         for path in common::simd_paths_to_test() {
-            check_lanes::<L, 4>(name, law, conv, wrap, tang, path);
-            check_lanes::<L, 8>(name, law, conv, wrap, tang, path);
+            match path {
+                SimdPath::Baseline => {
+                    check_lanes::<L, 2>(name, law, conv, wrap, tang, path);
+                    check_lanes::<L, 3>(name, law, conv, wrap, tang, path);
+                }
+                SimdPath::Avx2 => check_lanes::<L, 4>(name, law, conv, wrap, tang, path),
+                _ => {
+                    check_lanes::<L, 8>(name, law, conv, wrap, tang, path);
+                    check_lanes::<L, 4>(name, law, conv, wrap, tang, path);
+                }
+            }
         }
     }
     fn check_lanes<L: ContactLaw, const LN: usize>(

@@ -4,6 +4,8 @@
 For every function of `millstone_kernel` in each binary (objdump -d, demangled):
 - no fused multiply-add (vfmadd*, vfmsub*, vfnmadd*, vfnmsub*): it rounds once where the
   scalar law rounds twice, and the paths would give different bits;
+- the step functions of the paths call no intrinsic (`core::core_arch::…`): each is inlined
+  into the function compiled for the path's features;
 - the AVX-512 path's functions (`step_avx512`, `with_avx512`) use 512-bit registers (zmm),
   the AVX2 path's (`step_avx2`, `with_avx2`) 256-bit ones (ymm) and no zmm, and the baseline
   step (`step_inner`) neither: the dispatch really runs the path it names.
@@ -38,6 +40,8 @@ def functions(binary):
         st["zmm"] += "zmm" in line
         st["ymm"] += "ymm" in line
         st["fma"] += bool(FMA.match(op))
+        # A lane intrinsic called, not inlined: compiled apart from the path's features.
+        st["intrinsic_calls"] += op.startswith("call") and "core::core_arch::" in line
     return stats
 
 
@@ -56,6 +60,8 @@ def main():
                 if short not in names:
                     continue
                 print(f"  {path:8} {st['instructions']:7} instructions, {st['zmm']:6} with zmm, {st['ymm']:6} with ymm: {name[:110]}")
+                if st["intrinsic_calls"]:
+                    failures.append(f"{binary}: {name}: {st['intrinsic_calls']} calls of lane intrinsics (not inlined)")
                 if path == "avx512" and st["zmm"] == 0:
                     failures.append(f"{binary}: {name}: the AVX-512 path uses no zmm register")
                 if path == "avx2" and (st["ymm"] == 0 or st["zmm"]):

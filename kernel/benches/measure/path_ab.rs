@@ -6,7 +6,7 @@
 //! Usage: `cargo run --release -p millstone-kernel --example path_ab -- CASE [ROUNDS] [BLOCK] [PATHS]`
 //! (PATHS: comma-separated, default every path this CPU runs; `mesh` as a 5th argument: the
 //! mesh wall's worlds).
-#[path = "../benches/common/mod.rs"]
+#[path = "../common/mod.rs"]
 mod common;
 use millstone_kernel::simd::SimdPath;
 use std::time::Instant;

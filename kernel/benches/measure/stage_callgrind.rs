@@ -9,7 +9,7 @@
 //!   target/release/examples/stage_callgrind CASE STEPS STAGE` (STAGE: a `Stage::name` with
 //! `-` for spaces, or `step` for the whole step), then `grep ^totals: F` / STEPS.
 //! `MILLSTONE_SIMD` picks the path.
-#[path = "../benches/common/mod.rs"]
+#[path = "../common/mod.rs"]
 mod common;
 use millstone_kernel::profile::{Stage, StageTimer};
 

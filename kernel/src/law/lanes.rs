@@ -25,8 +25,8 @@ pub const LANES: usize = 4;
 #[inline(always)]
 pub fn arr<T: Copy, const W: usize>(mut f: impl FnMut(usize) -> T) -> [T; W] {
     let mut r = [f(0); W];
-    for (l, x) in r.iter_mut().enumerate().skip(1) {
-        *x = f(l);
+    for l in 1..W {
+        r[l] = f(l);
     }
     r
 }
@@ -77,29 +77,114 @@ impl<const W: usize> From<[f64; W]> for F<W> {
     }
 }
 
+/// The instruction set behind a lane width on x86-64: two lanes are one SSE2 register (the
+/// baseline path), four one AVX register (the AVX2 path, and the AVX-512 path's four-lane
+/// sums), eight one AVX-512 register (the AVX-512 path). Each operation below is one
+/// intrinsic of that width, so the lanes never depend on the auto-vectoriser: written as loops
+/// over `[f64; W]` the AVX2 step kept 611 scalar arithmetic instructions among 830 packed ones,
+/// and the selects became branches (objdump of `step_avx2`; 15.8k against main's 10.4k
+/// instructions per step of case (a), callgrind).
+///
+/// F<4> and F<8> operations therefore run only inside code compiled for their path (the step's
+/// `#[target_feature]` functions and [`crate::simd::SimdPath::run`]), where the intrinsics are
+/// inlined; other widths, and other targets, use the loops.
+#[cfg(target_arch = "x86_64")]
+mod isa {
+    use super::F;
+    use core::arch::x86_64::{__m128d, __m256d, __m512d};
+
+    /// The lanes as the vector of their width (W = 2, 4, 8 respectively; F is at least as
+    /// large, so the read stays inside it).
+    #[inline(always)]
+    pub(super) fn x2<const W: usize>(a: &F<W>) -> __m128d {
+        const { assert!(size_of::<F<W>>() >= size_of::<__m128d>()) };
+        // SAFETY: F<W> is at least 16 bytes (its alignment is 32), read unaligned.
+        #[allow(unsafe_code)]
+        unsafe {
+            core::ptr::read_unaligned(a.0.as_ptr() as *const __m128d)
+        }
+    }
+    #[inline(always)]
+    pub(super) fn x4<const W: usize>(a: &F<W>) -> __m256d {
+        // SAFETY: called for W ≥ 4 only (F<W> is at least 32 bytes), read unaligned.
+        #[allow(unsafe_code)]
+        unsafe {
+            core::ptr::read_unaligned(a.0.as_ptr() as *const __m256d)
+        }
+    }
+    #[inline(always)]
+    pub(super) fn x8<const W: usize>(a: &F<W>) -> __m512d {
+        // SAFETY: called for W = 8 only, read unaligned.
+        #[allow(unsafe_code)]
+        unsafe {
+            core::ptr::read_unaligned(a.0.as_ptr() as *const __m512d)
+        }
+    }
+    /// A vector of W lanes (its width W × 8 bytes) back into lanes.
+    #[inline(always)]
+    pub(super) fn lanes<const W: usize, T: Copy>(v: T) -> F<W> {
+        let mut r = F([0.0; W]);
+        // SAFETY: called with T the vector of exactly W lanes; written unaligned.
+        #[allow(unsafe_code)]
+        unsafe {
+            core::ptr::write_unaligned(r.0.as_mut_ptr() as *mut T, v)
+        };
+        r
+    }
+}
+
+/// `$sse`, `$avx`, `$avx512` of the operands' vectors for W = 2, 4, 8 on x86-64; else `$e`.
+macro_rules! by_width {
+    ($W:ident, ($($x:ident),*), $sse:expr, $avx:expr, $avx512:expr, $e:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: W = 2 needs SSE2 (every x86-64); W = 4 AVX and W = 8 AVX-512 F/DQ, which the
+        // code these operations are inlined into is compiled for (module `isa`).
+        #[allow(unsafe_code, unused_unsafe)]
+        unsafe {
+            use core::arch::x86_64::*;
+            if $W == 2 {
+                $(let $x = isa::x2(&$x);)*
+                return isa::lanes::<$W, _>($sse);
+            }
+            if $W == 4 {
+                $(let $x = isa::x4(&$x);)*
+                return isa::lanes::<$W, _>($avx);
+            }
+            if $W == 8 {
+                $(let $x = isa::x8(&$x);)*
+                return isa::lanes::<$W, _>($avx512);
+            }
+        }
+        $e
+    }};
+}
+
 macro_rules! lane_op {
-    ($tr:ident, $f:ident, |$a:ident, $b:ident| $e:expr) => {
+    ($tr:ident, $f:ident, |$a:ident, $b:ident| $e:expr, $sse:ident, $avx:ident, $avx512:ident) => {
         impl<const W: usize> $tr for F<W> {
             type Output = F<W>;
             #[inline(always)]
             fn $f(self, o: F<W>) -> F<W> {
-                let mut r = self.0;
-                for l in 0..W {
-                    let ($a, $b) = (self.0[l], o.0[l]);
-                    r[l] = $e;
-                }
-                F(r)
+                let (x, y) = (self, o);
+                by_width!(W, (x, y), $sse(x, y), $avx(x, y), $avx512(x, y), {
+                    let mut r = self.0;
+                    for l in 0..W {
+                        let ($a, $b) = (self.0[l], o.0[l]);
+                        r[l] = $e;
+                    }
+                    F(r)
+                })
             }
         }
     };
 }
-lane_op!(Add, add, |a, b| a + b);
-lane_op!(Sub, sub, |a, b| a - b);
-lane_op!(Mul, mul, |a, b| a * b);
-lane_op!(Div, div, |a, b| a / b);
-lane_op!(BitAnd, bitand, |a, b| f64::from_bits(a.to_bits() & b.to_bits()));
-lane_op!(BitOr, bitor, |a, b| f64::from_bits(a.to_bits() | b.to_bits()));
-lane_op!(BitXor, bitxor, |a, b| f64::from_bits(a.to_bits() ^ b.to_bits()));
+lane_op!(Add, add, |a, b| a + b, _mm_add_pd, _mm256_add_pd, _mm512_add_pd);
+lane_op!(Sub, sub, |a, b| a - b, _mm_sub_pd, _mm256_sub_pd, _mm512_sub_pd);
+lane_op!(Mul, mul, |a, b| a * b, _mm_mul_pd, _mm256_mul_pd, _mm512_mul_pd);
+lane_op!(Div, div, |a, b| a / b, _mm_div_pd, _mm256_div_pd, _mm512_div_pd);
+lane_op!(BitAnd, bitand, |a, b| f64::from_bits(a.to_bits() & b.to_bits()), _mm_and_pd, _mm256_and_pd, _mm512_and_pd);
+lane_op!(BitOr, bitor, |a, b| f64::from_bits(a.to_bits() | b.to_bits()), _mm_or_pd, _mm256_or_pd, _mm512_or_pd);
+lane_op!(BitXor, bitxor, |a, b| f64::from_bits(a.to_bits() ^ b.to_bits()), _mm_xor_pd, _mm256_xor_pd, _mm512_xor_pd);
 
 impl<const W: usize> AddAssign for F<W> {
     #[inline(always)]
@@ -113,20 +198,31 @@ impl<const W: usize> Not for F<W> {
     /// Every bit flipped (of a mask: its complement).
     #[inline(always)]
     fn not(self) -> F<W> {
-        self.map(|a| f64::from_bits(!a.to_bits()))
+        self ^ F::splat(TRUE)
     }
 }
 
+/// A lane mask of `a $op b` (false where either is NaN: the ordered, quiet predicates).
 macro_rules! lane_cmp {
-    ($f:ident, $op:tt) => {
+    ($f:ident, $op:tt, $sse:ident, $pred:ident) => {
         /// A lane mask of `self $op o` (false where either is NaN).
         #[inline(always)]
         pub fn $f(self, o: F<W>) -> F<W> {
-            let mut r = self.0;
-            for l in 0..W {
-                r[l] = if self.0[l] $op o.0[l] { TRUE } else { 0.0 };
-            }
-            F(r)
+            let (x, y) = (self, o);
+            by_width!(
+                W,
+                (x, y),
+                $sse(x, y),
+                _mm256_cmp_pd::<$pred>(x, y),
+                _mm512_castsi512_pd(_mm512_movm_epi64(_mm512_cmp_pd_mask::<$pred>(x, y))),
+                {
+                    let mut r = self.0;
+                    for l in 0..W {
+                        r[l] = if self.0[l] $op o.0[l] { TRUE } else { 0.0 };
+                    }
+                    F(r)
+                }
+            )
         }
     };
 }
@@ -147,70 +243,122 @@ impl<const W: usize> F<W> {
     pub fn as_array_ref(&self) -> &[f64; W] {
         &self.0
     }
-    #[inline(always)]
-    fn map(self, f: impl Fn(f64) -> f64) -> F<W> {
-        let mut r = self.0;
-        for l in 0..W {
-            r[l] = f(self.0[l]);
-        }
-        F(r)
-    }
     /// Correctly rounded square root of each lane ([`crate::math::sqrt`]).
     #[inline(always)]
     pub fn sqrt(self) -> F<W> {
-        self.map(sqrt)
+        let x = self;
+        by_width!(W, (x), _mm_sqrt_pd(x), _mm256_sqrt_pd(x), _mm512_sqrt_pd(x), {
+            let mut r = self.0;
+            for l in 0..W {
+                r[l] = sqrt(self.0[l]);
+            }
+            F(r)
+        })
     }
     /// |x|: the sign bit cleared.
     #[inline(always)]
     pub fn abs(self) -> F<W> {
-        self.map(|a| f64::from_bits(a.to_bits() & !(1 << 63)))
+        self & F::splat(f64::from_bits(!(1 << 63)))
     }
     /// `self < o ? self : o` per lane (SSE's `minpd`: `o` where either is NaN).
     #[inline(always)]
     pub fn min(self, o: F<W>) -> F<W> {
-        let mut r = self.0;
-        for l in 0..W {
-            r[l] = if self.0[l] < o.0[l] { self.0[l] } else { o.0[l] };
-        }
-        F(r)
+        let (x, y) = (self, o);
+        by_width!(W, (x, y), _mm_min_pd(x, y), _mm256_min_pd(x, y), _mm512_min_pd(x, y), {
+            let mut r = self.0;
+            for l in 0..W {
+                r[l] = if self.0[l] < o.0[l] { self.0[l] } else { o.0[l] };
+            }
+            F(r)
+        })
     }
     /// `self > o ? self : o` per lane (SSE's `maxpd`).
     #[inline(always)]
     pub fn max(self, o: F<W>) -> F<W> {
-        let mut r = self.0;
-        for l in 0..W {
-            r[l] = if self.0[l] > o.0[l] { self.0[l] } else { o.0[l] };
-        }
-        F(r)
+        let (x, y) = (self, o);
+        by_width!(W, (x, y), _mm_max_pd(x, y), _mm256_max_pd(x, y), _mm512_max_pd(x, y), {
+            let mut r = self.0;
+            for l in 0..W {
+                r[l] = if self.0[l] > o.0[l] { self.0[l] } else { o.0[l] };
+            }
+            F(r)
+        })
     }
-    lane_cmp!(cmp_lt, <);
-    lane_cmp!(cmp_le, <=);
-    lane_cmp!(cmp_gt, >);
-    lane_cmp!(cmp_ge, >=);
-    lane_cmp!(cmp_eq, ==);
-    /// `t` where this mask is set, `f` elsewhere.
+    lane_cmp!(cmp_lt, <, _mm_cmplt_pd, _CMP_LT_OQ);
+    lane_cmp!(cmp_le, <=, _mm_cmple_pd, _CMP_LE_OQ);
+    lane_cmp!(cmp_gt, >, _mm_cmpgt_pd, _CMP_GT_OQ);
+    lane_cmp!(cmp_ge, >=, _mm_cmpge_pd, _CMP_GE_OQ);
+    lane_cmp!(cmp_eq, ==, _mm_cmpeq_pd, _CMP_EQ_OQ);
+    /// `t` where this mask's sign bit is set, `f` elsewhere.
     #[inline(always)]
     pub fn blend(self, t: F<W>, f: F<W>) -> F<W> {
-        let mut r = f.0;
-        for l in 0..W {
-            if (self.0[l].to_bits() as i64) < 0 {
-                r[l] = t.0[l];
+        let (m, t, f) = (self, t, f);
+        by_width!(
+            W,
+            (m, t, f),
+            {
+                // SSE2 has no blendv: the sign bit spread over the lane, then and/andnot/or.
+                let s = _mm_castsi128_pd(_mm_shuffle_epi32::<0b11_11_01_01>(_mm_srai_epi32::<31>(_mm_castpd_si128(m))));
+                _mm_or_pd(_mm_and_pd(s, t), _mm_andnot_pd(s, f))
+            },
+            _mm256_blendv_pd(f, t, m),
+            _mm512_mask_blend_pd(_mm512_movepi64_mask(_mm512_castpd_si512(m)), f, t),
+            {
+                let mut r = f.0;
+                for l in 0..W {
+                    if (self.0[l].to_bits() as i64) < 0 {
+                        r[l] = t.0[l];
+                    }
+                }
+                F(r)
             }
-        }
-        F(r)
+        )
     }
     /// Bit l: the sign bit of lane l.
     #[inline(always)]
     pub fn move_mask(self) -> u32 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as in `by_width!`.
+        #[allow(unsafe_code)]
+        unsafe {
+            use core::arch::x86_64::*;
+            if W == 2 {
+                return _mm_movemask_pd(isa::x2(&self)) as u32;
+            }
+            if W == 4 {
+                return _mm256_movemask_pd(isa::x4(&self)) as u32;
+            }
+            if W == 8 {
+                return _mm512_movepi64_mask(_mm512_castpd_si512(isa::x8(&self))) as u32;
+            }
+        }
         let mut m = 0u32;
         for l in 0..W {
             m |= ((self.0[l].to_bits() >> 63) as u32) << l;
         }
         m
     }
-    /// Whether any lane of this mask is set (an OR of the lanes' bits: one `vptest`).
+    /// Whether any lane of this mask is set (any of its bits).
     #[inline(always)]
     pub fn any(self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as in `by_width!`.
+        #[allow(unsafe_code)]
+        unsafe {
+            use core::arch::x86_64::*;
+            if W == 2 {
+                let z = _mm_cmpeq_epi8(_mm_castpd_si128(isa::x2(&self)), _mm_setzero_si128());
+                return _mm_movemask_epi8(z) != 0xffff;
+            }
+            if W == 4 {
+                let x = _mm256_castpd_si256(isa::x4(&self));
+                return _mm256_testz_si256(x, x) == 0;
+            }
+            if W == 8 {
+                let x = _mm512_castpd_si512(isa::x8(&self));
+                return _mm512_test_epi64_mask(x, x) != 0;
+            }
+        }
         let mut m = 0u64;
         for l in 0..W {
             m |= self.0[l].to_bits();

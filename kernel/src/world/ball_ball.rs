@@ -100,7 +100,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         // (kinematics, then laws, then the scatter of each block); in two halves (cut at a
         // chunk boundary) when the host brings a second thread.
         timer.enter(Stage::BallBallLaws);
-        let split = if n_touch >= MIN_CONTACTS_TO_SPLIT { (n_touch / 2) / W * W } else { n_touch };
+        // (At a multiple of four as well: the ledger scratch is stored in four-contact chunks.)
+        let unit = W.max(LANES);
+        let split = if n_touch >= MIN_CONTACTS_TO_SPLIT { (n_touch / 2) / unit * unit } else { n_touch };
         let touching = &self.active_pairs[..n_touch];
         let PairTable { key, history, collision, r_eff, m_eff, i_eff, .. } = t;
         let pc = PairConstants { key, r_eff, m_eff, i_eff };
@@ -111,7 +113,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             // One thread: each block's results go straight to the balls.
             let mut scatter = Scatter { key: pc.key, touching, force, torque, collision, sums: &mut sums };
             let blk = &mut self.pair_blocks.get()[0];
-            pair_laws(law, &state, &pc, touching, &mut history[..], 0, &mut self.pair_scratch, blk, dt, |a0, out| scatter.block(a0, out));
+            pair_laws(law, &state, &pc, touching, &mut history[..], 0, &mut self.pair_scratch, blk, dt, &mut scatter);
         } else {
             // Two halves into per-contact buffers (disjoint slices), then one scatter in contact
             // order: every ball receives its additions in the same order as on one thread.
@@ -125,10 +127,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let [blk_lo, blk_hi] = self.pair_blocks.get();
             // Each half in the function of this world's SIMD path (the host's threads call the
             // closures from code that was not compiled for it).
-            let simd = self.simd;
             let half_lo = PairHalf { law, b: state, pc, touching: lo, history: h_lo, s0: 0, scratch: sc_lo, blk: blk_lo, dt, out: o_lo };
             let half_hi = PairHalf { law, b: state, pc, touching: hi, history: h_hi, s0: s_cut, scratch: sc_hi, blk: blk_hi, dt, out: o_hi };
-            fork.join(|| crate::simd::run_checked(simd, half_lo), || crate::simd::run_checked(simd, half_hi));
+            fork.join(|| crate::simd::run_for_width::<W, _>(half_lo), || crate::simd::run_for_width::<W, _>(half_hi));
             let mut scatter = Scatter { key: pc.key, touching, force, torque, collision, sums: &mut sums };
             for (a, out) in self.pair_out[..n_touch].iter().enumerate() {
                 scatter.one(a, out);
@@ -229,10 +230,18 @@ impl<const N: usize, const C: usize> Scatter<'_, N, C> {
         self.sums.spring_term += out.spring_term;
         self.collision[s].sliding += out.slip;
     }
+}
 
+/// Where [`pair_laws`] leaves each block's results (a trait, not a closure: the compiler need
+/// not inline a closure, and one left out of line is compiled for the baseline).
+trait PairSink<const W: usize> {
     /// The contacts of a block, from contact a0 on.
+    fn block(&mut self, a0: usize, out: &[PairOutX<W>]);
+}
+
+impl<const N: usize, const C: usize, const W: usize> PairSink<W> for Scatter<'_, N, C> {
     #[inline(always)]
-    fn block<const W: usize>(&mut self, a0: usize, out: &[PairOutX<W>]) {
+    fn block(&mut self, a0: usize, out: &[PairOutX<W>]) {
         let n = self.touching.len();
         for (c, o) in out.iter().enumerate() {
             let a = a0 + c * W;
@@ -243,14 +252,18 @@ impl<const N: usize, const C: usize> Scatter<'_, N, C> {
     }
 }
 
-/// The lanes of a block into per-contact buffers from contact a0 on (the two-thread path).
-#[inline(always)]
-fn keep<const W: usize>(dst: &mut [PairOut], a0: usize, out: &[PairOutX<W>]) {
-    let n = dst.len();
-    for (c, o) in out.iter().enumerate() {
-        let a = a0 + c * W;
-        for l in 0..(n - a).min(W) {
-            dst[a + l] = o.lane(l);
+/// The lanes of each block into per-contact buffers (the two-thread path).
+struct Keep<'a>(&'a mut [PairOut]);
+
+impl<const W: usize> PairSink<W> for Keep<'_> {
+    #[inline(always)]
+    fn block(&mut self, a0: usize, out: &[PairOutX<W>]) {
+        let n = self.0.len();
+        for (c, o) in out.iter().enumerate() {
+            let a = a0 + c * W;
+            for l in 0..(n - a).min(W) {
+                self.0[a + l] = o.lane(l);
+            }
         }
     }
 }
@@ -274,7 +287,7 @@ impl<L: ContactLaw, const N: usize, const C: usize, const W: usize, const B: usi
     #[inline(always)]
     fn run(self) {
         let out = self.out;
-        pair_laws(self.law, self.b, self.pc, self.touching, self.history, self.s0, self.scratch, self.blk, self.dt, |a0, o| keep(out, a0, o));
+        pair_laws(self.law, self.b, self.pc, self.touching, self.history, self.s0, self.scratch, self.blk, self.dt, &mut Keep(out));
     }
 }
 
@@ -305,13 +318,22 @@ impl<H: Copy + Default, const W: usize, const B: usize> PairBlock<H, W, B> {
 /// The block buffers of both widths, one pair (a block per half) each.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct PairBlocks<H: Copy> {
+    x2: [PairBlock<H, 2, 16>; 2],
+    #[cfg(target_arch = "x86_64")]
     x4: [PairBlock<H, 4, 8>; 2],
+    #[cfg(target_arch = "x86_64")]
     x8: [PairBlock<H, 8, 4>; 2],
 }
 
 impl<H: Copy + Default> PairBlocks<H> {
     pub(super) fn new() -> Self {
-        PairBlocks { x4: [PairBlock::new(); 2], x8: [PairBlock::new(); 2] }
+        PairBlocks {
+            x2: [PairBlock::new(); 2],
+            #[cfg(target_arch = "x86_64")]
+            x4: [PairBlock::new(); 2],
+            #[cfg(target_arch = "x86_64")]
+            x8: [PairBlock::new(); 2],
+        }
     }
 }
 
@@ -320,6 +342,14 @@ pub(super) trait BlocksOf<H: Copy, const W: usize, const B: usize> {
     fn get(&mut self) -> &mut [PairBlock<H, W, B>; 2];
 }
 
+impl<H: Copy> BlocksOf<H, 2, 16> for PairBlocks<H> {
+    #[inline(always)]
+    fn get(&mut self) -> &mut [PairBlock<H, 2, 16>; 2] {
+        &mut self.x2
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
 impl<H: Copy> BlocksOf<H, 4, 8> for PairBlocks<H> {
     #[inline(always)]
     fn get(&mut self) -> &mut [PairBlock<H, 4, 8>; 2] {
@@ -327,6 +357,7 @@ impl<H: Copy> BlocksOf<H, 4, 8> for PairBlocks<H> {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
 impl<H: Copy> BlocksOf<H, 8, 4> for PairBlocks<H> {
     #[inline(always)]
     fn get(&mut self) -> &mut [PairBlock<H, 8, 4>; 2] {
@@ -335,7 +366,7 @@ impl<H: Copy> BlocksOf<H, 8, 4> for PairBlocks<H> {
 }
 
 /// Laws of the open contacts `touching` (pair-table slots, in key order), W side by side,
-/// a block of B chunks at a time: kinematics of the block's chunks, then their laws, then `sink(a0, out)`
+/// a block of B chunks at a time: kinematics of the block's chunks, then their laws, then `sink.block(a0, out)`
 /// with the block's results (a0: the block's first contact). Histories in `history` (the
 /// table's slots from `s0` on), the ledger's scratch in `scratch` (one per chunk).
 #[allow(clippy::too_many_arguments)]
@@ -350,7 +381,7 @@ fn pair_laws<L: ContactLaw, const N: usize, const C: usize, const W: usize, cons
     scratch: &mut [ScratchX4],
     blk: &mut PairBlock<L::History, W, B>,
     dt: f64,
-    mut sink: impl FnMut(usize, &[PairOutX<W>]),
+    sink: &mut impl PairSink<W>,
 ) {
     let inv_dt = 1.0 / dt;
     let n = touching.len();
@@ -424,7 +455,7 @@ fn pair_laws<L: ContactLaw, const N: usize, const C: usize, const W: usize, cons
                 history[slots[c][l] - s0] = hist[c][l];
             }
         }
-        sink(c0 * W, &out[..nb]);
+        sink.block(c0 * W, &out[..nb]);
         c0 += nb;
     }
 }

@@ -35,7 +35,9 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let p = gather(&b.position, ball).sub(x_jar);
             let r = fw(|l| b.radius[ball[l]]);
             let walls = shape.distances_lanes(&jar, p);
-            let touch = walls.map(|(d, _)| d.cmp_lt(r).move_mask());
+            // `arr`, not `[T; 3]::map`: the compiler does not inline `map`, and the lanes' operations
+            // in it were compiled for the baseline and called (the AVX-512 wall tests 4× slower).
+            let touch: [u32; 3] = arr(|k| walls[k].0.cmp_lt(r).move_mask());
             // Per lane, the slots that touch or had a contact (bit k: slot k).
             let busy: [u32; W] = arr(|l| {
                 let open_before = &w.active[ball[l]];
@@ -46,8 +48,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 a += live;
                 continue;
             }
-            let dist = walls.map(|(d, _)| d.to_array());
-            let nrm = walls.map(|(_, n)| n.lanes());
+            let dist: [[f64; W]; 3] = arr(|k| walls[k].0.to_array());
+            let nrm: [[Vec3; W]; 3] = arr(|k| walls[k].1.lanes());
             for l in 0..live {
                 let i = a + l;
                 let ri = b.radius[i];
@@ -169,12 +171,12 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let arm24 = gather(&b.position, ball).sub(nrm.scale(ri)).sub(c4);
         let eq24 = arm24.x * neg(f.y) - arm24.y * neg(f.x);
         let mask = live_mask(live);
-        s.damp.add(damp, mask);
-        s.spring.add(f.sub(damp), mask);
-        s.eq24.add(eq24, mask);
-        s.stored.add(out.stored(), mask);
-        s.slip.add(out.tangential.slip, mask);
-        s.spring_term.add(out.tangential.spring_term, mask);
+        s.damp.add(a, damp, mask);
+        s.spring.add(a, f.sub(damp), mask);
+        s.eq24.add(a, eq24, mask);
+        s.stored.add(a, out.stored(), mask);
+        s.slip.add(a, out.tangential.slip, mask);
+        s.spring_term.add(a, out.tangential.spring_term, mask);
         // The wall does not turn: the ledger pass dots torque_j with a zero angular velocity
         // (±0 for any finite torque_j, which only the sign of a zero term can tell, and the
         // ledger's sums start at +0 and so are never −0: the same bits), so it is stored as

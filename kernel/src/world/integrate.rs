@@ -8,7 +8,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     /// Drift x += v dt of every ball, and zeroes its force and torque for the contact stage.
     /// Returns whether a ball is now farther than √`limit2` from where the neighbour list was
     /// built (or the distance is not a number).
-    #[inline(never)]
+    #[inline(always)]
     pub(super) fn drift(&mut self, dt: f64, limit2: f64) -> bool {
         let n = self.balls.len;
         let b = &mut self.balls;
@@ -38,7 +38,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     /// Kick v += (F + m g)/m dt, ω += τ/I dt of every ball (gravity added to the force), keeping
     /// the mid-step velocities for the ledger. Returns whether every position and velocity is
     /// finite.
-    #[inline(never)]
+    #[inline(always)]
     pub(super) fn kick(&mut self, dt: f64) -> bool {
         let n = self.balls.len;
         let g = self.cfg.gravity;

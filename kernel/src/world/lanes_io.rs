@@ -33,11 +33,31 @@ pub(super) fn scratch_lanes<const W: usize>(out: &ContactOutputX<W>, normal: V<W
     }
 }
 
-/// Stores the scratch of the W contacts from contact a on (a a multiple of W, W = 4 or 8) as
-/// four-lane chunks a/4, a/4 + 1: those that hold one of the first `live` contacts.
+/// Stores the scratch of the W contacts from contact a on (a a multiple of W, W = 2, 4 or 8)
+/// in the four-lane chunks that hold one of the first `live` contacts: a two-lane chunk is
+/// half of chunk a/4, an eight-lane chunk chunks a/4 and a/4 + 1.
 #[inline(always)]
 pub(super) fn store_scratch<const W: usize>(dst: &mut [ScratchX4], a: usize, live: usize, s: &ScratchX<W>) {
-    const { assert!(W == 4 || W == 8) };
+    const { assert!(W == 2 || W == 4 || W == 8) };
+    if W == 2 {
+        let (d, h) = (&mut dst[a / LANES], a % LANES);
+        let f = |d: &mut F4, x: &F<W>| d.0[h..h + W].copy_from_slice(&x.0);
+        let v = |d: &mut V<4>, x: &V<W>| {
+            f(&mut d.x, &x.x);
+            f(&mut d.y, &x.y);
+            f(&mut d.z, &x.z);
+        };
+        v(&mut d.normal, &s.normal);
+        f(&mut d.lever_i, &s.lever_i);
+        f(&mut d.lever_j, &s.lever_j);
+        f(&mut d.f_damp_n, &s.f_damp_n);
+        v(&mut d.f_damp_t, &s.f_damp_t);
+        v(&mut d.f_damp_t_trial, &s.f_damp_t_trial);
+        f(&mut d.trial_scale, &s.trial_scale);
+        v(&mut d.torque_i, &s.torque_i);
+        v(&mut d.torque_j, &s.torque_j);
+        return;
+    }
     dst[a / LANES] = s.quarter(0);
     if W == 8 && live > LANES {
         dst[a / LANES + 1] = s.quarter(1);
@@ -48,19 +68,22 @@ pub(super) fn store_scratch<const W: usize>(dst: &mut [ScratchX4], a: usize, liv
 /// an eight-lane chunk's second half repeat its first when it holds no contact).
 #[inline(always)]
 pub(super) fn load_scratch<const W: usize>(src: &[ScratchX4], a: usize, live: usize) -> ScratchX<W> {
-    const { assert!(W == 4 || W == 8) };
+    const { assert!(W == 2 || W == 4 || W == 8) };
     let lo = &src[a / LANES];
     let hi = if W == 8 && live > LANES { &src[a / LANES + 1] } else { lo };
+    // Lane l of the chunk: lane h + l of `lo` (h: where a two-lane chunk starts in it), or of
+    // `hi` past the first four.
+    let h = if W == 2 { a % LANES } else { 0 };
     let f = |g: fn(&ScratchX4) -> F4| -> F<W> {
         let (x, y) = (g(lo), g(hi));
-        fw(|l| if l < LANES { x.0[l] } else { y.0[l - LANES] })
+        fw(|l| if l < LANES { x.0[h + l] } else { y.0[l - LANES] })
     };
     let v = |g: fn(&ScratchX4) -> V<4>| -> V<W> {
         let (x, y) = (g(lo), g(hi));
         V {
-            x: fw(|l| if l < LANES { x.x.0[l] } else { y.x.0[l - LANES] }),
-            y: fw(|l| if l < LANES { x.y.0[l] } else { y.y.0[l - LANES] }),
-            z: fw(|l| if l < LANES { x.z.0[l] } else { y.z.0[l - LANES] }),
+            x: fw(|l| if l < LANES { x.x.0[h + l] } else { y.x.0[l - LANES] }),
+            y: fw(|l| if l < LANES { x.y.0[h + l] } else { y.y.0[l - LANES] }),
+            z: fw(|l| if l < LANES { x.z.0[h + l] } else { y.z.0[l - LANES] }),
         }
     };
     ScratchX {
@@ -96,9 +119,18 @@ pub(super) struct LaneSum(pub(super) F4);
 impl LaneSum {
     pub(super) const ZERO: LaneSum = LaneSum(F4::ZERO);
 
-    /// Adds the chunk's live lanes (`mask` from [`live_mask`]), four at a time.
+    /// Adds the live lanes (`mask` from [`live_mask`]) of the chunk of contacts a … a + W − 1,
+    /// four at a time; a two-lane chunk into lanes a mod 4 and the next (the same lanes, in
+    /// the same order, as four-lane chunks: the same bits).
     #[inline(always)]
-    pub(super) fn add<const W: usize>(&mut self, v: F<W>, mask: F<W>) {
+    pub(super) fn add<const W: usize>(&mut self, a: usize, v: F<W>, mask: F<W>) {
+        if W < LANES {
+            let h = a % LANES;
+            for l in 0..W {
+                self.0 .0[h + l] += if mask.0[l].to_bits() != 0 { v.0[l] } else { 0.0 };
+            }
+            return;
+        }
         for q in 0..W / LANES {
             self.0 += select(mask.quarter(q), v.quarter(q), F4::ZERO);
         }
@@ -120,10 +152,10 @@ impl LaneSumV {
     pub(super) const ZERO: LaneSumV = LaneSumV([LaneSum::ZERO; 3]);
 
     #[inline(always)]
-    pub(super) fn add<const W: usize>(&mut self, v: V<W>, mask: F<W>) {
-        self.0[0].add(v.x, mask);
-        self.0[1].add(v.y, mask);
-        self.0[2].add(v.z, mask);
+    pub(super) fn add<const W: usize>(&mut self, a: usize, v: V<W>, mask: F<W>) {
+        self.0[0].add(a, v.x, mask);
+        self.0[1].add(a, v.y, mask);
+        self.0[2].add(a, v.z, mask);
     }
 
     #[inline(always)]

@@ -40,7 +40,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let (wi, wj) = (gather(mw, bi), gather(mw, bj));
             let v_rel = gather(mv, bi).sub(gather(mv, bj)).sub(wi.scale(sc.lever_i).add(wj.scale(sc.lever_j)).cross(sc.normal));
             let e = dissipation(sc, v_rel, wi, wj, dt);
-            book_lanes(&mut sums, e, live);
+            book_lanes(&mut sums, a, e, live);
             for l in 0..live {
                 book(&mut t.collision[slot[l]], e, l);
             }
@@ -60,7 +60,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             let wi = gather(mw, ball);
             let v_rel = gather(mv, ball).sub(uu).sub(wi.scale(sc.lever_i).cross(sc.normal));
             let e = dissipation(sc, v_rel, wi, V::ZERO, dt);
-            book_lanes(&mut sums, e, live);
+            book_lanes(&mut sums, a, e, live);
             let slip = self.wall_slip.as_flattened();
             for l in 0..live {
                 let acc = &mut w.collision[ball[l]][slot[l]];
@@ -93,11 +93,11 @@ fn dissipation<const W: usize>(sc: &ScratchX<W>, v_rel_mid: V<W>, wi_mid: V<W>, 
 
 /// The live lanes of a chunk's energies into the channels' per-lane sums.
 #[inline(always)]
-fn book_lanes<const W: usize>(sums: &mut [LaneSum; 3], e: [F<W>; 5], live: usize) {
+fn book_lanes<const W: usize>(sums: &mut [LaneSum; 3], a: usize, e: [F<W>; 5], live: usize) {
     let mask = live_mask(live);
     // The first three energies are the ledger's channels; the paper's readings go to collisions only.
     for (s, e) in sums.iter_mut().zip(e) {
-        s.add(e, mask);
+        s.add(a, e, mask);
     }
 }
 

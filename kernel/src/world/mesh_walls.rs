@@ -51,7 +51,7 @@
 
 use super::ball_wall::push_open;
 use super::World;
-use crate::law::lanes::{arr4, F4, LANES};
+use crate::law::lanes::{arr4, LANES};
 use crate::contacts::wall_key;
 use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
@@ -237,7 +237,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
 
     /// Wall tests against the mesh: the open wall contacts of this step (ball then slot order)
     /// with overlap and normal, as [`World::wall_tests`] does for the analytic walls.
-    #[inline(never)]
+    #[inline(always)]
     pub(super) fn wall_tests_mesh(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {
         let Some(mesh) = self.mesh.wall else { return Ok(()) };
         let x_jar = self.jar_position;
@@ -252,7 +252,6 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         self.mesh.stale = false;
         let mut open = 0usize;
         let mut out = [MeshContact::NONE; QUERY];
-        let x4 = [F4::splat(x_jar.x), F4::splat(x_jar.y), F4::splat(x_jar.z)];
         // Per block of BUSY_BLOCK balls, the balls that need more than a quiet certificate, in
         // index order: four at a time, branch-free; then one loop over them (not one per four,
         // whose length varies). The same expressions lane by lane as the per-ball tests (the
@@ -269,16 +268,16 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 if live == LANES && !stale {
                     // Quiet: within a certificate of no contact with nothing watched (+ρ²), no
                     // contact open.
-                    let lane = |v: &[f64; N]| F4::from(<[f64; LANES]>::try_from(&v[a..a + LANES]).unwrap());
-                    let lane32 = |v: &[f32; N]| F4::from(arr4(|l| v[a + l] as f64));
+                    // (Plain f64 per lane, which the compiler vectorises for the path it
+                    // compiles the step for: this code runs on every path.)
                     let (pos, at) = (&b.position, &ms.cert_at);
-                    let d = [
-                        lane(&pos.x) - x4[0] - lane32(&at.x),
-                        lane(&pos.y) - x4[1] - lane32(&at.y),
-                        lane(&pos.z) - x4[2] - lane32(&at.z),
-                    ];
-                    let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                    let within = d2.cmp_lt(lane32(&at.r2)).move_mask() as u32;
+                    let mut within = 0u32;
+                    for l in 0..LANES {
+                        let i = a + l;
+                        let d = [pos.x[i] - x_jar.x - at.x[i] as f64, pos.y[i] - x_jar.y - at.y[i] as f64, pos.z[i] - x_jar.z - at.z[i] as f64];
+                        let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                        within |= ((d2 < at.r2[i] as f64) as u32) << l;
+                    }
                     let act = &w.active[a..a + LANES];
                     let open_before = arr4(|l| (act[l] != [false; SLOTS]) as u32);
                     busy = !within & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;

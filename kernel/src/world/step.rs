@@ -96,7 +96,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             // SAFETY: as above.
             #[allow(unsafe_code)]
             SimdPath::Avx2 => unsafe { self.step_avx2(timer, fork) },
-            _ => self.step_lanes::<F, 4, 8, 4, 4, 4>(timer, fork),
+            _ => self.step_lanes::<F, 2, 16, 2, 2, 2>(timer, fork),
         }
     }
 
@@ -252,8 +252,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         }
         let simd = self.simd;
         match simd {
-            SimdPath::Avx512 => crate::simd::run_checked(simd, Repeat::<_, _, 8, 4> { world: self, reps, timer }),
-            _ => crate::simd::run_checked(simd, Repeat::<_, _, 4, 8> { world: self, reps, timer }),
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx512 => crate::simd::run_for_width::<8, _>(Repeat::<_, _, 8, 4> { world: self, reps, timer }),
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx2 => crate::simd::run_for_width::<4, _>(Repeat::<_, _, 4, 8> { world: self, reps, timer }),
+            _ => crate::simd::run_for_width::<2, _>(Repeat::<_, _, 2, 16> { world: self, reps, timer }),
         }
     }
 
