@@ -7,9 +7,9 @@
 //!
 //! | path | features | lanes per chunk |
 //! | --- | --- | --- |
-//! | [`SimdPath::Avx512`] | x86-64-v4: AVX-512 F, DQ, CD, BW, VL + the AVX2 set | 8 where it pays (see [`crate::World::step`]), else 4 |
+//! | [`SimdPath::Avx512`] | x86-64-v4: AVX-512 F, DQ, CD, BW, VL + the AVX2 set | 8 in the pair laws, 4 in the wall and ledger stages (where eight were measured slower) |
 //! | [`SimdPath::Avx2`] | AVX2, BMI1, BMI2, LZCNT, POPCNT; **not** FMA | 4 |
-//! | [`SimdPath::Baseline`] | the x86-64 baseline (SSE2), or any other target | 4 |
+//! | [`SimdPath::Baseline`] | the x86-64 baseline (SSE2), or any other target | 2 |
 //!
 //! Every path gives the same bits: each lane is the scalar law's IEEE operations in the same
 //! order, square roots and divisions are correctly rounded (`vsqrtpd`, `vdivpd`), per-lane sums

@@ -370,10 +370,36 @@ impl<const W: usize> F<W> {
     pub fn all(self) -> bool {
         self.move_mask() == (1u32 << W) - 1
     }
-    /// Lanes 4q … 4q + 3.
+    /// Lanes 4q … 4q + 3 (of eight lanes on x86-64: one 256-bit half of the register).
     #[inline(always)]
     pub fn quarter(self, q: usize) -> F4 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as in `by_width!`.
+        #[allow(unsafe_code)]
+        unsafe {
+            use core::arch::x86_64::*;
+            if W == 8 {
+                let x = isa::x8(&self);
+                return isa::lanes::<4, _>(if q == 0 { _mm512_castpd512_pd256(x) } else { _mm512_extractf64x4_pd::<1>(x) });
+            }
+        }
         f4(|l| self.0[4 * q + l])
+    }
+    /// Lanes from two four-lane halves: `lo`'s first min(W, 4) − h lanes from lane h on,
+    /// then `hi`'s (W = 8: one 512-bit register of the two halves).
+    #[inline(always)]
+    pub fn join(lo: F4, hi: F4, h: usize) -> F<W> {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as in `by_width!`.
+        #[allow(unsafe_code)]
+        unsafe {
+            use core::arch::x86_64::*;
+            if W == 8 {
+                let v = _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(isa::x4(&lo)), isa::x4(&hi));
+                return isa::lanes::<W, _>(v);
+            }
+        }
+        fw(|l| if l < LANES { lo.0[h + l] } else { hi.0[l - LANES] })
     }
 }
 

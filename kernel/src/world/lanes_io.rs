@@ -74,17 +74,10 @@ pub(super) fn load_scratch<const W: usize>(src: &[ScratchX4], a: usize, live: us
     // Lane l of the chunk: lane h + l of `lo` (h: where a two-lane chunk starts in it), or of
     // `hi` past the first four.
     let h = if W == 2 { a % LANES } else { 0 };
-    let f = |g: fn(&ScratchX4) -> F4| -> F<W> {
-        let (x, y) = (g(lo), g(hi));
-        fw(|l| if l < LANES { x.0[h + l] } else { y.0[l - LANES] })
-    };
+    let f = |g: fn(&ScratchX4) -> F4| -> F<W> { F::join(g(lo), g(hi), h) };
     let v = |g: fn(&ScratchX4) -> V<4>| -> V<W> {
         let (x, y) = (g(lo), g(hi));
-        V {
-            x: fw(|l| if l < LANES { x.x.0[h + l] } else { y.x.0[l - LANES] }),
-            y: fw(|l| if l < LANES { x.y.0[h + l] } else { y.y.0[l - LANES] }),
-            z: fw(|l| if l < LANES { x.z.0[h + l] } else { y.z.0[l - LANES] }),
-        }
+        V { x: F::join(x.x, y.x, h), y: F::join(x.y, y.y, h), z: F::join(x.z, y.z, h) }
     };
     ScratchX {
         normal: v(|s| s.normal),

@@ -104,7 +104,12 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512dq,avx512cd,avx512bw,avx512vl,avx2,bmi1,bmi2,lzcnt,popcnt")]
     fn step_avx512<F: Fork>(&mut self, timer: &mut impl StageTimer, fork: &F) -> Result<(), StepError> {
-        self.step_lanes::<F, 8, 4, 8, 8, 8>(timer, fork)
+        // Eight lanes in the pair laws, four in the wall tests, wall laws and ledger pass.
+        // Interleaved (profile_case, best of each 50-step block, medians of 3 rounds, µs per
+        // step; 2-core EPYC Zen 5 at load 8): all stages at eight (a) 0.816, (b) 6.88; pair
+        // laws at eight, the rest at four (a) 0.700, (b) 6.96; ledger at four, the rest at
+        // eight (a) 0.728, (b) 6.74; main (x86-64-v3, four lanes) (a) 0.697, (b) 7.28.
+        self.step_lanes::<F, 8, 4, 4, 4, 4>(timer, fork)
     }
 
     /// [`World::step_lanes`] compiled for AVX2 without FMA (`simd::x86::with_avx2`).
