@@ -65,7 +65,14 @@ fn driven_on(case: &Case, mesh: Option<&'static dyn millstone_kernel::mesh::Wall
         w.set_mesh(m, millstone_kernel::mesh::HistoryCarry::WithinPatch).unwrap();
     }
     let n = ball_count_for_fill(case.fill_ratio, TABLE4_JAR_VOLUME_M3, case.diameter);
-    w.fill(n, case.diameter, 1).unwrap();
+    if mesh.is_some() && mesh_name() == "paper" {
+        // Inside the facets (end radius R cos(π/2n)), as the lab fills the paper's jar.
+        let mut jar = cfg.jar;
+        jar.end_radius_m *= (std::f64::consts::PI / (2 * PAPER_FACETS) as f64).cos();
+        w.fill_within(&jar, n, case.diameter, 1).unwrap();
+    } else {
+        w.fill(n, case.diameter, 1).unwrap();
+    }
     w.run((0.2 / cfg.dt) as u64).unwrap();
     w.set_rpm(case.rpm).unwrap();
     let ramp = millstone_kernel::rpm_to_rad_s(case.rpm) / cfg.max_angular_acceleration_rad_s2;
@@ -82,7 +89,7 @@ pub fn driven_cached(case: &Case, tag: &str) -> Box<Mill> {
     cached(case, tag, false)
 }
 
-/// Like [`driven_mesh`], cached as [`driven_cached`] is (in `/tmp/millstone-profile-<tag>-mesh-<build>.bin`).
+/// Like [`driven_mesh`], cached as [`driven_cached`] is (in `/tmp/millstone-profile-<tag>-mesh-<mesh_name>-<build>.bin`).
 #[allow(dead_code)]
 pub fn driven_mesh_cached(case: &Case, tag: &str) -> Box<Mill> {
     cached(case, tag, true)
@@ -121,7 +128,7 @@ fn cached(case: &Case, tag: &str, mesh: bool) -> Box<Mill> {
     // One cache per build directory: worktrees with other state layouts do not share it.
     let build = std::env::current_exe().ok().and_then(|p| p.parent().map(|d| d.to_string_lossy().into_owned())).unwrap_or_default();
     let key = build.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3)) as u32;
-    let path = if mesh { format!("/tmp/millstone-profile-{tag}-mesh-{key:08x}.bin") } else { format!("/tmp/millstone-profile-{tag}-{key:08x}.bin") };
+    let path = if mesh { format!("/tmp/millstone-profile-{tag}-mesh-{}-{key:08x}.bin", mesh_name()) } else { format!("/tmp/millstone-profile-{tag}-{key:08x}.bin") };
     if let Ok(bytes) = std::fs::read(&path) {
         let vals: Vec<u64> = bytes.chunks(8).map(|c| u64::from_le_bytes(c.try_into().unwrap())).collect();
         let cfg = WorldConfig { grid_every: 100, ..WorldConfig::default() };
@@ -149,8 +156,29 @@ fn cached(case: &Case, tag: &str, mesh: bool) -> Box<Mill> {
 pub fn jar_mesh(diameter: f64) -> &'static dyn millstone_kernel::mesh::WallMesh {
     use millstone_kernel::mesh::{MeshOptions, MeshWall};
     let opts = MeshOptions::new(0.6 * diameter);
+    if mesh_name() == "paper" {
+        let jar = WorldConfig::default().jar;
+        let tri = millstone_kernel::mesh::stadium::<108>(&jar, PAPER_FACETS, &opts).unwrap();
+        return Box::leak(Box::new(MeshWall::<108, 4096, 131072>::from_mesh(tri, &opts).unwrap()));
+    }
     let stl = include_bytes!("../../../launch_configs/jar_stadium_64.stl");
     Box::leak(Box::new(MeshWall::<524, 4096, 131072>::from_stl(stl, &opts).unwrap()))
+}
+
+/// Facets per semicircle of the paper's jar (Table 1's faceting; `[jar] shape = "paper"`).
+const PAPER_FACETS: usize = 12;
+
+/// The mesh of the mesh benches: `stadium64`, the shipped 64-segment stadium (524 triangles,
+/// the default), or with `MILLSTONE_BENCH_MESH=paper` the paper's jar of Table 1's faceting
+/// (the bench jar's stadium with 12 facets per semicircle, 108 triangles, as `[jar] shape =
+/// "paper"` builds it; `launch_configs/jar_paper_12.stl` is the same of the lab's jar).
+#[allow(dead_code)]
+pub fn mesh_name() -> &'static str {
+    match std::env::var("MILLSTONE_BENCH_MESH").as_deref() {
+        Ok("paper") => "paper",
+        Ok("stadium64") | Err(_) => "stadium64",
+        Ok(other) => panic!("MILLSTONE_BENCH_MESH={other}: expected stadium64 or paper"),
+    }
 }
 
 /// Like [`driven`], with the jar's walls the shipped mesh (history carried within a patch).

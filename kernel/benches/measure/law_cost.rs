@@ -1,5 +1,6 @@
 //! How long one evaluation of the paper's contact law takes, alone (ns per contact): the static
-//! law one at a time, and W = 4 and 8 side by side on every SIMD path this CPU runs (or the one
+//! law one at a time, and W side by side at each SIMD path's widths (baseline 2, AVX2 4, AVX-512
+//! 4 and 8) on every path this CPU runs (or the one
 //! `MILLSTONE_SIMD` names), for the static law and the lab's run-time law (DynLaw).
 //!
 //! `cargo run --release -p millstone-kernel --example law_cost` (`REPS`: passes over the 1000
@@ -106,10 +107,23 @@ fn main() {
         _ => SimdPath::available_paths().collect(),
     };
     for path in paths {
-        time_lanes::<_, 4>("static", &law, &kin, path, reps, &mut acc);
-        time_lanes::<_, 8>("static", &law, &kin, path, reps, &mut acc);
-        time_lanes::<_, 4>("DynLaw", &dyn_law, &kin, path, reps, &mut acc);
-        time_lanes::<_, 8>("DynLaw", &dyn_law, &kin, path, reps, &mut acc);
+        // Each path at the widths its step runs: 2 lanes (SSE2), 4 (AVX), 4 and 8 (AVX-512).
+        match path {
+            SimdPath::Baseline => {
+                time_lanes::<_, 2>("static", &law, &kin, path, reps, &mut acc);
+                time_lanes::<_, 2>("DynLaw", &dyn_law, &kin, path, reps, &mut acc);
+            }
+            SimdPath::Avx2 => {
+                time_lanes::<_, 4>("static", &law, &kin, path, reps, &mut acc);
+                time_lanes::<_, 4>("DynLaw", &dyn_law, &kin, path, reps, &mut acc);
+            }
+            _ => {
+                time_lanes::<_, 4>("static", &law, &kin, path, reps, &mut acc);
+                time_lanes::<_, 8>("static", &law, &kin, path, reps, &mut acc);
+                time_lanes::<_, 4>("DynLaw", &dyn_law, &kin, path, reps, &mut acc);
+                time_lanes::<_, 8>("DynLaw", &dyn_law, &kin, path, reps, &mut acc);
+            }
+        }
     }
     println!("{acc:e}");
 }

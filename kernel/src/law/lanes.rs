@@ -136,6 +136,8 @@ mod isa {
 /// `$sse`, `$avx`, `$avx512` of the operands' vectors for W = 2, 4, 8 on x86-64; else `$e`.
 macro_rules! by_width {
     ($W:ident, ($($x:ident),*), $sse:expr, $avx:expr, $avx512:expr, $e:expr) => {{
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = ($(&$x),*);
         #[cfg(target_arch = "x86_64")]
         // SAFETY: W = 2 needs SSE2 (every x86-64); W = 4 AVX and W = 8 AVX-512 F/DQ, which the
         // code these operations are inlined into is compiled for (module `isa`).

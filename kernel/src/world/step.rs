@@ -7,6 +7,7 @@ use crate::ledger::Flows;
 use crate::math::{Vec3, PI};
 use crate::parallel::{Fork, Serial};
 use crate::profile::{Stage, StageTimer};
+#[cfg(target_arch = "x86_64")]
 use crate::simd::SimdPath;
 
 impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
