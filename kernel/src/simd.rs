@@ -114,7 +114,10 @@ impl SimdPath {
     }
 
     /// Runs `task` inside a function compiled with this path's target features, if the CPU has
-    /// them: for code outside the step, such as a test of the lane laws on every path.
+    /// them: for code outside the step, such as a test of the lane laws on every path. The
+    /// task's lanes must be of a width the path runs ([`crate::law::lanes`]: 2 on the
+    /// baseline, 4 on AVX2, 4 or 8 on AVX-512; other widths are loops): four-lane operations
+    /// are AVX instructions and eight-lane ones AVX-512, whatever path runs them.
     #[inline(always)]
     pub fn run<T: Task>(self, task: T) -> Result<T::Output, SimdError> {
         self.check()?;

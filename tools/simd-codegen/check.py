@@ -60,7 +60,9 @@ def main():
                 if short not in names:
                     continue
                 print(f"  {path:8} {st['instructions']:7} instructions, {st['zmm']:6} with zmm, {st['ymm']:6} with ymm: {name[:110]}")
-                if st["intrinsic_calls"]:
+                # (The steps only: `with_*` also runs tests' tasks of other widths, whose
+                # instances for a path they never run on stay out of line and are never called.)
+                if st["intrinsic_calls"] and short.startswith("step"):
                     failures.append(f"{binary}: {name}: {st['intrinsic_calls']} calls of lane intrinsics (not inlined)")
                 if path == "avx512" and st["zmm"] == 0:
                     failures.append(f"{binary}: {name}: the AVX-512 path uses no zmm register")
