@@ -10,6 +10,9 @@ use std::path::{Path, PathBuf};
 use millstone_kernel::{Coefficients, WorldConfig};
 use serde::{Deserialize, Serialize};
 
+/// Where in a file an error is, and a quoted value kept on one line (shared with the lab).
+pub use millstone_msgs::text::{line_column, visible};
+
 /// Why a configuration was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -563,24 +566,6 @@ pub fn ros_client_name(namespace: &str) -> Option<(String, String)> {
         None => ("/".to_string(), rest.to_string()),
     };
     Some((parent, base))
-}
-
-/// `s` with its control characters escaped (`\r`, `\u{0}`): a value quoted in a one-line
-/// message stays on its line.
-pub fn visible(s: &str) -> String {
-    s.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
-}
-
-/// Line and column (1-based, in characters) of byte offset `pos` in `text`.
-pub fn line_column(text: &str, pos: usize) -> (usize, usize) {
-    let mut pos = pos.min(text.len());
-    while !text.is_char_boundary(pos) {
-        pos -= 1;
-    }
-    let before = &text[..pos];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
-    (line, column)
 }
 
 /// FNV-1a, 64 bit.

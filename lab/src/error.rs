@@ -2,6 +2,9 @@
 
 use std::path::PathBuf;
 
+/// Where in a file an error is, and a quoted value kept on one line (shared with the bridge).
+pub use millstone_msgs::text::{line_column, visible};
+
 #[derive(Debug, thiserror::Error)]
 pub enum LabError {
     #[error("{}: {source}", path.display())]
@@ -43,12 +46,6 @@ pub fn one_line(s: &str) -> String {
     s.lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join("; ")
 }
 
-/// `s` with its control characters escaped (`\r`, `\u{0}`): a value quoted in a one-line
-/// message stays on its line.
-pub fn visible(s: &str) -> String {
-    s.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
-}
-
 /// `x` to the precision a value read from a file or computed from one carries: at most 12
 /// significant digits, trailing zeros dropped (`700` for 699.9999999999999, `2` for
 /// 1.9999999999999998), the shortest form when that is shorter.
@@ -65,18 +62,6 @@ pub fn round_sig(x: f64, digits: usize) -> f64 {
         return x;
     }
     format!("{x:.*e}", digits - 1).parse().unwrap_or(x)
-}
-
-/// Line and column (1-based, in characters) of byte offset `pos` in `text`.
-pub fn line_column(text: &str, pos: usize) -> (usize, usize) {
-    let mut pos = pos.min(text.len());
-    while !text.is_char_boundary(pos) {
-        pos -= 1;
-    }
-    let before = &text[..pos];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
-    (line, column)
 }
 
 #[cfg(test)]

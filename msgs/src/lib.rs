@@ -10,16 +10,20 @@
 //!   field in `.msg` order, and of our own `millstone_msgs` (interface files in
 //!   `msgs/ros/millstone_msgs/`).
 //!
-//! The crate is `#![no_std]`; the `ros` feature uses `alloc` for strings and sequences.
+//! - [`text`]: where in a text file an error is (line and column) and a quoted value kept on
+//!   one line, for the lab's and the bridge's error messages.
+//!
+//! The crate is `#![no_std]`; the `alloc` feature (implied by `ros`) adds what needs strings.
 #![no_std]
 #![deny(unsafe_code)]
 // Units are written in brackets, [m], [s] (as in the kernel), which rustdoc reads as links.
 #![allow(rustdoc::broken_intra_doc_links)]
 
-#[cfg(feature = "ros")]
+#[cfg(feature = "alloc")]
 extern crate alloc;
 
 pub mod shm;
+pub mod text;
 
 #[cfg(feature = "ros")]
 pub mod ros;
