@@ -9,6 +9,7 @@ pub mod fit;
 pub mod fsutil;
 pub mod fuzzing;
 pub mod interrupt;
+pub mod map_window;
 pub mod master;
 pub mod mesh;
 pub mod paper_report;

@@ -368,7 +368,8 @@ pub fn write(out: &Path, m: &Master) -> Result<(), LabError> {
                 }
             }
             let y_label = format!("{label} [dimensionless]");
-            XyPlot { title: label, x_label: "fill ratio f_r [dimensionless]", y_label: &y_label, log_x: false, log_y: true, curves }
+            let title = if group == "sets" { format!("{label}: master curve of each coefficient set (Figs. 11-12)") } else { format!("{label}: universal curve (Fig. 14)") };
+            XyPlot { title: &title, x_label: "fill ratio f_r [dimensionless]", y_label: &y_label, log_x: false, log_y: true, curves }
                 .write(&out.join("plots").join(format!("{group}_{file}")))?;
         }
     }

@@ -146,22 +146,33 @@ fn error_low(y: f64, e: f64) -> f64 {
 /// fewest of `points`: where the legend hides the least data.
 pub(crate) fn emptiest_corner(
     points: impl Iterator<Item = (f64, f64)>,
+    ranges: ((f64, f64), (f64, f64)),
+    logs: (bool, bool),
+) -> SeriesLabelPosition {
+    emptiest_corner_weighted(points.map(|(x, y)| (x, y, 1)), ranges, logs).0
+}
+
+/// [`emptiest_corner`] with a weight per point: the corner of least total weight, and that
+/// weight.
+fn emptiest_corner_weighted(
+    points: impl Iterator<Item = (f64, f64, usize)>,
     ((x0, x1), (y0, y1)): ((f64, f64), (f64, f64)),
     (log_x, log_y): (bool, bool),
-) -> SeriesLabelPosition {
+) -> (SeriesLabelPosition, usize) {
     let frac = |v: f64, a: f64, b: f64, log: bool| if log { (v.ln() - a.ln()) / (b.ln() - a.ln()) } else { (v - a) / (b - a) };
     let mut counts = [0usize; 4]; // upper left, upper right, lower left, lower right
-    for (x, y) in points {
+    for (x, y, weight) in points {
         let (u, v) = (frac(x, x0, x1, log_x), frac(y, y0, y1, log_y));
         let (left, right, top, bottom) = (u < 0.4, u > 0.6, v > 0.6, v < 0.4);
         for (k, hit) in [left && top, right && top, left && bottom, right && bottom].into_iter().enumerate() {
             if hit {
-                counts[k] += 1;
+                counts[k] += weight;
             }
         }
     }
     let best = (0..4).min_by_key(|&k| counts[k]).unwrap_or(1);
-    [SeriesLabelPosition::UpperLeft, SeriesLabelPosition::UpperRight, SeriesLabelPosition::LowerLeft, SeriesLabelPosition::LowerRight][best].clone()
+    let corner = [SeriesLabelPosition::UpperLeft, SeriesLabelPosition::UpperRight, SeriesLabelPosition::LowerLeft, SeriesLabelPosition::LowerRight][best].clone();
+    (corner, counts[best])
 }
 
 /// One curve of an x–y plot.
@@ -301,8 +312,14 @@ impl XyPlot<'_> {
         (xs, ys)
     }
 
-    fn emptiest_corner(&self, ranges: ((f64, f64), (f64, f64)), log_y: bool) -> SeriesLabelPosition {
-        emptiest_corner(self.curves.iter().flat_map(|c| c.points.iter().copied()), ranges, (self.log_x, log_y))
+    /// Where the legend goes: the corner with the fewest data points (points with error bars,
+    /// each weighing as much as a whole line), then the fewest points of lines; and whether
+    /// data points lie there.
+    fn emptiest_corner(&self, ranges: ((f64, f64), (f64, f64)), log_y: bool) -> (SeriesLabelPosition, bool) {
+        const DATA: usize = 10_000;
+        let weight = |c: &Curve| if c.errors.is_some() { DATA } else { 1 };
+        let (corner, w) = emptiest_corner_weighted(self.curves.iter().flat_map(|c| c.points.iter().map(move |&(x, y)| (x, y, weight(c)))), ranges, (self.log_x, log_y));
+        (corner, w >= DATA)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>, s: u32) -> Result<(), String> {
@@ -317,7 +334,20 @@ impl XyPlot<'_> {
         // A log axis over less than a decade of data has few labelled ticks: draw it linear.
         let (_, (a, b)) = self.extents(self.log_y);
         let log_y = self.log_y && b / a >= 10.0;
-        let ((x0, x1), (y0, y1)) = self.range(log_y);
+        let ((x0, x1), (mut y0, mut y1)) = self.range(log_y);
+        // The legend over no data point: where every corner has some, the y axis gets room for
+        // the legend on the side of the emptiest one.
+        let (corner, data_under) = self.emptiest_corner(((x0, x1), (y0, y1)), log_y);
+        if data_under {
+            let upper = matches!(corner, SeriesLabelPosition::UpperLeft | SeriesLabelPosition::UpperRight);
+            let room = 0.5;
+            match (upper, log_y) {
+                (true, false) => y1 += room * (y1 - y0),
+                (false, false) => y0 -= room * (y1 - y0),
+                (true, true) => y1 *= (y1 / y0).powf(room),
+                (false, true) => y0 /= (y1 / y0).powf(room),
+            }
+        }
         let (x_tick, y_tick) = (axis_ticks(x0, x1, self.log_x), axis_ticks(y0, y1, log_y));
         let any_log = self.log_x || log_y;
         let mut b = ChartBuilder::on(root);
@@ -373,17 +403,19 @@ impl XyPlot<'_> {
                                 .label(c.name.clone())
                                 .legend(move |(x, y)| EmptyElement::at((x + 10 * s as i32, y)) + Cross::new((0, 0), 5 * s, color.stroke_width(line_w)));
                         } else {
+                            // The legend's mark has a bar only where the points have bars.
+                            let h = if errs.iter().any(|&x| x > 0.0) { 7 * s as i32 } else { 0 };
+                            let c_ = if h > 0 { cap } else { 0 };
                             chart
                                 .draw_series(pts.iter().map(|&p| Circle::new(p, dot, color.filled())))
                                 .map_err(e)?
                                 .label(c.name.clone())
                                 .legend(move |(x, y)| {
-                                    let h = 7 * s as i32;
                                     EmptyElement::at((x + 10 * s as i32, y))
                                         + Circle::new((0, 0), dot, color.filled())
                                         + PathElement::new(vec![(0, -h), (0, h)], color.stroke_width(s))
-                                        + PathElement::new(vec![(-cap, -h), (cap, -h)], color.stroke_width(s))
-                                        + PathElement::new(vec![(-cap, h), (cap, h)], color.stroke_width(s))
+                                        + PathElement::new(vec![(-c_, -h), (c_, -h)], color.stroke_width(s))
+                                        + PathElement::new(vec![(-c_, h), (c_, h)], color.stroke_width(s))
                                 });
                         }
                         // Error bars with caps.
@@ -412,7 +444,7 @@ impl XyPlot<'_> {
                 }
                 chart
                     .configure_series_labels()
-                    .position(self.emptiest_corner(((x0, x1), (y0, y1)), log_y))
+                    .position(corner.clone())
                     .background_style(WHITE.mix(0.8))
                     .border_style(BLACK.stroke_width(s))
                     .legend_area_size(25 * s)
@@ -443,8 +475,8 @@ pub struct MapPlot<'a> {
     pub cells: &'a [Vec<Option<f64>>],
     /// What the colour bar measures, with its unit.
     pub unit: &'a str,
-    /// The time the map averages, for the caption ("mean over the drive, 0–2.00 s after
-    /// driving started").
+    /// The time the map averages, for the caption ("mean over the measured window, 0.80–2.00 s
+    /// after driving started"); one line of the caption per line of the text.
     pub window: String,
 }
 
@@ -457,9 +489,10 @@ const MAP_MARGIN: u32 = 15;
 const MAP_X_LABELS: u32 = 45;
 const MAP_Y_LABELS: u32 = 60;
 const MAP_BAR: u32 = 190;
-/// The colour bar's tick label area and the bar's own width.
-const BAR_TICKS: u32 = 70;
+/// The colour bar's gap to the map, its own width and its tick label area (right of it).
+const BAR_GAP: u32 = 24;
 const BAR_WIDTH: u32 = 24;
+const BAR_TICKS: u32 = 52;
 
 impl MapPlot<'_> {
     /// Width and height of the plotting area [SVG units]: as wide as the figure allows, as
@@ -470,9 +503,13 @@ impl MapPlot<'_> {
         (w, h.max(1))
     }
 
+    fn caption_lines(&self) -> u32 {
+        self.window.lines().count().max(1) as u32
+    }
+
     fn size(&self) -> (u32, u32) {
         let (_, h) = self.plot_size();
-        (MAP_W, MAP_TITLE + MAP_CAPTION + 2 * MAP_MARGIN + MAP_X_LABELS + h)
+        (MAP_W, MAP_TITLE + self.caption_lines() * MAP_CAPTION + 2 * MAP_MARGIN + MAP_X_LABELS + h)
     }
 
     pub fn write(&self, base: &Path) -> Result<(), LabError> {
@@ -493,12 +530,16 @@ impl MapPlot<'_> {
         let (hx, hy) = (self.half_x * 1e3, self.half_y * 1e3);
         let centred = |size: u32| TextStyle::from(font(size, s).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
         let (title, rest) = root.split_vertically(MAP_TITLE * s);
-        let (caption, body) = rest.split_vertically(MAP_CAPTION * s);
+        let (caption, body) = rest.split_vertically(self.caption_lines() * MAP_CAPTION * s);
         let (tw, th) = title.dim_in_pixel();
         title.draw(&Text::new(self.title, ((tw / 2) as i32, (th / 2) as i32 + 4 * s as i32), centred(20))).map_err(e)?;
         let (map_area, bar_area) = body.split_horizontally((MAP_W - MAP_BAR) * s);
         let (mw, _) = map_area.dim_in_pixel();
-        caption.draw(&Text::new(self.window.as_str(), ((MAP_MARGIN * s + MAP_Y_LABELS * s + (mw - (MAP_MARGIN + MAP_Y_LABELS) * s) / 2) as i32, (MAP_CAPTION * s / 2) as i32), centred(14))).map_err(e)?;
+        let caption_x = (MAP_MARGIN * s + MAP_Y_LABELS * s + (mw - (MAP_MARGIN + MAP_Y_LABELS) * s) / 2) as i32;
+        for (k, line) in self.window.lines().enumerate() {
+            let y = ((2 * k as u32 + 1) * MAP_CAPTION * s / 2) as i32;
+            caption.draw(&Text::new(line, (caption_x, y), centred(14))).map_err(e)?;
+        }
         let mut chart = ChartBuilder::on(&map_area)
             .margin(MAP_MARGIN * s)
             .x_label_area_size(MAP_X_LABELS * s)
@@ -537,15 +578,16 @@ impl MapPlot<'_> {
         });
         let outline: Vec<(f64, f64)> = arc(a, -std::f64::consts::FRAC_PI_2).chain(arc(-a, std::f64::consts::FRAC_PI_2)).chain(std::iter::once((a, -r))).collect();
         chart.draw_series(std::iter::once(PathElement::new(outline, BLACK.stroke_width(s)))).map_err(e)?;
-        // The colour bar over the plotting area's height, 0 to the largest cell value; its
-        // label beside it, reading upwards.
+        // The colour bar over the plotting area's height, 0 to the largest cell value, its
+        // ticks on its right and its label beside them, reading upwards.
         let top = if max > 0.0 { max } else { 1.0 };
         let bar_tick = axis_ticks(0.0, top, false);
         let mut bar = ChartBuilder::on(&bar_area)
             .margin_top(MAP_MARGIN * s)
             .margin_bottom((MAP_MARGIN + MAP_X_LABELS) * s)
-            .margin_right((MAP_BAR - BAR_TICKS - BAR_WIDTH) * s)
-            .y_label_area_size(BAR_TICKS * s)
+            .margin_left(BAR_GAP * s)
+            .margin_right((MAP_BAR - BAR_GAP - BAR_WIDTH - BAR_TICKS) * s)
+            .right_y_label_area_size(BAR_TICKS * s)
             .build_cartesian_2d(0.0..1.0, 0.0..top)
             .map_err(e)?;
         bar.configure_mesh()
@@ -554,6 +596,7 @@ impl MapPlot<'_> {
             .label_style(font(14, s))
             .axis_style(BLACK.stroke_width(s))
             .y_labels(6)
+            .set_all_tick_mark_size(4 * s)
             .y_label_formatter(&bar_tick)
             .draw()
             .map_err(e)?;
@@ -564,7 +607,7 @@ impl MapPlot<'_> {
         }))
         .map_err(e)?;
         let (_, plot_h) = self.plot_size();
-        let label_x = ((BAR_TICKS + BAR_WIDTH + 16) * s) as i32;
+        let label_x = ((BAR_GAP + BAR_WIDTH + BAR_TICKS + 12) * s) as i32;
         let label_y = ((MAP_MARGIN + plot_h / 2) * s) as i32;
         let label = TextStyle::from(font(14, s).into_font()).transform(FontTransform::Rotate270).pos(Pos::new(HPos::Center, VPos::Center));
         bar_area.draw(&Text::new(self.unit, (label_x, label_y), label)).map_err(e)?;
@@ -614,7 +657,18 @@ pub fn run_plots(out: &Path, r: &Results) -> Result<(), LabError> {
     let occ: Vec<Vec<Option<f64>>> = m.occupancy.iter().map(|row| row.iter().map(|&v| (v > 0.0).then_some(v)).collect()).collect();
     // Times since driving started, as in the time series.
     let ss = &r.steady_state;
-    let window = format!("mean over the whole drive, 0–{:.2} s after driving started ({} samples of every ball), through the depth", ss.end_s - ss.drive_start_s, m.samples);
+    let window_from = ss.start_s - ss.drive_start_s;
+    let (from, to) = (m.from_s, m.to_s);
+    let over = if r.seeds.len() > 1 {
+        format!("mean over {} seeds, each over its measured window (within {from:.2}–{to:.2} s after driving started)", r.seeds.len())
+    } else if (from - window_from).abs() < 1e-6 {
+        format!("mean over the measured window, {from:.2}–{to:.2} s after driving started")
+    } else if from > window_from {
+        format!("mean over the measured window ({window_from:.2}–{to:.2} s after driving started) from its first whole revolution on: {from:.2}–{to:.2} s")
+    } else {
+        format!("mean over the whole drive, {from:.2}–{to:.2} s after driving started (the run has no copies of the grid for its window)")
+    };
+    let window = format!("{over}\n{} samples of every ball, projected through the jar's depth; white: no samples", m.samples);
     MapPlot {
         title: "Occupancy (Figs. 9-10)",
         half_x: m.half_x_m,
@@ -665,31 +719,73 @@ pub fn run_plots(out: &Path, r: &Results) -> Result<(), LabError> {
             curves,
         };
         XyPlot::write_stacked(&dir.join("ledger_series"), &[ledger, residual], &[520, 300])?;
-        // Drive power: one point per revolution (the mean over it), the window's mean and its
-        // 95 % interval.
-        let rev = ((60.0 / r.rpm.max(1e-9) / table_step(&t)).round() as usize).max(1);
-        let (e, dt) = (col("drive_energy_j"), col("drive_time_s"));
-        let mut pts = Vec::new();
-        let mut k = rev;
-        while k <= e.len() && k >= 1 {
-            let (e0, d0) = if k == rev { (0.0, 0.0) } else { (e[k - rev - 1], dt[k - rev - 1]) };
-            if dt[k - 1] > d0 {
-                pts.push((0.5 * (t[k - 1] + if k == rev { 0.0 } else { t[k - rev - 1] }), (e[k - 1] - e0) / (dt[k - 1] - d0)));
-            }
-            k += rev;
-        }
-        let ss = &r.steady_state;
-        let (a, b) = (ss.start_s - t0, ss.end_s - t0);
-        let m = r.drive.mean_power_w;
-        let mut curves = vec![Curve { markers: true, ..Curve::line("drive power, mean over each revolution", pts) }.colored(0)];
-        if let Some(h) = crate::window::half_width(r, "drive.mean_power_w") {
-            curves.push(Curve::band(format!("95 % interval of the mean (± {h:.2} W)"), &[(a, m - h), (b, m - h)], &[(a, m + h), (b, m + h)]).colored(1));
-        }
-        curves.push(Curve::line(format!("mean over the window {a:.2}–{b:.2} s"), vec![(a, m), (b, m)]).colored(1));
-        XyPlot { title: "Drive power F·v_jar", x_label: "time since driving started [s]", y_label: "power [W]", log_x: false, log_y: false, curves }
-            .write(&dir.join("drive_power"))?;
+        let pts = revolution_power(&table, t0, r.rpm);
+        // Each point is exact (the revolution's work over its time); what a point says about
+        // the steady state is in the window's interval (the band), from these same points.
+        let n = pts.len();
+        let rev = Curve::data("drive power of each revolution (its work over its time)", pts, vec![0.0; n]).colored(0);
+        drive_power_plot(&dir, r, rev)?;
     }
     Ok(())
+}
+
+/// The drive power of each whole revolution of the drive in `table` (a series.csv): its work
+/// over its time [W], at the revolution's middle [s since driving started at `t0`].
+fn revolution_power(table: &crate::window::Table, t0: f64, rpm: f64) -> Vec<(f64, f64)> {
+    let rows = table.drive_rows();
+    let col = |name: &str| -> Vec<f64> { table.col(name).map(|c| rows.iter().map(|&i| c[i]).collect()).unwrap_or_default() };
+    let t: Vec<f64> = col("t_s").iter().map(|t| t - t0).collect();
+    let rev = ((60.0 / rpm.max(1e-9) / table_step(&t)).round() as usize).max(1);
+    let (e, dt) = (col("drive_energy_j"), col("drive_time_s"));
+    let mut pts = Vec::new();
+    let mut k = rev;
+    while k <= e.len().min(dt.len()) {
+        let (e0, d0, ta) = if k == rev { (0.0, 0.0, 0.0) } else { (e[k - rev - 1], dt[k - rev - 1], t[k - rev - 1]) };
+        if dt[k - 1] > d0 {
+            pts.push((0.5 * (t[k - 1] + ta), (e[k - 1] - e0) / (dt[k - 1] - d0)));
+        }
+        k += rev;
+    }
+    pts
+}
+
+/// `drive_power.png`/`.svg` in `dir`: the per-revolution curve `rev`, the window's mean and
+/// its 95 % interval as a band over the window (times since driving started).
+fn drive_power_plot(dir: &Path, r: &Results, rev: Curve) -> Result<(), LabError> {
+    let ss = &r.steady_state;
+    let (a, b) = (ss.start_s - ss.drive_start_s, ss.end_s - ss.drive_start_s);
+    let m = r.drive.mean_power_w;
+    let mut curves = vec![rev];
+    if let Some(h) = crate::window::half_width(r, "drive.mean_power_w") {
+        curves.push(Curve::band(format!("95 % interval of the mean (± {h:.2} W)"), &[(a, m - h), (b, m - h)], &[(a, m + h), (b, m + h)]).colored(1));
+    }
+    curves.push(Curve::line(format!("mean over the window {a:.2}–{b:.2} s"), vec![(a, m), (b, m)]).colored(1));
+    XyPlot { title: "Drive power F·v_jar", x_label: "time since driving started [s]", y_label: "power [W]", log_x: false, log_y: false, curves }.write(&dir.join("drive_power"))
+}
+
+/// The drive power of pooled seeds, into `<out>/plots/drive_power`: per revolution the mean
+/// over the seeds with its 95 % interval across them (t_{N−1} s/√N: independent packings),
+/// and the pooled window mean with its interval. `series` are the seeds' series.csv files.
+pub fn pooled_drive_power(out: &Path, pooled: &Results, series: &[PathBuf]) -> Result<(), LabError> {
+    let mut per_seed = Vec::new();
+    for p in series {
+        let table = crate::window::Table::read(p)?;
+        // The seeds share their settling and ramp: one start of driving.
+        per_seed.push(revolution_power(&table, pooled.steady_state.drive_start_s, pooled.rpm));
+    }
+    let revs = per_seed.iter().map(Vec::len).min().unwrap_or(0);
+    let (mut pts, mut bars) = (Vec::new(), Vec::new());
+    for k in 0..revs {
+        let xs: Vec<f64> = per_seed.iter().map(|s| s[k].1).collect();
+        if let Some(i) = crate::stats::independent_interval(&xs) {
+            pts.push((per_seed[0][k].0, i.value));
+            bars.push(i.half_width);
+        }
+    }
+    let rev = Curve::data(format!("mean over the {} seeds of each revolution's power, 95 % interval across them", series.len()), pts, bars).colored(0);
+    let dir = out.join("plots");
+    std::fs::create_dir_all(&dir).map_err(crate::error::io(&dir))?;
+    drive_power_plot(&dir, pooled, rev)
 }
 
 /// The spacing of a series' time column [s] (its median step; 1 ms if it has none).

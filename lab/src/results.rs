@@ -313,6 +313,31 @@ pub struct Maps {
     /// Granular temperature θ (Eq. 26) per cell [m²/s²]; null without samples.
     pub granular_temperature: Vec<Vec<Option<f64>>>,
     pub samples: u64,
+    /// The time the maps average, from and to [s since driving started]: the measured
+    /// window (from the end of the revolution it starts at), or the whole drive where the
+    /// run has no copies of the grid for its window (`crate::map_window`). Pooled seeds: the
+    /// earliest start and the latest end of their windows.
+    #[serde(default)]
+    pub from_s: f64,
+    #[serde(default)]
+    pub to_s: f64,
+}
+
+impl Maps {
+    /// The maps of `g`'s samples, which span `from_s`..`to_s` after driving started.
+    pub fn of(g: &millstone_kernel::grid::CellGrid, from_s: f64, to_s: f64) -> Maps {
+        Maps {
+            nx: GRID_X,
+            ny: GRID_Y,
+            half_x_m: g.half_x,
+            half_y_m: g.half_y,
+            occupancy: (0..GRID_Y).map(|r| (0..GRID_X).map(|c| g.occupancy(c, r)).collect()).collect(),
+            granular_temperature: (0..GRID_Y).map(|r| (0..GRID_X).map(|c| g.temperature(c, r)).collect()).collect(),
+            samples: g.instants,
+            from_s,
+            to_s,
+        }
+    }
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -455,16 +480,8 @@ pub fn compute(run: &mut Run, wall_time_s: f64) -> Results {
         ball_wall_normal: hist(&stats.ball_wall.hist_normal),
         ball_wall_tangential: hist(&stats.ball_wall.hist_tangential),
     };
-    let g = w.grid();
-    let maps = Maps {
-        nx: GRID_X,
-        ny: GRID_Y,
-        half_x_m: g.half_x,
-        half_y_m: g.half_y,
-        occupancy: (0..GRID_Y).map(|r| (0..GRID_X).map(|c| g.occupancy(c, r)).collect()).collect(),
-        granular_temperature: (0..GRID_Y).map(|r| (0..GRID_X).map(|c| g.temperature(c, r)).collect()).collect(),
-        samples: g.instants,
-    };
+    // The whole drive; `crate::map_window` narrows it to the measured window.
+    let maps = Maps::of(w.grid(), 0.0, drive_time);
     let steps = w.step_count();
     Results {
         scenario: s.name.clone(),

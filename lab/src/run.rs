@@ -3,6 +3,7 @@
 use crate::checkpoint::{self, LabState};
 use crate::error::LabError;
 use crate::fsutil::write_atomic;
+use crate::map_window::MapCopies;
 use crate::results::{self, Results};
 use crate::scenario::Scenario;
 use crate::series::Series;
@@ -56,6 +57,9 @@ pub struct Outcome {
 /// The files that make a folder a run's: a folder holding one of them is not written into
 /// by another run.
 pub const RUN_FILES: [&str; 3] = ["results.json", "series.csv", "checkpoint.bin"];
+/// The grid's copies for the maps over the window, beside a run's checkpoint
+/// (`crate::map_window`).
+pub const MAPS_FILE: &str = "maps.bin";
 
 /// Which of [`RUN_FILES`] `dir` holds.
 pub fn run_files(dir: &Path) -> Vec<&'static str> {
@@ -128,7 +132,8 @@ pub fn run(scenario_path: Option<&Path>, opts: &RunOptions) -> Result<Outcome, L
     }
     let clock = Clock { started, wall_before: lab.wall_time_s };
     let schedule = Schedule::new(&run, &lab, resumed, opts)?;
-    let mut d = Driving { run, series, collisions: None, schedule, ckpt_path, clock };
+    let maps = maps_copies(&run, opts, &out_dir);
+    let mut d = Driving { run, series, maps, collisions: None, schedule, ckpt_path, clock };
     d.start_outputs(opts, resumed)?;
     let interrupted = d.step_to_end(opts)?;
     d.finish(opts, interrupted, out_dir, &series_path)
@@ -254,6 +259,8 @@ impl Schedule {
 struct Driving {
     run: Run,
     series: Series,
+    /// The grid's sums at the end of each revolution, for the maps over the window.
+    maps: MapCopies,
     collisions: Option<crate::collisions_csv::CollisionCsv>,
     schedule: Schedule,
     ckpt_path: PathBuf,
@@ -353,6 +360,7 @@ impl Driving {
         if now >= sc.next_series {
             let phase = self.run.phase();
             self.series.row(&mut self.run.world, phase)?;
+            self.maps.after_row(now, self.run.world.time(), self.run.world.grid());
             sc.next_series += sc.series_every;
         }
         if let (Some(v), Some(dir)) = (sc.next_vtk, &opts.vtk) {
@@ -363,8 +371,10 @@ impl Driving {
         }
         if let (Some(c), Some(k)) = (self.schedule.next_ckpt, self.schedule.ckpt_every) {
             if now >= c {
-                // The series first: a checkpoint never refers to rows its file lacks.
+                // The series and the grid's copies first: a checkpoint never refers to rows
+                // or copies their files lack.
                 self.series.publish()?;
+                self.maps.publish()?;
                 *published = Instant::now();
                 let lab = self.lab_state();
                 checkpoint::save(&self.ckpt_path, &mut self.run, lab)?;
@@ -393,6 +403,7 @@ impl Driving {
         let (steps, time_s, total_steps) = (self.run.world.step_count(), self.run.world.time(), self.run.total_steps());
         if interrupted {
             let lab = self.lab_state();
+            self.maps.publish()?;
             checkpoint::save(&self.ckpt_path, &mut self.run, lab)?;
             if let Some(c) = &mut self.collisions {
                 c.abandon();
@@ -415,11 +426,13 @@ impl Driving {
         // A final checkpoint lets a later run extend the drive.
         if self.schedule.ckpt_every.is_some() {
             let lab = self.lab_state();
+            self.maps.publish()?;
             checkpoint::save(&self.ckpt_path, &mut self.run, lab)?;
         }
         let (run, series) = (&mut self.run, &self.series);
         let mut res = results::compute(run, self.clock.wall());
         crate::window::apply(&mut res, &crate::window::Table::parse(&String::from_utf8_lossy(series.bytes()), series_path)?, &run.scenario)?;
+        window_maps(&mut res, &self.maps, run);
         let json = serde_json::to_string_pretty(&res).map_err(|e| LabError::Other(e.to_string()))?;
         write_atomic(&out_dir.join("results.json"), json.as_bytes())?;
         if run.scenario.output.plots {
@@ -505,6 +518,27 @@ fn start_settled(cache: &Path, scenario: &Scenario, series_path: &Path) -> Resul
 }
 
 /// Writes the settled state and its series rows (the rows first: the state marks both done).
+/// The copies of the grid a run keeps for its maps (`maps.bin` in its folder): those of the
+/// checkpoint it resumes (beside it), or none yet.
+fn maps_copies(run: &Run, opts: &RunOptions, out_dir: &Path) -> MapCopies {
+    let copies = MapCopies::new(&out_dir.join(MAPS_FILE), &run.scenario, run.drive_start());
+    match &opts.resume {
+        Some(ck) => copies.resume(&ck.parent().unwrap_or(Path::new(".")).join(MAPS_FILE), run.world.step_count()),
+        None => copies.resume(Path::new(""), run.world.step_count()),
+    }
+}
+
+/// The maps of `res` narrowed to its measured window (they cover the whole drive when the
+/// run lacks the grid's copies for it: a run resumed from a checkpoint written without them).
+fn window_maps(res: &mut Results, maps: &MapCopies, run: &Run) {
+    let ss = &res.steady_state;
+    let every = run.scenario.output.series_every_s;
+    if let Some((g, from)) = maps.window(ss.start_s, ss.drive_start_s, every, run.world.grid()) {
+        // To the run's end (the grid samples past the last series row).
+        res.maps = results::Maps::of(&g, from - ss.drive_start_s, res.maps.to_s);
+    }
+}
+
 fn save_settled(cache: &Path, run: &mut Run, lab: LabState, series: &Series) -> Result<(), LabError> {
     if let Some(dir) = cache.parent() {
         std::fs::create_dir_all(dir).map_err(crate::error::io(dir))?;
@@ -587,8 +621,11 @@ pub fn run_seeds(scenario_path: &Path, seeds: usize, jobs: usize, opts: &RunOpti
     let json = serde_json::to_string_pretty(&pooled).map_err(|e| LabError::Other(e.to_string()))?;
     write_atomic(&out_dir.join("results.json"), json.as_bytes())?;
     if base.output.plots {
-        // The pooled distributions and maps (the time series are each seed's, in its folder).
+        // The pooled distributions and maps, and the drive power per revolution across the
+        // seeds (each seed's own time series are in its folder).
         crate::plots::run_plots(&out_dir, &pooled)?;
+        let series: Vec<PathBuf> = paths.iter().map(|(_, dir)| dir.join("series.csv")).collect();
+        crate::plots::pooled_drive_power(&out_dir, &pooled, &series)?;
     }
     if !opts.quiet {
         print!("{}", seeds_table(&all));
@@ -737,6 +774,8 @@ pub fn pool(runs: &[Results]) -> Result<Results, LabError> {
             }
         }
     }
+    p.maps.from_s = runs.iter().map(|r| r.maps.from_s).fold(f64::INFINITY, f64::min);
+    p.maps.to_s = runs.iter().map(|r| r.maps.to_s).fold(0.0, f64::max);
     p.maps.granular_temperature = theta.iter().zip(&theta_n).map(|(t, c)| t.iter().zip(c).map(|(x, &k)| if k > 0 { Some(x / k as f64) } else { None }).collect()).collect();
     // Simulated time of all seeds per second of wall time.
     p.real_time_factor = if p.wall_time_s > 0.0 { n * p.simulated_s / p.wall_time_s } else { 0.0 };

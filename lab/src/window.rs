@@ -242,7 +242,7 @@ impl<'a> Driven<'a> {
             (Some(t0), Some(d0)) => t0 - d0,
             _ => 0.0,
         };
-        d.rev_rows = ((60.0 / s.run.rpm / s.output.series_every_s).round() as usize).max(1);
+        d.rev_rows = rows_per_revolution(s);
         d
     }
 
@@ -283,6 +283,12 @@ impl<'a> Driven<'a> {
         let dt = self.inc("drive_time_s");
         self.inc("drive_energy_j").iter().zip(&dt).map(|(e, d)| if *d > 0.0 { e / d } else { 0.0 }).collect()
     }
+}
+
+/// Series rows per revolution of the jar: the batch unit of every interval and the unit the
+/// window's start is chosen in.
+pub fn rows_per_revolution(s: &Scenario) -> usize {
+    ((60.0 / s.run.rpm / s.output.series_every_s).round() as usize).max(1)
 }
 
 /// Too few driven rows for a steady-state test: the whole drive is the window, the
@@ -351,7 +357,7 @@ fn find_window(d: &Driven, s: &Scenario) -> (usize, SteadyState) {
     ss.start_s = if k0 == 0 { d.drive_start_s } else { t[k0 - 1] };
     ss.window_s = span(k0);
     ss.revolutions = span(k0) * s.run.rpm / 60.0;
-    notes.push("counts, means, std_* and cv_* are of the collisions that ended in the window; distributions and maps cover the whole drive".into());
+    notes.push("counts, means, std_* and cv_* are of the collisions that ended in the window; the distributions cover the whole drive, the maps the window (maps.from_s to maps.to_s)".into());
     ss.note = notes.join("; ");
     (k0, ss)
 }

@@ -160,3 +160,41 @@ fn bad_checkpoints_are_refused() {
         assert!(millstone_lab::checkpoint::load(&ck, None).is_ok());
     });
 }
+
+/// The maps average the measured window, not the whole drive: on a drive of 12 revolutions
+/// they start where the window starts (the end of a revolution) and hold the grid's samples of
+/// the window alone; a run stopped after a checkpoint in the middle of its drive and resumed
+/// into another folder (its copies of the grid read from beside the checkpoint) gives the same
+/// maps bit for bit.
+#[test]
+fn the_maps_average_the_window_also_after_a_resume() {
+    big(|| {
+        let dir = tmp("ckpt_maps");
+        let scen = short_scenario(&dir, "maps", 0.02, 1.2);
+        let quiet = RunOptions { quiet: true, ..RunOptions::default() };
+        let straight = run(Some(&scen), &RunOptions { out: Some(dir.join("straight")), ..quiet.clone() }).unwrap();
+        let r = straight.results.unwrap();
+        let ss = &r.steady_state;
+        let window_from = ss.start_s - ss.drive_start_s;
+        assert!(window_from > 0.05, "the window starts at driving ({window_from} s): nothing to tell apart");
+        assert!((r.maps.from_s - window_from).abs() < 1e-6, "maps from {} s, window from {window_from} s", r.maps.from_s);
+        // To the end of the drive (the last series row may come before it).
+        assert!((r.maps.to_s - 1.2).abs() < 1e-5 && r.maps.to_s >= ss.end_s - ss.drive_start_s, "maps to {} s", r.maps.to_s);
+        // The grid samples every `grid_every_steps` (100) steps of 9.5e-7 s.
+        let expected = (r.maps.to_s - r.maps.from_s) / (100.0 * 9.5e-7);
+        assert!((r.maps.samples as f64 - expected).abs() <= 1.0, "{} samples in the window, expected {expected:.1}", r.maps.samples);
+        let total: f64 = r.maps.occupancy.iter().flatten().sum();
+        assert!((total - 1.0).abs() < 1e-9, "occupancy sums to {total}");
+        // Stopped after a checkpoint at 60 % of the run, resumed into another folder.
+        let stop = straight.steps * 6 / 10;
+        let a = run(
+            Some(&scen),
+            &RunOptions { out: Some(dir.join("first")), checkpoint_every_s: Some(stop as f64 * 9.5e-7), stop_after_steps: Some(stop), ..quiet.clone() },
+        )
+        .unwrap();
+        assert!(a.results.is_none() && dir.join("first/maps.bin").exists());
+        let b = run(None, &RunOptions { out: Some(dir.join("second")), resume: Some(dir.join("first/checkpoint.bin")), ..quiet.clone() }).unwrap();
+        assert_eq!(b.state_hash, straight.state_hash);
+        assert!(b.results.unwrap().maps == r.maps, "the resumed run's maps differ from the straight run's");
+    });
+}
