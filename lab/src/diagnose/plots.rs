@@ -30,10 +30,13 @@ pub struct Series {
     pub errors: Option<Vec<f64>>,
 }
 
+/// Okabe & Ito's colour-blind-safe palette, as the lab's plots (`crate::plots`): the measured
+/// data near-black, the baseline vermillion, the extended model blue, dropped frames reddish
+/// purple.
 const MEASURED: RGBColor = RGBColor(40, 40, 40);
-const BASELINE: RGBColor = RGBColor(214, 39, 40);
-const EXTENDED: RGBColor = RGBColor(31, 119, 180);
-const DROPPED: RGBColor = RGBColor(255, 127, 14);
+const BASELINE: RGBColor = RGBColor(213, 94, 0);
+const EXTENDED: RGBColor = RGBColor(0, 114, 178);
+const DROPPED: RGBColor = RGBColor(204, 121, 167);
 
 /// Writes `<base>.png` and `<base>.svg`.
 pub fn chart(base: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<(), DiagnoseError> {
@@ -44,12 +47,17 @@ pub fn chart(base: &Path, title: &str, x_label: &str, y_label: &str, series: &[S
     let png = base.with_extension("png");
     let svg = base.with_extension("svg");
     let err = |p: &Path, m: String| DiagnoseError::Other(format!("{}: plotting failed: {m}", p.display()));
-    crate::plots::write_png(&png, (1000, 600), |a| draw(a, title, x_label, y_label, series)).map_err(|m| err(&png, m))?;
-    crate::plots::write_svg(&svg, (1000, 600), |a| draw(a, title, x_label, y_label, series)).map_err(|m| err(&svg, m))?;
+    // The PNG at the lab's scale (1800 px wide and more: 300 dpi at a column and a half).
+    let k = crate::plots::PNG_SCALE;
+    crate::plots::write_png(&png, (1000 * k, 600 * k), |a| draw(a, title, x_label, y_label, series, k)).map_err(|m| err(&png, m))?;
+    crate::plots::write_svg(&svg, (1000, 600), |a| draw(a, title, x_label, y_label, series, 1)).map_err(|m| err(&svg, m))?;
     Ok(())
 }
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, xl: &str, yl: &str, series: &[Series]) -> Result<(), String> {
+/// Draws the chart at `k` pixels per SVG unit (text, margins, marks and lines scaled by `k`).
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, xl: &str, yl: &str, series: &[Series], k: u32) -> Result<(), String> {
+    let font = |size: u32| ("sans-serif", f64::from(size * k));
+    let ki = k as i32;
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     root.fill(&WHITE).map_err(e)?;
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
@@ -77,17 +85,21 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, xl: &str,
     let (px, py) = (0.02 * (x1 - x0), 0.05 * (y1 - y0));
     let ranges = ((x0 - px, x1 + px), (y0 - py, y1 + py));
     let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
+        .caption(title, font(20))
+        .margin(15 * k)
+        .x_label_area_size(45 * k)
+        .y_label_area_size(80 * k)
         .build_cartesian_2d(ranges.0.0..ranges.0.1, ranges.1.0..ranges.1.1)
         .map_err(e)?;
     chart
         .configure_mesh()
         .x_desc(xl)
         .y_desc(yl)
-        .label_style(("sans-serif", 14))
+        .label_style(font(14))
+        .axis_desc_style(font(15))
+        .axis_style(BLACK.stroke_width(k))
+        .bold_line_style(RGBColor(225, 225, 225).stroke_width(k))
+        .light_line_style(RGBColor(242, 242, 242).stroke_width(k))
         .x_label_formatter(&crate::plots::axis_ticks(ranges.0.0, ranges.0.1, false))
         .y_label_formatter(&crate::plots::axis_ticks(ranges.1.0, ranges.1.1, false))
         .draw()
@@ -99,11 +111,17 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, xl: &str,
         let c = s.color;
         let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
         if s.dots > 0 {
-            let r = s.dots;
+            let r = s.dots * ki;
+            let cap = 4 * ki;
             if let Some(errs) = &s.errors {
+                // Error bars with caps.
                 for (&(x, y), &err) in s.points.iter().zip(errs) {
                     if err > 0.0 && x.is_finite() && y.is_finite() {
-                        chart.draw_series(std::iter::once(PathElement::new(vec![(x, y - err), (x, y + err)], c.stroke_width(1)))).map_err(e)?;
+                        let style = c.stroke_width(k);
+                        chart.draw_series(std::iter::once(PathElement::new(vec![(x, y - err), (x, y + err)], style))).map_err(e)?;
+                        for end in [y - err, y + err] {
+                            chart.draw_series(std::iter::once(EmptyElement::at((x, end)) + PathElement::new(vec![(-cap, 0), (cap, 0)], style))).map_err(e)?;
+                        }
                     }
                 }
             }
@@ -113,15 +131,19 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, xl: &str,
                 .map_err(e)?
                 .label(s.name.clone())
                 .legend(move |(x, y)| {
-                    let bar = if bars { 7 } else { 0 };
-                    EmptyElement::at((x + 10, y)) + Circle::new((0, 0), 4, c.filled()) + PathElement::new(vec![(0, -bar), (0, bar)], c.stroke_width(1))
+                    let (bar, cap) = if bars { (7 * ki, cap) } else { (0, 0) };
+                    EmptyElement::at((x + 10 * ki, y))
+                        + Circle::new((0, 0), 4 * ki, c.filled())
+                        + PathElement::new(vec![(0, -bar), (0, bar)], c.stroke_width(k))
+                        + PathElement::new(vec![(-cap, -bar), (cap, -bar)], c.stroke_width(k))
+                        + PathElement::new(vec![(-cap, bar), (cap, bar)], c.stroke_width(k))
                 });
         } else {
             chart
-                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                .draw_series(LineSeries::new(pts, c.stroke_width(2 * k)))
                 .map_err(e)?
                 .label(s.name.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20 * ki, y)], c.stroke_width(2 * k)));
         }
     }
     let corner = crate::plots::emptiest_corner(series.iter().flat_map(|s| s.points.iter().copied()), ranges, (false, false));
@@ -129,8 +151,10 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, xl: &str,
         .configure_series_labels()
         .position(corner)
         .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
+        .border_style(BLACK.stroke_width(k))
+        .legend_area_size(25 * k)
+        .margin(10 * k)
+        .label_font(font(14))
         .draw()
         .map_err(e)?;
     root.present().map_err(e)?;
