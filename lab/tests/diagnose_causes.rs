@@ -101,6 +101,7 @@ fn hidden_air_drag() {
 /// `rolling_viscous`, in the upright jar: μ_r in [0.01, 0.03] plus a viscous part η_r in
 /// [0.2, 0.4] s/m. Tolerance 10 % on η_r.
 #[test]
+#[ignore = "long: the wall release fitted for every candidate, 688 s of the 955 s of this file on the loaded 2-core EPYC (.ci/run's long step)"]
 fn hidden_rolling_viscous() {
     let mu_r = draw(707, 0.01, 0.03);
     let eta = draw(708, 0.2, 0.4);

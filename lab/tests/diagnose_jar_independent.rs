@@ -34,6 +34,7 @@ fn physics(rolling_friction: f64, drag: Drag) -> JarPhysics {
 }
 
 #[test]
+#[ignore = "long: two fits of the jar rig; both jar tests side by side 157 s on the 2-core EPYC (.ci/run's long step)"]
 fn jar_misfit_rolling_friction_and_shuffled_split() {
     let exp = experiment("jar misfit");
     let truth = 0.030;
@@ -55,6 +56,7 @@ fn jar_misfit_rolling_friction_and_shuffled_split() {
 }
 
 #[test]
+#[ignore = "long: the jar rig fitted for every candidate; both jar tests side by side 157 s on the 2-core EPYC (.ci/run's long step)"]
 fn jar_air_drag() {
     let exp = experiment("jar drag");
     let meas = independent::record_jar(&exp, &physics(BASE.rolling_friction, Drag { linear_kg_s: 2e-3, quadratic_kg_m: 0.0 }), &camera(42, 2e-3));
