@@ -158,6 +158,12 @@ fn encode(copies: &[(u64, f64, CellGrid)]) -> Vec<u8> {
     b
 }
 
+/// How many copies of the grid the bytes of a `maps.bin` hold, or `None` if they are not
+/// one whole file (cut, corrupt, another grid).
+pub fn copies_in(bytes: &[u8]) -> Option<usize> {
+    decode(bytes).map(|c| c.len())
+}
+
 /// The copies of a file [`encode`] wrote, or `None` if it is not one (cut, corrupt, another
 /// grid).
 fn decode(bytes: &[u8]) -> Option<Vec<(u64, f64, CellGrid)>> {

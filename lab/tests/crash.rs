@@ -44,6 +44,13 @@ fn check_whole(dir: &Path) -> Result<bool, String> {
             "results.json" => {
                 serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&path).unwrap()).map_err(|e| format!("torn results.json: {e}"))?;
             }
+            "maps.bin" => {
+                // The grid's copies for the window's maps, written atomically before each
+                // checkpoint: always a whole file.
+                if millstone_lab::map_window::copies_in(&std::fs::read(&path).map_err(|e| e.to_string())?).is_none() {
+                    return Err("maps.bin is not a whole file of the grid's copies".into());
+                }
+            }
             n if n.starts_with(".checkpoint.bin.tmp.") => cut_write = true,
             n if n.starts_with('.') && n.contains(".tmp.") => {}
             other => return Err(format!("unexpected file {other}")),
