@@ -81,6 +81,19 @@ fn measured_csv() {
     run("measured_csv", fuzzing::measured_csv);
 }
 
+/// The slowest input the scenario target has met: the reference scenario in a jar of 1.4 m
+/// (6.5·10⁴ of the at most 10⁵ fill-lattice cells of its 10 mm balls). Valid, and no hang:
+/// finding its lattice sites takes 0.25 s of CPU time (AMD EPYC), 4 s of wall time under a load
+/// of 10 on the 2 cores, which the hang check measured before it counted CPU time.
+#[test]
+fn a_jar_of_many_lattice_cells_is_valid_and_no_hang() {
+    let text = String::from_utf8(example("launch_configs/reference.toml")).unwrap();
+    let big = text.replace("end_radius_m = 0.020\n", "end_radius_m = 0.7020\n");
+    assert_ne!(big, text, "the reference's end radius is 0.020");
+    let s = millstone_tests::fuzz_with("scenario_toml, a 1.4 m jar", &[big.as_bytes()], 1, millstone_tests::HANG, fuzzing::scenario_toml);
+    assert_eq!(s.accepted, 1, "{s:?}");
+}
+
 /// A closed box, ASCII and binary.
 fn box_stl() -> (Vec<u8>, Vec<u8>) {
     let (x, y, z) = (0.03, 0.02, 0.01);
