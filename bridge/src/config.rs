@@ -320,7 +320,9 @@ impl BridgeConfig {
     pub fn parse(text: &str, file: &Path) -> Result<BridgeConfig, ConfigError> {
         let cfg: BridgeConfig = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map(|s| line_column(text, s.start)).unwrap_or((1, 1));
-            let message = e.message().lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join("; ");
+            // On one line: the library's lines joined, the control characters of a quoted value
+            // (`"calib\rated"`) escaped.
+            let message = visible(&e.message().lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join("; "));
             ConfigError::Parse { file: file.into(), line, column, message }
         })?;
         cfg.validate(file)?;
@@ -487,7 +489,8 @@ impl BridgeConfig {
     /// (`rpm` sets the initial setpoint; the read-only ones and unknown names are refused,
     /// naming the rule). Returns notes for the log (e.g. a `use_sim_time` that has no effect).
     pub fn apply_ros_args(&mut self, args: &crate::rosargs::RosArgs) -> Result<Vec<String>, ConfigError> {
-        let err = |m: String| ConfigError::RosArgs(m);
+        // An argument is quoted as given: its control characters (`-p $'\r'rpm:=600`) escaped.
+        let err = |m: String| ConfigError::RosArgs(visible(&m));
         let fqn = args.node_name(&self.ros.namespace);
         if ros_client_name(&fqn).is_none() {
             return Err(err(format!("--ros-args: the node name {fqn:?} is not a valid ROS name")));
@@ -529,7 +532,7 @@ impl BridgeConfig {
                 }
             }
         }
-        Ok(notes)
+        Ok(notes.iter().map(|n| visible(n)).collect())
     }
 
     /// FNV-1a hash of what determines the simulation (the scenario and the dissipation

@@ -28,7 +28,10 @@ pub fn check_rejection(e: &str, file: &str) -> Result<bool, String> {
     if !(line || rest.contains(" = ") || rest.contains('`') || rest.contains("byte") || rest.contains(":=") || rest.contains(".ros__parameters") || rest.contains('"')) {
         return Err(format!("a rejection that names no place: {e}"));
     }
-    if e.contains("Some(") || e.contains("String(") || e.contains("Double(") || e.contains("Integer(") || e.contains(" { ") {
+    // ` { ` of a struct's debug text; not inside a quoted key (`/mill { ros__parameters`: a
+    // YAML key may hold it).
+    let unquoted: String = e.split('`').step_by(2).collect();
+    if e.contains("Some(") || e.contains("String(") || e.contains("Double(") || e.contains("Integer(") || unquoted.contains(" { ") {
         return Err(format!("Rust debug text in a rejection: {e}"));
     }
     Ok(false)

@@ -1,7 +1,7 @@
 //! The short version of the bridge's fuzz targets (docs/robustness.md): 10⁴ mutants of valid
 //! inputs each: no panic, no hang, every rejection one line naming the input and the place.
-//! The coverage-guided runs of 10⁶ inputs each are `cargo fuzz` on the `fuzz/` crate (or these
-//! tests with `MILLSTONE_FUZZ_INPUTS=1000000`).
+//! The documented runs of 10⁶ inputs each are these tests with `MILLSTONE_FUZZ_INPUTS=1000000`;
+//! `cargo fuzz` on the `fuzz/` crate is the coverage-guided kind.
 
 use millstone_bridge::fuzzing;
 use millstone_tests::fuzz;
@@ -74,6 +74,18 @@ fn bridge_checkpoint() {
 #[test]
 fn command_log() {
     run("command_log", fuzzing::command_log);
+}
+
+/// What the 10⁶-input runs found (docs/robustness.md), refused in one line now: a control
+/// character in a TOML value the library quotes (its "unknown variant" message) and in a
+/// `-p` argument, both escaped; a YAML key holding ` { ` is the user's text, not debug text.
+#[test]
+fn the_long_runs_findings() {
+    let config = fuzzing::SEED_CONFIG.replace("\"calibrated\"", "\"calib\\rated\"");
+    assert_ne!(config, fuzzing::SEED_CONFIG);
+    assert_eq!(fuzzing::bridge_config(config.as_bytes()), Ok(false));
+    assert_eq!(fuzzing::ros_args(b"--remap\nclock:=/sim/clock\n--param\n\rrpm:=600"), Ok(false));
+    assert_eq!(fuzzing::params_yaml(b"/miLl { ros__parameters:\n    rpm: 900.0\n    use_sim_time: true"), Ok(false));
 }
 
 /// Writes every target's seeds into `fuzz/seeds/<target>/` (the seed corpora of the cargo fuzz
