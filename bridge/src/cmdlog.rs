@@ -13,7 +13,7 @@
 //! the end step and compares the kernel's `state_hash()`.
 
 use std::fs::{File, OpenOptions};
-use std::io::{BufRead, BufReader, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -130,15 +130,19 @@ pub struct CommandLog {
     pub end: Option<End>,
 }
 
+/// `bytes` of the log `file` as text, or the line where they stop being UTF-8.
+pub fn text_of<'a>(bytes: &'a [u8], file: &Path) -> Result<&'a str, LogError> {
+    crate::config::utf8(bytes).map_err(|(line, column, m)| LogError::Format { file: file.into(), line, message: format!("column {column}: {m}") })
+}
+
 impl CommandLog {
     pub fn read(path: &Path) -> Result<CommandLog, LogError> {
         let io = |source| LogError::Io { file: path.into(), source };
         if !std::fs::metadata(path).map_err(io)?.is_file() {
             return Err(io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a regular file")));
         }
-        let f = File::open(path).map_err(io)?;
-        let text: Vec<String> = BufReader::new(f).lines().collect::<Result<_, _>>().map_err(io)?;
-        CommandLog::parse(text.iter().map(String::as_str), path)
+        let bytes = std::fs::read(path).map_err(io)?;
+        CommandLog::parse(text_of(&bytes, path)?.lines(), path)
     }
 
     /// Parses the lines of a log; `path` names it in errors.

@@ -311,7 +311,8 @@ impl Default for Shm {
 impl BridgeConfig {
     /// Reads and checks a configuration file.
     pub fn load(path: &Path) -> Result<(BridgeConfig, String), ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { file: path.into(), source })?;
+        let bytes = std::fs::read(path).map_err(|source| ConfigError::Read { file: path.into(), source })?;
+        let text = text_of(&bytes, path)?.to_string();
         let cfg = BridgeConfig::parse(&text, path)?;
         Ok((cfg, text))
     }
@@ -566,6 +567,21 @@ pub fn ros_client_name(namespace: &str) -> Option<(String, String)> {
         None => ("/".to_string(), rest.to_string()),
     };
     Some((parent, base))
+}
+
+/// `bytes` of the configuration `file` as text, or where they stop being UTF-8.
+pub fn text_of<'a>(bytes: &'a [u8], file: &Path) -> Result<&'a str, ConfigError> {
+    utf8(bytes).map_err(|(line, column, message)| ConfigError::Parse { file: file.into(), line, column, message })
+}
+
+/// `bytes` as text, or where they stop being UTF-8: (line, column, message), 1-based.
+pub fn utf8(bytes: &[u8]) -> Result<&str, (usize, usize, String)> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        let offset = e.valid_up_to();
+        let before = std::str::from_utf8(&bytes[..offset]).unwrap_or_default();
+        let (line, column) = line_column(before, offset);
+        (line, column, format!("not UTF-8 text (byte {:#04x} at offset {offset})", bytes[offset]))
+    })
 }
 
 /// `s` with its control characters escaped (`\r`, `\u{0}`): a value quoted in a one-line

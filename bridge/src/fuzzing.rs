@@ -40,8 +40,11 @@ pub fn check_rejection(e: &str, file: &str) -> Result<bool, String> {
 /// The bridge configuration ([`BridgeConfig::parse`]); an accepted one is written back as
 /// TOML and read again unchanged.
 pub fn bridge_config(data: &[u8]) -> Result<bool, String> {
-    let Ok(text) = std::str::from_utf8(data) else { return Ok(false) };
     let file = "fuzz-input.toml";
+    let text = match crate::config::text_of(data, Path::new(file)) {
+        Ok(t) => t,
+        Err(e) => return check_rejection(&e.to_string(), file),
+    };
     match BridgeConfig::parse(text, Path::new(file)) {
         Ok(c) => {
             let written = toml::to_string(&c).map_err(|e| format!("an accepted configuration cannot be written: {e}"))?;
@@ -59,8 +62,14 @@ pub fn bridge_config(data: &[u8]) -> Result<bool, String> {
 /// parsed ([`RosArgs::parse`]) and applied to the seed configuration; a `--params-file` names
 /// a file that does not exist (the parameters file has its own target, [`params_yaml`]).
 pub fn ros_args(data: &[u8]) -> Result<bool, String> {
-    let Ok(text) = std::str::from_utf8(data) else { return Ok(false) };
-    let args: Vec<String> = text.split('\n').map(str::to_string).collect();
+    // The arguments as the programs read them (`rosargs::utf8_args`).
+    use std::os::unix::ffi::OsStringExt;
+    let args = match crate::rosargs::utf8_args(data.split(|&b| b == b'\n').map(|a| std::ffi::OsString::from_vec(a.to_vec()))) {
+        Ok(a) => a,
+        Err(e) if e.contains('\n') || e.contains('\r') => return Err(format!("a rejection on more than one line: {e:?}")),
+        Err(e) if e.starts_with("argument ") => return Ok(false),
+        Err(e) => return Err(format!("a rejection of an argument that names none: {e}")),
+    };
     let args: Vec<String> = {
         let mut out = Vec::new();
         let mut it = args.into_iter();
@@ -108,8 +117,11 @@ fn check_ros_args_rejection(e: &str) -> Result<bool, String> {
 /// A ROS 2 parameters file ([`crate::rosargs::params_text`]) for the bridge's node, then
 /// applied as `--params-file` would be.
 pub fn params_yaml(data: &[u8]) -> Result<bool, String> {
-    let Ok(text) = std::str::from_utf8(data) else { return Ok(false) };
     let file = "fuzz-input.yaml";
+    let text = match crate::rosargs::params_file_text(data, Path::new(file)) {
+        Ok(t) => t,
+        Err(e) => return check_rejection(&e.to_string(), file),
+    };
     match crate::rosargs::params_text(text, Path::new(file), "/mill") {
         Ok(params) => {
             for p in &params {
@@ -192,8 +204,11 @@ pub fn seed_command_log() -> String {
 
 /// The `--replay` command log ([`crate::cmdlog::CommandLog::parse`]).
 pub fn command_log(data: &[u8]) -> Result<bool, String> {
-    let Ok(text) = std::str::from_utf8(data) else { return Ok(false) };
     let file = "fuzz-input.jsonl";
+    let text = match crate::cmdlog::text_of(data, Path::new(file)) {
+        Ok(t) => t,
+        Err(e) => return check_rejection(&e.to_string(), file),
+    };
     match crate::cmdlog::CommandLog::parse(text.lines(), Path::new(file)) {
         Ok(log) => {
             if log.commands.windows(2).any(|w| w[0].step > w[1].step) {

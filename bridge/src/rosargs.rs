@@ -139,6 +139,24 @@ fn undebug(message: &str) -> String {
     crate::config::visible(&s)
 }
 
+/// This process's command line as text, or, for an argument that is not UTF-8 (which
+/// `std::env::args` would panic on), a one-line error naming it, bytes escaped, and exit 2.
+pub fn utf8_args_or_exit(program: &str) -> Vec<String> {
+    match utf8_args(std::env::args_os()) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("{program}: error: {e}");
+            std::process::exit(2)
+        }
+    }
+}
+
+/// The arguments as text; the first that is not UTF-8 is refused, naming its place.
+pub fn utf8_args(args: impl IntoIterator<Item = std::ffi::OsString>) -> Result<Vec<String>, String> {
+    let text = |(k, a): (usize, std::ffi::OsString)| a.into_string().map_err(|a| format!("argument {k} is not UTF-8 text: {}", a.as_encoded_bytes().escape_ascii()));
+    args.into_iter().enumerate().map(text).collect()
+}
+
 /// Splits a command line into (the program's own arguments, the ROS arguments): every
 /// `--ros-args` opens a ROS block, `--` closes it. Returns `None` for the ROS part when there
 /// was no `--ros-args`.
@@ -261,20 +279,25 @@ impl RosArgs {
 /// Reads the parameters a ROS 2 parameters file gives the node `fqn`.
 pub fn params_file(file: &Path, fqn: &str) -> Result<Vec<ParamSet>, RosArgsError> {
     let bad = |message: String| RosArgsError::ParamsFile { file: file.to_path_buf(), message };
-    let text = read_params_file(file).map_err(|e| bad(format!("cannot read: {e}")))?;
-    params_text(&text, file, fqn)
+    let bytes = read_params_file(file).map_err(|e| bad(format!("cannot read: {e}")))?;
+    params_text(params_file_text(&bytes, file)?, file, fqn)
+}
+
+/// `bytes` of the parameters `file` as text, or the line and column where they stop being UTF-8.
+pub fn params_file_text<'a>(bytes: &'a [u8], file: &Path) -> Result<&'a str, RosArgsError> {
+    crate::config::utf8(bytes).map_err(|(line, column, m)| RosArgsError::ParamsFile { file: file.to_path_buf(), message: format!("line {line}, column {column}: {m}") })
 }
 
 /// Most bytes of a parameters file (a device or a pipe given as one is refused too).
 pub const MAX_PARAMS_FILE_BYTES: u64 = 1 << 20;
 
-fn read_params_file(file: &Path) -> std::io::Result<String> {
+fn read_params_file(file: &Path) -> std::io::Result<Vec<u8>> {
     let m = std::fs::metadata(file)?;
     if !m.is_file() || m.len() > MAX_PARAMS_FILE_BYTES {
         let why = if m.is_file() { format!("{} bytes, at most {MAX_PARAMS_FILE_BYTES}", m.len()) } else { "not a regular file".into() };
         return Err(std::io::Error::new(std::io::ErrorKind::InvalidInput, why));
     }
-    std::fs::read_to_string(file)
+    std::fs::read(file)
 }
 
 /// The parameters the text of a parameters file (`file` names it in errors) gives `fqn`.
@@ -420,7 +443,8 @@ fn valid_token(t: &str) -> bool {
 }
 
 fn valid_namespace(ns: &str) -> bool {
-    ns == "/" || (ns.starts_with('/') && ns.trim_end_matches('/')[1..].split('/').all(valid_token))
+    // `//` is no namespace (nothing between its slashes), nor any other run of slashes but `/`.
+    ns == "/" || (ns.starts_with('/') && ns.trim_end_matches('/').get(1..).is_some_and(|body| body.split('/').all(valid_token)))
 }
 
 fn valid_name(n: &str) -> bool {
@@ -449,6 +473,14 @@ mod tests {
 
     fn args(s: &str) -> Vec<String> {
         s.split_whitespace().map(String::from).collect()
+    }
+
+    #[test]
+    fn an_argument_that_is_not_utf8_is_refused_naming_it() {
+        use std::os::unix::ffi::OsStringExt;
+        let args = vec!["millstone-bridge".into(), std::ffi::OsString::from_vec(b"x\xffy.toml".to_vec())];
+        assert_eq!(super::utf8_args(args), Err("argument 1 is not UTF-8 text: x\\xffy.toml".to_string()));
+        assert_eq!(super::utf8_args(["a".into(), "é".into()]), Ok(vec!["a".to_string(), "é".to_string()]));
     }
 
     #[test]

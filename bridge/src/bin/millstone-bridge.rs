@@ -48,7 +48,7 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    let (own, ros) = split_args(std::env::args());
+    let (own, ros) = split_args(millstone_bridge::rosargs::utf8_args_or_exit("millstone-bridge"));
     let ros_args = match ros.as_deref().map(RosArgs::parse).transpose() {
         Ok(r) => r,
         Err(e) => {

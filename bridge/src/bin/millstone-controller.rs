@@ -88,7 +88,7 @@ struct Cli {
 const NODE: &str = "/millstone_controller";
 
 fn main() -> ExitCode {
-    let (own, ros) = split_args(std::env::args());
+    let (own, ros) = split_args(millstone_bridge::rosargs::utf8_args_or_exit("millstone-controller"));
     let ros_args = match ros.as_deref().map(RosArgs::parse).transpose() {
         Ok(r) => r.unwrap_or_default(),
         Err(e) => {

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let args: Vec<String> = millstone_bridge::rosargs::utf8_args_or_exit("millstone-launch").into_iter().skip(1).collect();
     if args.len() != 1 || args[0].starts_with('-') {
         eprintln!("usage: millstone-launch FILE   (e.g. launch_configs/closed_loop.toml)");
         return ExitCode::from(2);

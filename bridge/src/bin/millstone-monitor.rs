@@ -67,7 +67,7 @@ fn prefix(cli: &Cli, ros: Option<&[String]>) -> Result<String, String> {
 }
 
 fn main() -> ExitCode {
-    let (own, ros) = millstone_bridge::rosargs::split_args(std::env::args());
+    let (own, ros) = millstone_bridge::rosargs::split_args(millstone_bridge::rosargs::utf8_args_or_exit("millstone-monitor"));
     let cli = Cli::parse_from(own);
     let prefix = match prefix(&cli, ros.as_deref()) {
         Ok(p) => p,
