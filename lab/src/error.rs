@@ -9,6 +9,9 @@ pub enum LabError {
     /// TOML syntax, an unknown key, a wrong type: at this line and column (1-based).
     #[error("{}:{line}:{column}: {message}", file.display())]
     Toml { file: PathBuf, line: usize, column: usize, message: String },
+    /// Text that is not UTF-8: the first byte that is not, at this line and column (1-based).
+    #[error("{}:{line}:{column}: not UTF-8 text (byte {byte:#04x} at offset {offset})", file.display())]
+    NotUtf8 { file: PathBuf, line: usize, column: usize, byte: u8, offset: usize },
     #[error("{}: `{key}` = {value}: expected {expected}", file.display())]
     Invalid { file: PathBuf, key: String, value: String, expected: String },
     #[error("{}: {message}", file.display())]
@@ -36,6 +39,23 @@ fn checkpoints_text(c: &[PathBuf]) -> String {
 pub fn toml_error(file: &std::path::Path, text: &str, e: &toml::de::Error) -> LabError {
     let (line, column) = e.span().map(|s| line_column(text, s.start)).unwrap_or((1, 1));
     LabError::Toml { file: file.to_path_buf(), line, column, message: one_line(e.message()) }
+}
+
+/// `bytes` (of `file`) as text, or where they stop being UTF-8.
+pub fn utf8<'a>(bytes: &'a [u8], file: &std::path::Path) -> Result<&'a str, LabError> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        let offset = e.valid_up_to();
+        let before = std::str::from_utf8(&bytes[..offset]).unwrap_or_default();
+        let (line, column) = line_column(before, offset);
+        LabError::NotUtf8 { file: file.to_path_buf(), line, column, byte: bytes[offset], offset }
+    })
+}
+
+/// The text of the file at `path`: an I/O error names the file, text that is not UTF-8 the
+/// line and column of its first bad byte.
+pub fn read_text(path: &std::path::Path) -> Result<String, LabError> {
+    let bytes = std::fs::read(path).map_err(io(path))?;
+    String::from_utf8(bytes).map_err(|e| utf8(e.as_bytes(), path).expect_err("not UTF-8"))
 }
 
 /// `s` on one line: its lines joined by "; ".

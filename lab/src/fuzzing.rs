@@ -38,6 +38,12 @@ pub fn check_rejection(e: &str, file: &str) -> Result<bool, String> {
     Ok(false)
 }
 
+/// The input as its file's text ([`crate::error::utf8`], as the loaders read it): `Err` is the
+/// verdict on its refusal.
+fn text<'a>(data: &'a [u8], file: &Path) -> Result<&'a str, Result<bool, String>> {
+    crate::error::utf8(data, file).map_err(|e| check_rejection(&e.to_string(), &file.display().to_string()))
+}
+
 /// A folder of this process for the targets that need files beside their input (a sweep's
 /// base scenario), made once.
 fn scratch() -> &'static Path {
@@ -57,8 +63,10 @@ pub const SEED_SCENARIO: &str = "name = \"fuzz\"\n[balls]\ndiameter_m = 0.010\nf
 /// Scenario TOML ([`Scenario::parse`]); an accepted one is written ([`Scenario::to_toml`]) and
 /// read back unchanged.
 pub fn scenario_toml(data: &[u8]) -> Result<bool, String> {
-    // Files are read as UTF-8 (`Scenario::load`: an I/O error naming the file otherwise).
-    let Ok(text) = std::str::from_utf8(data) else { return Ok(false) };
+    let text = match text(data, Path::new(FILE)) {
+        Ok(t) => t,
+        Err(verdict) => return verdict,
+    };
     match Scenario::parse(text, Path::new(FILE)) {
         Ok(s) => {
             let again = Scenario::parse(&s.to_toml(), Path::new(FILE)).map_err(|e| format!("its own TOML is refused: {e}"))?;
@@ -73,9 +81,12 @@ pub fn scenario_toml(data: &[u8]) -> Result<bool, String> {
 
 /// Sweep TOML ([`crate::sweep::SweepFile::parse`], then its grid expanded over a valid base).
 pub fn sweep_toml(data: &[u8]) -> Result<bool, String> {
-    let Ok(text) = std::str::from_utf8(data) else { return Ok(false) };
     let file = scratch().join(FILE);
     let name = file.display().to_string();
+    let text = match text(data, &file) {
+        Ok(t) => t,
+        Err(verdict) => return verdict,
+    };
     let parsed = crate::sweep::SweepFile::parse(text, &file).and_then(|s| s.expand(&file).map(|cases| (s, cases)));
     match parsed {
         Ok((s, cases)) => {
@@ -97,7 +108,10 @@ pub const SEED_EXPERIMENT: &str = include_str!("../../docs/examples/thornton_dro
 /// diagnose's experiment TOML ([`Experiment::parse`]); an accepted one is written and read
 /// back unchanged.
 pub fn experiment_toml(data: &[u8]) -> Result<bool, String> {
-    let Ok(text) = std::str::from_utf8(data) else { return Ok(false) };
+    let text = match text(data, Path::new(FILE)) {
+        Ok(t) => t,
+        Err(verdict) => return verdict,
+    };
     match Experiment::parse(text, Path::new(FILE)) {
         Ok(e) => {
             let again = Experiment::parse(&e.to_toml(), Path::new(FILE)).map_err(|e| format!("its own TOML is refused: {e}"))?;
@@ -115,8 +129,11 @@ pub fn experiment_toml(data: &[u8]) -> Result<bool, String> {
 pub fn measured_csv(data: &[u8]) -> Result<bool, String> {
     static EXP: OnceLock<Experiment> = OnceLock::new();
     let exp = EXP.get_or_init(|| Experiment::parse(SEED_EXPERIMENT, Path::new("experiment.toml")).expect("the example experiment parses"));
-    let Ok(text) = std::str::from_utf8(data) else { return Ok(false) };
     let file = "fuzz-input.csv";
+    let text = match text(data, Path::new(file)) {
+        Ok(t) => t,
+        Err(verdict) => return verdict,
+    };
     match Measured::parse(text, Path::new(file), exp, Path::new("experiment.toml")) {
         Ok(m) => {
             let again = Measured::parse(&m.to_csv(), Path::new(file), exp, Path::new("experiment.toml")).map_err(|e| format!("its own CSV is refused: {e}"))?;

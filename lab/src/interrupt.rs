@@ -54,8 +54,15 @@ pub fn exit_code() -> u8 {
     if flags().term.load(Ordering::SeqCst) { 128 + 15 } else { 128 + 2 }
 }
 
-/// `arg` quoted for a POSIX shell when it needs it (the resume commands printed on stderr).
-pub fn shell_quote(arg: &str) -> String {
+/// `arg` quoted for a POSIX shell when it needs it (the resume commands printed on stderr);
+/// an argument or path that is not UTF-8 as bash's `$'…'` with its bytes escaped (`$'x\xff'`),
+/// so that the command names the same file.
+pub fn shell_quote(arg: impl AsRef<std::ffi::OsStr>) -> String {
+    let Some(arg) = arg.as_ref().to_str() else {
+        let bytes = arg.as_ref().as_encoded_bytes();
+        let escaped: String = bytes.iter().map(|&b| if b.is_ascii_alphanumeric() || b"-_./=:,+@% ".contains(&b) { (b as char).to_string() } else { format!("\\x{b:02x}") }).collect();
+        return format!("$'{escaped}'");
+    };
     let plain = !arg.is_empty() && arg.chars().all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
     if plain { arg.to_string() } else { format!("'{}'", arg.replace('\'', r"'\''")) }
 }
@@ -63,7 +70,7 @@ pub fn shell_quote(arg: &str) -> String {
 /// This process's command line, quoted: what resumes a `sweep`, `reproduce`, `predict
 /// --verify` or `run --seeds` (each continues where it stopped when run again).
 pub fn same_command() -> String {
-    std::env::args().map(|a| shell_quote(&a)).collect::<Vec<_>>().join(" ")
+    std::env::args_os().map(shell_quote).collect::<Vec<_>>().join(" ")
 }
 
 #[cfg(test)]
@@ -74,5 +81,7 @@ mod tests {
         assert_eq!(super::shell_quote("my run/ck.bin"), "'my run/ck.bin'");
         assert_eq!(super::shell_quote("it's"), r"'it'\''s'");
         assert_eq!(super::shell_quote(""), "''");
+        use std::os::unix::ffi::OsStrExt;
+        assert_eq!(super::shell_quote(std::ffi::OsStr::from_bytes(b"a b/\xff'.toml")), r"$'a b/\xff\x27.toml'");
     }
 }

@@ -241,7 +241,7 @@ fn main() -> ExitCode {
 /// repeated).
 fn interrupted_run(o: &millstone_lab::run::Outcome, checkpoint: &std::path::Path, scenario: Option<&std::path::Path>, opts: &RunOptions) -> String {
     use millstone_lab::interrupt::shell_quote;
-    let q = |p: &std::path::Path| shell_quote(&p.display().to_string());
+    let q = |p: &std::path::Path| shell_quote(p);
     let mut cmd = String::from("millstone run");
     // A scenario given with --resume (a longer drive) is given again.
     if let (Some(s), Some(_)) = (scenario, &opts.resume) {

@@ -93,7 +93,7 @@ pub fn guard_folder(out: &Path, resume: Option<&Path>, force: bool) -> Result<()
     }
     let what = if resume.is_some() { "another run" } else { "a run" };
     let resume_hint = if held.contains(&"checkpoint.bin") && !held.contains(&"results.json") && resume.is_none() {
-        format!(", continue it with --resume {}", crate::interrupt::shell_quote(&out.join("checkpoint.bin").display().to_string()))
+        format!(", continue it with --resume {}", crate::interrupt::shell_quote(out.join("checkpoint.bin")))
     } else {
         String::new()
     };

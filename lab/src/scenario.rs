@@ -266,7 +266,7 @@ pub const MAX_LATTICE_CELLS: f64 = 1e5;
 impl Scenario {
     /// Reads and checks a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, LabError> {
-        let text = std::fs::read_to_string(path).map_err(|e| LabError::Io { path: path.to_path_buf(), source: e })?;
+        let text = crate::error::read_text(path)?;
         Scenario::parse(&text, path)
     }
 

@@ -91,7 +91,7 @@ pub struct Manifest {
 
 impl SweepFile {
     pub fn load(path: &Path) -> Result<SweepFile, LabError> {
-        let text = std::fs::read_to_string(path).map_err(io(path))?;
+        let text = crate::error::read_text(path)?;
         SweepFile::parse(&text, path)
     }
 

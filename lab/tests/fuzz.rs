@@ -1,8 +1,8 @@
 //! The short version of the fuzz targets (docs/robustness.md): 10⁴ mutants of valid files
 //! per format, each read as the file would be: no panic, no hang, every rejection one line
-//! naming the file and the place, what is accepted read back unchanged. The coverage-guided
-//! runs of 10⁶ inputs each are `cargo fuzz` on the `fuzz/` crate (or these tests with
-//! `MILLSTONE_FUZZ_INPUTS=1000000`).
+//! naming the file and the place, what is accepted read back unchanged. The documented runs of
+//! 10⁶ inputs each are these tests with `MILLSTONE_FUZZ_INPUTS=1000000`; `cargo fuzz` on the
+//! `fuzz/` crate is the coverage-guided kind.
 
 mod common;
 use millstone_lab::fuzzing;
@@ -92,6 +92,22 @@ fn a_jar_of_many_lattice_cells_is_valid_and_no_hang() {
     assert_ne!(big, text, "the reference's end radius is 0.020");
     let s = millstone_tests::fuzz_with("scenario_toml, a 1.4 m jar", &[big.as_bytes()], 1, millstone_tests::HANG, fuzzing::scenario_toml);
     assert_eq!(s.accepted, 1, "{s:?}");
+}
+
+/// A file that is not UTF-8 text (Latin-1, say) is refused at the line and column of its first
+/// bad byte, by every text format's loader.
+#[test]
+fn text_that_is_not_utf8_is_refused_at_its_line_and_column() {
+    let dir = std::env::temp_dir().join(format!("millstone-utf8-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("latin1.toml");
+    std::fs::write(&file, b"name = \"caf\xe9\"\n").unwrap();
+    let e = millstone_lab::scenario::Scenario::load(&file).unwrap_err().to_string();
+    assert_eq!(e, format!("{}:1:12: not UTF-8 text (byte 0xe9 at offset 11)", file.display()));
+    let e = millstone_lab::sweep::SweepFile::load(&file).unwrap_err().to_string();
+    assert!(e.ends_with("latin1.toml:1:12: not UTF-8 text (byte 0xe9 at offset 11)"), "{e}");
+    assert_eq!(millstone_lab::error::utf8("é".as_bytes(), &file).unwrap(), "é");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// A closed box, ASCII and binary.

@@ -38,3 +38,12 @@ impl From<DiagnoseError> for crate::LabError {
 pub(crate) fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> DiagnoseError + '_ {
     move |source| DiagnoseError::Io { path: path.to_path_buf(), source }
 }
+
+/// The text of a file ([`crate::error::read_text`]: text that is not UTF-8 is refused at its
+/// line and column).
+pub(crate) fn read_text(path: &std::path::Path) -> Result<String, DiagnoseError> {
+    crate::error::read_text(path).map_err(|e| match e {
+        crate::LabError::Io { path, source } => DiagnoseError::Io { path, source },
+        other => DiagnoseError::Other(other.to_string()),
+    })
+}

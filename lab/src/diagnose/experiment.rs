@@ -3,7 +3,7 @@
 //! unit) are errors; every value is checked, the errors name the file and the line and column
 //! or the key.
 
-use super::error::{io, DiagnoseError};
+use super::error::DiagnoseError;
 use millstone_kernel::timestep::StepLimits;
 use millstone_kernel::{Coefficients, Drag, Material, Stadium, Vec3, WallShape, WorldConfig};
 use serde::{Deserialize, Serialize};
@@ -133,7 +133,7 @@ fn check(file: &Path, key: &str, v: f64, ok: bool, expected: &str) -> Result<(),
 impl Experiment {
     /// Reads and checks experiment.toml.
     pub fn load(path: &Path) -> Result<Experiment, DiagnoseError> {
-        let text = std::fs::read_to_string(path).map_err(io(path))?;
+        let text = super::error::read_text(path)?;
         Experiment::parse(&text, path)
     }
 

@@ -3,7 +3,7 @@
 //! column with an unknown unit, a frame outside its run, two frames at one time, or a run with
 //! too few frames is an error naming the file, the line and the column (or the run).
 
-use super::error::{io, DiagnoseError};
+use super::error::DiagnoseError;
 use super::experiment::Experiment;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -39,7 +39,7 @@ impl Measured {
 
     /// Reads and checks measured.csv against the experiment.
     pub fn load(path: &Path, exp: &Experiment, exp_file: &Path) -> Result<Measured, DiagnoseError> {
-        let text = std::fs::read_to_string(path).map_err(io(path))?;
+        let text = super::error::read_text(path)?;
         Measured::parse(&text, path, exp, exp_file)
     }
 
