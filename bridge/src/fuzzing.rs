@@ -28,13 +28,28 @@ pub fn check_rejection(e: &str, file: &str) -> Result<bool, String> {
     if !(line || rest.contains(" = ") || rest.contains('`') || rest.contains("byte") || rest.contains(":=") || rest.contains(".ros__parameters") || rest.contains('"')) {
         return Err(format!("a rejection that names no place: {e}"));
     }
-    // ` { ` of a struct's debug text; not inside a quoted key (`/mill { ros__parameters`: a
-    // YAML key may hold it).
-    let unquoted: String = e.split('`').step_by(2).collect();
-    if e.contains("Some(") || e.contains("String(") || e.contains("Double(") || e.contains("Integer(") || unquoted.contains(" { ") {
+    // ` { ` of a struct's debug text; not inside the user's text the message quotes (a YAML key
+    // `/mill { ros__parameters`, an argument "{ { ").
+    if e.contains("Some(") || e.contains("String(") || e.contains("Double(") || e.contains("Integer(") || unquoted(e).contains(" { ") {
         return Err(format!("Rust debug text in a rejection: {e}"));
     }
     Ok(false)
+}
+
+/// `e` without what it quotes: `…` spans and "…" strings (with their `\"` escapes).
+fn unquoted(e: &str) -> String {
+    let (mut out, mut quote, mut escaped) = (String::new(), None, false);
+    for c in e.chars() {
+        match quote {
+            None if c == '`' || c == '"' => quote = Some(c),
+            None => out.push(c),
+            Some('"') if escaped => escaped = false,
+            Some('"') if c == '\\' => escaped = true,
+            Some(q) if c == q => quote = None,
+            Some(_) => {}
+        }
+    }
+    out
 }
 
 /// The bridge configuration ([`BridgeConfig::parse`]); an accepted one is written back as

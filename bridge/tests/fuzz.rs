@@ -78,7 +78,8 @@ fn command_log() {
 
 /// What the 10⁶-input runs found (docs/robustness.md), refused in one line now: a control
 /// character in a TOML value the library quotes (its "unknown variant" message) and in a
-/// `-p` argument, both escaped; a YAML key holding ` { ` is the user's text, not debug text;
+/// `-p` argument, both escaped; a YAML key or an argument holding ` { ` is the user's text,
+/// quoted, not debug text;
 /// the namespace `//` panicked (out of bounds) where it is refused.
 #[test]
 fn the_long_runs_findings() {
@@ -88,6 +89,8 @@ fn the_long_runs_findings() {
     assert_eq!(fuzzing::ros_args(b"--remap\nclock:=/sim/clock\n--param\n\rrpm:=600"), Ok(false));
     assert_eq!(fuzzing::params_yaml(b"/miLl { ros__parameters:\n    rpm: 900.0\n    use_sim_time: true"), Ok(false));
     assert_eq!(fuzzing::ros_args(b"-r\n__ns:=//"), Ok(false));
+    assert_eq!(fuzzing::ros_args(b"{ { "), Ok(false));
+    assert!(fuzzing::check_rejection("x.yaml: `k`: Foo { a: 1 }", "x.yaml").is_err(), "debug text outside quotes is found");
     // Inputs that are not UTF-8: refused at their line and column, or naming the argument.
     assert_eq!(fuzzing::bridge_config(b"[scenario]\nrpm = \"\xff\""), Ok(false));
     let e = millstone_bridge::config::text_of(b"[scenario]\nrpm = \"\xff\"", std::path::Path::new("c.toml")).unwrap_err();
