@@ -314,7 +314,8 @@ impl Default for Shm {
 impl BridgeConfig {
     /// Reads and checks a configuration file.
     pub fn load(path: &Path) -> Result<(BridgeConfig, String), ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { file: path.into(), source })?;
+        let bytes = std::fs::read(path).map_err(|source| ConfigError::Read { file: path.into(), source })?;
+        let text = text_of(&bytes, path)?.to_string();
         let cfg = BridgeConfig::parse(&text, path)?;
         Ok((cfg, text))
     }
@@ -323,7 +324,9 @@ impl BridgeConfig {
     pub fn parse(text: &str, file: &Path) -> Result<BridgeConfig, ConfigError> {
         let cfg: BridgeConfig = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map(|s| line_column(text, s.start)).unwrap_or((1, 1));
-            let message = e.message().lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join("; ");
+            // On one line: the library's lines joined, the control characters of a quoted value
+            // (`"calib\rated"`) escaped.
+            let message = visible(&e.message().lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join("; "));
             ConfigError::Parse { file: file.into(), line, column, message }
         })?;
         cfg.validate(file)?;
@@ -490,7 +493,8 @@ impl BridgeConfig {
     /// (`rpm` sets the initial setpoint; the read-only ones and unknown names are refused,
     /// naming the rule). Returns notes for the log (e.g. a `use_sim_time` that has no effect).
     pub fn apply_ros_args(&mut self, args: &crate::rosargs::RosArgs) -> Result<Vec<String>, ConfigError> {
-        let err = |m: String| ConfigError::RosArgs(m);
+        // An argument is quoted as given: its control characters (`-p $'\r'rpm:=600`) escaped.
+        let err = |m: String| ConfigError::RosArgs(visible(&m));
         let fqn = args.node_name(&self.ros.namespace);
         if ros_client_name(&fqn).is_none() {
             return Err(err(format!("--ros-args: the node name {fqn:?} is not a valid ROS name")));
@@ -532,7 +536,7 @@ impl BridgeConfig {
                 }
             }
         }
-        Ok(notes)
+        Ok(notes.iter().map(|n| visible(n)).collect())
     }
 
     /// FNV-1a hash of what determines the simulation (the scenario and the dissipation
@@ -566,6 +570,21 @@ pub fn ros_client_name(namespace: &str) -> Option<(String, String)> {
         None => ("/".to_string(), rest.to_string()),
     };
     Some((parent, base))
+}
+
+/// `bytes` of the configuration `file` as text, or where they stop being UTF-8.
+pub fn text_of<'a>(bytes: &'a [u8], file: &Path) -> Result<&'a str, ConfigError> {
+    utf8(bytes).map_err(|(line, column, message)| ConfigError::Parse { file: file.into(), line, column, message })
+}
+
+/// `bytes` as text, or where they stop being UTF-8: (line, column, message), 1-based.
+pub fn utf8(bytes: &[u8]) -> Result<&str, (usize, usize, String)> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        let offset = e.valid_up_to();
+        let before = std::str::from_utf8(&bytes[..offset]).unwrap_or_default();
+        let (line, column) = line_column(before, offset);
+        (line, column, format!("not UTF-8 text (byte {:#04x} at offset {offset})", bytes[offset]))
+    })
 }
 
 /// FNV-1a, 64 bit.
