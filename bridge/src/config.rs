@@ -579,12 +579,7 @@ pub fn text_of<'a>(bytes: &'a [u8], file: &Path) -> Result<&'a str, ConfigError>
 
 /// `bytes` as text, or where they stop being UTF-8: (line, column, message), 1-based.
 pub fn utf8(bytes: &[u8]) -> Result<&str, (usize, usize, String)> {
-    std::str::from_utf8(bytes).map_err(|e| {
-        let offset = e.valid_up_to();
-        let before = std::str::from_utf8(&bytes[..offset]).unwrap_or_default();
-        let (line, column) = line_column(before, offset);
-        (line, column, format!("not UTF-8 text (byte {:#04x} at offset {offset})", bytes[offset]))
-    })
+    millstone_msgs::text::utf8(bytes).map_err(|e| (e.line, e.column, format!("not UTF-8 text (byte {:#04x} at offset {})", e.byte, e.offset)))
 }
 
 /// FNV-1a, 64 bit.

@@ -46,12 +46,7 @@ pub fn toml_error(file: &std::path::Path, text: &str, e: &toml::de::Error) -> La
 
 /// `bytes` (of `file`) as text, or where they stop being UTF-8.
 pub fn utf8<'a>(bytes: &'a [u8], file: &std::path::Path) -> Result<&'a str, LabError> {
-    std::str::from_utf8(bytes).map_err(|e| {
-        let offset = e.valid_up_to();
-        let before = std::str::from_utf8(&bytes[..offset]).unwrap_or_default();
-        let (line, column) = line_column(before, offset);
-        LabError::NotUtf8 { file: file.to_path_buf(), line, column, byte: bytes[offset], offset }
-    })
+    millstone_msgs::text::utf8(bytes).map_err(|e| LabError::NotUtf8 { file: file.to_path_buf(), line: e.line, column: e.column, byte: e.byte, offset: e.offset })
 }
 
 /// The text of the file at `path`: an I/O error names the file, text that is not UTF-8 the

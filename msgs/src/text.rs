@@ -15,6 +15,26 @@ pub fn line_column(text: &str, pos: usize) -> (usize, usize) {
     (line, column)
 }
 
+/// Where text that should be UTF-8 is not: the first bad byte, its offset and its line and
+/// column in the valid text before it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NotUtf8 {
+    pub line: usize,
+    pub column: usize,
+    pub byte: u8,
+    pub offset: usize,
+}
+
+/// `bytes` as text, or where they stop being UTF-8.
+pub fn utf8(bytes: &[u8]) -> Result<&str, NotUtf8> {
+    core::str::from_utf8(bytes).map_err(|e| {
+        let offset = e.valid_up_to();
+        let before = core::str::from_utf8(&bytes[..offset]).unwrap_or_default();
+        let (line, column) = line_column(before, offset);
+        NotUtf8 { line, column, byte: bytes[offset], offset }
+    })
+}
+
 /// `s` with its control characters escaped (`\r`, `\u{0}`): a value quoted in a one-line
 /// message stays on its line.
 #[cfg(feature = "alloc")]
@@ -25,7 +45,7 @@ pub fn visible(s: &str) -> alloc::string::String {
 
 #[cfg(test)]
 mod tests {
-    use super::line_column;
+    use super::{line_column, utf8, NotUtf8};
 
     #[test]
     fn line_and_column_in_characters() {
@@ -37,6 +57,12 @@ mod tests {
         // Inside é: the character it falls in.
         assert_eq!(line_column(text, 8), (2, 2));
         assert_eq!(line_column(text, 1000), (3, 1));
+    }
+
+    #[test]
+    fn not_utf8_names_the_byte_and_its_place() {
+        assert_eq!(utf8(b"a = 1\n"), Ok("a = 1\n"));
+        assert_eq!(utf8(b"a = 1\nb = \xff"), Err(NotUtf8 { line: 2, column: 5, byte: 0xff, offset: 10 }));
     }
 
     #[cfg(feature = "alloc")]
