@@ -101,8 +101,11 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         // chunk boundary) when the host brings a second thread.
         timer.enter(Stage::BallBallLaws);
         // (At a multiple of four as well: the ledger scratch is stored in four-contact chunks.)
+        // One thread does not split: on case (c) the halves' buffers and second scatter cost
+        // 26.4 against 21.7 ns per open contact (AVX-512) and 346 against 303 instructions
+        // (AVX2, callgrind) (`--example floor`).
         let unit = W.max(LANES);
-        let split = if n_touch >= MIN_CONTACTS_TO_SPLIT { (n_touch / 2) / unit * unit } else { n_touch };
+        let split = if Fk::PARALLEL && n_touch >= MIN_CONTACTS_TO_SPLIT { (n_touch / 2) / unit * unit } else { n_touch };
         let touching = &self.active_pairs[..n_touch];
         let PairTable { key, history, collision, r_eff, m_eff, i_eff, .. } = t;
         let pc = PairConstants { key, r_eff, m_eff, i_eff };
