@@ -74,11 +74,43 @@ impl Stage {
     }
 }
 
+/// The parts of the ball–ball stage ([`Stage::BallBallLaws`]), block by block: a block of
+/// chunks of W contacts goes through each in turn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[repr(u8)]
+pub enum PairPart {
+    /// The balls' state gathered into lanes, the kinematics, the histories read.
+    Gather = 0,
+    /// The laws, the forces and torques made of them, the ledger's scratch stored.
+    Laws,
+    /// The histories written back, forces and torques added to the balls, the step's sums.
+    Scatter,
+}
+
+impl PairPart {
+    /// Every part, in the order a block runs them.
+    pub const ALL: [PairPart; 3] = [PairPart::Gather, PairPart::Laws, PairPart::Scatter];
+
+    /// A short name for tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            PairPart::Gather => "gather + kinematics",
+            PairPart::Laws => "laws",
+            PairPart::Scatter => "histories + scatter",
+        }
+    }
+}
+
 /// A clock for the stages of a step. Every method has a no-op default.
 pub trait StageTimer {
     /// A stage starts (the previous one, if any, has ended).
     #[inline(always)]
     fn enter(&mut self, _stage: Stage) {}
+    /// A part of the ball–ball stage starts (the previous part, if any, has ended; the stage's
+    /// time before its first part and after its last is the stage's own). On one thread only:
+    /// the halves of a step split between threads are not timed by part.
+    #[inline(always)]
+    fn part(&mut self, _part: PairPart) {}
     /// The step is over (the last stage has ended).
     #[inline(always)]
     fn exit(&mut self) {}

@@ -1,9 +1,11 @@
 //! The stage profile of the step: time per step of each stage, ns per open contact and per
 //! ball, for the bench cases (a), (b), (c) in their driven steady state.
 //!
-//! Usage: `cargo run --release -p millstone-kernel --example stage_profile -- [CASES] [STEPS]`
-//! (CASES: any of `abc`, default all; STEPS default 20 000; a 3rd argument `mesh`: the worlds
-//! with the shipped 64-segment mesh wall). The driven states are cached in
+//! Usage: `cargo run --release -p millstone-kernel --example stage_profile -- [CASES] [STEPS]
+//! [mesh] [parts]` (CASES: any of `abc`, default all; STEPS default 20 000; `mesh`: the worlds
+//! with the shipped 64-segment mesh wall; `parts`: the ball–ball stage also by part, block by
+//! block: gathers and kinematics, laws, histories and scatter, each part timed adding the
+//! printed cost per block). The driven states are cached in
 //! /tmp (see `benches/common`). Stages are timed with the CPU's time-stamp counter, calibrated
 //! against the wall clock; the timer's own cost (measured with empty stages) is reported and
 //! the untimed step is timed too, so the sum can be checked against it.
@@ -11,7 +13,7 @@
 mod common;
 #[path = "../common/tsc.rs"]
 mod tsc;
-use millstone_kernel::profile::{Stage, StageTimer};
+use millstone_kernel::profile::{PairPart, Stage, StageTimer};
 use tsc::{ticks, ticks_per_ns, Tsc};
 use std::time::Instant;
 
@@ -22,8 +24,8 @@ fn main() {
             let args: Vec<String> = std::env::args().collect();
             let which = args.get(1).cloned().unwrap_or_else(|| "abc".into());
             let steps: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20_000);
-            // `mesh` as a 3rd argument: the worlds with the shipped mesh wall.
-            let mesh = args.get(3).is_some_and(|a| a == "mesh");
+            let mesh = args.iter().skip(3).any(|a| a == "mesh");
+            let parts = args.iter().skip(3).any(|a| a == "parts");
             let tpn = ticks_per_ns();
             // The timer's own cost: one enter + one exit with nothing between.
             let mut t = Tsc::default();
@@ -34,6 +36,16 @@ fn main() {
             }
             let pair_ns = (ticks() - c0) as f64 / tpn / 100_000.0;
             println!("timer: {pair_ns:.1} ns per stage timed (enter+exit)");
+            if parts {
+                let mut t = Tsc::with_parts();
+                t.enter(Stage::BallBallLaws);
+                let c0 = ticks();
+                for _ in 0..100_000 {
+                    t.part(PairPart::Gather);
+                }
+                let part_ns = (ticks() - c0) as f64 / tpn / 100_000.0;
+                println!("timer: {part_ns:.1} ns per part timed (3 parts per block of contacts)");
+            }
             let forced = std::env::var(millstone_kernel::simd::ENV).ok();
             let path = millstone_kernel::simd::select_from_env_value(forced.as_deref()).expect("MILLSTONE_SIMD");
             println!("SIMD path {}", millstone_kernel::simd::describe(path));
@@ -47,7 +59,7 @@ fn main() {
                 let t0 = Instant::now();
                 w.run(steps).unwrap();
                 let plain_ns = t0.elapsed().as_secs_f64() * 1e9 / steps as f64;
-                let mut t = Tsc::default();
+                let mut t = if parts { Tsc::with_parts() } else { Tsc::default() };
                 let (mut bb, mut bw, mut rebuilds) = (0u64, 0u64, w.counters().neighbour_rebuilds);
                 for _ in 0..steps {
                     w.step_timed(&mut t).unwrap();
@@ -81,6 +93,15 @@ fn main() {
                         ns / contacts,
                         ns / n
                     );
+                    if parts && s == Stage::BallBallLaws {
+                        let mut rest = ns;
+                        for p in PairPart::ALL {
+                            let pn = t.part_sum[p as usize] as f64 / tpn / steps as f64;
+                            rest -= pn;
+                            println!("  {:<20} {:>8.1} {:>6.1}% {:>8.2} per ball-ball contact", p.name(), pn, 100.0 * pn / total_ns, pn / bb);
+                        }
+                        println!("  {:<20} {:>8.1} {:>6.1}%", "rest of the stage", rest, 100.0 * rest / total_ns);
+                    }
                 }
                 println!("{:<16} {:>10.1} {:>6.1}% {:>14.2} {:>11.2}", "sum of stages", total_ns, 100.0, total_ns / contacts, total_ns / n);
                 println!(

@@ -11,7 +11,7 @@ use crate::law::ContactLaw;
 use crate::ledger::Channels;
 use crate::math::Vec3;
 use crate::parallel::{Fork, MIN_CONTACTS_TO_SPLIT};
-use crate::profile::{Stage, StageTimer};
+use crate::profile::{PairPart, Stage, StageTimer};
 use crate::state::{Axes, Balls};
 
 
@@ -116,7 +116,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             // One thread: each block's results go straight to the balls.
             let mut scatter = Scatter { key: pc.key, touching, force, torque, collision, sums: &mut sums };
             let blk = &mut self.pair_blocks.get()[0];
-            pair_laws(law, &state, &pc, touching, &mut history[..], 0, &mut self.pair_scratch, blk, dt, &mut scatter);
+            pair_laws(law, &state, &pc, touching, &mut history[..], 0, &mut self.pair_scratch, blk, dt, &mut scatter, timer);
         } else {
             // Two halves into per-contact buffers (disjoint slices), then one scatter in contact
             // order: every ball receives its additions in the same order as on one thread.
@@ -290,7 +290,7 @@ impl<L: ContactLaw, const N: usize, const C: usize, const W: usize, const B: usi
     #[inline(always)]
     fn run(self) {
         let out = self.out;
-        pair_laws(self.law, self.b, self.pc, self.touching, self.history, self.s0, self.scratch, self.blk, self.dt, &mut Keep(out));
+        pair_laws(self.law, self.b, self.pc, self.touching, self.history, self.s0, self.scratch, self.blk, self.dt, &mut Keep(out), &mut ());
     }
 }
 
@@ -371,7 +371,8 @@ impl<H: Copy> BlocksOf<H, 8, 4> for PairBlocks<H> {
 /// Laws of the open contacts `touching` (pair-table slots, in key order), W side by side,
 /// a block of B chunks at a time: kinematics of the block's chunks, then their laws, then `sink.block(a0, out)`
 /// with the block's results (a0: the block's first contact). Histories in `history` (the
-/// table's slots from `s0` on), the ledger's scratch in `scratch` (one per chunk).
+/// table's slots from `s0` on), the ledger's scratch in `scratch` (one per chunk). `timer` is
+/// told as each block enters each [`PairPart`] (`()`: nothing).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn pair_laws<L: ContactLaw, const N: usize, const C: usize, const W: usize, const B: usize>(
@@ -385,6 +386,7 @@ fn pair_laws<L: ContactLaw, const N: usize, const C: usize, const W: usize, cons
     blk: &mut PairBlock<L::History, W, B>,
     dt: f64,
     sink: &mut impl PairSink<W>,
+    timer: &mut impl StageTimer,
 ) {
     let inv_dt = 1.0 / dt;
     let n = touching.len();
@@ -394,6 +396,7 @@ fn pair_laws<L: ContactLaw, const N: usize, const C: usize, const W: usize, cons
     while c0 < n_chunks {
         let nb = (n_chunks - c0).min(B);
         // Kinematics and histories of the block's chunks.
+        timer.part(PairPart::Gather);
         for c in 0..nb {
             let a = (c0 + c) * W;
             let live = (n - a).min(W);
@@ -435,6 +438,7 @@ fn pair_laws<L: ContactLaw, const N: usize, const C: usize, const W: usize, cons
             slots[c] = slot;
         }
         // Laws, and what the scatter and the ledger pass need of them.
+        timer.part(PairPart::Laws);
         for c in 0..nb {
             let k = &kin[c];
             let o = law.evaluate_lanes(&mut hist[c], k);
@@ -452,6 +456,7 @@ fn pair_laws<L: ContactLaw, const N: usize, const C: usize, const W: usize, cons
             let live = (n - (c0 + c) * W).min(W);
             store_scratch(scratch, (c0 + c) * W, live, &scratch_lanes(&o, nrm, k.lever_i, k.lever_j));
         }
+        timer.part(PairPart::Scatter);
         for c in 0..nb {
             let live = (n - (c0 + c) * W).min(W);
             for l in 0..live {
