@@ -44,14 +44,16 @@
 //! near it, not about the list. The list is rebuilt only when a query must run (past
 //! [`REBUILD_AT`] of the skin, so that the new certificate has room). A ball clear of the whole
 //! mesh at the list's build has a certificate of no contact for D − r. Where a certificate is
-//! kept: [`CertBalls`] (centre and ρ in f32, read for every ball), [`CertLine`], [`CertTag`] and
-//! `cert_fast` (read for the balls that are not quiet).
+//! kept: [`CertBalls`] (centre, ρ and the watched planes in f32, read W balls at a time for
+//! every ball: a ball within a certificate of no contact is not visited further), [`CertPlane`],
+//! [`CertTag`] and `cert_fast` (read for the balls that are visited).
 //! Tested against the grid's query at points up to ρ away (tests/mesh.rs) and, in the world,
 //! listed against direct over whole driven runs (tests/mesh_world.rs).
 
 use super::ball_wall::push_open;
+use super::lanes_io::gather;
 use super::World;
-use crate::law::lanes::{arr4, LANES};
+use crate::law::lanes::{arr, fw, F, V};
 use crate::contacts::wall_key;
 use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
@@ -102,12 +104,12 @@ const REBUILD_AT: f64 = 0.5;
 /// misses 510 → 574; in blocks of 64: 218 and 1071 in wall tests + laws (32: 225, 1072).
 const BUSY_BLOCK: usize = 64;
 /// For each 4-bit mask, its set bits' positions in order (the rest: 0, stored and not counted).
-const BUSY_LANES: [[u32; LANES]; 16] = {
-    let mut t = [[0u32; LANES]; 16];
+const BUSY_LANES: [[u32; 4]; 16] = {
+    let mut t = [[0u32; 4]; 16];
     let mut m = 0;
     while m < 16 {
         let (mut k, mut l) = (0, 0);
-        while l < LANES {
+        while l < 4 {
             if m >> l & 1 == 1 {
                 t[m][k] = l as u32;
                 k += 1;
@@ -141,11 +143,11 @@ pub(super) struct MeshWalls<const N: usize> {
     clear2: [f64; N],
     /// Jar-frame centre at the list's build.
     built_at: Axes<N>,
-    /// The last certified answer ([`WallMesh::certify`]): where and how far, in f32
-    /// ([`CertBalls`]).
+    /// The last certified answer ([`WallMesh::certify`]): where, how far and its watched
+    /// planes, in f32 ([`CertBalls`]), read W balls at a time.
     cert_at: CertBalls<N>,
-    /// The rest of it: one cache line per ball ([`CertLine`]), and its answer ([`CertTag`]).
-    cert: [CertLine; N],
+    /// The rest of it: its face's plane ([`CertPlane`]), and its answer ([`CertTag`]).
+    cert_plane: [CertPlane; N],
     cert_tag: [CertTag; N],
     /// The slot in which the certificate's one face contact was last booked from it, alone
     /// (`NO_SLOT`: not yet): while the slots stay so (only the wall tests change them, and a
@@ -157,6 +159,9 @@ pub(super) struct MeshWalls<const N: usize> {
     /// A second face contact's plane and patch (another patch's; `CertTag::face2`).
     cert_plane2: [[f64; 4]; N],
     cert_patch2: [u32; N],
+    /// The contacts of the ball being booked (a query's or a certificate's answer): scratch,
+    /// kept here so that a step does not fill it afresh.
+    found: [MeshContact; QUERY],
     /// Skin the lists were built with [m]; every list is rebuilt when it changes.
     skin: f64,
     /// Every list must be rebuilt (new mesh, new balls, restored state).
@@ -177,12 +182,13 @@ impl<const N: usize> MeshWalls<N> {
             clear2: [-1.0; N],
             built_at: Axes::ZERO,
             cert_at: CertBalls::NONE,
-            cert: [CertLine::NONE; N],
+            cert_plane: [CertPlane([0.0; 4]); N],
             cert_tag: [CertTag::NONE; N],
             cert_fast: [NO_SLOT; N],
             cert_patch: [0; N],
             cert_plane2: [[0.0; 4]; N],
             cert_patch2: [0; N],
+            found: [MeshContact::NONE; QUERY],
             skin: 0.0,
             stale: true,
             checked_radius: 0.0,
@@ -238,7 +244,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     /// Wall tests against the mesh: the open wall contacts of this step (ball then slot order)
     /// with overlap and normal, as [`World::wall_tests`] does for the analytic walls.
     #[inline(always)]
-    pub(super) fn wall_tests_mesh(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {
+    pub(super) fn wall_tests_mesh<const W: usize>(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {
+        const { assert!(W <= 4 && BUSY_BLOCK % W == 0 && BUSY_BLOCK <= 64, "BUSY_LANES covers four lanes, `within` 64 balls") };
         let Some(mesh) = self.mesh.wall else { return Ok(()) };
         let x_jar = self.jar_position;
         let carry = self.mesh.carry;
@@ -251,62 +258,50 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let stale = self.mesh.stale;
         self.mesh.stale = false;
         let mut open = 0usize;
-        let mut out = [MeshContact::NONE; QUERY];
         // Per block of BUSY_BLOCK balls, the balls that need more than a quiet certificate, in
-        // index order: four at a time, branch-free; then one loop over them (not one per four,
-        // whose length varies). The same expressions lane by lane as the per-ball tests (the
-        // same bits).
+        // index order, and which are within their certificates: W at a time, branch-free
+        // ([`CertBalls::lanes`]); then one loop over the busy ones (not one per W, whose length
+        // varies). Quiet: within a certificate of no contact. Such a ball has no contact open:
+        // the step that gave the certificate (a query, or a list's build, that found no
+        // contact) closed all its slots, and only this loop opens one, for a ball it visits.
         let mut a0 = 0usize;
         while a0 < n {
             let a1 = (a0 + BUSY_BLOCK).min(n);
             let (mut busy_list, mut n_busy) = ([0u32; BUSY_BLOCK], 0usize);
-            let (b, w, ms) = (&self.balls, &self.walls, &self.mesh);
+            // Bit k: ball a0 + k is within its certificate.
+            let mut within = 0u64;
+            let (b, ms) = (&self.balls, &self.mesh);
             let mut a = a0;
             while a < a1 {
-                let live = (a1 - a).min(LANES);
-                let mut busy = (1u32 << live) - 1;
-                if live == LANES && !stale {
-                    // Quiet: within a certificate of no contact with nothing watched (+ρ²), no
-                    // contact open.
-                    // (Plain f64 per lane, which the compiler vectorises for the path it
-                    // compiles the step for: this code runs on every path.)
-                    let (pos, at) = (&b.position, &ms.cert_at);
-                    let mut within = 0u32;
-                    for l in 0..LANES {
-                        let i = a + l;
-                        let d = [pos.x[i] - x_jar.x - at.x[i] as f64, pos.y[i] - x_jar.y - at.y[i] as f64, pos.z[i] - x_jar.z - at.z[i] as f64];
-                        let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                        within |= ((d2 < at.r2[i] as f64) as u32) << l;
-                    }
-                    let act = &w.active[a..a + LANES];
-                    let open_before = arr4(|l| (act[l] != [false; SLOTS]) as u32);
-                    busy = !within & 0xf | open_before[0] | open_before[1] << 1 | open_before[2] << 2 | open_before[3] << 3;
-                }
-                // The busy lanes' balls in order: one unconditional 4-lane store from a table of
-                // each 4-bit mask's lanes, then the count (n_busy + 4 ≤ a − a0 + 4 ≤ BUSY_BLOCK).
+                let live = (a1 - a).min(W);
+                // (Stale: every ball busy, none within.)
+                let (certified, quiet) = if !stale { ms.cert_at.lanes::<W>(&b.position, x_jar, a, live) } else { (0, 0) };
+                within |= (certified as u64) << (a - a0);
+                let busy = ((1u32 << live) - 1) & !quiet;
+                // The busy lanes' balls in order: one unconditional W-lane store from a table of
+                // each mask's lanes, then the count (n_busy + W ≤ a − a0 + W ≤ BUSY_BLOCK).
                 let lanes = &BUSY_LANES[busy as usize];
                 let first = a as u32;
-                busy_list[n_busy..n_busy + LANES].copy_from_slice(&arr4(|l| first + lanes[l]));
+                busy_list[n_busy..n_busy + W].copy_from_slice(&arr::<u32, W>(|l| first + lanes[l]));
                 n_busy += busy.count_ones() as usize;
                 a += live;
             }
             for k in 0..n_busy {
                 let (b, w, ms) = (&self.balls, &self.walls, &mut self.mesh);
                 let i = busy_list[k] as usize;
+                // Within the certified answer (module doc) of ρ from where it was given, on its
+                // watched planes' sides: about the mesh near there, it holds whatever the list.
+                let certified = within >> (i - a0) & 1 != 0;
                 let p = b.position.get(i) - x_jar;
                 let ri = b.radius[i];
                 // The open slots as the bytes of one word (0: none open).
                 let open_slots = u64::from_le_bytes(w.active[i].map(u8::from));
-                // The certified answer (module doc), while the centre is within ρ of where it
-                // was given: about the mesh near there, it holds whatever the list.
-                let (d, cl) = (p - ms.cert_at.centre(i), &ms.cert[i]);
-                let certified = !stale && d.norm2() < (ms.cert_at.r2[i] as f64).abs() && cl.watched(d);
                 // Booked from this certificate before, alone in slot `fast` (its one face
                 // contact), and the slots still so: the face contact, if it touches, on the
                 // face's plane kept here, as the one-contact path below books it.
                 let fast = ms.cert_fast[i];
                 if certified && fast != NO_SLOT {
-                    if let Some(c) = face_contact_on(&cl.plane, NO_FACE, 0, p, ri) {
+                    if let Some(c) = face_contact_on(&ms.cert_plane[i].0, NO_FACE, 0, p, ri) {
                         if open_slots == 1u64 << (8 * fast) {
                             let delta = ri - c.distance;
                             if !(delta < ri) {
@@ -324,15 +319,15 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                     // The face contact, if it touches, on the face's plane kept here (across a
                     // flat face's seams the query's triangle may be another of it: what is booked,
                     // the distance, the normal and the patch, is the same).
-                    (true, t) => match face_contact_on(&cl.plane, t, ms.cert_patch[i], p, ri) {
+                    (true, t) => match face_contact_on(&ms.cert_plane[i].0, t, ms.cert_patch[i], p, ri) {
                         Some(c) if tag.face2 == NO_FACE => {
-                            out[0] = c;
+                            ms.found[0] = c;
                             Some(1)
                         }
                         // Two face contacts (two patches: a corner), when both touch.
                         Some(c) => face_contact_on(&ms.cert_plane2[i], tag.face2, ms.cert_patch2[i], p, ri).map(|c2| {
-                            out[0] = c;
-                            out[1] = c2;
+                            ms.found[0] = c;
+                            ms.found[1] = c2;
                             2
                         }),
                         None => None,
@@ -340,7 +335,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 };
                 let found = match answer {
                     Some(found) => found,
-                    None => match query_ball(mesh, ms, i, p, ri, skin, stale, open_slots != 0, &mut out) {
+                    None => match query_ball(mesh, ms, i, p, ri, skin, stale, open_slots != 0) {
                         Some(found) => found,
                         None => continue,
                     },
@@ -351,7 +346,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 // The common case: one contact, kept in the slot that holds its key, no other
                 // slot open (what the general path below does then, without its searches).
                 if found == 1 {
-                    let (c, k) = (&out[0], out[0].history_key(carry));
+                    let (c, k) = (&ms.found[0], ms.found[0].history_key(carry));
                     // Exactly one slot open, slot s.
                     let s = (open_slots.trailing_zeros() / 8) as usize;
                     if open_slots.is_power_of_two() && ms.key[i][s] == k {
@@ -372,7 +367,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 if found > SLOTS {
                     return Err(StepError::WallContacts { ball: i, found, capacity: SLOTS, step: step_no });
                 }
-                self.book_changed(i, ri, &mut out[..found], step_no, &mut open, ch)?;
+                self.book_changed(i, ri, found, step_no, &mut open, ch)?;
             }
             a0 = a1;
         }
@@ -381,15 +376,16 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         Ok(())
     }
 
-    /// The general booking of ball i's mesh contacts `cs` (found by a query or a certificate)
-    /// when its slots change: contacts whose key is gone end (their collision counted), each
+    /// The general booking of ball i's mesh contacts, the first `found` of `MeshWalls::found` (a
+    /// query's or a certificate's answer), when its slots change: contacts whose key is gone end (their collision counted), each
     /// contact to the slot holding its key, else the lowest free one, then the open ones in slot
     /// order. Out of line: it runs when a contact opens or closes.
     #[cold]
     #[inline(never)]
-    fn book_changed(&mut self, i: usize, ri: f64, cs: &mut [MeshContact], step_no: u64, open: &mut usize, ch: &mut Channels) -> Result<(), StepError> {
+    fn book_changed(&mut self, i: usize, ri: f64, found: usize, step_no: u64, open: &mut usize, ch: &mut Channels) -> Result<(), StepError> {
         let carry = self.mesh.carry;
         let (law, b, w, ms) = (&self.laws.ball_wall, &self.balls, &mut self.walls, &mut self.mesh);
+        let cs = &mut ms.found[..found];
         // The slots change: the certificate's booking must be checked again.
         ms.cert_fast[i] = NO_SLOT;
         cs.sort_unstable_by_key(|c| c.history_key(carry));
@@ -441,7 +437,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
 #[cold]
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
-fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usize, p: Vec3, ri: f64, skin: f64, stale: bool, open: bool, out: &mut [MeshContact; QUERY]) -> Option<usize> {
+fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usize, p: Vec3, ri: f64, skin: f64, stale: bool, open: bool) -> Option<usize> {
     let mut moved2 = (p - ms.built_at.get(i)).norm2();
     if stale || !(moved2 <= REBUILD_AT * REBUILD_AT * skin * skin) {
         ms.built_at.set(i, p);
@@ -457,9 +453,9 @@ fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usi
         ms.len[i] = len;
         ms.clear2[i] = clear2;
         // Clear of the whole mesh within D − r (≤ the skin): a certificate of
-        // no contact, read by the four-ball pass.
+        // no contact, read by the W-ball pass.
         ms.cert_at.set(i, p, if clear2 > 0.0 { sqrt(clear2.min(skin * skin)) } else { 0.0 }, true);
-        ms.cert[i] = CertLine::NONE;
+        ms.cert_at.watch(i, &[[0.0, 0.0, 0.0, f64::INFINITY]; WATCHED], 0.0, 0.0);
         ms.cert_tag[i] = CertTag::NONE;
         ms.cert_fast[i] = NO_SLOT;
     }
@@ -470,7 +466,7 @@ fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usi
         return None;
     }
     if len == OVERFLOW || skin == 0.0 {
-        Some(mesh.contacts(p, ri, out))
+        Some(mesh.contacts(p, ri, &mut ms.found))
     } else {
         // Only the triangles that were nearer than r + the distance moved can
         // touch: the head of the sorted list.
@@ -480,19 +476,18 @@ fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usi
         // With the history per patch, a face contact is its flat face's across seams (the
         // same distance and normal on either side; the key is the patch).
         let seams = ms.carry == HistoryCarry::WithinPatch;
-        let (found, cert) = query_list(mesh, list, lower, reach, sqrt(moved2), skin, seams, p, ri, out);
-        let quiet = cert.face == NO_FACE && cert.watch.iter().all(|g| g[3] == f64::INFINITY);
-        let off = ms.cert_at.set(i, p, cert.rho, quiet);
-        ms.cert[i] = CertLine::new(&cert, cert.rho, off);
+        let (found, cert) = query_list(mesh, list, lower, reach, sqrt(moved2), skin, seams, p, ri, &mut ms.found);
+        let off = ms.cert_at.set(i, p, cert.rho, cert.face == NO_FACE);
+        ms.cert_at.watch(i, &cert.watch, cert.rho, off);
         ms.cert_tag[i] = CertTag { face: cert.face, face2: cert.face2 };
         ms.cert_fast[i] = NO_SLOT;
         if cert.face != NO_FACE {
-            ms.cert[i].plane = mesh.plane(cert.face);
-            ms.cert_patch[i] = out[0].patch;
+            ms.cert_plane[i] = CertPlane(mesh.plane(cert.face));
+            ms.cert_patch[i] = ms.found[0].patch;
         }
         if cert.face2 != NO_FACE {
             ms.cert_plane2[i] = mesh.plane(cert.face2);
-            ms.cert_patch2[i] = out[1].patch;
+            ms.cert_patch2[i] = ms.found[1].patch;
         }
         Some(found)
     }
@@ -501,45 +496,11 @@ fn query_ball<const N: usize>(mesh: &dyn WallMesh, ms: &mut MeshWalls<N>, i: usi
 /// `cert_fast` of a certificate not booked yet.
 const NO_SLOT: u8 = u8::MAX;
 
-/// The last certified answer of a ball beyond where it was given and how far
-/// ([`MeshWalls::cert_at`]): what its tests and its face contact read, one cache line.
+/// The plane (n, n·v0) of a certificate's face contact, the mesh's (when [`CertTag::face`] is
+/// not `NO_FACE`): a half cache line per ball.
 #[derive(Clone, Copy)]
-#[repr(C, align(64))]
-struct CertLine {
-    /// The face contact's plane (n, n·v0), the mesh's (when [`CertTag::face`] is not `NO_FACE`).
-    plane: [f64; 4],
-    /// The watched planes [w, m] ([`WallMesh::certify`]) in f32, m lowered for the rounding of
-    /// w and rounded down, so that w·d < m implies the f64 test; [0, 0, 0, ∞]: not used.
-    watch: [[f32; 4]; WATCHED],
-}
-
-impl CertLine {
-    const NONE: CertLine = CertLine { plane: [0.0; 4], watch: [[0.0, 0.0, 0.0, f32::INFINITY]; WATCHED] };
-
-    /// The record of `cert` (its plane left to the caller), given at a centre whose f32
-    /// rounding ([`CertBalls`]) is `off` away: d is measured from there, which moves w·d by up
-    /// to `off`; with |d| < ρ the f32 normal moves it by at most 2⁻²⁴ |w|₁ |d| < 1.1e-7 ρ. So m
-    /// is lowered by off + 2e-7 ρ, then rounded down.
-    fn new(cert: &Cert, rho: f64, off: f64) -> CertLine {
-        let watch = cert.watch.map(|g| {
-            if g[3] == f64::INFINITY {
-                [0.0, 0.0, 0.0, f32::INFINITY]
-            } else {
-                let [wx, wy, wz, m] = g;
-                [wx as f32, wy as f32, wz as f32, f32_below(m - off - 2e-7 * rho)]
-            }
-        });
-        CertLine { watch, ..CertLine::NONE }
-    }
-
-    /// Whether a centre d from where the certificate was given (|d| < ρ) keeps the watched
-    /// planes' sides.
-    #[inline(always)]
-    fn watched(&self, d: Vec3) -> bool {
-        let side = |w: &[f32; 4]| (w[0] as f64) * d.x + (w[1] as f64) * d.y + (w[2] as f64) * d.z < w[3] as f64;
-        side(&self.watch[0]) & side(&self.watch[1])
-    }
-}
+#[repr(C, align(32))]
+struct CertPlane([f64; 4]);
 
 /// The rest of a certificate: its answer.
 #[derive(Clone, Copy)]
@@ -554,41 +515,91 @@ impl CertTag {
     const NONE: CertTag = CertTag { face: NO_FACE, face2: NO_FACE };
 }
 
-/// Where each ball's last certificate was given and how far it holds, in f32: 16 bytes a ball
-/// for the four-ball pass. The centre c is the certificate's centre p rounded to f32, and ρ'
-/// = ρ − |p − c| (1 + 1e-6): within ρ' of c is within ρ of p. `r2`: ±ρ'² rounded down, + when
-/// the answer is no contact and nothing is watched (the pass skips the ball then, unless a
-/// contact is open), − otherwise (−0: none).
-#[repr(C)]
+/// Where each ball's last certificate was given, how far it holds and its watched planes, in
+/// f32, one array per quantity: read W balls at a time for every ball, every step
+/// ([`CertBalls::lanes`]). `at`: the centre c, the certificate's centre p rounded to f32, and
+/// ±ρ'² rounded down, ρ' = ρ − |p − c| (1 + 1e-6) (within ρ' of c is within ρ of p), + when
+/// the answer is no contact (the pass skips the ball then), − otherwise (−0: none). `watch`:
+/// the watched planes [w, m] ([`WallMesh::certify`]), m lowered for the rounding of w and
+/// rounded down, so that w·d < m implies the f64 test; w = 0, m = ∞: not used.
 pub(super) struct CertBalls<const N: usize> {
+    at: Quads<N>,
+    watch: [Quads<N>; WATCHED],
+}
+
+/// Four f32 per ball, an array each.
+#[repr(C)]
+struct Quads<const N: usize> {
     x: [f32; N],
     _pad_x: Pad,
     y: [f32; N],
     _pad_y: Pad,
     z: [f32; N],
     _pad_z: Pad,
-    r2: [f32; N],
-    _pad_r2: Pad,
+    w: [f32; N],
+    _pad_w: Pad,
+}
+
+impl<const N: usize> Quads<N> {
+    /// (0, 0, 0, w) for every ball.
+    const fn zero_and(w: f32) -> Self {
+        Quads { x: [0.0; N], _pad_x: Pad::LINE, y: [0.0; N], _pad_y: Pad::LINE, z: [0.0; N], _pad_z: Pad::LINE, w: [w; N], _pad_w: Pad::LINE }
+    }
+
+    #[inline(always)]
+    fn set(&mut self, i: usize, [x, y, z, w]: [f32; 4]) {
+        (self.x[i], self.y[i], self.z[i], self.w[i]) = (x, y, z, w);
+    }
 }
 
 impl<const N: usize> CertBalls<N> {
-    const NONE: Self = CertBalls { x: [0.0; N], _pad_x: Pad::LINE, y: [0.0; N], _pad_y: Pad::LINE, z: [0.0; N], _pad_z: Pad::LINE, r2: [-0.0; N], _pad_r2: Pad::LINE };
-
-    #[inline(always)]
-    fn centre(&self, i: usize) -> Vec3 {
-        Vec3::new(self.x[i] as f64, self.y[i] as f64, self.z[i] as f64)
-    }
+    const NONE: Self = CertBalls { at: Quads::zero_and(-0.0), watch: [const { Quads::zero_and(f32::INFINITY) }; WATCHED] };
 
     /// Keeps ball i's certificate given at p for ρ (0: none); returns |p − c| (1 + 1e-6), the
     /// offset its watched planes allow for.
-    fn set(&mut self, i: usize, p: Vec3, rho: f64, quiet: bool) -> f64 {
+    fn set(&mut self, i: usize, p: Vec3, rho: f64, no_contact: bool) -> f64 {
         let c = [p.x as f32, p.y as f32, p.z as f32];
         let off = (p - Vec3::new(c[0] as f64, c[1] as f64, c[2] as f64)).norm() * (1.0 + 1e-6);
         let rho_c = rho - off;
         let r2 = if rho_c > 0.0 { f32_below(rho_c * rho_c) } else { 0.0 };
-        (self.x[i], self.y[i], self.z[i]) = (c[0], c[1], c[2]);
-        self.r2[i] = if quiet { r2 } else { -r2 };
+        self.at.set(i, [c[0], c[1], c[2], if no_contact { r2 } else { -r2 }]);
         off
+    }
+
+    /// Keeps ball i's watched planes `watch` ([w, m], m = ∞: not used) of a certificate of ρ
+    /// given at a centre whose f32 rounding is `off` away: d is measured from there, which
+    /// moves w·d by up to `off`; with |d| < ρ the f32 normal moves it by at most 2⁻²⁴ |w|₁ |d|
+    /// < 1.1e-7 ρ. So m is lowered by off + 2e-7 ρ, then rounded down.
+    fn watch(&mut self, i: usize, watch: &[[f64; 4]; WATCHED], rho: f64, off: f64) {
+        for (g, &[wx, wy, wz, m]) in self.watch.iter_mut().zip(watch) {
+            g.set(i, if m == f64::INFINITY { [0.0, 0.0, 0.0, f32::INFINITY] } else { [wx as f32, wy as f32, wz as f32, f32_below(m - off - 2e-7 * rho)] });
+        }
+    }
+
+    /// Of balls a … a + live − 1 (jar-frame centres `pos` − `x_jar`, live ≤ W), which are within
+    /// their certificates (bit l: |d|² < |ρ'²| and w·d < m for each watched plane, d from where
+    /// it was given) and which of those have a certificate of no contact (ρ'² > 0). Branch-free
+    /// over W lanes (lanes past `live` repeat the last ball, their bits cleared); the same
+    /// expressions, lane by lane, on every path.
+    #[inline(always)]
+    fn lanes<const W: usize>(&self, pos: &Axes<N>, x_jar: Vec3, a: usize, live: usize) -> (u32, u32) {
+        // (A full chunk's balls by constant offsets: its loads are vector loads.)
+        if live == W { self.lanes_of::<W>(pos, x_jar, arr(|l| a + l), W) } else { self.lanes_of::<W>(pos, x_jar, arr(|l| a + l.min(live - 1)), live) }
+    }
+
+    #[inline(always)]
+    fn lanes_of<const W: usize>(&self, pos: &Axes<N>, x_jar: Vec3, ball: [usize; W], live: usize) -> (u32, u32) {
+        let wide = |v: &[f32; N]| fw::<W>(|l| v[ball[l]] as f64);
+        let p = gather(pos, ball).sub(V::splat(x_jar));
+        let xyz = |q: &Quads<N>| V { x: wide(&q.x), y: wide(&q.y), z: wide(&q.z) };
+        let d = p.sub(xyz(&self.at));
+        let r2 = wide(&self.at.w);
+        let mut within = d.norm2().cmp_lt(r2.abs());
+        for g in &self.watch {
+            within = within & xyz(g).dot(d).cmp_lt(wide(&g.w));
+        }
+        let all = (1u32 << live) - 1;
+        (within.move_mask() & all, (within & r2.cmp_gt(F::ZERO)).move_mask() & all)
     }
 }
 

@@ -163,7 +163,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         self.ball_ball_contacts::<F, PW, PB>(step_no, &mut flows.ball_ball, &mut elastic, timer, fork);
         timer.enter(Stage::WallTests);
         if self.mesh.wall.is_some() {
-            self.wall_tests_mesh(step_no, &mut flows.ball_wall)?;
+            self.wall_tests_mesh::<TW>(step_no, &mut flows.ball_wall)?;
         } else {
             self.wall_tests::<TW>(step_no, &mut flows.ball_wall)?;
         }
