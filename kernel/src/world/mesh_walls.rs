@@ -103,23 +103,6 @@ const REBUILD_AT: f64 = 0.5;
 /// the busy lanes of every four balls) → 200 (one pass over all balls, then one loop), L1 data
 /// misses 510 → 574; in blocks of 64: 218 and 1071 in wall tests + laws (32: 225, 1072).
 const BUSY_BLOCK: usize = 64;
-/// For each 4-bit mask, its set bits' positions in order (the rest: 0, stored and not counted).
-const BUSY_LANES: [[u32; 4]; 16] = {
-    let mut t = [[0u32; 4]; 16];
-    let mut m = 0;
-    while m < 16 {
-        let (mut k, mut l) = (0, 0);
-        while l < 4 {
-            if m >> l & 1 == 1 {
-                t[m][k] = l as u32;
-                k += 1;
-            }
-            l += 1;
-        }
-        m += 1;
-    }
-    t
-};
 /// Wall slots per ball.
 const SLOTS: usize = crate::contacts::WALL_SLOTS;
 /// Contacts a query may find before the de-duplication across patches drops the covered edge
@@ -245,7 +228,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     /// with overlap and normal, as [`World::wall_tests`] does for the analytic walls.
     #[inline(always)]
     pub(super) fn wall_tests_mesh<const W: usize>(&mut self, step_no: u64, ch: &mut Channels) -> Result<(), StepError> {
-        const { assert!(W <= 4 && BUSY_BLOCK % W == 0 && BUSY_BLOCK <= 64, "BUSY_LANES covers four lanes, `within` 64 balls") };
+        const { assert!(BUSY_BLOCK % W == 0 && BUSY_BLOCK <= 64, "a block's balls are the bits of a u64") };
         let Some(mesh) = self.mesh.wall else { return Ok(()) };
         let x_jar = self.jar_position;
         let carry = self.mesh.carry;
@@ -258,40 +241,37 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let stale = self.mesh.stale;
         self.mesh.stale = false;
         let mut open = 0usize;
-        // Per block of BUSY_BLOCK balls, the balls that need more than a quiet certificate, in
-        // index order, and which are within their certificates: W at a time, branch-free
-        // ([`CertBalls::lanes`]); then one loop over the busy ones (not one per W, whose length
-        // varies). Quiet: within a certificate of no contact. Such a ball has no contact open:
-        // the step that gave the certificate (a query, or a list's build, that found no
-        // contact) closed all its slots, and only this loop opens one, for a ball it visits.
+        // Per block of BUSY_BLOCK balls, which are within their certificates and which of those
+        // are quiet (within a certificate of no contact): W at a time, branch-free
+        // ([`CertBalls::lanes`]); then one loop over the others, in index order. A quiet ball
+        // has no contact open: the step that gave the certificate (a query, or a list's build,
+        // that found no contact) closed all its slots, and only this loop opens one, for a ball
+        // it visits.
         let mut a0 = 0usize;
         while a0 < n {
             let a1 = (a0 + BUSY_BLOCK).min(n);
-            let (mut busy_list, mut n_busy) = ([0u32; BUSY_BLOCK], 0usize);
-            // Bit k: ball a0 + k is within its certificate.
-            let mut within = 0u64;
-            let (b, ms) = (&self.balls, &self.mesh);
-            let mut a = a0;
-            while a < a1 {
-                let live = (a1 - a).min(W);
-                // (Stale: every ball busy, none within.)
-                let (certified, quiet) = if !stale { ms.cert_at.lanes::<W>(&b.position, x_jar, a, live) } else { (0, 0) };
-                within |= (certified as u64) << (a - a0);
-                let busy = ((1u32 << live) - 1) & !quiet;
-                // The busy lanes' balls in order: one unconditional W-lane store from a table of
-                // each mask's lanes, then the count (n_busy + W ≤ a − a0 + W ≤ BUSY_BLOCK).
-                let lanes = &BUSY_LANES[busy as usize];
-                let first = a as u32;
-                busy_list[n_busy..n_busy + W].copy_from_slice(&arr::<u32, W>(|l| first + lanes[l]));
-                n_busy += busy.count_ones() as usize;
-                a += live;
+            // Bit k: ball a0 + k is within its certificate; quiet. (Stale: none.)
+            let (mut within, mut quiet) = (0u64, 0u64);
+            if !stale {
+                let (b, ms) = (&self.balls, &self.mesh);
+                let mut a = a0;
+                while a < a1 {
+                    let live = (a1 - a).min(W);
+                    let (c, q) = ms.cert_at.lanes::<W>(&b.position, x_jar, a, live);
+                    within |= (c as u64) << (a - a0);
+                    quiet |= (q as u64) << (a - a0);
+                    a += live;
+                }
             }
-            for k in 0..n_busy {
+            let mut busy = !quiet & (u64::MAX >> (64 - (a1 - a0)));
+            while busy != 0 {
+                let k = busy.trailing_zeros() as usize;
+                busy &= busy - 1;
                 let (b, w, ms) = (&self.balls, &self.walls, &mut self.mesh);
-                let i = busy_list[k] as usize;
+                let i = a0 + k;
                 // Within the certified answer (module doc) of ρ from where it was given, on its
                 // watched planes' sides: about the mesh near there, it holds whatever the list.
-                let certified = within >> (i - a0) & 1 != 0;
+                let certified = within >> k & 1 != 0;
                 let p = b.position.get(i) - x_jar;
                 let ri = b.radius[i];
                 // The open slots as the bytes of one word (0: none open).
