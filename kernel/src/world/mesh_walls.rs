@@ -344,6 +344,29 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                         continue;
                     }
                 }
+                // Two contacts (a corner), kept in the two slots open, which hold their keys:
+                // booked in slot order, as the general path does then.
+                if found == 2 && open_slots.count_ones() == 2 {
+                    let (s0, s1) = ((open_slots.trailing_zeros() / 8) as usize, ((63 - open_slots.leading_zeros()) / 8) as usize);
+                    let k = [ms.found[0].history_key(carry), ms.found[1].history_key(carry)];
+                    let at = if ms.key[i][s0] == k[0] && ms.key[i][s1] == k[1] {
+                        Some([0, 1])
+                    } else if ms.key[i][s0] == k[1] && ms.key[i][s1] == k[0] {
+                        Some([1, 0])
+                    } else {
+                        None
+                    };
+                    if let Some(at) = at {
+                        let c = at.map(|j| ms.found[j]);
+                        if !(ri - c[0].distance < ri && ri - c[1].distance < ri) {
+                            return Err(StepError::Escaped { ball: i, step: step_no });
+                        }
+                        for (s, c) in [(s0, c[0]), (s1, c[1])] {
+                            push_open(&mut self.wall_open, &mut self.wall_delta, &mut self.wall_normal, &mut open, wall_key(i, s), ri - c.distance, c.normal);
+                        }
+                        continue;
+                    }
+                }
                 if found > SLOTS {
                     return Err(StepError::WallContacts { ball: i, found, capacity: SLOTS, step: step_no });
                 }
