@@ -51,9 +51,7 @@
 //! listed against direct over whole driven runs (tests/mesh_world.rs).
 
 use super::ball_wall::push_open;
-use super::lanes_io::gather;
 use super::World;
-use crate::law::lanes::{arr, fw, F, V};
 use crate::contacts::wall_key;
 use crate::error::{ConfigError, StepError};
 use crate::law::ContactLaw;
@@ -255,12 +253,21 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
             if !stale {
                 let (b, ms) = (&self.balls, &self.mesh);
                 let mut a = a0;
+                #[cfg(target_arch = "x86_64")]
+                if W == 4 {
+                    // The AVX2 and AVX-512 steps: eight balls at a time.
+                    while a + 8 <= a1 {
+                        let (c, q) = ms.cert_at.within8(&b.position, x_jar, a);
+                        within |= (c as u64) << (a - a0);
+                        quiet |= (q as u64) << (a - a0);
+                        a += 8;
+                    }
+                }
                 while a < a1 {
-                    let live = (a1 - a).min(W);
-                    let (c, q) = ms.cert_at.lanes::<W>(&b.position, x_jar, a, live);
+                    let (c, q) = ms.cert_at.within(a, [b.position.x[a] - x_jar.x, b.position.y[a] - x_jar.y, b.position.z[a] - x_jar.z]);
                     within |= (c as u64) << (a - a0);
                     quiet |= (q as u64) << (a - a0);
-                    a += live;
+                    a += 1;
                 }
             }
             let mut busy = !quiet & (u64::MAX >> (64 - (a1 - a0)));
@@ -559,51 +566,103 @@ impl<const N: usize> CertBalls<N> {
     const NONE: Self = CertBalls { at: Quads::zero_and(-0.0), watch: [const { Quads::zero_and(f32::INFINITY) }; WATCHED] };
 
     /// Keeps ball i's certificate given at p for ρ (0: none); returns |p − c| (1 + 1e-6), the
-    /// offset its watched planes allow for.
+    /// offset its watched planes allow for. Within ρ_c = ρ − that of c is within ρ of p; the
+    /// pass's f32 test ([`CertBalls::within`]) holds within ρ₃₂² (1 − 3.01 u) of c, ρ₃₂ =
+    /// ρ_c (1 − 4u) − 1.75 u |c|∞ (0 below 1e-15 m: no certificate).
     fn set(&mut self, i: usize, p: Vec3, rho: f64, no_contact: bool) -> f64 {
         let c = [p.x as f32, p.y as f32, p.z as f32];
         let off = (p - Vec3::new(c[0] as f64, c[1] as f64, c[2] as f64)).norm() * (1.0 + 1e-6);
-        let rho_c = rho - off;
-        let r2 = if rho_c > 0.0 { f32_below(rho_c * rho_c) } else { 0.0 };
+        let rho_32 = (rho - off) * (1.0 - 4.0 * U32) - 1.75 * U32 * abs_max(c);
+        let r2 = if rho_32 > 1e-15 { f32_below(rho_32 * rho_32 * (1.0 - 3.01 * U32)) } else { 0.0 };
         self.at.set(i, [c[0], c[1], c[2], if no_contact { r2 } else { -r2 }]);
         off
     }
 
     /// Keeps ball i's watched planes `watch` ([w, m], m = ∞: not used) of a certificate of ρ
-    /// given at a centre whose f32 rounding is `off` away: d is measured from there, which
-    /// moves w·d by up to `off`; with |d| < ρ the f32 normal moves it by at most 2⁻²⁴ |w|₁ |d|
-    /// < 1.1e-7 ρ. So m is lowered by off + 2e-7 ρ, then rounded down.
+    /// given at a centre p whose f32 rounding c is `off` away (after [`CertBalls::set`]): in
+    /// reals, w₃₂·(P − c) < m − off − 2e-7 ρ keeps w·(P − p) < m, as w·(c − p) ≤ off and, for
+    /// |P − c| < ρ, (w − w₃₂)·(P − c) ≤ 2⁻²⁴ |w|₁ ρ < 1.1e-7 ρ. The pass evaluates w₃₂·d̂ in f32
+    /// ([`CertBalls::within`]), which lowers the bound by u (7 ρ_c + 1.8 |c|∞); rounded down.
     fn watch(&mut self, i: usize, watch: &[[f64; 4]; WATCHED], rho: f64, off: f64) {
+        let c = [self.at.x[i], self.at.y[i], self.at.z[i]];
+        let slack = off + 2e-7 * rho + U32 * (7.0 * (rho - off).max(0.0) + 1.8 * abs_max(c));
         for (g, &[wx, wy, wz, m]) in self.watch.iter_mut().zip(watch) {
-            g.set(i, if m == f64::INFINITY { [0.0, 0.0, 0.0, f32::INFINITY] } else { [wx as f32, wy as f32, wz as f32, f32_below(m - off - 2e-7 * rho)] });
+            g.set(i, if m == f64::INFINITY { [0.0, 0.0, 0.0, f32::INFINITY] } else { [wx as f32, wy as f32, wz as f32, f32_below(m - slack)] });
         }
     }
 
-    /// Of balls a … a + live − 1 (jar-frame centres `pos` − `x_jar`, live ≤ W), which are within
-    /// their certificates (bit l: |d|² < |ρ'²| and w·d < m for each watched plane, d from where
-    /// it was given) and which of those have a certificate of no contact (ρ'² > 0). Branch-free
-    /// over W lanes (lanes past `live` repeat the last ball, their bits cleared); the same
-    /// expressions, lane by lane, on every path.
+    /// Whether ball i, at P = `p` (jar frame, f64), is within its certificate, and whether that
+    /// is one of no contact: in f32, d̂ = fl(fl(P) − c), |d̂|² < |r2| and w·d̂ < m for each watched
+    /// plane (r2 > 0 too for the second). The f32 evaluation errs by at most u = 2⁻²⁴ (rounded up
+    /// to 6e-8) per operation: |d̂ − (P − c)|∞ ≤ u (1.001 |P|∞ + |d|∞), and the computed sums
+    /// of three products by 3.01 u of their terms' magnitudes; the thresholds
+    /// ([`CertBalls::set`], [`CertBalls::watch`]) are lowered by these bounds, so a ball found
+    /// within is within its certificate in reals. [`CertBalls::within8`] evaluates the same
+    /// operations on eight balls side by side (the same results).
     #[inline(always)]
-    fn lanes<const W: usize>(&self, pos: &Axes<N>, x_jar: Vec3, a: usize, live: usize) -> (u32, u32) {
-        // (A full chunk's balls by constant offsets: its loads are vector loads.)
-        if live == W { self.lanes_of::<W>(pos, x_jar, arr(|l| a + l), W) } else { self.lanes_of::<W>(pos, x_jar, arr(|l| a + l.min(live - 1)), live) }
-    }
-
-    #[inline(always)]
-    fn lanes_of<const W: usize>(&self, pos: &Axes<N>, x_jar: Vec3, ball: [usize; W], live: usize) -> (u32, u32) {
-        let wide = |v: &[f32; N]| fw::<W>(|l| v[ball[l]] as f64);
-        let p = gather(pos, ball).sub(V::splat(x_jar));
-        let xyz = |q: &Quads<N>| V { x: wide(&q.x), y: wide(&q.y), z: wide(&q.z) };
-        let d = p.sub(xyz(&self.at));
-        let r2 = wide(&self.at.w);
-        let mut within = d.norm2().cmp_lt(r2.abs());
+    fn within(&self, i: usize, p: [f64; 3]) -> (bool, bool) {
+        let d = [p[0] as f32 - self.at.x[i], p[1] as f32 - self.at.y[i], p[2] as f32 - self.at.z[i]];
+        let r2 = self.at.w[i];
+        let mut within = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < r2.abs();
         for g in &self.watch {
-            within = within & xyz(g).dot(d).cmp_lt(wide(&g.w));
+            within &= g.x[i] * d[0] + g.y[i] * d[1] + g.z[i] * d[2] < g.w[i];
         }
-        let all = (1u32 << live) - 1;
-        (within.move_mask() & all, (within & r2.cmp_gt(F::ZERO)).move_mask() & all)
+        (within, within && r2 > 0.0)
     }
+
+    /// [`CertBalls::within`] of balls a … a + 7 (bit l: ball a + l), in one AVX register of
+    /// eight f32 lanes: the same IEEE operations in the same order (f64 subtraction, rounding
+    /// to f32, f32 products and sums; no fused multiply-add). Only inlined into code compiled
+    /// with AVX (the AVX2 and AVX-512 steps).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn within8(&self, pos: &Axes<N>, x_jar: Vec3, a: usize) -> (u32, u32) {
+        use core::arch::x86_64::*;
+        let at = &self.at;
+        // SAFETY: every load reads 8 (or 4) elements of a bounds-checked slice of 8;
+        // AVX is enabled in the steps this is inlined into (the caller's `W == 4`).
+        #[allow(unsafe_code)]
+        unsafe {
+            // (Macros, not closures: a closure is not inlined with the step's AVX.)
+            macro_rules! f32s {
+                ($v:expr, $o:expr) => {{
+                    let v = &$v[a..a + 8];
+                    let lo = _mm256_cvtpd_ps(_mm256_sub_pd(_mm256_loadu_pd(v.as_ptr()), _mm256_set1_pd($o)));
+                    let hi = _mm256_cvtpd_ps(_mm256_sub_pd(_mm256_loadu_pd(v[4..].as_ptr()), _mm256_set1_pd($o)));
+                    _mm256_set_m128(hi, lo)
+                }};
+            }
+            macro_rules! ld {
+                ($v:expr) => {
+                    _mm256_loadu_ps($v[a..a + 8].as_ptr())
+                };
+            }
+            let dx = _mm256_sub_ps(f32s!(pos.x, x_jar.x), ld!(at.x));
+            let dy = _mm256_sub_ps(f32s!(pos.y, x_jar.y), ld!(at.y));
+            let dz = _mm256_sub_ps(f32s!(pos.z, x_jar.z), ld!(at.z));
+            macro_rules! dot {
+                ($x:expr, $y:expr, $z:expr) => {
+                    _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps($x, dx), _mm256_mul_ps($y, dy)), _mm256_mul_ps($z, dz))
+                };
+            }
+            let r2 = ld!(at.w);
+            let abs = _mm256_and_ps(r2, _mm256_castsi256_ps(_mm256_set1_epi32(i32::MAX)));
+            let mut within = _mm256_cmp_ps::<_CMP_LT_OQ>(dot!(dx, dy, dz), abs);
+            for g in &self.watch {
+                within = _mm256_and_ps(within, _mm256_cmp_ps::<_CMP_LT_OQ>(dot!(ld!(g.x), ld!(g.y), ld!(g.z)), ld!(g.w)));
+            }
+            let quiet = _mm256_and_ps(within, _mm256_cmp_ps::<_CMP_GT_OQ>(r2, _mm256_setzero_ps()));
+            (_mm256_movemask_ps(within) as u32, _mm256_movemask_ps(quiet) as u32)
+        }
+    }
+}
+
+/// u: the relative rounding of one f32 operation, 2⁻²⁴ = 5.96e-8, rounded up.
+const U32: f64 = 6.0e-8;
+
+/// max(|x|, |y|, |z|) [m].
+fn abs_max(c: [f32; 3]) -> f64 {
+    (c[0].abs().max(c[1].abs()).max(c[2].abs())) as f64
 }
 
 /// The largest f32 ≤ x (finite x).
