@@ -110,6 +110,8 @@ const QUERY: usize = 2 * SLOTS;
 /// A world's mesh wall and its per-ball state.
 pub(super) struct MeshWalls<const N: usize> {
     pub(super) wall: Option<&'static dyn WallMesh>,
+    /// The mesh's [`WallMesh::reach`] [m] (read every step: kept here, not asked of the mesh).
+    reach: f64,
     pub(super) carry: HistoryCarry,
     /// History key of each open wall slot (patch or triangle).
     pub(super) key: [[u32; SLOTS]; N],
@@ -155,6 +157,7 @@ impl<const N: usize> MeshWalls<N> {
     pub(super) fn new() -> Self {
         MeshWalls {
             wall: None,
+            reach: 0.0,
             carry: HistoryCarry::WithinPatch,
             key: [[0; SLOTS]; N],
             list: [[0; MESH_LIST]; N],
@@ -213,6 +216,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         }
         self.mesh = MeshWalls::new();
         self.mesh.wall = Some(mesh);
+        self.mesh.reach = mesh.reach();
         self.mesh.carry = carry;
         Ok(())
     }
@@ -231,7 +235,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let x_jar = self.jar_position;
         let carry = self.mesh.carry;
         let n = self.balls.len;
-        let skin = (LIST_SKIN * self.skin).min(mesh.reach() - self.r_max).max(0.0);
+        let skin = (LIST_SKIN * self.skin).min(self.mesh.reach - self.r_max).max(0.0);
         if skin != self.mesh.skin {
             self.mesh.skin = skin;
             self.mesh.stale = true;
@@ -377,7 +381,7 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
                 if found > SLOTS {
                     return Err(StepError::WallContacts { ball: i, found, capacity: SLOTS, step: step_no });
                 }
-                self.book_changed(i, ri, found, step_no, &mut open, ch)?;
+                open = self.book_changed(i, ri, found, step_no, open, ch)?;
             }
             a0 = a1;
         }
@@ -387,12 +391,14 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
     }
 
     /// The general booking of ball i's mesh contacts, the first `found` of `MeshWalls::found` (a
-    /// query's or a certificate's answer), when its slots change: contacts whose key is gone end (their collision counted), each
-    /// contact to the slot holding its key, else the lowest free one, then the open ones in slot
-    /// order. Out of line: it runs when a contact opens or closes.
+    /// query's or a certificate's answer), when its slots change: contacts whose key is gone end
+    /// (their collision counted), each contact to the slot holding its key, else the lowest free
+    /// one, then the open ones in slot order after the `open` already booked; returns the new
+    /// count. Out of line: it runs when a contact opens or closes (and the count stays in a
+    /// register in the caller's loop: no reference to it escapes).
     #[cold]
     #[inline(never)]
-    fn book_changed(&mut self, i: usize, ri: f64, found: usize, step_no: u64, open: &mut usize, ch: &mut Channels) -> Result<(), StepError> {
+    fn book_changed(&mut self, i: usize, ri: f64, found: usize, step_no: u64, mut open: usize, ch: &mut Channels) -> Result<usize, StepError> {
         let carry = self.mesh.carry;
         let (law, b, w, ms) = (&self.laws.ball_wall, &self.balls, &mut self.walls, &mut self.mesh);
         let cs = &mut ms.found[..found];
@@ -432,10 +438,10 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         }
         for (s, a) in at.iter().enumerate() {
             if let Some((delta, nrm)) = *a {
-                push_open(&mut self.wall_open, &mut self.wall_delta, &mut self.wall_normal, open, wall_key(i, s), delta, nrm);
+                push_open(&mut self.wall_open, &mut self.wall_delta, &mut self.wall_normal, &mut open, wall_key(i, s), delta, nrm);
             }
         }
-        Ok(())
+        Ok(open)
     }
 }
 
