@@ -4,11 +4,13 @@
 //!
 //! Usage: `cargo run --release -p millstone-kernel --example mesh_profile -- [CASES] [STEPS] [ROUNDS]`
 //! (CASES: any of `abc`, default `ab`; STEPS per round default 20 000; ROUNDS default 5). The
-//! mesh is the shipped 64-segment stadium (`benches/common::jar_mesh`). Stages are timed with
-//! the wall clock at each stage boundary (`StageTimer`). With a 4th argument `mesh` or
-//! `analytic` only that world runs, untimed, for instruction counts:
-//! `valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*wall_tests*' target/release/examples/mesh_profile a 2000 1 mesh`;
-//! it also prints a checksum of the whole state after the steps (the same bits, the same sum).
+//! mesh is the shipped 64-segment stadium (`benches/common::jar_mesh`), or with
+//! `MILLSTONE_BENCH_MESH=paper` the paper's 12-facet jar. Stages are timed with the wall clock
+//! at each stage boundary (`StageTimer`); then the whole step, untimed inside, in rounds of
+//! both worlds in turn, each the best of 10 blocks of STEPS/10 steps. With a 4th argument
+//! `mesh` or `analytic` only that world runs, untimed, and prints the open wall contacts summed
+//! over the steps and a checksum of the whole state after them (the same bits, the same sum):
+//! the contacts to divide `tools/stage-callgrind/wall_contact.sh`'s instructions by.
 #[path = "../common/mod.rs"]
 mod common;
 use millstone_kernel::profile::{Stage, StageTimer};
@@ -75,6 +77,21 @@ fn checksum(w: &mut common::Mill) -> u64 {
     h.0
 }
 
+/// Blocks per round of the whole-step timing.
+const BLOCKS: u64 = 10;
+
+/// Seconds per step of `w.run` over `steps` steps in BLOCKS blocks: the fastest block's.
+fn best_block(w: &mut common::Mill, steps: u64) -> f64 {
+    let block = (steps / BLOCKS).max(1);
+    (0..BLOCKS)
+        .map(|_| {
+            let t = Instant::now();
+            w.run(block).unwrap();
+            t.elapsed().as_secs_f64() / block as f64
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -128,6 +145,21 @@ fn main() {
                 }
                 let ratios = median(ra.iter().zip(&rm).map(|(x, y)| ((y[0] + y[1]) / y[2]) / ((x[0] + x[1]) / x[2])).collect());
                 println!("mesh / analytic per wall contact (tests + laws): {:.2} (median of per-round ratios)", ratios);
+                // The whole step, untimed inside: per round the best of BLOCKS blocks of
+                // steps / BLOCKS steps, analytic and mesh in turn.
+                let (mut sa, mut sm) = (Vec::new(), Vec::new());
+                for _ in 0..rounds {
+                    sa.push(best_block(&mut a, steps));
+                    sm.push(best_block(&mut m, steps));
+                }
+                let ratio = median(sa.iter().zip(&sm).map(|(x, y)| y / x).collect());
+                println!(
+                    "whole step, µs (median over rounds of the best of {BLOCKS} blocks of {} steps): analytic {:.3}, mesh {:.3}, mesh / analytic {:.2}",
+                    steps / BLOCKS,
+                    median(sa) * 1e6,
+                    median(sm) * 1e6,
+                    ratio
+                );
             }
         })
         .unwrap()
