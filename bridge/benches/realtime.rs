@@ -32,8 +32,10 @@ use millstone_bridge::config::BridgeConfig;
 use millstone_bridge::engine::{Engine, on_big_stack};
 use millstone_bridge::runtime::{self, Options};
 
-/// Simulated time of each run [s] (about 2 s of wall time at real time).
-const SIM_S: f64 = 2.0;
+/// Simulated time of each run [s]: long enough that the once-a-second `/diagnostics` reaches
+/// the peer in every run even at 2× real time (at 2 s a run near real time could end before the
+/// peer had matched it: seen on an idle machine, real-time factor 1.01, none received).
+const SIM_S: f64 = 5.0;
 /// Pairs of runs unless `MILLSTONE_BENCH_PAIRS` says otherwise.
 const PAIRS: usize = 15;
 /// The topics the bridge publishes in every run (`/rosout` and `/parameter_events` only on events).
