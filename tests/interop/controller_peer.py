@@ -33,7 +33,11 @@ def main():
     node.create_subscription(
         Log, "/rosout", lambda m: res["rosout"].append({"name": m.name, "level": int(m.level), "msg": m.msg}),
         rosout_qos)
-    node.create_subscription(Float64, f"{a.bridge}/cmd/rpm", lambda m: res["commands"].append(m.data), 100)
+    # Transient local: the controller keeps its last commands for a reader that matches late
+    # (discovery can take longer than the controller's first window).
+    cmd_qos = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(Float64, f"{a.bridge}/cmd/rpm", lambda m: res["commands"].append(m.data), cmd_qos)
     end = time.time() + a.timeout
     nodes = set()
     while time.time() < end and not os.path.exists(a.stop_file):

@@ -7,7 +7,8 @@
 //! ```
 //!
 //! The node `/millstone_controller` subscribes `<bridge>/dissipation` (and `/clock`, for a
-//! profile) and publishes `<bridge>/cmd/rpm` (std_msgs/Float64), `<bridge>` being `--bridge`
+//! profile) and publishes `<bridge>/cmd/rpm` (std_msgs/Float64; reliable, transient local, the
+//! last 10 kept for late-joining readers), `<bridge>` being `--bridge`
 //! (default `mill`, resolved in the controller's namespace as ROS resolves a relative name:
 //! `/mill`, or `/m2/mill` with `-r __ns:=/m2`). `--ros-args` as the bridge takes them
 //! (`-r __ns:=…`, `-r __node:=…`, `-r from:=to`, `--params-file`); the DDS domain is
@@ -176,7 +177,11 @@ fn run(cli: Cli, ros_args: RosArgs) -> Result<ExitCode, String> {
     }
     let diss = node.create_subscription::<Dissipation>(&t_diss, Some(qos.clone())).map_err(|e| format!("{e:?}"))?;
     let clock = node.create_subscription::<Clock>(&t_clock, None).map_err(|e| format!("{e:?}"))?;
-    let cmd = node.create_publisher::<Float64>(&t_cmd, None).map_err(|e| format!("{e:?}"))?;
+    // Reliable, transient local, the last 10 kept: a reader that matches after a command was
+    // sent (a recorder, a monitor started later) still gets it. The bridge's reader is volatile
+    // (`cmd_rpm` in `[ros.qos]`), so a bridge started later never acts on an old command.
+    let cmd_qos = qos.clone().durability(ros2_client::qos::Durability::TransientLocal);
+    let cmd = node.create_publisher::<Float64>(&t_cmd, Some(cmd_qos)).map_err(|e| format!("{e:?}"))?;
     let ex = smol::LocalExecutor::new();
     if let Ok(s) = node.spinner() {
         ex.spawn(s.spin()).detach();
