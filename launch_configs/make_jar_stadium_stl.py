@@ -34,7 +34,7 @@ launch_configs/jar_paper_12.stl is that jar bit for bit, written by
 
 The shipped launch_configs/jar_stadium_64.stl is
     python3 launch_configs/make_jar_stadium_stl.py launch_configs/jar_stadium_64.stl
-and kernel/tests/mesh_stadium.rs checks it against millstone_kernel::mesh::stadium(64).
+and kernel/tests/all/mesh_stadium.rs checks it against millstone_kernel::mesh::stadium(64).
 """
 import math
 import sys

@@ -1,4 +1,4 @@
-//! The refitted restitution of `coverage_small`'s sets (`lab/tests/diagnose_coverage.rs`) taken
+//! The refitted restitution of `coverage_small`'s sets (`lab/tests/all/diagnose_coverage.rs`) taken
 //! apart: each set's truth recorded by the independent code with its linear spring (as the
 //! coverage sets) and with the paper's Hertz law (no model-form difference, same noise), each
 //! diagnosed from the time steps given (or diagnose's own choice). Prints fitted e − truth,
