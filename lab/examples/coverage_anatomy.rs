@@ -4,7 +4,7 @@
 //! diagnosed from the time steps given (or diagnose's own choice). Prints fitted e − truth,
 //! σ_stat, σ_num and the step of the parameters.
 //!
-//! `cargo run --release -p millstone-lab --example coverage_anatomy [SEEDS [DTS [LAWS]]]`,
+//! `cargo run --release -p millstone-lab --features measure --example coverage_anatomy [SEEDS [DTS [LAWS]]]`,
 //! e.g. `-- 0,5 1.9e-6,2.375e-7 Hertz`
 
 use millstone_kernel::Coefficients;

@@ -3,7 +3,7 @@
 //! `rig::simulate`, at dt = 1.9e-6 s and its halves: steps taken (the run ends early once the
 //! ball rests), ns of CPU per step (this thread's CPU time, not the wall clock), and the cost of building the world alone.
 //!
-//! `cargo run --release -p millstone-lab --example plate_sim_cost`
+//! `cargo run --release -p millstone-lab --features measure --example plate_sim_cost`
 
 use millstone_kernel::Coefficients;
 use millstone_lab::diagnose::rig::{self, SimSettings};

@@ -9,7 +9,7 @@
 //!   with the linear spring the coverage sets use (`Contact::Hooke`, restitution e, contact as
 //!   long as Hertz's at 1.5 m/s), at two RK4 steps, with and without gravity.
 //!
-//! `cargo run --release -p millstone-lab --example restitution_bias [e]`
+//! `cargo run --release -p millstone-lab --features measure --example restitution_bias [e]`
 
 use millstone_kernel::{BallInit, Coefficients, Vec3, World};
 use millstone_lab::diagnose::independent::{impact_with, Contact};

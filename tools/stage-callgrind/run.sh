@@ -9,7 +9,7 @@ cd "$(dirname "$0")/../.."
 cases=${1:-"a b c"}
 steps=${2:-1000}
 mesh=${3:-}
-cargo build --release -q -p millstone-kernel --example stage_callgrind
+cargo build --release -q -p millstone-kernel --features measure --example stage_callgrind
 bin=target/release/examples/stage_callgrind
 out=$(mktemp -d)
 # One run without valgrind first: the driven states are made and cached in /tmp.

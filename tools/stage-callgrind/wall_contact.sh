@@ -11,7 +11,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 cases=${1:-"a b"}
 steps=${2:-20000}
-cargo build --release -q -p millstone-kernel --example stage_callgrind --example mesh_profile
+cargo build --release -q -p millstone-kernel --features measure --example stage_callgrind --example mesh_profile
 cg=target/release/examples/stage_callgrind
 count=target/release/examples/mesh_profile
 out=$(mktemp -d)

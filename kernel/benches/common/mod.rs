@@ -8,6 +8,7 @@ pub type Mill = World<1024, 16384, HertzMindlin>;
 /// A bench case: the paper's reference conditions for the speed targets.
 #[derive(Clone, Copy)]
 pub struct Case {
+    #[allow(dead_code)] // not every program that shares this module prints it
     pub name: &'static str,
     pub fill_ratio: f64,
     pub diameter: f64,

@@ -21,7 +21,7 @@ if ! command -v liggghts >/dev/null; then
     export DEBIAN_FRONTEND=noninteractive
     apt-get update -qq && apt-get install -y -qq liggghts
 fi
-cargo build --release -q -p millstone-kernel --example profile_case
+cargo build --release -q -p millstone-kernel --features measure --example profile_case
 bin=target/release/examples/profile_case
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT

@@ -23,7 +23,7 @@
 //! world's (`pair_laws` in `src/world/ball_ball.rs`), written out here so that the parts
 //! around them can be left out.
 //!
-//! Usage: `cargo run --release -p millstone-kernel --example floor -- [CASES] [REPS] [ROUNDS]`
+//! Usage: `cargo run --release -p millstone-kernel --features measure --example floor -- [CASES] [REPS] [ROUNDS]`
 //! (CASES any of `abc`, default `bc`; REPS default 500; ROUNDS default 5; best run
 //! `chrt -f 50 taskset -c 1 target/release/examples/floor …`; `MILLSTONE_SIMD` picks the path).
 //! Instructions instead of time: a 4th argument `law`, `kin`, `kin+law`, `dense`, `table` or

@@ -3,7 +3,7 @@
 //! 4 and 8) on every path this CPU runs (or the one
 //! `MILLSTONE_SIMD` names), for the static law and the lab's run-time law (DynLaw).
 //!
-//! `cargo run --release -p millstone-kernel --example law_cost` (`REPS`: passes over the 1000
+//! `cargo run --release -p millstone-kernel --features measure --example law_cost` (`REPS`: passes over the 1000
 //! contacts per timing, default 2000; the median of five timings is printed).
 use millstone_kernel::law::dynamic::DynLaw;
 use millstone_kernel::law::lanes::KinematicsX;

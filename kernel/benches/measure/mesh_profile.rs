@@ -2,7 +2,7 @@
 //! and the wall laws, and ns per open ball–wall contact of both together, for the bench cases in
 //! their driven steady state, analytic and mesh runs interleaved (medians over rounds).
 //!
-//! Usage: `cargo run --release -p millstone-kernel --example mesh_profile -- [CASES] [STEPS] [ROUNDS]`
+//! Usage: `cargo run --release -p millstone-kernel --features measure --example mesh_profile -- [CASES] [STEPS] [ROUNDS]`
 //! (CASES: any of `abc`, default `ab`; STEPS per round default 20 000; ROUNDS default 5). The
 //! mesh is the shipped 64-segment stadium (`benches/common::jar_mesh`), or with
 //! `MILLSTONE_BENCH_MESH=paper` the paper's 12-facet jar. Stages are timed with the wall clock

@@ -3,7 +3,7 @@
 //! BLOCK steps in turn, ROUNDS times; prints the median µs per step of each path and its ratio
 //! to the first. Interleaving keeps a loaded machine's drift out of the comparison.
 //!
-//! Usage: `cargo run --release -p millstone-kernel --example path_ab -- CASE [ROUNDS] [BLOCK] [PATHS]`
+//! Usage: `cargo run --release -p millstone-kernel --features measure --example path_ab -- CASE [ROUNDS] [BLOCK] [PATHS]`
 //! (PATHS: comma-separated, default every path this CPU runs; `mesh` as a 5th argument: the
 //! mesh wall's worlds).
 #[path = "../common/mod.rs"]

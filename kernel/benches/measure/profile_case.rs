@@ -2,7 +2,7 @@
 //! STEPS steps; prints µs per step. For perf, callgrind and the LIGGGHTS comparison
 //! (`kernel/benches/liggghts/time_both.sh`).
 //!
-//! Usage: `cargo run --release -p millstone-kernel --example profile_case -- CASE STEPS`
+//! Usage: `cargo run --release -p millstone-kernel --features measure --example profile_case -- CASE STEPS`
 //! (CASE: a, b, c — the kernel cases — or lc, d — the LIGGGHTS set-up's other cases).
 #[path = "../common/mod.rs"]
 mod common;

@@ -1,7 +1,7 @@
 //! The stage profile of the step: time per step of each stage, ns per open contact and per
 //! ball, for the bench cases (a), (b), (c) in their driven steady state.
 //!
-//! Usage: `cargo run --release -p millstone-kernel --example stage_profile -- [CASES] [STEPS]
+//! Usage: `cargo run --release -p millstone-kernel --features measure --example stage_profile -- [CASES] [STEPS]
 //! [mesh] [parts]` (CASES: any of `abc`, default all; STEPS default 20 000; `mesh`: the worlds
 //! with the shipped 64-segment mesh wall; `parts`: the ball–ball stage also by part, block by
 //! block: gathers and kinematics, laws, histories and scatter, each part timed adding the

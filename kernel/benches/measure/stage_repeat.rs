@@ -4,7 +4,7 @@
 //! of ROUNDS rounds per stage, ns per call and per open contact. Steadier than timing whole
 //! steps on a shared machine: the work is the same in every repetition.
 //!
-//! Usage: `cargo run --release -p millstone-kernel --example stage_repeat -- [CASES] [REPS] [ROUNDS]`
+//! Usage: `cargo run --release -p millstone-kernel --features measure --example stage_repeat -- [CASES] [REPS] [ROUNDS]`
 //! (CASES: any of `abc`, default `abc`; REPS default 200; ROUNDS default 3). Best run pinned and
 //! at real-time priority on a loaded machine: `chrt -f 50 taskset -c 1 …`.
 #[path = "../common/mod.rs"]

@@ -54,9 +54,21 @@ pub fn prefix(name: &str) -> String {
     format!("millstone_test/{name}_{}", std::process::id())
 }
 
+/// One live run at a time. The bridge tests share one test binary, whose tests run on two
+/// threads; a live run (a bridge in real time with its peers, discovery and pacing on the
+/// clock) beside another on the 2 cores slows both past what the tests allow (a peer that
+/// matched after the only command). Held for the whole run by [`in_netns`] and [`on_host`].
+static LIVE_RUN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn live_run() -> std::sync::MutexGuard<'static, ()> {
+    // A test that panicked while holding it left nothing shared behind: go on.
+    LIVE_RUN.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// Runs a bash script inside a new private network namespace (loopback only), bounded by
-/// `timeout_s`. Returns (success, combined output).
+/// `timeout_s`, one live run at a time. Returns (success, combined output).
 pub fn in_netns(dir: &Path, script: &str, timeout_s: u32) -> (bool, String) {
+    let _live = live_run();
     let path = dir.join("netns.sh");
     std::fs::write(&path, format!("set -u\ncd {}\n{script}", dir.display())).unwrap();
     let out = Command::new("timeout")
@@ -70,8 +82,10 @@ pub fn in_netns(dir: &Path, script: &str, timeout_s: u32) -> (bool, String) {
     (out.status.success(), text)
 }
 
-/// Runs a bash script on the host (for iceoryx2-only tests: no DDS participant), bounded.
+/// Runs a bash script on the host (for iceoryx2-only tests: no DDS participant), bounded, one
+/// live run at a time.
 pub fn on_host(dir: &Path, script: &str, timeout_s: u32) -> (bool, String) {
+    let _live = live_run();
     let path = dir.join("host.sh");
     std::fs::write(&path, format!("set -u\ncd {}\n{script}", dir.display())).unwrap();
     let out = Command::new("timeout").args(["-k", "5", &timeout_s.to_string(), "bash"]).arg(&path).output().unwrap();
