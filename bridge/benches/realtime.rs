@@ -17,7 +17,11 @@
 //!
 //! ```text
 //! cargo bench -p millstone-bridge --bench realtime          # MILLSTONE_BENCH_PAIRS=15 by default
+//! MILLSTONE_BENCH_JAR=paper cargo bench -p millstone-bridge --bench realtime   # the paper's jar
 //! ```
+//!
+//! `MILLSTONE_BENCH_JAR=paper` runs the same charge in the paper's jar (`[scenario] jar =
+//! "paper"`: the stadium faceted as Table 1, 12 facets per semicircle, on the mesh wall).
 
 mod netns;
 
@@ -28,7 +32,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use millstone_bridge::config::BridgeConfig;
+use millstone_bridge::config::{BridgeConfig, JarShape};
 use millstone_bridge::engine::{Engine, on_big_stack};
 use millstone_bridge::runtime::{self, Options};
 
@@ -118,6 +122,11 @@ impl Drop for Peer {
 /// publisher on, `/clock` published from the start, on an iceoryx2 prefix of its own.
 fn config(dir: &Path) -> (PathBuf, BridgeConfig) {
     let (mut cfg, _) = BridgeConfig::load(&repo().join("launch_configs/bridge.toml")).unwrap();
+    cfg.scenario.jar = match std::env::var("MILLSTONE_BENCH_JAR").as_deref() {
+        Err(_) | Ok("analytic") => JarShape::Analytic,
+        Ok("paper") => JarShape::Paper,
+        Ok(other) => panic!("MILLSTONE_BENCH_JAR = {other:?}: expected \"analytic\" or \"paper\""),
+    };
     cfg.run.duration_s = SIM_S;
     cfg.run.realtime = false;
     cfg.ros.enabled = true;
@@ -182,7 +191,8 @@ fn main() {
     let (path, cfg) = config(&dir);
     let mut peer = Peer::start();
     eprintln!(
-        "reference charge, {SIM_S} s simulated per run ({} steps), {pairs} interleaved pairs, rclpy peer on every topic",
+        "reference charge in the {} jar, {SIM_S} s simulated per run ({} steps), {pairs} interleaved pairs, rclpy peer on every topic",
+        if cfg.scenario.jar == JarShape::Paper { "paper's" } else { "analytic" },
         (SIM_S / cfg.scenario.dt_s).round()
     );
     let (mut rtf_k, mut rtf_b, mut ratio, mut cpu_ratio) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());

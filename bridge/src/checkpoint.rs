@@ -192,6 +192,29 @@ mod tests {
     }
 
     #[test]
+    fn the_papers_jar_round_trips_with_its_wall_contacts() {
+        on_big_stack("t", || {
+            let cfg = crate::engine::tests::reference_in("jar = \"paper\"");
+            let h = cfg.scenario_hash();
+            let mut a = Engine::new(&cfg).unwrap();
+            // 0.1 s: the charge rests on the facets, so the checkpoint holds open wall contacts.
+            a.world.run((0.1 / cfg.scenario.dt_s) as u64).unwrap();
+            assert!(a.world.balls_on_wall() > 0, "balls on the facets at the checkpoint");
+            let bytes = encode(&mut a.world, h).unwrap();
+            let mut b = Engine::new(&cfg).unwrap();
+            decode(&bytes, "mem", &mut b.world, h).unwrap();
+            assert_eq!(a.world.state_hash(), b.world.state_hash());
+            a.world.run(20_000).unwrap();
+            b.world.run(20_000).unwrap();
+            assert_eq!(a.world.state_hash(), b.world.state_hash());
+            // The analytic jar's checkpoint is not the paper jar's.
+            let analytic = crate::engine::tests::reference_in("");
+            let mut c = Engine::new(&analytic).unwrap();
+            assert!(decode(&bytes, "mem", &mut c.world, analytic.scenario_hash()).is_err());
+        });
+    }
+
+    #[test]
     fn refuses_other_scenarios_and_damage() {
         on_big_stack("t", || {
             let cfg = crate::engine::tests::small_config("");

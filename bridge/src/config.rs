@@ -63,6 +63,9 @@ impl CoefficientSet {
     }
 }
 
+/// Most facets per semicircle of the paper's jar (`scenario.facets_per_semicircle`).
+pub const MAX_FACETS: usize = 256;
+
 /// What the kernel simulates.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -85,6 +88,40 @@ pub struct Scenario {
     /// Time step [s].
     #[serde(default = "default_dt")]
     pub dt_s: f64,
+    /// The jar's walls: `"analytic"` (the Emax stadium's exact walls, the default) or `"paper"`
+    /// (the stadium faceted as the paper's Table 1 meshes its CAD jar, a triangle-mesh wall:
+    /// `millstone_kernel::mesh::paper`, as the lab's `[jar] shape = "paper"`).
+    #[serde(default, skip_serializing_if = "JarShape::is_analytic")]
+    pub jar: JarShape,
+    /// Facets per semicircle of the paper's jar (3..=256; default 12, Table 1's). Only with
+    /// `jar = "paper"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub facets_per_semicircle: Option<usize>,
+}
+
+/// The jar's walls ([`Scenario::jar`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JarShape {
+    /// The stadium's exact walls (two flat faces, a side of straight walls and half-cylinders).
+    #[default]
+    Analytic,
+    /// The stadium faceted as the paper's Table 1: 12 facets per semicircle unless
+    /// `facets_per_semicircle` says otherwise, each flat facet one contact.
+    Paper,
+}
+
+impl JarShape {
+    fn is_analytic(&self) -> bool {
+        *self == JarShape::Analytic
+    }
+}
+
+impl Scenario {
+    /// Facets per semicircle of the paper's jar, `None` for the analytic jar.
+    pub fn paper_facets(&self) -> Option<usize> {
+        (self.jar == JarShape::Paper).then(|| self.facets_per_semicircle.unwrap_or(millstone_kernel::mesh::paper::FACETS))
+    }
 }
 
 fn default_seed() -> u64 {
@@ -375,6 +412,15 @@ impl BridgeConfig {
         if !(s.dt_s.is_finite() && s.dt_s > 0.0 && s.dt_s < 1e-4) {
             return Err(bad("scenario.dt_s", &s.dt_s, "seconds in (0, 1e-4)"));
         }
+        match (s.jar, s.facets_per_semicircle) {
+            (JarShape::Analytic, Some(n)) => {
+                return Err(bad("scenario.facets_per_semicircle", &n, "only with jar = \"paper\" (the analytic jar has no facets)"));
+            }
+            (JarShape::Paper, Some(n)) if !(3..=MAX_FACETS).contains(&n) => {
+                return Err(bad("scenario.facets_per_semicircle", &n, "in 3..=256 (Table 1's criteria give 12; the band they leave open is 12-24)"));
+            }
+            _ => {}
+        }
         let r = &self.run;
         if !(r.duration_s.is_finite() && r.duration_s >= 0.0) {
             return Err(bad("run.duration_s", &r.duration_s, "seconds >= 0 (0: until stopped)"));
@@ -548,7 +594,7 @@ impl BridgeConfig {
 }
 
 /// The node's read-only parameters (what the scenario fixes for a run).
-pub const READ_ONLY_PARAMETERS: [&str; 5] = ["scenario", "dt_s", "ball_count", "ball_diameter_m", "coefficients"];
+pub const READ_ONLY_PARAMETERS: [&str; 6] = ["scenario", "dt_s", "ball_count", "ball_diameter_m", "coefficients", "jar"];
 
 /// (node namespace, node base name) of an absolute namespace like `/mill` or `/lab/mill`.
 pub fn ros_client_name(namespace: &str) -> Option<(String, String)> {
@@ -632,6 +678,26 @@ mod tests {
         assert!(e.contains("either fill_ratio or ball_count"), "{e}");
         let e = parse(&format!("{MINIMAL}[ros.rates_hz]\nballs = -1\n")).unwrap_err().to_string();
         assert!(e.contains("ros.rates_hz.balls = -1"), "{e}");
+    }
+
+    #[test]
+    fn the_papers_jar_by_name_with_its_facets_or_a_clear_error() {
+        let a = parse(MINIMAL).unwrap();
+        assert_eq!((a.scenario.jar, a.scenario.paper_facets()), (JarShape::Analytic, None));
+        let p = parse(&format!("{MINIMAL}jar = \"paper\"\n")).unwrap();
+        assert_eq!(p.scenario.paper_facets(), Some(12));
+        let p24 = parse(&format!("{MINIMAL}jar = \"paper\"\nfacets_per_semicircle = 24\n")).unwrap();
+        assert_eq!(p24.scenario.paper_facets(), Some(24));
+        // The jar is physics: it changes the scenario's hash (the analytic jar's is as before).
+        assert_ne!(a.scenario_hash(), p.scenario_hash());
+        assert_ne!(p.scenario_hash(), p24.scenario_hash());
+        assert_eq!(a.scenario_hash(), parse(&format!("{MINIMAL}jar = \"analytic\"\n")).unwrap().scenario_hash());
+        let e = parse(&format!("{MINIMAL}facets_per_semicircle = 24\n")).unwrap_err().to_string();
+        assert_eq!(e, "bridge.toml: scenario.facets_per_semicircle = 24: expected only with jar = \"paper\" (the analytic jar has no facets)");
+        let e = parse(&format!("{MINIMAL}jar = \"paper\"\nfacets_per_semicircle = 2\n")).unwrap_err().to_string();
+        assert!(e.starts_with("bridge.toml: scenario.facets_per_semicircle = 2: expected in 3..=256"), "{e}");
+        let e = parse(&format!("{MINIMAL}jar = \"cad\"\n")).unwrap_err().to_string();
+        assert!(e.starts_with("bridge.toml:6:") && e.contains("cad") && e.contains("analytic") && e.contains("paper"), "{e}");
     }
 
     #[test]

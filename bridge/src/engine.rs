@@ -4,11 +4,15 @@
 //! The bridge, `--replay` and the tests all step through [`Engine`], so a run and its replay
 //! execute the same sequence of kernel calls and agree bit for bit.
 
+use std::collections::HashMap;
+use std::sync::{Mutex, OnceLock};
+
 use millstone_kernel::fill::ball_count_for_fill;
-use millstone_kernel::{CommandError, ConfigError as KernelConfigError, HertzMindlin, StepError, World, WorldConfig};
+use millstone_kernel::mesh::{HistoryCarry, MeshError, MeshWall, paper, stadium};
+use millstone_kernel::{CommandError, ConfigError as KernelConfigError, HertzMindlin, Stadium, StepError, World, WorldConfig};
 use millstone_msgs::shm::{BALL_CAPACITY, BallFrame, DissipationWindow, JarState};
 
-use crate::config::BridgeConfig;
+use crate::config::{BridgeConfig, MAX_FACETS};
 
 /// Ball capacity of the bridge's world (= the ball frame's capacity).
 pub const N_BALLS: usize = BALL_CAPACITY;
@@ -168,6 +172,37 @@ pub enum BuildError {
     Kernel(#[from] KernelConfigError),
     #[error("scenario: {count} balls do not fit the bridge's world (capacity {capacity})")]
     TooManyBalls { count: usize, capacity: usize },
+    #[error("scenario: the paper's jar of {facets} facets per semicircle for balls of {diameter_m} m: {source}")]
+    Mesh { facets: usize, diameter_m: f64, source: MeshError },
+}
+
+/// Most cells and triangle references of the paper jar's grid (as the lab's mesh wall).
+const GRID_CELLS: usize = 1 << 16;
+const GRID_REFS: usize = 1 << 21;
+/// The bridge's mesh wall: the paper's jar, up to [`MAX_FACETS`] facets per semicircle.
+pub type PaperJar = MeshWall<{ paper::triangles(MAX_FACETS) }, GRID_CELLS, GRID_REFS>;
+/// The per-ball triangle lists' skin as a fraction of the ball radius (the grid reaches
+/// R (1 + this)), as the lab's.
+const MESH_SKIN_FRACTION: f64 = 0.2;
+
+/// The paper's jar for this scenario's stadium, facet count and balls: built and indexed once
+/// per process for each (facets, diameter) and kept (the world holds it as `&'static`).
+fn paper_jar(jar: &Stadium, facets: usize, diameter_m: f64) -> Result<&'static PaperJar, BuildError> {
+    type Key = (usize, u64, [u64; 3]);
+    static CACHE: OnceLock<Mutex<HashMap<Key, &'static PaperJar>>> = OnceLock::new();
+    let key = (facets, diameter_m.to_bits(), [jar.straight_length_m.to_bits(), jar.end_radius_m.to_bits(), jar.depth_m.to_bits()]);
+    let cache = CACHE.get_or_init(Default::default);
+    if let Some(m) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+        return Ok(m);
+    }
+    let bad = |source| BuildError::Mesh { facets, diameter_m, source };
+    let opts = paper::options(0.5 * diameter_m * (1.0 + MESH_SKIN_FRACTION));
+    let tri = stadium(jar, facets, &opts).map_err(bad)?;
+    let wall = Box::new(MeshWall::from_mesh(tri, &opts).map_err(bad)?);
+    wall.check_ball(0.5 * diameter_m).map_err(bad)?;
+    let wall: &'static PaperJar = Box::leak(wall);
+    cache.lock().unwrap_or_else(|e| e.into_inner()).insert(key, wall);
+    Ok(wall)
 }
 
 /// The kernel plus what the bridge keeps beside it.
@@ -207,7 +242,15 @@ impl Engine {
             return Err(BuildError::TooManyBalls { count, capacity: N_BALLS });
         }
         let mut world: Box<MillWorld> = Box::new(World::new(wc, laws)?);
-        world.fill(count, s.ball_diameter_m, s.seed)?;
+        match s.paper_facets() {
+            None => world.fill(count, s.ball_diameter_m, s.seed)?,
+            Some(facets) => {
+                // The paper's jar: its facets as the wall, history carried across a facet's
+                // triangles, the lattice inside the facets (as the lab's `[jar] shape = "paper"`).
+                world.set_mesh(paper_jar(&wc.jar, facets, s.ball_diameter_m)?, HistoryCarry::WithinPatch)?;
+                world.fill_within(&paper::fill_stadium(&wc.jar, facets), count, s.ball_diameter_m, s.seed)?;
+            }
+        }
         world.set_rpm(s.rpm).map_err(|_| KernelConfigError::Invalid {
             what: "scenario",
             key: "rpm",
@@ -364,6 +407,66 @@ pub(crate) mod tests {
             let last = windows.last().unwrap();
             assert_eq!(last.step_end - last.step_start, 4 * every);
             assert_eq!(e.latest_window(), Some(*last));
+        });
+    }
+
+    /// The paper's reference charge (24 balls of 10 mm, 10 % fill, calibrated, 600 rpm) in the
+    /// given jar lines (`jar = …`, `facets_per_semicircle = …`).
+    pub(crate) fn reference_in(jar: &str) -> BridgeConfig {
+        let text = format!("[scenario]\nball_diameter_m = 0.01\nfill_ratio = 0.1\ncoefficients = \"calibrated\"\nrpm = 600\n{jar}\n");
+        BridgeConfig::parse(&text, Path::new("test.toml")).unwrap()
+    }
+
+    #[test]
+    fn the_papers_jar_is_its_faceted_mesh_filled_inside_the_facets() {
+        on_big_stack("t", || {
+            let jar = WorldConfig::default().jar;
+            for (lines, facets) in [("jar = \"paper\"", 12), ("jar = \"paper\"\nfacets_per_semicircle = 24", 24)] {
+                let cfg = reference_in(lines);
+                let e = Engine::new(&cfg).unwrap();
+                assert_eq!(e.world.balls().len, 24);
+                let mesh = e.world.mesh().expect("the paper's jar is a mesh wall");
+                let built = paper_jar(&jar, facets, 0.01).unwrap();
+                assert_eq!(built.mesh().len(), paper::triangles(facets));
+                assert!(std::ptr::addr_eq(mesh as *const dyn millstone_kernel::mesh::WallMesh, built as *const PaperJar), "built once, kept");
+                // Every ball starts inside the stadium inscribed in the facets.
+                let inner = paper::fill_stadium(&jar, facets);
+                let b = e.world.balls();
+                let x0 = e.world.jar_position();
+                for i in 0..b.len {
+                    let p = b.position.get(i) - x0;
+                    let r = b.radius[i];
+                    let dx = (p.x.abs() - 0.5 * inner.straight_length_m).max(0.0);
+                    assert!((dx * dx + p.y * p.y).sqrt() <= inner.end_radius_m - r + 1e-12, "ball {i} at {p:?}");
+                    assert!(p.z.abs() <= 0.5 * inner.depth_m - r + 1e-12, "ball {i} at {p:?}");
+                    assert!(mesh.contains_ball(p, r), "ball {i} at {p:?} inside the facets");
+                }
+            }
+            assert!(Engine::new(&reference_in("")).unwrap().world.mesh().is_none(), "the analytic jar by default");
+        });
+    }
+
+    #[test]
+    fn the_papers_jar_runs_deterministically_and_is_not_the_analytic_jar() {
+        on_big_stack("t", || {
+            // 0.2 s: the charge falls onto the facets and the jar starts its ramp.
+            let steps = (0.2 / 9.5e-7) as u64;
+            let run = |cfg: &BridgeConfig| {
+                let mut e = Engine::new(cfg).unwrap();
+                let mut wall_contacts = 0u64;
+                for _ in 0..steps {
+                    e.step().unwrap();
+                    wall_contacts += e.world.balls_on_wall() as u64;
+                }
+                (e.world.state_hash(), wall_contacts)
+            };
+            let paper = reference_in("jar = \"paper\"");
+            let (h1, c1) = run(&paper);
+            let (h2, c2) = run(&paper);
+            assert_eq!((h1, c1), (h2, c2), "the same bits twice");
+            assert!(c1 > steps, "the balls rest on the facets: {c1} balls on the wall summed over {steps} steps");
+            let (ha, _) = run(&reference_in(""));
+            assert_ne!(h1, ha, "the faceted jar is not the analytic one");
         });
     }
 

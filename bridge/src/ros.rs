@@ -329,6 +329,10 @@ fn read_only_values(cfg: &BridgeConfig, balls: usize, scenario: &str) -> Vec<(&'
         ParameterValue::Integer(balls as i64),
         ParameterValue::Double(s.ball_diameter_m),
         ParameterValue::String(format!("{:?}", s.coefficients).to_lowercase()),
+        ParameterValue::String(match s.paper_facets() {
+            None => "analytic".to_string(),
+            Some(n) => format!("paper, {n} facets per semicircle"),
+        }),
     ];
     READ_ONLY_PARAMETERS.into_iter().zip(values).collect()
 }
@@ -391,6 +395,7 @@ fn node_options(
         "dt_s" => "the kernel's time step [s]",
         "ball_count" => "number of balls",
         "ball_diameter_m" => "ball diameter [m]",
+        "jar" => "the jar's walls: analytic (the stadium's exact walls) or paper (faceted as the paper's Table 1)",
         _ => "coefficient set of Table 2 (standard or calibrated)",
     };
     for (name, value) in &read_only {

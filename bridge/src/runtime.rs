@@ -424,10 +424,14 @@ impl KernelLoop {
     fn announce(&mut self) {
         let cfg = &self.ctx.cfg;
         eprintln!(
-            "millstone-bridge: {} balls, dt {:e} s, {} rpm; SIMD path {}; ROS node {} (domain {}); shm {}; {}; writing to {}",
+            "millstone-bridge: {} balls, dt {:e} s, {} rpm, {}; SIMD path {}; ROS node {} (domain {}); shm {}; {}; writing to {}",
             self.e.world.balls().len,
             cfg.scenario.dt_s,
             cfg.scenario.rpm,
+            match cfg.scenario.paper_facets() {
+                None => "analytic jar".to_string(),
+                Some(n) => format!("the paper's jar ({n} facets per semicircle)"),
+            },
             millstone_kernel::simd::describe(self.e.world.simd_path()),
             self.ctx.node_name.as_deref().unwrap_or("off"),
             cfg.ros.domain_id.unwrap_or(0),

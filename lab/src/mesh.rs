@@ -26,30 +26,9 @@ fn invalid(file: &Path, key: &str, value: impl std::fmt::Display, expected: &str
     LabError::Invalid { file: file.to_path_buf(), key: key.to_string(), value: value.to_string(), expected: expected.to_string() }
 }
 
-/// The paper's Table 1 (EDEM's import of its CAD jar): the largest angle between the normals of
-/// neighbouring facets [rad]. 0.261 is π/12 = 0.26180 (15°) cut to three decimals; read
-/// literally it asks for one facet more per semicircle (π / 0.261 = 12.04), inside the band.
-pub const PAPER_MAX_ANGLE_RAD: f64 = 0.261;
-/// Facets per semicircle of `[jar] shape = "paper"`: the maximum angle read as 15°, π / (π/12).
-/// Table 1's deviation criterion (scaling factor 1 of a base length EDEM's documentation does not
-/// give) does not bind unless that length is below the sagitta R (1 − cos(π/24)) = 0.17 mm of the
-/// 20 mm ends (`docs/mesh.md`, "The paper's jar").
-pub const PAPER_FACETS: usize = 12;
-
-/// The smooth-patch angle of `[jar] shape = "paper"` unless `mesh_smooth_angle_deg` says
-/// otherwise [deg]: coplanar triangles only (LIGGGHTS' coplanarity test), so that each flat facet
-/// is one contact, carried across its triangles, and a crease between facets ends it. What a
-/// per-element contact model gives (EDEM calls its contact model per particle and geometry
-/// triangle and knows duplicate contacts on coplanar triangles; LIGGGHTS carries the history
-/// across coplanar triangles); the other rules are options, measured in ATTRIBUTION.md.
-pub const PAPER_SMOOTH_ANGLE_DEG: f64 = 0.256;
-
-/// Facets per semicircle of radius `r` that a mesher bounded by `max_angle_rad` between
-/// neighbouring facets and by `max_deviation_m` between chord and arc gives: the least n with
-/// π/n ≤ max_angle and r (1 − cos(π/2n)) ≤ max_deviation.
-pub fn facets_for_criteria(r: f64, max_angle_rad: f64, max_deviation_m: f64) -> usize {
-    (2..=4096).find(|&n| std::f64::consts::PI / n as f64 <= max_angle_rad && r * (1.0 - (std::f64::consts::PI / (2 * n) as f64).cos()) <= max_deviation_m).unwrap_or(4096)
-}
+/// The paper's jar (Table 1's faceting and contact rules): one definition in the kernel, shared
+/// with the bridge (`millstone_kernel::mesh::paper`).
+pub use millstone_kernel::mesh::paper::{FACETS as PAPER_FACETS, MAX_ANGLE_RAD as PAPER_MAX_ANGLE_RAD, SMOOTH_ANGLE_DEG as PAPER_SMOOTH_ANGLE_DEG, facets_for_criteria};
 
 /// Whether the scenario's jar is a triangle mesh (a file or the paper's faceting).
 pub fn is_mesh(s: &Scenario) -> bool {
@@ -65,11 +44,7 @@ pub fn paper_facets(s: &Scenario) -> usize {
 /// stadium inside its facets (end radius R cos(π/2n), the facets' distance from the arc's
 /// centre), so that no ball starts in a chord's sagitta.
 pub fn fill_stadium(s: &Scenario) -> millstone_kernel::Stadium {
-    let mut st = s.stadium();
-    if s.jar.shape.as_deref() == Some("paper") {
-        st.end_radius_m *= (std::f64::consts::PI / (2 * paper_facets(s)) as f64).cos();
-    }
-    st
+    if s.jar.shape.as_deref() == Some("paper") { millstone_kernel::mesh::paper::fill_stadium(&s.stadium(), paper_facets(s)) } else { s.stadium() }
 }
 
 /// Checks the `[jar]` mesh keys (the file itself is read when the world is built).

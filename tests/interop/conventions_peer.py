@@ -131,7 +131,7 @@ def main():
                 spin_for(0.05)
             cmd.publish(Float64(data=a.bad_rpm))
         spin_for(a.duration)
-        names = ["rpm", "dt_s", "ball_count", "scenario", "coefficients", "ball_diameter_m"]
+        names = ["rpm", "dt_s", "ball_count", "scenario", "coefficients", "ball_diameter_m", "jar"]
         r = call(describe, DescribeParameters.Request(names=names))
         res["describe"] = [{"name": d.name, "type": d.type, "description": d.description,
                             "additional_constraints": d.additional_constraints, "read_only": d.read_only,

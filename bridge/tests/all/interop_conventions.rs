@@ -109,7 +109,7 @@ kill -INT $B; wait $B; echo $? > bridge.rc
     assert!(d["rpm"]["description"].as_str().unwrap().contains("[rpm]"), "{}", d["rpm"]);
     assert_eq!(d["rpm"]["read_only"], false);
     assert_eq!(d["rpm"]["type"], 3, "rpm is DOUBLE (rcl_interfaces/ParameterType 3): {}", d["rpm"]);
-    for name in ["dt_s", "ball_count", "scenario", "coefficients", "ball_diameter_m"] {
+    for name in ["dt_s", "ball_count", "scenario", "coefficients", "ball_diameter_m", "jar"] {
         assert_eq!(d[name]["read_only"], true, "{name}: {}", d[name]);
         assert!(!d[name]["description"].as_str().unwrap().is_empty(), "{name}");
     }

@@ -1,6 +1,7 @@
 //! Scenes shared by the kernel benches.
 
 use millstone_kernel::fill::{ball_count_for_fill, TABLE4_JAR_VOLUME_M3};
+use millstone_kernel::mesh::paper;
 use millstone_kernel::{Coefficients, HertzMindlin, World, WorldConfig};
 
 pub type Mill = World<1024, 16384, HertzMindlin>;
@@ -68,8 +69,7 @@ fn driven_on(case: &Case, mesh: Option<&'static dyn millstone_kernel::mesh::Wall
     let n = ball_count_for_fill(case.fill_ratio, TABLE4_JAR_VOLUME_M3, case.diameter);
     if mesh.is_some() && mesh_name() == "paper" {
         // Inside the facets (end radius R cos(π/2n)), as the lab fills the paper's jar.
-        let mut jar = cfg.jar;
-        jar.end_radius_m *= (std::f64::consts::PI / (2 * PAPER_FACETS) as f64).cos();
+        let jar = millstone_kernel::mesh::paper::fill_stadium(&cfg.jar, paper::FACETS);
         w.fill_within(&jar, n, case.diameter, 1).unwrap();
     } else {
         w.fill(n, case.diameter, 1).unwrap();
@@ -156,18 +156,19 @@ fn cached(case: &Case, tag: &str, mesh: bool) -> Box<Mill> {
 #[allow(dead_code)]
 pub fn jar_mesh(diameter: f64) -> &'static dyn millstone_kernel::mesh::WallMesh {
     use millstone_kernel::mesh::{MeshOptions, MeshWall};
-    let opts = MeshOptions::new(0.6 * diameter);
     if mesh_name() == "paper" {
+        // The paper's rules (each flat facet its own smooth patch), as the lab's and the
+        // bridge's paper jar.
+        const T: usize = paper::triangles(paper::FACETS);
+        let opts = paper::options(0.6 * diameter);
         let jar = WorldConfig::default().jar;
-        let tri = millstone_kernel::mesh::stadium::<108>(&jar, PAPER_FACETS, &opts).unwrap();
-        return Box::leak(Box::new(MeshWall::<108, 4096, 131072>::from_mesh(tri, &opts).unwrap()));
+        let tri = millstone_kernel::mesh::stadium::<T>(&jar, paper::FACETS, &opts).unwrap();
+        return Box::leak(Box::new(MeshWall::<T, 4096, 131072>::from_mesh(tri, &opts).unwrap()));
     }
+    let opts = MeshOptions::new(0.6 * diameter);
     let stl = include_bytes!("../../../launch_configs/jar_stadium_64.stl");
     Box::leak(Box::new(MeshWall::<524, 4096, 131072>::from_stl(stl, &opts).unwrap()))
 }
-
-/// Facets per semicircle of the paper's jar (Table 1's faceting; `[jar] shape = "paper"`).
-const PAPER_FACETS: usize = 12;
 
 /// The mesh of the mesh benches: `stadium64`, the shipped 64-segment stadium (524 triangles,
 /// the default), or with `MILLSTONE_BENCH_MESH=paper` the paper's jar of Table 1's faceting

@@ -25,6 +25,7 @@
 
 pub mod contact;
 pub mod index;
+pub mod paper;
 pub mod stl;
 mod trimesh;
 
