@@ -1,16 +1,27 @@
-//! The closed loop's response to a target step (ignored by default: a 10 s simulated run in
-//! real time, then its replay; `cargo test --release -p millstone-bridge --test all
-//! controller_step:: -- --ignored --nocapture`). Bridge and controller run in a private network namespace. The
+//! The closed loop's response to a target step (ignored by default: a 20 s simulated run, then
+//! its replay; `cargo test --release -p millstone-bridge --test all controller_step:: --
+//! --ignored --nocapture`). Bridge and controller run in a private network namespace. The
 //! plant is the paper's reference charge (24 balls of 10 mm, 10 % fill, calibrated). A first
 //! controller holds 8 W until it has been settled for 8 windows (`--exit-when-settled 8`); a
 //! second one then asks for 12 W from that settled state: a step of +50 % in the target.
 //!
 //! Measured from the step (the second controller's first window), and printed: the convergence
 //! time (until the rpm setpoint stays within ±2 % of its final value, and until the dissipated
-//! power, from a replay of the bridge's command log in 0.5 s blocks, stays within ±10 % of the
+//! power, from a replay of the bridge's command log in 1 s blocks, stays within ±10 % of the
 //! target), the overshoot of the setpoint beyond its final value (in % of the step it made) and
 //! of the power beyond the target, the number of commands. Asserted: the loop converges at least
-//! 2 s before the end and holds the last 2 s within ±5 % of the target.
+//! [`HOLD_S`] before the end and holds the last [`HOLD_S`] within ±5 % of the target.
+//!
+//! The blocks and spans are as long as the plant's own noise asks. At a fixed 760 rpm (about
+//! 12 W) the reference charge dissipates with a scatter of 3.1 % in 0.5 s blocks, 2.4 % in 1 s,
+//! 1.8 % in 2 s and 1.4 % in 4 s (`millstone run` of `launch_configs/reference.toml` at 760 rpm,
+//! 40 s driven), and the controller rests anywhere within its dead band (at least 3 %). So a
+//! ±10 % band on 0.5 s blocks is crossed by the plant's noise alone in about one run in five
+//! (seen: +13.7 % in one block 8.5 s after the step, the setpoint final), and ±5 % over 2 s at
+//! the dead band's edge in about one run in eight. Over 1 s blocks and the last 6 s (scatter
+//! about 1.1 %) the same bands are crossed by noise alone in about one run in 25 at the dead
+//! band's edge and in under one in a hundred at a resting error of 2 % or less; a loop that has
+//! not converged, oscillates or drifts still crosses them.
 
 use crate::common;
 
@@ -22,11 +33,13 @@ use millstone_bridge::engine::Sample;
 const FIRST_W: f64 = 8.0;
 const TARGET_W: f64 = 12.0;
 const SETTLE_S: f64 = 0.2;
-const DURATION_S: f64 = 12.0;
+const DURATION_S: f64 = 20.0;
+/// The span at the end that must hold the target [s].
+const HOLD_S: f64 = 6.0;
 const START_RPM: f64 = 600.0;
 
 #[test]
-#[ignore = "long: 12 s of closed-loop simulation with ROS 2 in a network namespace"]
+#[ignore = "long: 20 s of closed-loop simulation with ROS 2 in a network namespace"]
 fn target_step_convergence_and_overshoot() {
     let dir = scratch("controller-step");
     std::fs::write(dir.join("bridge.toml"), reference_charge_config(START_RPM, SETTLE_S, DURATION_S)).unwrap();
@@ -63,9 +76,9 @@ fn target_step_convergence_and_overshoot() {
     let rpm_peak = setpoints.iter().map(|s| s.1).fold(start_rpm, f64::max);
     let rpm_overshoot = (rpm_peak - final_rpm) / (final_rpm - start_rpm);
 
-    // The dissipated power in 0.5 s blocks, from a replay of the command log.
+    // The dissipated power in 1 s blocks, from a replay of the command log.
     let dt = 9.5e-7;
-    let block = 0.5;
+    let block = 1.0;
     let edges: Vec<u64> = (0..).map(|k| t_step + k as f64 * block).take_while(|&t| t <= DURATION_S + 1e-9).map(|t| (t / dt).round() as u64).collect();
     let samples = Arc::new(Mutex::new(Vec::new()));
     let s2 = samples.clone();
@@ -79,7 +92,7 @@ fn target_step_convergence_and_overshoot() {
     let p_settle_t = power.iter().rposition(|&(_, p)| (p / TARGET_W - 1.0).abs() > 0.10).map(|i| power[i].0).unwrap_or(t_step);
     let first_reach = power.iter().position(|&(_, p)| p >= TARGET_W).unwrap_or(power.len());
     let p_peak = power[first_reach.min(power.len() - 1)..].iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
-    let (e_a, e_b) = (s.iter().rev().find(|x| x.0 <= DURATION_S - 2.0 + 1e-6).unwrap(), s.last().unwrap());
+    let (e_a, e_b) = (s.iter().rev().find(|x| x.0 <= DURATION_S - HOLD_S + 1e-6).unwrap(), s.last().unwrap());
     let p_last = (e_b.1 - e_a.1) / (e_b.0 - e_a.0);
 
     println!("target step {FIRST_W} W ({start_rpm:.1} rpm, settled) -> {TARGET_W} W at t = {t_step:.2} s, {DURATION_S} s simulated, {wall_s:.0} s wall");
@@ -98,19 +111,19 @@ fn target_step_convergence_and_overshoot() {
     );
     println!(
         "convergence: setpoint within ±2 % of its final {final_rpm:.1} rpm from t = {rpm_settle_t:.2} s ({:.2} s after the step); \
-         power within ±10 % of the target (0.5 s blocks) from t = {p_settle_t:.2} s ({:.2} s after the step)",
+         power within ±10 % of the target (1 s blocks) from t = {p_settle_t:.2} s ({:.2} s after the step)",
         rpm_settle_t - t_step,
         p_settle_t - t_step
     );
     println!(
         "overshoot: setpoint peak {rpm_peak:.1} rpm, {:.1} % of its step beyond the final; power peak {p_peak:.2} W after first reaching the target, {:+.1} %; \
-         {commands} commands in {} windows; last 2 s: {p_last:.3} W ({:+.2} %)",
+         {commands} commands in {} windows; last {HOLD_S} s: {p_last:.3} W ({:+.2} %)",
         100.0 * rpm_overshoot,
         100.0 * (p_peak / TARGET_W - 1.0),
         decisions.len(),
         100.0 * (p_last / TARGET_W - 1.0)
     );
-    assert!(rpm_settle_t <= DURATION_S - 2.0, "the setpoint did not settle 2 s before the end: {rpm_settle_t} s\n{}", show());
-    assert!(p_settle_t <= DURATION_S - 2.0, "the power did not settle within ±10 % 2 s before the end: {p_settle_t} s\n{}", show());
-    assert!((p_last / TARGET_W - 1.0).abs() <= 0.05, "last 2 s: {p_last} W against {TARGET_W} W\n{}", show());
+    assert!(rpm_settle_t <= DURATION_S - HOLD_S, "the setpoint did not settle {HOLD_S} s before the end: {rpm_settle_t} s\n{}", show());
+    assert!(p_settle_t <= DURATION_S - HOLD_S, "the power did not settle within ±10 % {HOLD_S} s before the end: {p_settle_t} s\n{}", show());
+    assert!((p_last / TARGET_W - 1.0).abs() <= 0.05, "last {HOLD_S} s: {p_last} W against {TARGET_W} W\n{}", show());
 }
