@@ -9,7 +9,7 @@ use std::sync::{Mutex, OnceLock};
 
 use millstone_kernel::fill::ball_count_for_fill;
 use millstone_kernel::mesh::{HistoryCarry, MeshError, MeshWall, paper, stadium};
-use millstone_kernel::{CommandError, ConfigError as KernelConfigError, HertzMindlin, Stadium, StepError, World, WorldConfig};
+use millstone_kernel::{CommandError, ConfigError as KernelConfigError, HertzMindlin, StepError, World, WorldConfig};
 use millstone_msgs::shm::{BALL_CAPACITY, BallFrame, DissipationWindow, JarState};
 
 use crate::config::{BridgeConfig, MAX_FACETS};
@@ -181,22 +181,20 @@ const GRID_CELLS: usize = 1 << 16;
 const GRID_REFS: usize = 1 << 21;
 /// The bridge's mesh wall: the paper's jar, up to [`MAX_FACETS`] facets per semicircle.
 pub type PaperJar = MeshWall<{ paper::triangles(MAX_FACETS) }, GRID_CELLS, GRID_REFS>;
-/// The per-ball triangle lists' skin as a fraction of the ball radius (the grid reaches
-/// R (1 + this)), as the lab's.
-const MESH_SKIN_FRACTION: f64 = 0.2;
-
-/// The paper's jar for this scenario's stadium, facet count and balls: built and indexed once
-/// per process for each (facets, diameter) and kept (the world holds it as `&'static`).
-fn paper_jar(jar: &Stadium, facets: usize, diameter_m: f64) -> Result<&'static PaperJar, BuildError> {
-    type Key = (usize, u64, [u64; 3]);
+/// The paper's jar for this world's stadium, facet count and balls: built and indexed once
+/// per process for each (facets, diameter, stadium, skin) and kept (the world holds it as
+/// `&'static`). The grid reaches R (1 + skin), the world's neighbour-list skin fraction.
+fn paper_jar(wc: &WorldConfig, facets: usize, diameter_m: f64) -> Result<&'static PaperJar, BuildError> {
+    type Key = (usize, u64, [u64; 4]);
     static CACHE: OnceLock<Mutex<HashMap<Key, &'static PaperJar>>> = OnceLock::new();
-    let key = (facets, diameter_m.to_bits(), [jar.straight_length_m.to_bits(), jar.end_radius_m.to_bits(), jar.depth_m.to_bits()]);
+    let jar = &wc.jar;
+    let key = (facets, diameter_m.to_bits(), [jar.straight_length_m.to_bits(), jar.end_radius_m.to_bits(), jar.depth_m.to_bits(), wc.skin_fraction.to_bits()]);
     let cache = CACHE.get_or_init(Default::default);
     if let Some(m) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
         return Ok(m);
     }
     let bad = |source| BuildError::Mesh { facets, diameter_m, source };
-    let opts = paper::options(0.5 * diameter_m * (1.0 + MESH_SKIN_FRACTION));
+    let opts = paper::options(0.5 * diameter_m * (1.0 + wc.skin_fraction));
     let tri = stadium(jar, facets, &opts).map_err(bad)?;
     let wall = Box::new(MeshWall::from_mesh(tri, &opts).map_err(bad)?);
     wall.check_ball(0.5 * diameter_m).map_err(bad)?;
@@ -247,7 +245,7 @@ impl Engine {
             Some(facets) => {
                 // The paper's jar: its facets as the wall, history carried across a facet's
                 // triangles, the lattice inside the facets (as the lab's `[jar] shape = "paper"`).
-                world.set_mesh(paper_jar(&wc.jar, facets, s.ball_diameter_m)?, HistoryCarry::WithinPatch)?;
+                world.set_mesh(paper_jar(&wc, facets, s.ball_diameter_m)?, HistoryCarry::WithinPatch)?;
                 world.fill_within(&paper::fill_stadium(&wc.jar, facets), count, s.ball_diameter_m, s.seed)?;
             }
         }
@@ -426,7 +424,7 @@ pub(crate) mod tests {
                 let e = Engine::new(&cfg).unwrap();
                 assert_eq!(e.world.balls().len, 24);
                 let mesh = e.world.mesh().expect("the paper's jar is a mesh wall");
-                let built = paper_jar(&jar, facets, 0.01).unwrap();
+                let built = paper_jar(&WorldConfig::default(), facets, 0.01).unwrap();
                 assert_eq!(built.mesh().len(), paper::triangles(facets));
                 assert!(std::ptr::addr_eq(mesh as *const dyn millstone_kernel::mesh::WallMesh, built as *const PaperJar), "built once, kept");
                 // Every ball starts inside the stadium inscribed in the facets.
