@@ -40,6 +40,15 @@ pub struct Axes<const N: usize> {
 impl<const N: usize> Axes<N> {
     pub const ZERO: Self = Axes { x: [0.0; N], _pad_x: Pad::LINE, y: [0.0; N], _pad_y: Pad::LINE, z: [0.0; N], _pad_z: Pad::LINE };
 
+    /// Copies the first `n` entries of each axis from `src` (the rest unchanged): a world of
+    /// n balls copies n × 24 bytes, not the whole capacity.
+    #[inline(always)]
+    pub fn copy_first(&mut self, src: &Axes<N>, n: usize) {
+        self.x[..n].copy_from_slice(&src.x[..n]);
+        self.y[..n].copy_from_slice(&src.y[..n]);
+        self.z[..n].copy_from_slice(&src.z[..n]);
+    }
+
     #[inline(always)]
     pub fn get(&self, i: usize) -> Vec3 {
         Vec3::new(self.x[i], self.y[i], self.z[i])

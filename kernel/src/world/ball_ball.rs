@@ -38,7 +38,8 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         });
         ch.spring_term += lost_spring;
         self.current = 1 - self.current;
-        self.build_position = self.balls.position;
+        // Only the balls' entries (drift reads no other), not the whole capacity.
+        self.build_position.copy_first(&self.balls.position, n);
         self.needs_rebuild = false;
         self.counters.neighbour_rebuilds += 1;
         self.counters.candidate_pairs = self.pairs[self.current].len as u64;
@@ -62,10 +63,12 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let b = &mut self.balls;
         let t = &mut self.pairs[self.current];
         // Narrow phase: which candidate pairs overlap (a tight loop), ending the collisions of
-        // those that separated. Measured slower, and not kept: a branch-free loop (touching
-        // slots from the front of the list, ended ones from the back) and four pairs side by
-        // side with lane masks (case (c) 63-66 -> 65-67 us per step, (b) 11.3-11.9 -> 12.1-12.2). (A branch-free loop, touching slots from the front and ended
-        // ones from the back of the list, was measured slower: 3.5 against 2.8 ns per pair.)
+        // those that separated. The overlap test is a branch the predictor learns (the list and
+        // its contacts change little from step to step). Measured slower, and not kept: four
+        // pairs side by side with lane masks (case (c) 63-66 -> 65-67 us per step, (b)
+        // 11.3-11.9 -> 12.1-12.2); branch-free loops, touching slots from the front and ended
+        // ones from the back (3.5 against 2.8 ns per pair), or every slot written and the count
+        // advanced by the test (case (b) 715 -> 817 ns per step, stage_profile minima of 25).
         timer.enter(Stage::NarrowPhase);
         let mut n_touch = 0usize;
         for s in 0..t.len {
