@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::sync::{Mutex, OnceLock};
 
 use millstone_kernel::fill::ball_count_for_fill;
-use millstone_kernel::mesh::{HistoryCarry, MeshError, MeshWall, paper, stadium};
+use millstone_kernel::mesh::{HistoryCarry, MeshError, MeshWall, paper, stadium, HOST_GRID_CELLS, HOST_GRID_REFS};
 use millstone_kernel::{CommandError, ConfigError as KernelConfigError, HertzMindlin, StepError, World, WorldConfig};
 use millstone_msgs::shm::{BALL_CAPACITY, BallFrame, DissipationWindow, JarState};
 
@@ -176,11 +176,9 @@ pub enum BuildError {
     Mesh { facets: usize, diameter_m: f64, source: MeshError },
 }
 
-/// Most cells and triangle references of the paper jar's grid (as the lab's mesh wall).
-const GRID_CELLS: usize = 1 << 16;
-const GRID_REFS: usize = 1 << 21;
-/// The bridge's mesh wall: the paper's jar, up to [`MAX_FACETS`] facets per semicircle.
-pub type PaperJar = MeshWall<{ paper::triangles(MAX_FACETS) }, GRID_CELLS, GRID_REFS>;
+/// The bridge's mesh wall: the paper's jar, up to [`MAX_FACETS`] facets per semicircle, on the
+/// kernel's host grid capacities (as the lab's mesh wall).
+pub type PaperJar = MeshWall<{ paper::triangles(MAX_FACETS) }, HOST_GRID_CELLS, HOST_GRID_REFS>;
 /// The paper's jar for this world's stadium, facet count and balls: built and indexed once
 /// per process for each (facets, diameter, stadium, skin) and kept (the world holds it as
 /// `&'static`). The grid reaches R (1 + skin), the world's neighbour-list skin fraction.

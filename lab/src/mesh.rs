@@ -4,19 +4,16 @@
 
 use crate::error::LabError;
 use crate::scenario::Scenario;
-use millstone_kernel::mesh::{EdgeContacts, HistoryCarry, MeshError, MeshOptions, MeshWall, TriMesh, WallMesh};
+use millstone_kernel::mesh::{EdgeContacts, HistoryCarry, MeshError, MeshOptions, MeshWall, TriMesh, WallMesh, HOST_GRID_CELLS, HOST_GRID_REFS};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
 
 /// Most triangles of a scenario's mesh.
 pub const MAX_TRIANGLES: usize = 8192;
-/// The mesh grid: most cells, most triangle references.
-pub const GRID_CELLS: usize = 1 << 16;
-pub const GRID_REFS: usize = 1 << 21;
 
-/// The lab's mesh wall: ≈ 11 MB, on the heap, shared.
-pub type LabMesh = MeshWall<MAX_TRIANGLES, GRID_CELLS, GRID_REFS>;
+/// The lab's mesh wall: ≈ 11 MB, on the heap, shared; the kernel's host grid capacities.
+pub type LabMesh = MeshWall<MAX_TRIANGLES, HOST_GRID_CELLS, HOST_GRID_REFS>;
 
 /// The per-ball triangle lists' skin as a fraction of the radius (the grid reaches R (1 + this));
 /// the same as the neighbour list's default skin.

@@ -33,6 +33,12 @@ pub use contact::{HistoryCarry, MeshContact, MeshWall, Region};
 pub use index::TriGrid;
 pub use trimesh::{stadium, TriMesh};
 
+/// A host's mesh-wall grid (the lab's and the bridge's [`MeshWall`]s, on the heap): most cells
+/// and most triangle references (4 bytes each: about 8.6 MB with the cells' starts).
+pub const HOST_GRID_CELLS: usize = 1 << 16;
+/// See [`HOST_GRID_CELLS`].
+pub const HOST_GRID_REFS: usize = 1 << 21;
+
 use crate::math::{Vec3, PI};
 use core::fmt;
 
