@@ -180,19 +180,19 @@ pub enum BuildError {
 /// kernel's host grid capacities (as the lab's mesh wall).
 pub type PaperJar = MeshWall<{ paper::triangles(MAX_FACETS) }, HOST_GRID_CELLS, HOST_GRID_REFS>;
 /// The paper's jar for this world's stadium, facet count and balls: built and indexed once
-/// per process for each (facets, diameter, stadium, skin) and kept (the world holds it as
-/// `&'static`). The grid reaches R (1 + skin), the world's neighbour-list skin fraction.
+/// per process for each (facets, diameter, stadium) and kept (the world holds it as
+/// `&'static`). The grid reaches R (1 + [`paper::LIST_REACH`]), as the lab's paper jar.
 fn paper_jar(wc: &WorldConfig, facets: usize, diameter_m: f64) -> Result<&'static PaperJar, BuildError> {
-    type Key = (usize, u64, [u64; 4]);
+    type Key = (usize, u64, [u64; 3]);
     static CACHE: OnceLock<Mutex<HashMap<Key, &'static PaperJar>>> = OnceLock::new();
     let jar = &wc.jar;
-    let key = (facets, diameter_m.to_bits(), [jar.straight_length_m.to_bits(), jar.end_radius_m.to_bits(), jar.depth_m.to_bits(), wc.skin_fraction.to_bits()]);
+    let key = (facets, diameter_m.to_bits(), [jar.straight_length_m.to_bits(), jar.end_radius_m.to_bits(), jar.depth_m.to_bits()]);
     let cache = CACHE.get_or_init(Default::default);
     if let Some(m) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
         return Ok(m);
     }
     let bad = |source| BuildError::Mesh { facets, diameter_m, source };
-    let opts = paper::options(0.5 * diameter_m * (1.0 + wc.skin_fraction));
+    let opts = paper::options(paper::reach(diameter_m));
     let tri = stadium(jar, facets, &opts).map_err(bad)?;
     let wall = Box::new(MeshWall::from_mesh(tri, &opts).map_err(bad)?);
     wall.check_ball(0.5 * diameter_m).map_err(bad)?;

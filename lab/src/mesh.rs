@@ -114,7 +114,9 @@ fn carry(s: &Scenario, file: &Path) -> Result<HistoryCarry, LabError> {
 
 /// The mesh options of a scenario (its keys checked by [`validate`]).
 pub fn options(s: &Scenario) -> MeshOptions {
-    let mut o = MeshOptions::new(0.5 * s.balls.diameter_m * (1.0 + SKIN_FRACTION));
+    // The paper's jar reaches farther: its coarse facets keep the lists short (kernel::mesh::paper::LIST_REACH).
+    let reach = if s.jar.shape.as_deref() == Some("paper") { millstone_kernel::mesh::paper::reach(s.balls.diameter_m) } else { 0.5 * s.balls.diameter_m * (1.0 + SKIN_FRACTION) };
+    let mut o = MeshOptions::new(reach);
     o.scale = s.jar.mesh_scale.unwrap_or(1.0);
     let paper_default = if s.jar.shape.as_deref() == Some("paper") { Some(PAPER_SMOOTH_ANGLE_DEG) } else { None };
     if let Some(a) = s.jar.mesh_smooth_angle_deg.or(paper_default) {

@@ -160,7 +160,7 @@ pub fn jar_mesh(diameter: f64) -> &'static dyn millstone_kernel::mesh::WallMesh 
         // The paper's rules (each flat facet its own smooth patch), as the lab's and the
         // bridge's paper jar.
         const T: usize = paper::triangles(paper::FACETS);
-        let opts = paper::options(0.6 * diameter);
+        let opts = paper::options(paper::reach(diameter));
         let jar = WorldConfig::default().jar;
         let tri = millstone_kernel::mesh::stadium::<T>(&jar, paper::FACETS, &opts).unwrap();
         return Box::leak(Box::new(MeshWall::<T, 4096, 131072>::from_mesh(tri, &opts).unwrap()));

@@ -51,6 +51,17 @@ pub fn fill_stadium(jar: &Stadium, facets: usize) -> Stadium {
     Stadium { end_radius_m: jar.end_radius_m * cos(PI / (2 * facets) as f64), ..*jar }
 }
 
+/// How far beyond a ball's radius the paper jar's grid reaches, as a fraction of the radius:
+/// the per-ball triangle lists' skin (the world takes up to 3 × the neighbour list's skin, 0.6 R
+/// with the default skin fraction 0.2; `world::mesh_walls`'s `LIST_SKIN` has the measurements).
+/// The contacts do not depend on it, bit for bit; a coarse jar's lists stay short with it.
+pub const LIST_REACH: f64 = 0.6;
+
+/// The grid reach of the paper's jar for balls of diameter `diameter_m` [m]: R (1 + [`LIST_REACH`]).
+pub const fn reach(diameter_m: f64) -> f64 {
+    0.5 * diameter_m * (1.0 + LIST_REACH)
+}
+
 /// Mesh options of the paper's jar for balls up to `max_ball_radius_m` [m] (the grid's reach):
 /// [`MeshOptions::new`] with smooth patches of [`SMOOTH_ANGLE_DEG`].
 pub fn options(max_ball_radius_m: f64) -> MeshOptions {

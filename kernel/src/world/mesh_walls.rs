@@ -79,8 +79,16 @@ const NO_FACE: u32 = u32::MAX;
 /// paired difference from 0.5, 95 %): (b) 0.75: −0.029 ± 0.020; 1: −0.040 ± 0.025 and
 /// −0.057 ± 0.030 (two batches); 1.5: −0.030 ± 0.034; 2: −0.043 ± 0.028; (a) within ±0.06 of 0
 /// for each (fewer rebuilds: fewer reads of the mesh's lines, which callgrind counts only in
-/// part).
-const LIST_SKIN: f64 = 1.0;
+/// part). The skin is also bounded by the mesh grid's reach (reach − the largest radius): a
+/// mesh indexed to R (1 + 0.2), as the lab indexes its STL meshes and the benches their
+/// 64-segment stadium, keeps 0.2 R whatever this says (so those figures above 1 measured 1).
+/// The paper's jar is indexed to R (1 + [`crate::mesh::paper::LIST_REACH`]) for a skin of 0.6 R:
+/// case (b) in it (`mesh_profile b 20000 1`, a query's count and ticks taken in a scratch
+/// build), queries 2.18 per step at 1, 1.26 at 2, 0.99 at 3, 0.82 at 6 (reach 1.1 d), each
+/// 180–270 ns (longer lists at 6); wall tests 700–1 100 → 530–640 ns per step at 3 and mesh /
+/// analytic per open wall contact 1.10–1.56 → 1.03–1.09 (three rounds each, interleaved); (a)
+/// has 0.08 queries per step and does not change.
+const LIST_SKIN: f64 = 3.0;
 /// The largest distance a certified answer holds, as a fraction of the lists' skin: it bounds
 /// the entries a certificate reads (those that can join the head meanwhile).
 const CERT_CAP: f64 = 1.0;
