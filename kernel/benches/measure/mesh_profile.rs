@@ -10,7 +10,9 @@
 //! both worlds in turn, each the best of 10 blocks of STEPS/10 steps. With a 4th argument
 //! `mesh` or `analytic` only that world runs, untimed, and prints the open wall contacts summed
 //! over the steps and a checksum of the whole state after them (the same bits, the same sum):
-//! the contacts to divide `tools/stage-callgrind/wall_contact.sh`'s instructions by.
+//! the contacts to divide `tools/stage-callgrind/wall_contact.sh`'s instructions by. The
+//! per-contact figures are printed as timed and less the timer's own cost in each stage
+//! (measured by the program: both stages entered with nothing between them).
 #[path = "../common/mod.rs"]
 mod common;
 use millstone_kernel::profile::{Stage, StageTimer};
@@ -42,6 +44,22 @@ impl StageTimer for Wall {
     fn exit(&mut self) {
         self.enter(Stage::Drift);
     }
+}
+
+/// The timer's own cost [ns] in each of the two stages: both entered with nothing between,
+/// the least of 20 runs of 100 000 (what a stage's time carries besides its work).
+fn timer_cost() -> [f64; 2] {
+    let mut best = [f64::INFINITY; 2];
+    for _ in 0..20 {
+        let mut t = Wall::default();
+        for _ in 0..100_000 {
+            t.enter(Stage::WallTests);
+            t.enter(Stage::WallLaws);
+            t.exit();
+        }
+        best = [best[0].min(t.tests * 1e4), best[1].min(t.laws * 1e4)];
+    }
+    best
 }
 
 /// One round: (wall tests ns/step, wall laws ns/step, open wall contacts per step, step ns).
@@ -107,6 +125,10 @@ fn main() {
             let rounds: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(5);
             // `mesh` or `analytic` as a 4th argument: only run that world (for callgrind).
             let count_only = args.get(4).cloned();
+            let clock = timer_cost();
+            if count_only.is_none() {
+                println!("timer: {:.1} ns in the wall tests, {:.1} in the wall laws, per step (the least of 20 runs)", clock[0], clock[1]);
+            }
             for (k, case) in common::CASES.iter().enumerate() {
                 let tag = ["a", "b", "c"][k];
                 if !which.contains(tag) {
@@ -145,6 +167,12 @@ fn main() {
                 }
                 let ratios = median(ra.iter().zip(&rm).map(|(x, y)| ((y[0] + y[1]) / y[2]) / ((x[0] + x[1]) / x[2])).collect());
                 println!("mesh / analytic per wall contact (tests + laws): {:.2} (median of per-round ratios)", ratios);
+                // The same less the timer's own cost in each stage (a fixed cost per step, which
+                // weighs more per contact in the world with fewer contacts).
+                let work = |x: &[f64; 4]| (x[0] - clock[0] + x[1] - clock[1]) / x[2];
+                let (wa, wm) = (median(ra.iter().map(work).collect()), median(rm.iter().map(work).collect()));
+                let ratios = median(ra.iter().zip(&rm).map(|(x, y)| work(y) / work(x)).collect());
+                println!("less the timer: ns per wall contact analytic {wa:.1}, mesh {wm:.1}, mesh / analytic {ratios:.2} (median of per-round ratios)");
                 // The whole step, untimed inside: per round the best of BLOCKS blocks of
                 // steps / BLOCKS steps, analytic and mesh in turn.
                 let (mut sa, mut sm) = (Vec::new(), Vec::new());
