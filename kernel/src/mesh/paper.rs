@@ -7,6 +7,7 @@
 //! - [`SMOOTH_ANGLE_DEG`]: smooth patches of coplanar triangles only, so each flat facet is one
 //!   contact carried across its triangles and a crease between facets ends it.
 //! - [`fill_stadium`]: the stadium inside the facets, for the fill lattice.
+//! - [`LIST_REACH`], [`reach`]: how far its grid reaches beyond a ball (its lists' skin).
 
 use super::MeshOptions;
 use crate::jar::Stadium;
