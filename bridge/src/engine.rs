@@ -9,7 +9,7 @@ use std::sync::{Mutex, OnceLock};
 
 use millstone_kernel::fill::ball_count_for_fill;
 use millstone_kernel::mesh::{HistoryCarry, MeshError, MeshWall, paper, stadium, HOST_GRID_CELLS, HOST_GRID_REFS};
-use millstone_kernel::{CommandError, ConfigError as KernelConfigError, HertzMindlin, StepError, World, WorldConfig};
+use millstone_kernel::{CommandError, ConfigError as KernelConfigError, HertzMindlin, Stadium, StepError, World, WorldConfig};
 use millstone_msgs::shm::{BALL_CAPACITY, BallFrame, DissipationWindow, JarState};
 
 use crate::config::{BridgeConfig, MAX_FACETS};
@@ -179,13 +179,12 @@ pub enum BuildError {
 /// The bridge's mesh wall: the paper's jar, up to [`MAX_FACETS`] facets per semicircle, on the
 /// kernel's host grid capacities (as the lab's mesh wall).
 pub type PaperJar = MeshWall<{ paper::triangles(MAX_FACETS) }, HOST_GRID_CELLS, HOST_GRID_REFS>;
-/// The paper's jar for this world's stadium, facet count and balls: built and indexed once
+/// The paper's jar for this stadium, facet count and balls: built and indexed once
 /// per process for each (facets, diameter, stadium) and kept (the world holds it as
 /// `&'static`). The grid reaches R (1 + [`paper::LIST_REACH`]), as the lab's paper jar.
-fn paper_jar(wc: &WorldConfig, facets: usize, diameter_m: f64) -> Result<&'static PaperJar, BuildError> {
+fn paper_jar(jar: &Stadium, facets: usize, diameter_m: f64) -> Result<&'static PaperJar, BuildError> {
     type Key = (usize, u64, [u64; 3]);
     static CACHE: OnceLock<Mutex<HashMap<Key, &'static PaperJar>>> = OnceLock::new();
-    let jar = &wc.jar;
     let key = (facets, diameter_m.to_bits(), [jar.straight_length_m.to_bits(), jar.end_radius_m.to_bits(), jar.depth_m.to_bits()]);
     let cache = CACHE.get_or_init(Default::default);
     if let Some(m) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
@@ -243,7 +242,7 @@ impl Engine {
             Some(facets) => {
                 // The paper's jar: its facets as the wall, history carried across a facet's
                 // triangles, the lattice inside the facets (as the lab's `[jar] shape = "paper"`).
-                world.set_mesh(paper_jar(&wc, facets, s.ball_diameter_m)?, HistoryCarry::WithinPatch)?;
+                world.set_mesh(paper_jar(&wc.jar, facets, s.ball_diameter_m)?, HistoryCarry::WithinPatch)?;
                 world.fill_within(&paper::fill_stadium(&wc.jar, facets), count, s.ball_diameter_m, s.seed)?;
             }
         }
@@ -422,7 +421,7 @@ pub(crate) mod tests {
                 let e = Engine::new(&cfg).unwrap();
                 assert_eq!(e.world.balls().len, 24);
                 let mesh = e.world.mesh().expect("the paper's jar is a mesh wall");
-                let built = paper_jar(&WorldConfig::default(), facets, 0.01).unwrap();
+                let built = paper_jar(&jar, facets, 0.01).unwrap();
                 assert_eq!(built.mesh().len(), paper::triangles(facets));
                 assert!(std::ptr::addr_eq(mesh as *const dyn millstone_kernel::mesh::WallMesh, built as *const PaperJar), "built once, kept");
                 // Every ball starts inside the stadium inscribed in the facets.

@@ -15,8 +15,9 @@ pub const MAX_TRIANGLES: usize = 8192;
 /// The lab's mesh wall: ≈ 11 MB, on the heap, shared; the kernel's host grid capacities.
 pub type LabMesh = MeshWall<MAX_TRIANGLES, HOST_GRID_CELLS, HOST_GRID_REFS>;
 
-/// The per-ball triangle lists' skin as a fraction of the radius (the grid reaches R (1 + this));
-/// the same as the neighbour list's default skin.
+/// How far beyond a ball's radius a scenario's STL mesh is indexed, as a fraction of the radius
+/// (the per-ball triangle lists' skin; the neighbour list's default skin). The paper's jar
+/// reaches farther: `millstone_kernel::mesh::paper::LIST_REACH`.
 const SKIN_FRACTION: f64 = 0.2;
 
 fn invalid(file: &Path, key: &str, value: impl std::fmt::Display, expected: &str) -> LabError {
@@ -114,11 +115,11 @@ fn carry(s: &Scenario, file: &Path) -> Result<HistoryCarry, LabError> {
 
 /// The mesh options of a scenario (its keys checked by [`validate`]).
 pub fn options(s: &Scenario) -> MeshOptions {
-    // The paper's jar reaches farther: its coarse facets keep the lists short (kernel::mesh::paper::LIST_REACH).
-    let reach = if s.jar.shape.as_deref() == Some("paper") { millstone_kernel::mesh::paper::reach(s.balls.diameter_m) } else { 0.5 * s.balls.diameter_m * (1.0 + SKIN_FRACTION) };
-    let mut o = MeshOptions::new(reach);
+    let paper = s.jar.shape.as_deref() == Some("paper");
+    let d = s.balls.diameter_m;
+    let mut o = MeshOptions::new(if paper { millstone_kernel::mesh::paper::reach(d) } else { 0.5 * d * (1.0 + SKIN_FRACTION) });
     o.scale = s.jar.mesh_scale.unwrap_or(1.0);
-    let paper_default = if s.jar.shape.as_deref() == Some("paper") { Some(PAPER_SMOOTH_ANGLE_DEG) } else { None };
+    let paper_default = if paper { Some(PAPER_SMOOTH_ANGLE_DEG) } else { None };
     if let Some(a) = s.jar.mesh_smooth_angle_deg.or(paper_default) {
         o.smooth_angle_rad = a.to_radians();
     }
