@@ -116,10 +116,26 @@ impl<const N: usize, const C: usize, L: ContactLaw> World<N, C, L> {
         let state = BallsIn { position, velocity, angular_velocity, radius };
         let mut sums = Sums { elastic: *elastic, sliding: ch.sliding, spring_term: ch.spring_term };
         if split == n_touch {
-            // One thread: each block's results go straight to the balls.
-            let mut scatter = Scatter { key: pc.key, touching, force, torque, collision, sums: &mut sums };
+            // One thread: each block's results go straight to the balls. On eight lanes, a
+            // last chunk of four contacts or fewer runs on four lanes (the same bits: a lane's
+            // result does not depend on the width; the scratch is in four-lane chunks). Case
+            // (a), 3–8 open pairs: the stage 261 → 241 ns per step, (b) 2 412 → 2 388 (medians
+            // of 12 and 10 interleaved `stage_profile` runs, AVX-512, 2-core EPYC Zen 5).
+            let n_wide = if cfg!(target_arch = "x86_64") && W == 8 && n_touch % 8 <= 4 { n_touch / 8 * 8 } else { n_touch };
+            let (wide, tail) = touching.split_at(n_wide);
+            let mut scatter = Scatter { key: pc.key, touching: wide, force, torque, collision, sums: &mut sums };
             let blk = &mut self.pair_blocks.get()[0];
-            pair_laws(law, &state, &pc, touching, &mut history[..], 0, &mut self.pair_scratch, blk, dt, &mut scatter, timer);
+            pair_laws(law, &state, &pc, wide, &mut history[..], 0, &mut self.pair_scratch, blk, dt, &mut scatter, timer);
+            #[cfg(target_arch = "x86_64")]
+            if !tail.is_empty() {
+                let Scatter { force, torque, collision, sums, .. } = scatter;
+                let mut scatter = Scatter { key: pc.key, touching: tail, force, torque, collision, sums };
+                let blk = &mut BlocksOf::<L::History, 4, 8>::get(&mut self.pair_blocks)[0];
+                let scratch = &mut self.pair_scratch[n_wide / LANES..];
+                pair_laws(law, &state, &pc, tail, &mut history[..], 0, scratch, blk, dt, &mut scatter, timer);
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            let _ = tail; // (empty: eight lanes are an x86-64 path)
         } else {
             // Two halves into per-contact buffers (disjoint slices), then one scatter in contact
             // order: every ball receives its additions in the same order as on one thread.
