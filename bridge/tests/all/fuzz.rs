@@ -13,7 +13,12 @@ const INPUTS: usize = 10_000;
 fn seeds(target: &str) -> Vec<Vec<u8>> {
     let example = |rel: &str| std::fs::read(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)).unwrap();
     match target {
-        "bridge_config" => vec![fuzzing::SEED_CONFIG.into(), example("launch_configs/bridge.toml")],
+        "bridge_config" => vec![
+            fuzzing::SEED_CONFIG.into(),
+            example("launch_configs/bridge.toml"),
+            // The paper's jar, with a facet count of its own (the keys only it accepts).
+            fuzzing::SEED_CONFIG.replacen("[scenario]\n", "[scenario]\njar = \"paper\"\nfacets_per_semicircle = 24\n", 1).into(),
+        ],
         // One argument per line.
         "ros_args" => vec![
             b"-r\n__ns:=/left\n-r\n__node:=mill_2\n-p\nrpm:=900.0\n-p\nuse_sim_time:=true".to_vec(),
