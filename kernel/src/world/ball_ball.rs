@@ -419,7 +419,12 @@ fn pair_laws<L: ContactLaw, const N: usize, const C: usize, const W: usize, cons
         for c in 0..nb {
             let a = (c0 + c) * W;
             let live = (n - a).min(W);
-            // Lanes past the last contact repeat it; their results are dropped.
+            // Lanes past the last contact repeat it; their results are dropped. One load per
+            // lane: AVX-512's `vgatherdpd` for the full chunks' ball state and pair constants
+            // was faster alone (`--example gather_cost`: 6.1 → 5.2 ns per contact for the
+            // twenty ball values) but slower here, the same bits: the stage 18 310 → 19 920 ns
+            // per step in (c), 3 490 → 3 640 in (b) (medians of 10 interleaved `stage_profile`
+            // runs, 2-core EPYC Zen 5).
             let slot: [usize; W] = arr(|l| touching[a + l.min(live - 1)] as usize);
             let key: [u32; W] = arr(|l| pc.key[slot[l]]);
             let (bi, bj) = (arr(|l| key_i(key[l])), arr(|l| key_j(key[l])));
