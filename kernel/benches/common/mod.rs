@@ -188,3 +188,22 @@ pub fn mesh_name() -> &'static str {
 pub fn driven_mesh(case: &Case) -> Box<Mill> {
     driven_on(case, Some(jar_mesh(case.diameter)))
 }
+
+/// The ball pairs (i < j, in key order) of `b` closer than R_i + R_j + `skin`, each with whether
+/// it overlaps (closer than R_i + R_j): by every pair, for the programs that lay out contacts of
+/// their own (`floor`, `gather_cost`).
+#[allow(dead_code)]
+pub fn pairs_within(b: &millstone_kernel::state::Balls<1024>, skin: f64) -> Vec<(usize, usize, bool)> {
+    let p = &b.position;
+    let mut pairs = Vec::new();
+    for i in 0..b.len {
+        for j in i + 1..b.len {
+            let d2 = (p.x[i] - p.x[j]).powi(2) + (p.y[i] - p.y[j]).powi(2) + (p.z[i] - p.z[j]).powi(2);
+            let rsum = b.radius[i] + b.radius[j];
+            if d2 < (rsum + skin).powi(2) {
+                pairs.push((i, j, d2 < rsum * rsum));
+            }
+        }
+    }
+    pairs
+}

@@ -71,23 +71,16 @@ impl Table {
     /// contacts only, one slot each).
     fn of(b: &B1024, skin: f64) -> Table {
         let mut t = Table { key: vec![], r_eff: vec![], m_eff: vec![], i_eff: vec![], history: vec![], open: vec![] };
-        let p = &b.position;
         let red = |a: f64, c: f64| a * c / (a + c);
-        for i in 0..b.len {
-            for j in i + 1..b.len {
-                let d2 = (p.x[i] - p.x[j]).powi(2) + (p.y[i] - p.y[j]).powi(2) + (p.z[i] - p.z[j]).powi(2);
-                let rsum = b.radius[i] + b.radius[j];
-                if d2 < (rsum + skin).powi(2) {
-                    if d2 < rsum * rsum {
-                        t.open.push(t.key.len() as u32);
-                    }
-                    t.key.push(pair_key(i, j));
-                    t.r_eff.push(red(b.radius[i], b.radius[j]));
-                    t.m_eff.push(red(b.mass[i], b.mass[j]));
-                    t.i_eff.push(red(b.inertia[i], b.inertia[j]));
-                    t.history.push(H::default());
-                }
+        for (i, j, open) in common::pairs_within(b, skin) {
+            if open {
+                t.open.push(t.key.len() as u32);
             }
+            t.key.push(pair_key(i, j));
+            t.r_eff.push(red(b.radius[i], b.radius[j]));
+            t.m_eff.push(red(b.mass[i], b.mass[j]));
+            t.i_eff.push(red(b.inertia[i], b.inertia[j]));
+            t.history.push(H::default());
         }
         t
     }

@@ -27,17 +27,7 @@ type B1024 = Balls<1024>;
 
 /// The open contacts' keys (i < j, in key order) of the balls' state.
 fn open_keys(b: &B1024) -> Vec<u32> {
-    let mut keys = Vec::new();
-    for i in 0..b.len {
-        for j in i + 1..b.len {
-            let d = b.position.get(i) - b.position.get(j);
-            let r = b.radius[i] + b.radius[j];
-            if d.norm2() < r * r {
-                keys.push(pair_key(i, j));
-            }
-        }
-    }
-    keys
+    common::pairs_within(b, 0.0).into_iter().filter(|p| p.2).map(|(i, j, _)| pair_key(i, j)).collect()
 }
 
 #[cfg(target_arch = "x86_64")]
